@@ -1,0 +1,180 @@
+"""Field commands over time: what `bigfoot_gym.simulate` applies to the shaft magnets.
+
+A schedule is any object with three methods (duck-typed, so users can write their own):
+
+``reset()``
+    Called once before a run.
+``command(t, y, mode) -> (P_m, phi_m, psi_m, t_until)``
+    The field to hold from time ``t`` (s): dimensionless power ``P_m`` and the field angles
+    ``phi_m``, ``psi_m`` (rad), until the absolute time ``t_until`` (s) or the next event,
+    whichever comes first.
+``notify(event, t, y, mode)``
+    Called after every stance switch (``event`` = "impact"), entry into and exit from
+    double support ("double_support_enter", "double_support_exit"), with the state after it.
+
+Angles are in radians and times in seconds here; the command line speaks ms and degrees.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+_INF = math.inf
+
+
+def _check(name: str, value: float, lo: float, hi: float, unit: str, *, open_lo=False) -> float:
+    v = float(value)
+    if not math.isfinite(v) or v > hi or (v <= lo if open_lo else v < lo):
+        bound = f"({lo}, {hi}]" if open_lo else f"[{lo}, {hi}]"
+        raise ValueError(f"{name} = {value!r} {unit} is outside {bound}")
+    return v
+
+
+class NoField:
+    """No field at any time."""
+
+    def reset(self) -> None:
+        """Nothing to reset."""
+
+    def command(self, t, y, mode):
+        """Zero field until the end of the run."""
+        return 0.0, 0.0, 0.0, _INF
+
+    def notify(self, event, t, y, mode) -> None:
+        """Ignores events."""
+
+
+@dataclass
+class ConstantField:
+    """A constant field (P_m, φ_m, ψ_m) for the whole run."""
+
+    P_m: float
+    phi_m: float
+    psi_m: float
+
+    def __post_init__(self):
+        """Validate the arguments."""
+        self.P_m = _check("P_m", self.P_m, 0.0, 1e3, "(dimensionless)")
+        self.phi_m = _check("phi_m", self.phi_m, -math.pi, math.pi, "rad")
+        self.psi_m = _check("psi_m", self.psi_m, -4 * math.pi, 4 * math.pi, "rad")
+
+    def reset(self) -> None:
+        """Nothing to reset."""
+
+    def command(self, t, y, mode):
+        """The constant field."""
+        return self.P_m, self.phi_m, self.psi_m, _INF
+
+    def notify(self, event, t, y, mode) -> None:
+        """Ignores events."""
+
+
+@dataclass
+class PiecewiseConstant:
+    """Field values held on consecutive time intervals.
+
+    Args:
+        times: increasing interval starts (s); the last value holds to the end of the run.
+            Before ``times[0]`` the field is off.
+        values: (n, 3) array of (P_m, φ_m, ψ_m) per interval.
+    """
+
+    times: np.ndarray
+    values: np.ndarray
+
+    def __post_init__(self):
+        """Validate the arguments."""
+        self.times = np.asarray(self.times, dtype=float).reshape(-1)
+        self.values = np.asarray(self.values, dtype=float).reshape(-1, 3)
+        if len(self.times) != len(self.values):
+            raise ValueError("times and values must have the same length")
+        if not (np.all(np.isfinite(self.times)) and np.all(np.isfinite(self.values))):
+            raise ValueError("times and values must be finite")
+        if np.any(np.diff(self.times) <= 0):
+            raise ValueError("times must be strictly increasing")
+
+    def reset(self) -> None:
+        """Nothing to reset."""
+
+    def command(self, t, y, mode):
+        """The value of the interval containing ``t``."""
+        k = int(np.searchsorted(self.times, t, side="right")) - 1
+        nxt = self.times[k + 1] if k + 1 < len(self.times) else _INF
+        if k < 0:
+            return 0.0, 0.0, 0.0, float(self.times[0])
+        P_m, phi_m, psi_m = self.values[k]
+        return float(P_m), float(phi_m), float(psi_m), float(nxt)
+
+    def notify(self, event, t, y, mode) -> None:
+        """Ignores events."""
+
+
+@dataclass
+class HeelStrikePulse:
+    """The paper's heel-strike scheme: a square pulse right after each stance switch.
+
+    After a stance switch onto leg A (φ > 0) the field is (P_m, +φ_in, +ψ_in + ψ_d) for
+    ``pulse_length`` seconds; onto leg B (φ < 0) it is (P_m, −φ_in, −ψ_in + ψ_d). The run
+    starts with a pulse at its first command. Fallback (not in the paper): when no stance
+    switch has come ``fallback`` seconds after the last pulse began (the rocking died, or
+    the robot rests in double support), the next pulse starts anyway, mirrored from the
+    previous one, so that a run never waits forever.
+
+    Args:
+        phi_in, psi_in: field angles (rad). P_m: pulse height (dimensionless, P_Area / P_L).
+        pulse_length: P_L (s). psi_d: steering angle added to ψ_m (rad). fallback: (s).
+    """
+
+    phi_in: float
+    psi_in: float
+    P_m: float
+    pulse_length: float
+    psi_d: float = 0.0
+    fallback: float = 0.5
+    _t_on: float = field(default=-_INF, init=False, repr=False)
+    _sign: float = field(default=-1.0, init=False, repr=False)
+
+    def __post_init__(self):
+        """Validate the arguments."""
+        self.phi_in = _check("phi_in", self.phi_in, -math.pi / 2, math.pi / 2, "rad")
+        self.psi_in = _check("psi_in", self.psi_in, -math.pi, math.pi, "rad")
+        self.P_m = _check("P_m", self.P_m, 0.0, 1e3, "(dimensionless)")
+        self.pulse_length = _check("pulse_length", self.pulse_length, 0.0, 10.0, "s", open_lo=True)
+        self.psi_d = _check("psi_d", self.psi_d, -4 * math.pi, 4 * math.pi, "rad")
+        self.fallback = _check("fallback", self.fallback, 0.0, 1e3, "s", open_lo=True)
+        if self.fallback < self.pulse_length:
+            raise ValueError(
+                f"fallback = {self.fallback} s must be >= pulse_length = {self.pulse_length} s"
+            )
+
+    def reset(self) -> None:
+        """Forget the previous run."""
+        self._t_on = -_INF
+        self._sign = -1.0
+
+    def _start(self, t: float, mode: int) -> None:
+        self._t_on = t
+        if mode in (0, 2):
+            self._sign = 1.0
+        elif mode in (1, 3):
+            self._sign = -1.0
+        else:  # double support: no stance to read, alternate
+            self._sign = -self._sign
+
+    def command(self, t, y, mode):
+        """Pulse while it runs; otherwise off until the fallback time."""
+        if t >= self._t_on + self.fallback:
+            self._start(t, mode)
+        t_off = self._t_on + self.pulse_length
+        if t < t_off:
+            s = self._sign
+            return self.P_m, s * self.phi_in, s * self.psi_in + self.psi_d, t_off
+        return 0.0, 0.0, 0.0, self._t_on + self.fallback
+
+    def notify(self, event, t, y, mode) -> None:
+        """A stance switch starts the next pulse."""
+        if event == "impact":
+            self._start(t, mode)

@@ -1,0 +1,209 @@
+"""The ``bigfoot`` command line.
+
+The library works in SI units; the command line speaks the paper's units (pulse lengths and areas
+in ms, angles in degrees, durations in s). Usage errors print one line ``bigfoot: error: ...`` to
+stderr and exit with status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from collections.abc import Callable, Sequence
+
+from bigfoot_gym import __version__
+from bigfoot_gym.model.params import BigFootParams
+
+PROG = "bigfoot"
+EXIT_USAGE = 2
+EXIT_UNAVAILABLE = 1
+
+
+class _UsageError(Exception):
+    """A command-line argument is missing or invalid."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """Argument parser that raises :class:`_UsageError` instead of printing usage and exiting."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        """Raise the parse error for :func:`main` to report on one line."""
+        raise _UsageError(message)
+
+
+def _real(
+    unit: str, *, positive: bool = False, max_abs: float | None = None
+) -> Callable[[str], float]:
+    """Build an argparse ``type`` that parses a finite float and checks its range.
+
+    Args:
+        unit: Unit of the option, for messages.
+        positive: Require a value strictly greater than zero.
+        max_abs: Largest allowed absolute value, if any.
+
+    Returns:
+        A function from the option's text to its value.
+    """
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number ({unit})") from None
+        if not math.isfinite(value):
+            raise argparse.ArgumentTypeError(f"{text!r} is not a finite number ({unit})")
+        if positive and not value > 0.0:
+            raise argparse.ArgumentTypeError(f"{value:g} {unit} must be > 0")
+        if max_abs is not None and abs(value) > max_abs:
+            raise argparse.ArgumentTypeError(
+                f"{value:g} {unit} is outside [{-max_abs:g}, {max_abs:g}] {unit}"
+            )
+        return value
+
+    return parse
+
+
+def _cmd_params(args: argparse.Namespace) -> int:
+    """Print the model parameters (defaults, SI units) as a table or as JSON."""
+    rows = BigFootParams.describe()
+    if args.json:
+        print(json.dumps(rows, indent=2))
+        return 0
+    table = [("name", "value", "unit", "range / allowed", "provenance", "description")]
+    for row in rows:
+        if row["allowed"] is None:
+            value = f"{row['value']:.6g}"
+            admissible = f"[{row['min']:.6g}, {row['max']:.6g}]"
+        else:
+            value = row["value"]
+            admissible = " | ".join(row["allowed"])
+        table.append((row["name"], value, row["unit"], admissible, row["provenance"], row["doc"]))
+    widths = [max(len(line[i]) for line in table) for i in range(len(table[0]) - 1)]
+    for line in table:
+        cells = [cell.ljust(width) for cell, width in zip(line[:-1], widths)]
+        print("  ".join([*cells, line[-1]]))
+    return 0
+
+
+# --------------------------------------------------------------------------------------------
+# Simulator hook: the ``simulate`` command is carried out by bigfoot_gym.sim.cli_simulate.run.
+# It receives the parsed arguments in the command line's units (ms, degrees, s) and converts them
+# to SI itself; it returns an exit status (or None for success). It is imported only here, after
+# the arguments have been validated, so that usage errors never need the simulator.
+# --------------------------------------------------------------------------------------------
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    """Run the ``simulate`` command through ``bigfoot_gym.sim.cli_simulate.run``."""
+    try:
+        from bigfoot_gym.sim.cli_simulate import run
+    except ModuleNotFoundError as err:
+        print(f"{PROG}: error: the simulator could not be imported ({err})", file=sys.stderr)
+        return EXIT_UNAVAILABLE
+    status = run(args)
+    return 0 if status is None else int(status)
+
+
+def _build_parser() -> _Parser:
+    """Build the argument parser with its subcommands."""
+    parser = _Parser(
+        prog=PROG,
+        description="Simulate the Big Foot magnetic biped. "
+        "Options use the paper's units (ms, degrees, s); the library works in SI.",
+    )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    commands = parser.add_subparsers(dest="command", metavar="COMMAND")
+
+    params = commands.add_parser(
+        "params", help="print the model parameters with units, ranges and provenance (SI)"
+    )
+    params.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    params.set_defaults(handler=_cmd_params)
+
+    simulate = commands.add_parser(
+        "simulate",
+        help="simulate a walk under a pulse scheme (paper units)",
+        description="Simulate a walk under a pulse scheme. Options are in the paper's units: "
+        "pulse lengths and areas in ms, angles in degrees, the duration in s.",
+    )
+    simulate.add_argument(
+        "--scheme",
+        choices=["heel-strike"],
+        default="heel-strike",
+        help="pulse scheme: heel-strike starts a pulse at each heel strike (default: %(default)s)",
+    )
+    simulate.add_argument(
+        "--phi-m",
+        type=_real("deg", max_abs=90.0),
+        default=60.0,
+        metavar="DEG",
+        help="field elevation phi_m in degrees, |phi_m| <= 90 (default: %(default)s)",
+    )
+    simulate.add_argument(
+        "--psi-m",
+        type=_real("deg", max_abs=180.0),
+        default=20.0,
+        metavar="DEG",
+        help="field azimuth psi_m in degrees, |psi_m| <= 180 (default: %(default)s)",
+    )
+    simulate.add_argument(
+        "--pulse-length",
+        type=_real("ms", positive=True),
+        default=22.5,
+        metavar="MS",
+        help="pulse length P_L in ms, > 0 (default: %(default)s)",
+    )
+    simulate.add_argument(
+        "--pulse-area",
+        type=_real("ms", positive=True),
+        default=10.0,
+        metavar="MS",
+        help="pulse area P_Area = P_L * P_m in ms, > 0 (default: %(default)s)",
+    )
+    simulate.add_argument(
+        "--slope",
+        type=_real("deg", max_abs=30.0),
+        default=0.0,
+        metavar="DEG",
+        help="slope of the walking surface in degrees, |slope| <= 30 (default: %(default)s)",
+    )
+    simulate.add_argument(
+        "--duration",
+        type=_real("s", positive=True),
+        default=10.0,
+        metavar="S",
+        help="simulated time in s, > 0 (default: %(default)s)",
+    )
+    simulate.add_argument("--json", action="store_true", help="print JSON instead of text")
+    simulate.set_defaults(handler=_cmd_simulate)
+    return parser
+
+
+def _error(message: str) -> int:
+    """Print a one-line error message to stderr and return the usage exit status."""
+    print(f"{PROG}: error: {' '.join(message.split())}", file=sys.stderr)
+    return EXIT_USAGE
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the ``bigfoot`` command line.
+
+    Args:
+        argv: Arguments without the program name; ``sys.argv[1:]`` when omitted.
+
+    Returns:
+        The exit status: 0 on success, 2 on a usage error or an invalid value.
+    """
+    parser = _build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except _UsageError as err:
+        return _error(str(err))
+    except SystemExit as exc:  # --help and --version exit early with status 0
+        return exc.code if isinstance(exc.code, int) else 0
+    if args.command is None:
+        return _error("a command is required: params or simulate (see --help)")
+    try:
+        return args.handler(args)
+    except ValueError as err:  # invalid values found by the library, e.g. BigFootParams
+        return _error(str(err))

@@ -1,0 +1,451 @@
+"""Physical parameters of the Big Foot model: one frozen dataclass, SI units throughout.
+
+Every number of the model lives in :class:`BigFootParams`. Each field carries, in its
+``dataclasses.field`` metadata, its unit, a one-line description, its admissible range (numeric
+fields) or allowed values (options) and its provenance:
+
+- ``"measured"``: read from the prototype or a physical constant;
+- ``"dimensions"``: estimated from the prototype's dimensions and materials;
+- ``"calibrated"``: fitted so that the model reproduces the paper's simulation results;
+- ``"convention"``: a modelling choice (regularisation, fall criteria, formulation options).
+
+The default set is the continuation-based calibration recorded in the model notes (H_B = 8 mm
+sphere radius; masses, geometry, magnet strength and friction fitted, inertias about twice the
+dimension-based estimates). It walks but sits close to the edge of the walking region; see
+``docs/model.md``.
+
+Compiled code receives the parameters as one flat ``float64`` array (:meth:`BigFootParams.to_array`)
+indexed by the ``P_*`` constants of this module.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import numbers
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+__all__ = [
+    "BigFootParams",
+    "FIELD_FRAME_CODES",
+    "LEG_DAMPING_CODES",
+    "N_PARAMS",
+    "PARAM_NAMES",
+    "PROVENANCES",
+    "P_FIELD_FRAME",
+    "P_LEG_DAMPING",
+    "P_m_A",
+    "P_m_B",
+    "P_m_C",
+    "P_L",
+    "P_H_B",
+    "P_L_G",
+    "P_H_G",
+    "P_I_A_xx",
+    "P_I_A_yy",
+    "P_I_A_zz",
+    "P_I_B_xx",
+    "P_I_B_yy",
+    "P_I_B_zz",
+    "P_I_C_xx",
+    "P_I_C_yy",
+    "P_I_C_zz",
+    "P_g",
+    "P_k_m",
+    "P_c_r1",
+    "P_c_r2",
+    "P_c_f1",
+    "P_friction_eps",
+    "P_roll_limit",
+    "P_pitch_limit",
+]
+
+#: Allowed values of the ``provenance`` metadata key.
+PROVENANCES: tuple[str, ...] = ("measured", "dimensions", "calibrated", "convention")
+
+#: Code of each ``field_frame`` option in :meth:`BigFootParams.to_array`.
+FIELD_FRAME_CODES: dict[str, float] = {"platform": 0.0, "space": 1.0}
+#: Code of each ``leg_damping`` option in :meth:`BigFootParams.to_array`.
+LEG_DAMPING_CODES: dict[str, float] = {"absolute": 0.0, "relative": 1.0}
+
+_MASS_BOUNDS = (1e-6, 1e-2)  # kg
+_INERTIA_BOUNDS = (1e-14, 1e-6)  # kg*m^2
+_FRICTION_BOUNDS = (0.0, 1e-3)  # N*m or N*m*s
+
+
+def _number(
+    default: float, unit: str, doc: str, bounds: tuple[float, float], provenance: str
+) -> Any:
+    """Declare a numeric parameter field with its unit, range and provenance."""
+    lo, hi = bounds
+    return field(
+        default=default,
+        metadata={
+            "unit": unit,
+            "doc": doc,
+            "min": float(lo),
+            "max": float(hi),
+            "provenance": provenance,
+        },
+    )
+
+
+def _option(default: str, codes: dict[str, float], doc: str) -> Any:
+    """Declare a string option field; its allowed values are the keys of ``codes``."""
+    return field(
+        default=default,
+        metadata={
+            "unit": "",
+            "doc": doc,
+            "allowed": tuple(codes),
+            "provenance": "convention",
+        },
+    )
+
+
+def _leg_inertia(default: float, leg: str, axis: str) -> Any:
+    """Declare one principal inertia of a leg (leg + foot about its COM, leg frame)."""
+    return _number(
+        default,
+        "kg*m^2",
+        f"principal inertia of leg {leg} + foot about its COM, {axis} axis of the leg frame "
+        "(x forward, y along the shaft, z along the leg); about 2x the dimension-based estimate",
+        _INERTIA_BOUNDS,
+        "calibrated",
+    )
+
+
+def _shaft_inertia(default: float, axis: str) -> Any:
+    """Declare one principal inertia of the shaft body (about D, shaft frame)."""
+    return _number(
+        default,
+        "kg*m^2",
+        f"principal inertia of the shaft body about its centre D, {axis} axis of the shaft frame "
+        "(y along the shaft); about 2x the dimension-based estimate",
+        _INERTIA_BOUNDS,
+        "calibrated",
+    )
+
+
+@dataclass(frozen=True)
+class BigFootParams:
+    """Parameters of the Big Foot model, in SI units, validated on construction.
+
+    The instance is immutable; derive variants with ``dataclasses.replace(params, L=2.5e-3)``
+    (the new instance is validated again). Units, ranges, provenance and a description of every
+    field are in the field metadata and are listed by :meth:`describe` (``bigfoot params`` on the
+    command line).
+
+    Raises:
+        ValueError: If a field is not a finite real number within its range, a mass or inertia
+            is not strictly positive, ``L >= H_B``, a body's principal inertias violate the
+            triangle inequality, or an option is not one of its allowed values.
+    """
+
+    # Masses.
+    m_A: float = _number(103e-6, "kg", "mass of leg A with its foot", _MASS_BOUNDS, "calibrated")
+    m_B: float = _number(103e-6, "kg", "mass of leg B with its foot", _MASS_BOUNDS, "calibrated")
+    m_C: float = _number(
+        94e-6,
+        "kg",
+        "mass of the shaft body: cylinder, shaft, magnets and collars (0.3 g total minus two legs)",
+        _MASS_BOUNDS,
+        "calibrated",
+    )
+    # Geometry.
+    L: float = _number(
+        2.456e-3,
+        "m",
+        "half hip spacing: lateral offset of each foot's inner face from the shaft centre D",
+        (1e-4, 2e-2),
+        "calibrated",
+    )
+    H_B: float = _number(
+        8e-3,
+        "m",
+        "radius of the sole sphere, centred on the shaft centre D (the prototype's 8 mm sphere "
+        "read as a radius)",
+        (1e-3, 5e-2),
+        "measured",
+    )
+    L_G: float = _number(
+        3.295e-3,
+        "m",
+        "lateral offset of each leg's centre of mass from D, outboard",
+        (0.0, 2e-2),
+        "calibrated",
+    )
+    H_G: float = _number(
+        4.94e-3,
+        "m",
+        "distance of each leg's centre of mass below the hip, along the leg",
+        (0.0, 5e-2),
+        "calibrated",
+    )
+    # Inertias.
+    I_A_xx: float = _leg_inertia(8.6e-10, "A", "x")
+    I_A_yy: float = _leg_inertia(11.0e-10, "A", "y")
+    I_A_zz: float = _leg_inertia(9.2e-10, "A", "z")
+    I_B_xx: float = _leg_inertia(8.6e-10, "B", "x")
+    I_B_yy: float = _leg_inertia(11.0e-10, "B", "y")
+    I_B_zz: float = _leg_inertia(9.2e-10, "B", "z")
+    I_C_xx: float = _shaft_inertia(3.2e-10, "x")
+    I_C_yy: float = _shaft_inertia(1.48e-10, "y")
+    I_C_zz: float = _shaft_inertia(3.2e-10, "z")
+    # Gravity and actuation.
+    g: float = _number(9.81, "m/s^2", "gravitational acceleration", (0.0, 100.0), "measured")
+    k_m: float = _number(
+        2.30e-5,
+        "N*m",
+        "magnet strength times field magnitude at pulse magnitude P_m = 1 (only the product "
+        "k_m*p_m is identifiable); the magnetic torque is k_m*P_m*(j2 x j_m)",
+        (0.0, 1e-2),
+        "calibrated",
+    )
+    # Dissipation.
+    c_r1: float = _number(
+        2.08e-7,
+        "N*m",
+        "rolling resistance of the stance foot, acting on the leg pitch angles theta_i",
+        _FRICTION_BOUNDS,
+        "calibrated",
+    )
+    c_r2: float = _number(
+        3.19e-7,
+        "N*m",
+        "roll and pivot (drilling) friction, acting on phi and psi",
+        _FRICTION_BOUNDS,
+        "calibrated",
+    )
+    c_f1: float = _number(
+        6.51e-8,
+        "N*m*s",
+        "viscous damping of the leg joints (form chosen by leg_damping)",
+        _FRICTION_BOUNDS,
+        "calibrated",
+    )
+    friction_eps: float = _number(
+        0.02,
+        "rad/s",
+        "width of the tanh(v/eps) regularisation of sgn(v) in the friction terms "
+        "(smaller is stiffer)",
+        (1e-6, 10.0),
+        "convention",
+    )
+    # Fall criteria.
+    roll_limit: float = _number(
+        1.3,
+        "rad",
+        "|phi| at which the foot tips over its outer edge (fall)",
+        (0.1, math.pi / 2),
+        "convention",
+    )
+    pitch_limit: float = _number(
+        1.2,
+        "rad",
+        "|theta| of the stance leg beyond which the contact leaves the sole (fall)",
+        (0.1, math.pi),
+        "convention",
+    )
+    # Formulation options.
+    field_frame: str = _option(
+        "platform",
+        FIELD_FRAME_CODES,
+        "frame of the field direction: 'platform' (fixed to the walking surface, tilts with the "
+        "slope, as in the paper) or 'space' (lab-fixed coils)",
+    )
+    leg_damping: str = _option(
+        "absolute",
+        LEG_DAMPING_CODES,
+        "leg joint damping: 'absolute' (Q_i = -c_f1*dtheta_i, as printed in the paper) or "
+        "'relative' (Q_1 = -c_f1*(dtheta_1 - dtheta_2), Q_2 = +c_f1*(dtheta_1 - dtheta_2))",
+    )
+
+    def __post_init__(self) -> None:
+        """Coerce numeric fields to float and validate every field."""
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if "allowed" in f.metadata:
+                _check_option(f, value)
+            else:
+                object.__setattr__(self, f.name, _check_number(f, value))
+        for name in _STRICTLY_POSITIVE:
+            value = getattr(self, name)
+            if value <= 0.0:
+                raise ValueError(f"BigFootParams.{name} = {value!r} {_unit(name)} must be > 0")
+        if not self.L < self.H_B:
+            raise ValueError(
+                f"BigFootParams.L = {self.L!r} m must be < H_B = {self.H_B!r} m "
+                "(the foot's inner face must cut the sole sphere)"
+            )
+        for body in ("A", "B", "C"):
+            _check_triangle(self, body)
+
+    @property
+    def H(self) -> float:
+        """Radius of the circle where the sole sphere meets a foot's inner face, m.
+
+        ``H = sqrt(H_B**2 - L**2)``; it is not a free parameter.
+        """
+        return math.sqrt(self.H_B**2 - self.L**2)
+
+    @property
+    def alpha(self) -> float:
+        """Roll angle at which the contact switches between inner edge and sole, rad.
+
+        ``alpha = asin(L / H_B)``.
+        """
+        return math.asin(self.L / self.H_B)
+
+    @property
+    def m_total(self) -> float:
+        """Total mass of the robot ``m_A + m_B + m_C``, kg."""
+        return self.m_A + self.m_B + self.m_C
+
+    def to_array(self) -> np.ndarray:
+        """Flatten the parameters for compiled code.
+
+        Returns:
+            A ``float64`` array of length :data:`N_PARAMS`: the numeric fields in declaration order
+            (indices ``P_<name>``), then the ``field_frame`` code at :data:`P_FIELD_FRAME` and the
+            ``leg_damping`` code at :data:`P_LEG_DAMPING` (see :data:`FIELD_FRAME_CODES`,
+            :data:`LEG_DAMPING_CODES`).
+        """
+        values = [getattr(self, name) for name in PARAM_NAMES]
+        values.append(FIELD_FRAME_CODES[self.field_frame])
+        values.append(LEG_DAMPING_CODES[self.leg_damping])
+        return np.array(values, dtype=np.float64)
+
+    @classmethod
+    def describe(cls, params: BigFootParams | None = None) -> list[dict[str, Any]]:
+        """List every field with its value, unit, range, provenance and description.
+
+        Args:
+            params: Instance whose values are reported; the defaults when omitted.
+
+        Returns:
+            One dict per field, in declaration order, with keys ``name``, ``value``, ``unit``,
+            ``min``, ``max`` (``None`` for options), ``allowed`` (``None`` for numeric fields),
+            ``provenance`` and ``doc``.
+        """
+        source = cls() if params is None else params
+        return [
+            {
+                "name": f.name,
+                "value": getattr(source, f.name),
+                "unit": f.metadata["unit"],
+                "min": f.metadata.get("min"),
+                "max": f.metadata.get("max"),
+                "allowed": list(f.metadata["allowed"]) if "allowed" in f.metadata else None,
+                "provenance": f.metadata["provenance"],
+                "doc": f.metadata["doc"],
+            }
+            for f in dataclasses.fields(cls)
+        ]
+
+
+_FIELDS = {f.name: f for f in dataclasses.fields(BigFootParams)}
+
+#: Names of the numeric fields, in declaration order (= their index in ``to_array()``).
+PARAM_NAMES: tuple[str, ...] = tuple(
+    name for name, f in _FIELDS.items() if "allowed" not in f.metadata
+)
+
+_INERTIAS = {
+    body: tuple(f"I_{body}_{axis}" for axis in ("xx", "yy", "zz")) for body in ("A", "B", "C")
+}
+_STRICTLY_POSITIVE: tuple[str, ...] = ("m_A", "m_B", "m_C") + tuple(
+    name for names in _INERTIAS.values() for name in names
+)
+
+# Indices into BigFootParams.to_array(); written out so that numba sees them as constants.
+# tests/test_params.py checks them against PARAM_NAMES.
+P_m_A = 0
+P_m_B = 1
+P_m_C = 2
+P_L = 3
+P_H_B = 4
+P_L_G = 5
+P_H_G = 6
+P_I_A_xx = 7
+P_I_A_yy = 8
+P_I_A_zz = 9
+P_I_B_xx = 10
+P_I_B_yy = 11
+P_I_B_zz = 12
+P_I_C_xx = 13
+P_I_C_yy = 14
+P_I_C_zz = 15
+P_g = 16
+P_k_m = 17
+P_c_r1 = 18
+P_c_r2 = 19
+P_c_f1 = 20
+P_friction_eps = 21
+P_roll_limit = 22
+P_pitch_limit = 23
+P_FIELD_FRAME = 24
+P_LEG_DAMPING = 25
+#: Length of ``BigFootParams.to_array()``.
+N_PARAMS = 26
+
+
+def _unit(name: str) -> str:
+    """Unit of a field, for messages."""
+    return _FIELDS[name].metadata["unit"]
+
+
+def _check_number(f: dataclasses.Field, value: object) -> float:
+    """Validate one numeric field and return it as a float.
+
+    Raises:
+        ValueError: If the value is not a finite real number within the field's range.
+    """
+    unit, lo, hi = f.metadata["unit"], f.metadata["min"], f.metadata["max"]
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+        raise ValueError(
+            f"BigFootParams.{f.name} = {value!r} is not a real number "
+            f"(expected {unit} within [{lo!r}, {hi!r}])"
+        )
+    x = float(value)
+    if not math.isfinite(x):
+        raise ValueError(
+            f"BigFootParams.{f.name} = {x!r} {unit} is not finite (allowed range [{lo!r}, {hi!r}])"
+        )
+    if not lo <= x <= hi:
+        raise ValueError(f"BigFootParams.{f.name} = {x!r} {unit} is outside [{lo!r}, {hi!r}]")
+    return x
+
+
+def _check_option(f: dataclasses.Field, value: object) -> None:
+    """Validate one string option field.
+
+    Raises:
+        ValueError: If the value is not one of the field's allowed strings.
+    """
+    allowed = f.metadata["allowed"]
+    if not isinstance(value, str) or value not in allowed:
+        choices = ", ".join(repr(a) for a in allowed)
+        raise ValueError(f"BigFootParams.{f.name} = {value!r} is not one of {choices}")
+
+
+def _check_triangle(params: BigFootParams, body: str) -> None:
+    """Check that a body's principal inertias satisfy the triangle inequalities.
+
+    Raises:
+        ValueError: If one principal inertia exceeds the sum of the other two.
+    """
+    names = _INERTIAS[body]
+    values = [getattr(params, name) for name in names]
+    for i, name in enumerate(names):
+        others = [names[j] for j in range(3) if j != i]
+        bound = sum(values[j] for j in range(3) if j != i)
+        if values[i] > bound:
+            raise ValueError(
+                f"BigFootParams.{name} = {values[i]!r} {_unit(name)} must be <= "
+                f"{others[0]} + {others[1]} = {bound:.6g} {_unit(name)} "
+                f"(triangle inequality of body {body}'s principal inertias)"
+            )

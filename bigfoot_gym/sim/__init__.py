@@ -1,0 +1,1 @@
+"""The numba hybrid simulator (`core`) and its Python driver (`simulate`)."""

@@ -1,0 +1,921 @@
+"""Numba core of the hybrid simulator: right-hand side, impact map, guards, integrator.
+
+Pure functions of arrays (no RNG, no Python objects). The integrated state is
+
+    y = (θ1, θ2, φ, ψ, θ̇1, θ̇2, φ̇, ψ̇, X, Y)    (rad, rad/s, m)
+
+where (X, Y) is the shaft centre D in the platform frame (a quadrature: it does not enter
+the dynamics); its height Z follows from φ and the contact state (holonomic constraint).
+Contact states ("modes"): 0 = a (leg-A inner edge), 1 = b (leg-B inner edge), 2 = c (leg-A
+curved sole), 3 = d (leg-B curved sole), 4 = double support on both inner edges.
+
+Every contact state is a set of no-slip constraints q̇ = B(q) u on the 7 floating-base
+coordinates q = (θ1, θ2, φ, ψ, X, Y, Z); the dynamics are the projection
+Bᵀ M B u̇ = Bᵀ (Q − h − M Ḃ u) with M, h, B, Ḃu from the generated kernels.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from bigfoot_gym._generated import kernels as gk
+from bigfoot_gym.model.params import (
+    P_FIELD_FRAME,
+    P_H_B,
+    P_L,
+    P_LEG_DAMPING,
+    P_c_f1,
+    P_c_r1,
+    P_c_r2,
+    P_friction_eps,
+    P_g,
+    P_k_m,
+    P_m_A,
+    P_m_B,
+    P_m_C,
+    P_pitch_limit,
+    P_roll_limit,
+)
+
+# ----------------------------------------------------------------------------- layout
+N_Y = 10
+I_TH1, I_TH2, I_PHI, I_PSI, I_DTH1, I_DTH2, I_DPHI, I_DPSI, I_X, I_Y = range(N_Y)
+MODE_A, MODE_B, MODE_C, MODE_D, MODE_DS = 0, 1, 2, 3, 4
+MODE_NAMES = ("a", "b", "c", "d", "ds")
+
+# Events returned by `advance` (what ended the call).
+EV_TIME = 0  # reached t_stop
+EV_IMPACT = 1  # stance switch at φ = 0 with the plastic impact map (single -> single support)
+EV_DS_ENTER = 2  # impact or Zeno rocking ended in double support
+EV_DS_EXIT = 3  # a foot lifted out of double support
+EV_EDGE = 4  # inner edge <-> curved sole switch at |φ| = α (no impact)
+EV_FALL = 5  # |φ| reached roll_limit or the stance leg's |θ| reached pitch_limit
+EV_LIFTOFF = 6  # normal force of the single stance foot would turn negative (flight)
+EV_FAIL_NONFINITE = 7  # the state or its derivative became non-finite
+EV_FAIL_STEP = 8  # step size underflow
+EV_FAIL_STEPS = 9  # too many steps in one call
+EV_BUFFER = 10  # recording buffer full (the call can be resumed)
+EV_NAMES = (
+    "time",
+    "impact",
+    "double_support_enter",
+    "double_support_exit",
+    "edge_switch",
+    "fall",
+    "lift_off",
+    "non_finite",
+    "step_underflow",
+    "too_many_steps",
+    "buffer_full",
+)
+
+# Solver options array (`opts`), all SI.
+O_RTOL, O_ATOL, O_H0, O_HMAX, O_HMIN, O_MAXSTEPS, O_DS_SPEED, O_DS_INTERVAL, O_FIXED = range(9)
+N_OPTS = 9
+# Work array layout
+W_SIZE = 256
+
+
+def make_opts(
+    rtol: float = 1e-6,
+    atol: float = 1e-8,
+    h0: float = 1e-4,
+    hmax: float = 5e-3,
+    hmin: float = 1e-12,
+    max_steps: int = 2_000_000,
+    ds_speed: float = 1e-3,
+    ds_interval: float = 2e-4,
+    fixed_step: float = 0.0,
+) -> np.ndarray:
+    """Solver options array for `advance` (SI units).
+
+    Args:
+        rtol: relative error tolerance of the embedded Dormand–Prince 5(4) pair.
+        atol: absolute tolerance (rad, rad/s; scaled by 1e-3 for X, Y, which are in metres).
+        h0: initial step (s).
+        hmax: largest step (s).
+        hmin: smallest step (s); below it the run fails with "step size underflow".
+        max_steps: most accepted steps in one call of `advance`.
+        ds_speed: an impact whose post-impact roll rate |φ̇⁺| is below this (rad/s) ends in
+            double support (Zeno rocking).
+        ds_interval: so does an impact less than this (s) after the previous one.
+        fixed_step: > 0 uses this fixed step (s) without error control.
+    """
+    o = np.empty(N_OPTS)
+    o[O_RTOL] = rtol
+    o[O_ATOL] = atol
+    o[O_H0] = h0
+    o[O_HMAX] = hmax
+    o[O_HMIN] = hmin
+    o[O_MAXSTEPS] = max_steps
+    o[O_DS_SPEED] = ds_speed
+    o[O_DS_INTERVAL] = ds_interval
+    o[O_FIXED] = fixed_step
+    return o
+
+
+# ----------------------------------------------------------------------------- small linear algebra
+@njit(cache=True)
+def _cholesky_solve(A, b, n, x):
+    """Solve A x = b for a symmetric positive-definite n x n A (overwrites A). False if not SPD."""
+    for j in range(n):
+        s = A[j, j]
+        for k in range(j):
+            s -= A[j, k] * A[j, k]
+        if not s > 0.0:
+            return False
+        d = math.sqrt(s)
+        A[j, j] = d
+        for i in range(j + 1, n):
+            s = A[i, j]
+            for k in range(j):
+                s -= A[i, k] * A[j, k]
+            A[i, j] = s / d
+    for i in range(n):
+        s = b[i]
+        for k in range(i):
+            s -= A[i, k] * x[k]
+        x[i] = s / A[i, i]
+    for i in range(n - 1, -1, -1):
+        s = x[i]
+        for k in range(i + 1, n):
+            s -= A[k, i] * x[k]
+        x[i] = s / A[i, i]
+    return True
+
+
+# ----------------------------------------------------------------------------- kinematics
+@njit(cache=True)
+def alpha_of(p):
+    """Edge <-> sole switch angle α = asin(L / H_B) (rad)."""
+    return math.asin(p[P_L] / p[P_H_B])
+
+
+@njit(cache=True)
+def fill_q(y, mode, p, q):
+    """Floating-base coordinates q (7) from the state y and the contact state."""
+    q[0] = y[I_TH1]
+    q[1] = y[I_TH2]
+    q[2] = y[I_PHI]
+    q[3] = y[I_PSI]
+    q[4] = y[I_X]
+    q[5] = y[I_Y]
+    st = mode if mode < 4 else 0
+    q[6] = gk.height(st, q, p)
+
+
+@njit(cache=True)
+def fill_B(mode, q, p, B, Vs):
+    """Velocity map B (7 x n): q̇ = B u. Returns n (4 in single support, 2 in double)."""
+    if mode == MODE_DS:
+        gk.ds_map(q, p, Vs[:, :2])
+        for i in range(7):
+            B[i, 0] = Vs[i, 0]
+            B[i, 1] = Vs[i, 1]
+        return 2
+    gk.stance_map(mode, q, p, Vs[:3, :])
+    for i in range(7):
+        for j in range(4):
+            B[i, j] = 0.0
+    for j in range(4):
+        B[j, j] = 1.0
+        B[4, j] = Vs[0, j]
+        B[5, j] = Vs[1, j]
+        B[6, j] = Vs[2, j]
+    return 4
+
+
+@njit(cache=True)
+def fill_u(y, mode, u):
+    """Independent speeds of the contact state from y."""
+    if mode == MODE_DS:
+        u[0] = y[I_DTH1]
+        u[1] = y[I_DTH2]
+        return 2
+    u[0] = y[I_DTH1]
+    u[1] = y[I_DTH2]
+    u[2] = y[I_DPHI]
+    u[3] = y[I_DPSI]
+    return 4
+
+
+@njit(cache=True)
+def field_vector(P_m, phi_m, psi_m, beta, p, b):
+    """B = k_m P_m j_m in platform coordinates (N·m).
+
+    j_m = (−cos φ_m sin ψ_m, cos φ_m cos ψ_m, sin φ_m) is the y-axis of the paper's field
+    frame R_x(φ_m) R_z(ψ_m). With ``field_frame = space`` these are lab (space-frame)
+    components, rotated into the platform frame by the slope.
+    """
+    k = p[P_k_m] * P_m
+    cm = math.cos(phi_m)
+    jx = -cm * math.sin(psi_m)
+    jy = cm * math.cos(psi_m)
+    jz = math.sin(phi_m)
+    if p[P_FIELD_FRAME] > 0.5:
+        S = np.empty((3, 3))
+        gk.field_space_to_platform(beta, S)
+        for i in range(3):
+            b[i] = k * (S[i, 0] * jx + S[i, 1] * jy + S[i, 2] * jz)
+    else:
+        b[0] = k * jx
+        b[1] = k * jy
+        b[2] = k * jz
+
+
+@njit(cache=True)
+def generalized_forces(y, mode, p, q, b, Q):
+    """Applied generalized forces: magnetic torque, rolling/pivot friction, leg damping.
+
+    Paper's Q_ir (with sgn regularised as tanh(v / ε)), Q_if (absolute or relative leg
+    damping) and Q_3m, Q_4m (from the generated magnetic kernel).
+    """
+    gk.mag_force(q, b, Q)
+    eps = p[P_friction_eps]
+    stance_a = mode == MODE_A or mode == MODE_C or mode == MODE_DS
+    stance_b = mode == MODE_B or mode == MODE_D or mode == MODE_DS
+    if stance_a:
+        Q[0] -= p[P_c_r1] * math.tanh(y[I_DTH1] / eps)
+    if stance_b:
+        Q[1] -= p[P_c_r1] * math.tanh(y[I_DTH2] / eps)
+    Q[2] -= p[P_c_r2] * math.tanh(y[I_DPHI] / eps)
+    Q[3] -= p[P_c_r2] * math.tanh(y[I_DPSI] / eps)
+    cf = p[P_c_f1]
+    if p[P_LEG_DAMPING] > 0.5:
+        rel = y[I_DTH1] - y[I_DTH2]
+        Q[0] -= cf * rel
+        Q[1] += cf * rel
+    else:
+        Q[0] -= cf * y[I_DTH1]
+        Q[1] -= cf * y[I_DTH2]
+
+
+@njit(cache=True)
+def rhs(y, mode, p, beta, b, w, dy):
+    """State derivative dy = f(y) in the given contact state. Returns False on failure.
+
+    ``w`` is a work array of size W_SIZE; on return ``w[0:7]`` holds q̈ and ``w[7:14]`` q̇.
+    The reduced dynamics Bᵀ M B u̇ = Bᵀ (Q − h − M Ḃu) are the generated `dyn` kernels.
+    """
+    q = w[16:23]
+    Q = w[96:103]
+    q[0] = y[I_TH1]
+    q[1] = y[I_TH2]
+    q[2] = y[I_PHI]
+    q[3] = y[I_PSI]
+    generalized_forces(y, mode, p, q, b, Q)
+    r = gk.dyn(
+        mode,
+        y[I_TH1],
+        y[I_TH2],
+        y[I_PHI],
+        y[I_PSI],
+        y[I_DTH1],
+        y[I_DTH2],
+        y[I_DPHI],
+        y[I_DPSI],
+        p,
+        beta,
+        Q[0],
+        Q[1],
+        Q[2],
+        Q[3],
+    )
+    dphi = 0.0 if mode == MODE_DS else y[I_DPHI]
+    dy[I_TH1] = y[I_DTH1]
+    dy[I_TH2] = y[I_DTH2]
+    dy[I_PHI] = dphi
+    dy[I_PSI] = r[11]
+    dy[I_DTH1] = r[1]
+    dy[I_DTH2] = r[2]
+    dy[I_DPHI] = r[3]
+    dy[I_DPSI] = r[4]
+    dy[I_X] = r[5]
+    dy[I_Y] = r[6]
+    w[0] = r[1]
+    w[1] = r[2]
+    w[2] = r[3]
+    w[3] = r[4]
+    w[4] = r[8]
+    w[5] = r[9]
+    w[6] = r[10]
+    w[7] = y[I_DTH1]
+    w[8] = y[I_DTH2]
+    w[9] = dphi
+    w[10] = r[11]
+    w[11] = r[5]
+    w[12] = r[6]
+    w[13] = r[7]
+    if r[0] == 0.0:
+        return False
+    for i in range(N_Y):
+        if not math.isfinite(dy[i]):
+            return False
+    return True
+
+
+@njit(cache=True)
+def _force_from_rates(p, beta, w, F):
+    """Ground reaction F from the q̈, q̇ that the last `rhs` call left in w[0:14]."""
+    q = w[16:23]
+    J = w[40:61].reshape((3, 7))
+    cb = w[61:64]
+    gk.com_jacobian(q, p, J)
+    gk.com_bias(q, w[7:14], p, cb)
+    m = p[P_m_A] + p[P_m_B] + p[P_m_C]
+    for k in range(3):
+        s = cb[k]
+        for j in range(7):
+            s += J[k, j] * w[j]
+        F[k] = m * s
+    F[0] -= m * p[P_g] * math.sin(beta)
+    F[2] += m * p[P_g] * math.cos(beta)
+
+
+@njit(cache=True)
+def contact_force(y, mode, p, beta, b, w, F):
+    """Total ground reaction force F (3, platform frame, N) from Newton's law for the whole robot.
+
+    Magnetic and friction loads are pure torques, so the ground force is
+    m (a_G − g_vec) with a_G = J_G q̈ + J̇_G q̇. Returns False if the dynamics failed.
+    """
+    dy = w[230:240]
+    if not rhs(y, mode, p, beta, b, w, dy):
+        return False
+    _force_from_rates(p, beta, w, F)
+    return True
+
+
+# ----------------------------------------------------------------------------- impact map
+@njit(cache=True)
+def impact_project(y, mode_old, mode_new, p, w, y_out):
+    """Plastic impact: q̇⁺ = B_new u⁺ with Bᵀ_new M (q̇⁺ − q̇⁻) = 0 (no bounce, no slip).
+
+    The impulse acts only at the new contact point, so momentum balance projected on the
+    new state's admissible motions gives u⁺ = (Bᵀ M B)⁻¹ Bᵀ M q̇⁻. Returns False on failure.
+    Angles are unchanged; in double support φ is set to 0 and φ̇ = 0.
+    """
+    q = w[16:23]
+    qdm = w[23:30]
+    u = w[30:34]
+    M = w[40:89].reshape((7, 7))
+    B = w[103:131].reshape((7, 4))
+    Vs = w[131:159].reshape((7, 4))
+    Mr = w[166:182].reshape((4, 4))
+    fr = w[182:186]
+    up = w[186:190]
+    Mq = w[190:197]
+    fill_q(y, mode_old, p, q)
+    n = fill_B(mode_old, q, p, B, Vs)
+    fill_u(y, mode_old, u)
+    for i in range(7):
+        s = 0.0
+        for j in range(n):
+            s += B[i, j] * u[j]
+        qdm[i] = s
+    for i in range(N_Y):
+        y_out[i] = y[i]
+    if mode_new == MODE_DS:
+        y_out[I_PHI] = 0.0
+    fill_q(y_out, mode_new, p, q)
+    gk.mass_matrix(q, p, M)
+    n = fill_B(mode_new, q, p, B, Vs)
+    for i in range(7):
+        s = 0.0
+        for j in range(7):
+            s += M[i, j] * qdm[j]
+        Mq[i] = s
+    for a in range(n):
+        s = 0.0
+        for i in range(7):
+            s += B[i, a] * Mq[i]
+        fr[a] = s
+        for c in range(n):
+            s = 0.0
+            for i in range(7):
+                for j in range(7):
+                    s += B[i, a] * M[i, j] * B[j, c]
+            Mr[a, c] = s
+    if not _cholesky_solve(Mr, fr, n, up):
+        return False
+    # q̇⁺ = B u⁺ -> the state's rates
+    for i in range(4):
+        s = 0.0
+        for a in range(n):
+            s += B[i, a] * up[a]
+        y_out[I_DTH1 + i] = s
+    if mode_new == MODE_DS:
+        y_out[I_DPHI] = 0.0
+    return True
+
+
+# ----------------------------------------------------------------------------- guards
+N_GUARDS = 4
+
+
+@njit(cache=True)
+def guards(y, mode, p, beta, b, w, g, need_force):
+    """Guard values g[k] (event when g[k] falls from > 0 to <= 0) for the contact state.
+
+    a: g0 = φ (impact onto B), g1 = α − φ (-> c), g2 = pitch margin of leg A, g3 = N.
+    c: g0 = φ − α (-> a), g1 = roll_limit − φ (fall), g2 = pitch margin, g3 = N.
+    b, d: mirror images. ds: g0 = −φ̈ with A alone on the ground (B lifts, -> a),
+    g1 = φ̈ with B alone on the ground (A lifts, -> b), g2, g3 = pitch margins.
+    ``need_force``: 0 skips the force-based guards (they are then +1), 1 computes them,
+    2 takes q̈ from the `rhs` call at y that the caller has just made (single support).
+    """
+    al = alpha_of(p)
+    rl = p[P_roll_limit]
+    pl = p[P_pitch_limit]
+    phi = y[I_PHI]
+    if mode == MODE_A:
+        g[0] = phi
+        g[1] = al - phi
+        g[2] = pl - abs(y[I_TH1])
+    elif mode == MODE_C:
+        g[0] = phi - al
+        g[1] = rl - phi
+        g[2] = pl - abs(y[I_TH1])
+    elif mode == MODE_B:
+        g[0] = -phi
+        g[1] = al + phi
+        g[2] = pl - abs(y[I_TH2])
+    elif mode == MODE_D:
+        g[0] = -phi - al
+        g[1] = rl + phi
+        g[2] = pl - abs(y[I_TH2])
+    else:
+        g[2] = pl - abs(y[I_TH1])
+        g[3] = pl - abs(y[I_TH2])
+        if need_force > 0:
+            dy = w[240:250]
+            if rhs(y, MODE_A, p, beta, b, w, dy):
+                g[0] = -dy[I_DPHI]
+            else:
+                g[0] = 1.0
+            if rhs(y, MODE_B, p, beta, b, w, dy):
+                g[1] = dy[I_DPHI]
+            else:
+                g[1] = 1.0
+        else:
+            g[0] = 1.0
+            g[1] = 1.0
+        return
+    if need_force == 2:
+        F = w[250:253]
+        _force_from_rates(p, beta, w, F)
+        g[3] = F[2]
+    elif need_force == 1:
+        F = w[250:253]
+        if contact_force(y, mode, p, beta, b, w, F):
+            g[3] = F[2]
+        else:
+            g[3] = 1.0
+    else:
+        g[3] = 1.0
+
+
+# ----------------------------------------------------------------------------- Dormand–Prince 5(4)
+_C2, _C3, _C4, _C5 = 1.0 / 5.0, 3.0 / 10.0, 4.0 / 5.0, 8.0 / 9.0
+_A21 = 1.0 / 5.0
+_A31, _A32 = 3.0 / 40.0, 9.0 / 40.0
+_A41, _A42, _A43 = 44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0
+_A51, _A52, _A53, _A54 = 19372.0 / 6561.0, -25360.0 / 2187.0, 64448.0 / 6561.0, -212.0 / 729.0
+_A61, _A62, _A63, _A64, _A65 = (
+    9017.0 / 3168.0,
+    -355.0 / 33.0,
+    46732.0 / 5247.0,
+    49.0 / 176.0,
+    -5103.0 / 18656.0,
+)
+_B1, _B3, _B4, _B5, _B6 = 35.0 / 384.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0
+_E1, _E3, _E4, _E5, _E6, _E7 = (
+    -71.0 / 57600.0,
+    71.0 / 16695.0,
+    -71.0 / 1920.0,
+    17253.0 / 339200.0,
+    -22.0 / 525.0,
+    1.0 / 40.0,
+)
+# Dense output (Hairer's continuous extension of order 4), as P[stage, power-1].
+_P = np.array(
+    [
+        [
+            1.0,
+            -8048581381.0 / 2820520608.0,
+            8663915743.0 / 2820520608.0,
+            -12715105075.0 / 11282082432.0,
+        ],
+        [0.0, 0.0, 0.0, 0.0],
+        [
+            0.0,
+            131558114200.0 / 32700410799.0,
+            -68118460800.0 / 10900136933.0,
+            87487479700.0 / 32700410799.0,
+        ],
+        [
+            0.0,
+            -1754552775.0 / 470086768.0,
+            14199869525.0 / 1410260304.0,
+            -10690763975.0 / 1880347072.0,
+        ],
+        [
+            0.0,
+            127303824393.0 / 49829197408.0,
+            -318862633887.0 / 49829197408.0,
+            701980252875.0 / 199316789632.0,
+        ],
+        [0.0, -282668133.0 / 205662961.0, 2019193451.0 / 616988883.0, -1453857185.0 / 822651844.0],
+        [0.0, 40617522.0 / 29380423.0, -110615467.0 / 29380423.0, 69997945.0 / 29380423.0],
+    ]
+)
+
+
+@njit(cache=True)
+def _dense(y0, K, h, theta, out):
+    t2 = theta * theta
+    t3 = t2 * theta
+    t4 = t3 * theta
+    for i in range(N_Y):
+        s = 0.0
+        for k in range(7):
+            s += K[k, i] * (_P[k, 0] * theta + _P[k, 1] * t2 + _P[k, 2] * t3 + _P[k, 3] * t4)
+        out[i] = y0[i] + h * s
+
+
+@njit(cache=True)
+def _dp_step(y, mode, p, beta, b, h, K, w, ynew, ytmp):
+    """One Dormand–Prince step from y with K[0] = f(y) already set. Fills K[1..6], ynew.
+
+    Returns False if a stage evaluation failed.
+    """
+    for i in range(N_Y):
+        ytmp[i] = y[i] + h * _A21 * K[0, i]
+    if not rhs(ytmp, mode, p, beta, b, w, K[1]):
+        return False
+    for i in range(N_Y):
+        ytmp[i] = y[i] + h * (_A31 * K[0, i] + _A32 * K[1, i])
+    if not rhs(ytmp, mode, p, beta, b, w, K[2]):
+        return False
+    for i in range(N_Y):
+        ytmp[i] = y[i] + h * (_A41 * K[0, i] + _A42 * K[1, i] + _A43 * K[2, i])
+    if not rhs(ytmp, mode, p, beta, b, w, K[3]):
+        return False
+    for i in range(N_Y):
+        ytmp[i] = y[i] + h * (_A51 * K[0, i] + _A52 * K[1, i] + _A53 * K[2, i] + _A54 * K[3, i])
+    if not rhs(ytmp, mode, p, beta, b, w, K[4]):
+        return False
+    for i in range(N_Y):
+        ytmp[i] = y[i] + h * (
+            _A61 * K[0, i] + _A62 * K[1, i] + _A63 * K[2, i] + _A64 * K[3, i] + _A65 * K[4, i]
+        )
+    if not rhs(ytmp, mode, p, beta, b, w, K[5]):
+        return False
+    for i in range(N_Y):
+        ynew[i] = y[i] + h * (
+            _B1 * K[0, i] + _B3 * K[2, i] + _B4 * K[3, i] + _B5 * K[4, i] + _B6 * K[5, i]
+        )
+    if not rhs(ynew, mode, p, beta, b, w, K[6]):
+        return False
+    return True
+
+
+@njit(cache=True)
+def _error_norm(y, ynew, K, h, rtol, atol):
+    s = 0.0
+    for i in range(N_Y):
+        e = h * (
+            _E1 * K[0, i]
+            + _E3 * K[2, i]
+            + _E4 * K[3, i]
+            + _E5 * K[4, i]
+            + _E6 * K[5, i]
+            + _E7 * K[6, i]
+        )
+        a = atol if i < I_X else atol * 1e-3  # X, Y are in metres
+        sc = a + rtol * max(abs(y[i]), abs(ynew[i]))
+        s += (e / sc) * (e / sc)
+    return math.sqrt(s / N_Y)
+
+
+# ----------------------------------------------------------------------------- event handling
+@njit(cache=True)
+def _locate(y0, K, h, mode, p, beta, b, w, k, ytmp, gtmp, need_force):
+    """Earliest θ in (0, 1] with guard k crossing zero on the dense output (Illinois)."""
+    lo, hi = 0.0, 1.0
+    guards(y0, mode, p, beta, b, w, gtmp, need_force)
+    glo = gtmp[k]
+    _dense(y0, K, h, 1.0, ytmp)
+    guards(ytmp, mode, p, beta, b, w, gtmp, need_force)
+    ghi = gtmp[k]
+    side = 0
+    for _ in range(80):
+        if hi - lo <= 1e-14:
+            break
+        if ghi != glo:
+            th = hi - ghi * (hi - lo) / (ghi - glo)
+        else:
+            th = 0.5 * (lo + hi)
+        if not (lo < th < hi):
+            th = 0.5 * (lo + hi)
+        _dense(y0, K, h, th, ytmp)
+        guards(ytmp, mode, p, beta, b, w, gtmp, need_force)
+        gm = gtmp[k]
+        if gm > 0.0:
+            lo, glo = th, gm
+            if side == 1:
+                ghi *= 0.5
+            side = 1
+        else:
+            hi, ghi = th, gm
+            if side == -1:
+                glo *= 0.5
+            side = -1
+        if abs(gm) < 1e-15:
+            hi = th
+            break
+    return hi
+
+
+@njit(cache=True)
+def enter_mode(y, mode, p):
+    """Snap the state onto the guard surface it was switched at (removes roundoff drift)."""
+    if mode == MODE_DS:
+        y[I_PHI] = 0.0
+        y[I_DPHI] = 0.0
+
+
+@njit(cache=True)
+def mode_from_phi(phi, p):
+    """Single-support contact state implied by the roll angle."""
+    al = alpha_of(p)
+    if phi >= al:
+        return MODE_C
+    if phi > 0.0:
+        return MODE_A
+    if phi > -al:
+        return MODE_B
+    return MODE_D
+
+
+# stop masks for `advance`
+STOP_IMPACT = 1
+STOP_DS = 2
+STOP_EDGE = 4
+STOP_DEFAULT = STOP_IMPACT | STOP_DS
+
+
+@njit(cache=True)
+def advance(
+    y, mode, t, t_stop, field, beta, p, opts, state, y_pre, rec_t, rec_y, rec_m, nrec, stop_mask
+):
+    """Advance the hybrid system with a constant field until t_stop or the first stop event.
+
+    Args:
+        y: state (10,), updated in place.
+        mode: contact state at t.
+        t: start time (s).
+        t_stop: end time (s).
+        field: (P_m, φ_m, ψ_m): dimensionless power and field angles (rad), held constant.
+        beta: slope (rad).
+        p: parameter array (`BigFootParams.to_array`).
+        opts: solver options (see `make_opts`).
+        state: (5,) carried solver state between calls: [h, time of last impact,
+            number of accepted steps, number of rhs evaluations, rejected steps].
+        y_pre: (10,) receives the pre-impact state when the call ends on an impact.
+        rec_t: recording buffer of times (accepted step ends and event points); pass
+            zero-length buffers to record nothing.
+        rec_y: recording buffer of states (n, 10).
+        rec_m: recording buffer of contact states.
+        nrec: number of records already in the buffers.
+        stop_mask: STOP_* bits: which non-terminal events end the call.
+
+    Returns:
+        (event, mode, t, nrec): the event code (EV_*), the contact state, time and record count.
+    """
+    cap = rec_t.shape[0]
+    w = np.empty(W_SIZE)
+    K = np.empty((7, N_Y))
+    ynew = np.empty(N_Y)
+    ytmp = np.empty(N_Y)
+    ye = np.empty(N_Y)
+    g0 = np.empty(N_GUARDS)
+    g1 = np.empty(N_GUARDS)
+    gt = np.empty(N_GUARDS)
+    b = np.empty(3)
+    field_vector(field[0], field[1], field[2], beta, p, b)
+    rtol, atol = opts[O_RTOL], opts[O_ATOL]
+    hmax, hmin = opts[O_HMAX], opts[O_HMIN]
+    fixed = opts[O_FIXED]
+    h = state[0] if state[0] > 0.0 else opts[O_H0]
+    if fixed > 0.0:
+        h = fixed
+    max_steps = int(opts[O_MAXSTEPS])
+    steps = 0
+    rejected = False
+    err_old = 1e-4
+    # state validity and immediate exits of double support
+    for i in range(N_Y):
+        if not math.isfinite(y[i]):
+            return EV_FAIL_NONFINITE, mode, t, nrec
+    if not rhs(y, mode, p, beta, b, w, K[0]):
+        return EV_FAIL_NONFINITE, mode, t, nrec
+    state[3] += 1
+    guards(y, mode, p, beta, b, w, g0, 1)
+    if mode == MODE_DS:
+        if g0[0] <= 0.0 or g0[1] <= 0.0:
+            mode = MODE_A if g0[0] <= g0[1] else MODE_B
+            if stop_mask & STOP_DS:
+                return EV_DS_EXIT, mode, t, nrec
+            if not rhs(y, mode, p, beta, b, w, K[0]):
+                return EV_FAIL_NONFINITE, mode, t, nrec
+            guards(y, mode, p, beta, b, w, g0, 1)
+    while t < t_stop:
+        if steps >= max_steps:
+            state[0] = h
+            return EV_FAIL_STEPS, mode, t, nrec
+        if nrec >= cap and cap > 0:
+            state[0] = h
+            return EV_BUFFER, mode, t, nrec
+        hh = min(h, t_stop - t)
+        last = hh >= t_stop - t
+        ok = _dp_step(y, mode, p, beta, b, hh, K, w, ynew, ytmp)
+        state[3] += 6
+        if fixed > 0.0:
+            err = 0.0 if ok else 2.0
+        else:
+            err = _error_norm(y, ynew, K, hh, rtol, atol) if ok else 2.0
+            if not math.isfinite(err):
+                err = 2.0
+        if err > 1.0:
+            if fixed > 0.0 and not ok:
+                return EV_FAIL_NONFINITE, mode, t, nrec
+            # rejected: shrink, and do not grow on the next accepted step (Hairer's DOPRI5)
+            h = hh * max(0.2, 0.9 * err**-0.2)
+            rejected = True
+            state[4] += 1
+            if h < hmin:
+                state[0] = h
+                return EV_FAIL_STEP, mode, t, nrec
+            continue
+        steps += 1
+        state[2] += 1
+        # guards at the end of the step
+        guards(ynew, mode, p, beta, b, w, g1, 2)
+        kev = -1
+        th_ev = 2.0
+        for k in range(N_GUARDS):
+            # A guard that starts at exactly 0 (the state was just put on it by a switch)
+            # counts as crossed when it ends below 0: it must have risen and come back.
+            if (g0[k] > 0.0 and g1[k] <= 0.0) or (g0[k] == 0.0 and g1[k] < 0.0):
+                th = _locate(y, K, hh, mode, p, beta, b, w, k, ytmp, gt, 1)
+                if th < th_ev:
+                    th_ev = th
+                    kev = k
+        if fixed <= 0.0:
+            # PI step-size control (Gustafsson; β = 0.04 as in Hairer's DOPRI5)
+            e = max(err, 1e-10)
+            fac = 0.9 * e**-0.17 * err_old**0.04
+            fac = min(1.0 if rejected else 10.0, max(0.2, fac))
+            err_old = max(e, 1e-4)
+            rejected = False
+            if not last:
+                h = min(hmax, hh * fac)
+        if kev < 0:
+            t = t_stop if last else t + hh
+            for i in range(N_Y):
+                y[i] = ynew[i]
+            for i in range(N_Y):
+                K[0, i] = K[6, i]
+            for k in range(N_GUARDS):
+                g0[k] = g1[k]
+            if cap > 0:
+                rec_t[nrec] = t
+                rec_m[nrec] = mode
+                for i in range(N_Y):
+                    rec_y[nrec, i] = y[i]
+                nrec += 1
+            continue
+        # ---- an event inside the step: move to it
+        _dense(y, K, hh, th_ev, ye)
+        t = t + th_ev * hh
+        for i in range(N_Y):
+            y[i] = ye[i]
+        if cap > 0 and nrec < cap:
+            rec_t[nrec] = t
+            rec_m[nrec] = mode
+            for i in range(N_Y):
+                rec_y[nrec, i] = y[i]
+            nrec += 1
+        ev = -1
+        new_mode = mode
+        if mode == MODE_DS:
+            if kev == 0:
+                new_mode = MODE_A
+                ev = EV_DS_EXIT
+            elif kev == 1:
+                new_mode = MODE_B
+                ev = EV_DS_EXIT
+            else:
+                ev = EV_FALL
+        elif kev == 3:
+            ev = EV_LIFTOFF
+        elif kev == 2:
+            ev = EV_FALL
+        elif kev == 1:
+            if mode == MODE_A or mode == MODE_B:
+                ev = EV_EDGE
+                new_mode = MODE_C if mode == MODE_A else MODE_D
+                y[I_PHI] = alpha_of(p) if mode == MODE_A else -alpha_of(p)
+            else:
+                ev = EV_FALL
+        else:  # kev == 0
+            if mode == MODE_C or mode == MODE_D:
+                ev = EV_EDGE
+                new_mode = MODE_A if mode == MODE_C else MODE_B
+                y[I_PHI] = alpha_of(p) if mode == MODE_C else -alpha_of(p)
+            else:
+                # stance switch at φ = 0: plastic impact
+                y[I_PHI] = 0.0
+                for i in range(N_Y):
+                    y_pre[i] = y[i]
+                target = MODE_B if mode == MODE_A else MODE_A
+                if not impact_project(y_pre, mode, target, p, w, y):
+                    return EV_FAIL_NONFINITE, mode, t, nrec
+                moving_in = y[I_DPHI] < 0.0 if target == MODE_B else y[I_DPHI] > 0.0
+                zeno = (abs(y[I_DPHI]) < opts[O_DS_SPEED]) or (t - state[1] < opts[O_DS_INTERVAL])
+                state[1] = t
+                if moving_in and not zeno:
+                    new_mode = target
+                    ev = EV_IMPACT
+                else:
+                    if not impact_project(y_pre, mode, MODE_DS, p, w, y):
+                        return EV_FAIL_NONFINITE, mode, t, nrec
+                    new_mode = MODE_DS
+                    ev = EV_DS_ENTER
+        state[0] = h
+        if ev == EV_FALL or ev == EV_LIFTOFF:
+            return ev, mode, t, nrec
+        mode = new_mode
+        enter_mode(y, mode, p)
+        if not rhs(y, mode, p, beta, b, w, K[0]):
+            return EV_FAIL_NONFINITE, mode, t, nrec
+        state[3] += 1
+        guards(y, mode, p, beta, b, w, g0, 1)
+        if mode == MODE_DS and (g0[0] <= 0.0 or g0[1] <= 0.0):
+            # double support that cannot hold: leave it at once
+            mode = MODE_A if g0[0] <= g0[1] else MODE_B
+            if not rhs(y, mode, p, beta, b, w, K[0]):
+                return EV_FAIL_NONFINITE, mode, t, nrec
+            guards(y, mode, p, beta, b, w, g0, 1)
+            if ev == EV_DS_ENTER:
+                ev = EV_IMPACT
+        if cap > 0 and nrec < cap:
+            rec_t[nrec] = t
+            rec_m[nrec] = mode
+            for i in range(N_Y):
+                rec_y[nrec, i] = y[i]
+            nrec += 1
+        stop = (
+            (ev == EV_IMPACT and (stop_mask & STOP_IMPACT))
+            or ((ev == EV_DS_ENTER or ev == EV_DS_EXIT) and (stop_mask & STOP_DS))
+            or (ev == EV_EDGE and (stop_mask & STOP_EDGE))
+        )
+        if stop:
+            return ev, mode, t, nrec
+    state[0] = h
+    return EV_TIME, mode, t, nrec
+
+
+# ----------------------------------------------------------------------------- energy
+@njit(cache=True)
+def energy(y, mode, p, beta):
+    """Total mechanical energy T + V (J) of the state in the given contact state."""
+    w = np.empty(W_SIZE)
+    q = w[16:23]
+    qd = w[23:30]
+    u = w[30:34]
+    B = w[103:131].reshape((7, 4))
+    Vs = w[131:159].reshape((7, 4))
+    fill_q(y, mode, p, q)
+    n = fill_B(mode, q, p, B, Vs)
+    fill_u(y, mode, u)
+    for i in range(7):
+        s = 0.0
+        for j in range(n):
+            s += B[i, j] * u[j]
+        qd[i] = s
+    return gk.kinetic_energy(q, qd, p) + gk.potential_energy(q, p, beta)
+
+
+@njit(cache=True)
+def energies(Y, modes, p, beta):
+    """Total mechanical energy (J) of each row of Y in its contact state."""
+    n = Y.shape[0]
+    out = np.empty(n)
+    for k in range(n):
+        out[k] = energy(Y[k], modes[k], p, beta)
+    return out

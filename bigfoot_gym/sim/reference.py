@@ -1,0 +1,658 @@
+"""Reference backend of the hybrid simulator: KKT form, plain numpy, `scipy.integrate.solve_ivp`.
+
+An independent formulation of the model that the compiled core integrates, meant for checking
+it. It shares with the core only the generated model expressions, called as plain Python
+(the ``.py_func`` of each generated kernel), and the constants that name states, contact modes
+and events.
+
+The floating-base coordinates are q = (θ1, θ2, φ, ψ, X, Y, Z). A contact state is a set of
+velocity constraints ``J q̇ = 0`` on the material contact point(s), and its dynamics are the
+saddle-point (KKT) system
+
+    [M  −Jᵀ] [q̈]   [Q − h ]
+    [J   0 ] [λ ] = [−J̇ q̇ ],
+
+with λ the ground reaction force on the robot at the contact (platform frame, N): λ_z is the
+normal force. In single support (a, b, c, d) J is the stance contact's 3×7 Jacobian, whose last
+three columns are the identity, so the speeds u = (θ̇1, θ̇2, φ̇, ψ̇) of the state vector
+give v_D = −J[:, :4] u, and Z is the holonomic height of the state. In double support (ds) J
+has five independent rows (contact A: all three; contact B: along i1 = (cos ψ, sin ψ, 0) and
+along k) at φ = 0, the independent speeds are (θ̇1, θ̇2) and (φ̇, ψ̇, v_D) follow from the
+constraints. A plastic impact onto a new contact set J_new solves
+
+    [M  −J_newᵀ] [q̇⁺]   [M q̇⁻]
+    [J_new   0 ] [Λ  ] = [  0  ],
+
+with Λ the impulse of the new contact(s) on the robot (N·s); the old stance foot carries none.
+
+The continuous phases are integrated by `scipy.integrate.solve_ivp` with its terminal event
+functions for the guards, restarting at every event. The guards, the switching rules and the
+way the field schedule is applied are those of the compiled simulator (`simulate`).
+"""
+
+from __future__ import annotations
+
+import inspect
+import math
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from bigfoot_gym._generated import kernels as _gk
+from bigfoot_gym.sim import core
+from bigfoot_gym.sim import simulate as _sim
+
+__all__ = ["DynamicsError", "ReferenceModel", "simulate"]
+
+# Plain-Python versions of the generated kernels (never the compiled dispatchers).
+_MASS_MATRIX = _gk.mass_matrix.py_func
+_BIAS = _gk.bias.py_func
+_KINETIC = _gk.kinetic_energy.py_func
+_POTENTIAL = _gk.potential_energy.py_func
+_MAG_FORCE = _gk.mag_force.py_func
+_SPACE_TO_PLATFORM = _gk.field_space_to_platform.py_func
+_JACOBIAN = tuple(getattr(_gk, f"contact_jacobian_{s}").py_func for s in "abcd")
+_JDOT = tuple(getattr(_gk, f"contact_jdot_{s}").py_func for s in "abcd")
+_HEIGHT = tuple(getattr(_gk, f"height_{s}").py_func for s in "abcd")
+
+_A, _B, _C, _D, _DS = core.MODE_A, core.MODE_B, core.MODE_C, core.MODE_D, core.MODE_DS
+_STANCE_A = (_A, _C, _DS)
+_STANCE_B = (_B, _D, _DS)
+_N_Y = core.N_Y
+_CACHE_SIZE = 16
+_MAX_STALLED_SWITCHES = 1000
+
+# Solver options of `core.make_opts` and their defaults (the names `simulate` passes on).
+_OPT_DEFAULTS = {
+    name: par.default for name, par in inspect.signature(core.make_opts).parameters.items()
+}
+
+
+class DynamicsError(RuntimeError):
+    """The constrained dynamics could not be evaluated (singular or non-finite)."""
+
+
+class ReferenceModel:
+    """Constrained dynamics, guards, impact map and energy of one parameter set and slope.
+
+    Args:
+        params: `BigFootParams`.
+        slope: walking-surface inclination β (rad).
+    """
+
+    def __init__(self, params, slope: float = 0.0):
+        """Store the parameters as a Python list (fast scalar access in the kernels)."""
+        self.params = params
+        self.p_array = params.to_array()
+        self.p = self.p_array.tolist()
+        self.beta = float(slope)
+        self.alpha = math.asin(params.L / params.H_B)
+        self.b = np.zeros(3)
+        self._b_key = (0.0, 0.0, 0.0)
+        self._cache: dict = {}
+        self.evaluations = 0
+
+    # ------------------------------------------------------------------ field and forces
+    def set_field(self, P_m: float, phi_m: float, psi_m: float) -> None:
+        """Set the field vector b = k_m P_m j_m (platform frame, N·m) held from now on.
+
+        j_m = (−cos φ_m sin ψ_m, cos φ_m cos ψ_m, sin φ_m); with ``field_frame = "space"`` it is
+        given in lab components and turned into the platform frame by the slope.
+        """
+        k = self.params.k_m * P_m
+        cm = math.cos(phi_m)
+        j = np.array([-cm * math.sin(psi_m), cm * math.cos(psi_m), math.sin(phi_m)])
+        if self.params.field_frame == "space":
+            S = np.empty((3, 3))
+            _SPACE_TO_PLATFORM(self.beta, S)
+            j = S @ j
+        b = k * j
+        key = tuple(b.tolist())
+        if key != self._b_key:
+            self._cache.clear()
+        self.b = b
+        self._b_key = key
+
+    def generalized_forces(self, mode: int, q, qd) -> np.ndarray:
+        """Applied generalized forces Q (7): magnetic torque, friction, leg damping."""
+        Q = np.empty(7)
+        _MAG_FORCE(q, self._b_key, Q)
+        pr = self.params
+        eps = pr.friction_eps
+        if mode in _STANCE_A:
+            Q[0] -= pr.c_r1 * math.tanh(qd[0] / eps)
+        if mode in _STANCE_B:
+            Q[1] -= pr.c_r1 * math.tanh(qd[1] / eps)
+        Q[2] -= pr.c_r2 * math.tanh(qd[2] / eps)
+        Q[3] -= pr.c_r2 * math.tanh(qd[3] / eps)
+        if pr.leg_damping == "relative":
+            rel = qd[0] - qd[1]
+            Q[0] -= pr.c_f1 * rel
+            Q[1] += pr.c_f1 * rel
+        else:
+            Q[0] -= pr.c_f1 * qd[0]
+            Q[1] -= pr.c_f1 * qd[1]
+        return Q
+
+    # ------------------------------------------------------------------ kinematics
+    def coordinates(self, y, mode: int) -> list:
+        """Floating-base coordinates q (7) of the state y (10) in a contact state."""
+        yl = y.tolist() if isinstance(y, np.ndarray) else list(y)
+        q = [yl[0], yl[1], yl[2], yl[3], yl[8], yl[9], 0.0]
+        q[6] = _HEIGHT[mode if mode != _DS else _A](q, self.p)
+        return q
+
+    def jacobian(self, mode: int, q) -> np.ndarray:
+        """Constraint Jacobian of a contact state: 3×7 (single support) or 5×7 (ds)."""
+        if mode != _DS:
+            J = np.empty((3, 7))
+            _JACOBIAN[mode](q, self.p, J)
+            return J
+        Ja = np.empty((3, 7))
+        Jb = np.empty((3, 7))
+        _JACOBIAN[_A](q, self.p, Ja)
+        _JACOBIAN[_B](q, self.p, Jb)
+        i1 = np.array([math.cos(q[3]), math.sin(q[3]), 0.0])
+        return np.vstack([Ja, i1 @ Jb, Jb[2]])
+
+    def jdot_qd(self, mode: int, q, qd) -> np.ndarray:
+        """J̇ q̇ of the contact state's constraint rows."""
+        qdl = qd.tolist()
+        if mode != _DS:
+            out = np.empty(3)
+            _JDOT[mode](q, qdl, self.p, out)
+            return out
+        ja = np.empty(3)
+        jb = np.empty(3)
+        _JDOT[_A](q, qdl, self.p, ja)
+        _JDOT[_B](q, qdl, self.p, jb)
+        Jb = np.empty((3, 7))
+        _JACOBIAN[_B](q, self.p, Jb)
+        c, s = math.cos(q[3]), math.sin(q[3])
+        i1 = np.array([c, s, 0.0])
+        di1 = qd[3] * np.array([-s, c, 0.0])
+        return np.concatenate([ja, [i1 @ jb + di1 @ (Jb @ qd), jb[2]]])
+
+    def velocities(self, y, mode: int, q=None) -> np.ndarray:
+        """Generalized velocities q̇ (7) implied by the state and the contact constraints.
+
+        Single support: (u, v_D) with v_D = −J[:, :4] u. Double support: (θ̇1, θ̇2) from the
+        state, the other five from the five constraint rows.
+        """
+        if q is None:
+            q = self.coordinates(y, mode)
+        J = self.jacobian(mode, q)
+        qd = np.empty(7)
+        if mode != _DS:
+            qd[:4] = y[4:8]
+            qd[4:] = -J[:, :4] @ y[4:8]
+        else:
+            qd[:2] = y[4:6]
+            qd[2:] = np.linalg.solve(J[:, 2:], -J[:, :2] @ y[4:6])
+        return qd
+
+    # ------------------------------------------------------------------ dynamics
+    def kkt(self, y, mode: int):
+        """Solve the KKT system of a contact state at the state y.
+
+        Returns:
+            (q, q̇, q̈, λ): coordinates (list of 7), velocities (7), accelerations (7) and
+            the contact force(s) λ on the robot (3 in single support, 5 in ds; N).
+
+        Raises:
+            DynamicsError: if the system is singular or the result not finite.
+        """
+        key = (mode, y.tobytes())
+        hit = self._cache.get(key)
+        if hit is not None:
+            return hit
+        self.evaluations += 1
+        try:
+            q = self.coordinates(y, mode)
+            qd = self.velocities(y, mode, q)
+            J = self.jacobian(mode, q)
+            M = np.empty((7, 7))
+            h = np.empty(7)
+            _MASS_MATRIX(q, self.p, M)
+            _BIAS(q, qd.tolist(), self.p, self.beta, h)
+            Q = self.generalized_forces(mode, q, qd)
+            m = J.shape[0]
+            A = np.zeros((7 + m, 7 + m))
+            A[:7, :7] = M
+            A[:7, 7:] = -J.T
+            A[7:, :7] = J
+            rhs = np.concatenate([Q - h, -self.jdot_qd(mode, q, qd)])
+            x = np.linalg.solve(A, rhs)
+        except (np.linalg.LinAlgError, ValueError, ZeroDivisionError) as err:
+            raise DynamicsError(str(err)) from err
+        if not np.all(np.isfinite(x)):
+            raise DynamicsError("non-finite accelerations")
+        out = (q, qd, x[:7], x[7:])
+        if len(self._cache) >= _CACHE_SIZE:
+            self._cache.pop(next(iter(self._cache)))
+        self._cache[key] = out
+        return out
+
+    def derivative(self, y, mode: int) -> np.ndarray:
+        """State derivative dy/dt (10) in a contact state (layout of `core`)."""
+        _, qd, qdd, _ = self.kkt(y, mode)
+        dy = np.empty(_N_Y)
+        dy[0:4] = qd[0:4]
+        dy[4:8] = qdd[0:4]
+        dy[8:10] = qd[4:6]
+        if mode == _DS:
+            dy[2] = 0.0
+            dy[6] = 0.0
+        return dy
+
+    def normal_force(self, y, mode: int) -> float:
+        """Normal force λ_z of the single stance contact (N)."""
+        return float(self.kkt(y, mode)[3][2])
+
+    def contact_force(self, y, mode: int) -> np.ndarray:
+        """Ground reaction force on the robot (3, platform frame, N): sum of the λ of the state.
+
+        In double support the five multipliers are A's three components and B's along i1 and
+        k (B's lateral component is not determined separately and is counted in A's).
+        """
+        q, _, _, lam = self.kkt(y, mode)
+        if mode != _DS:
+            return lam.copy()
+        i1 = np.array([math.cos(q[3]), math.sin(q[3]), 0.0])
+        return lam[:3] + lam[3] * i1 + lam[4] * np.array([0.0, 0.0, 1.0])
+
+    def impact(self, y_pre, mode_old: int, mode_new: int):
+        """Plastic impact at φ = 0 onto the contact set of ``mode_new``.
+
+        Returns:
+            (y⁺, Λ): the post-impact state (10) and the impulse(s) of the new contact(s) (N·s).
+        """
+        try:
+            q = self.coordinates(y_pre, mode_old)
+            qdm = self.velocities(y_pre, mode_old, q)
+            y_out = np.array(y_pre, dtype=float)
+            if mode_new == _DS:
+                y_out[2] = 0.0
+            q = self.coordinates(y_out, mode_new)
+            M = np.empty((7, 7))
+            _MASS_MATRIX(q, self.p, M)
+            J = self.jacobian(mode_new, q)
+            m = J.shape[0]
+            A = np.zeros((7 + m, 7 + m))
+            A[:7, :7] = M
+            A[:7, 7:] = -J.T
+            A[7:, :7] = J
+            x = np.linalg.solve(A, np.concatenate([M @ qdm, np.zeros(m)]))
+        except (np.linalg.LinAlgError, ValueError, ZeroDivisionError) as err:
+            raise DynamicsError(str(err)) from err
+        if not np.all(np.isfinite(x)):
+            raise DynamicsError("non-finite impact map")
+        y_out[4:8] = x[:4]
+        if mode_new == _DS:
+            y_out[6] = 0.0
+        return y_out, x[7:]
+
+    # ------------------------------------------------------------------ guards and energy
+    def guard(self, y, mode: int, k: int) -> float:
+        """Guard k (0..3) of the contact state; an event is a fall from > 0 to <= 0.
+
+        a: φ (impact), α − φ (-> c), pitch margin of leg A, normal force. c: φ − α (-> a),
+        roll_limit − φ (fall), pitch margin, normal force. b, d mirrored. ds: −φ̈ with A's
+        contact alone (-> a), φ̈ with B's alone (-> b), pitch margins of A and B.
+        """
+        pr = self.params
+        if mode == _DS:
+            if k == 0:
+                return float(-self.kkt(y, _A)[2][2])
+            if k == 1:
+                return float(self.kkt(y, _B)[2][2])
+            return pr.pitch_limit - abs(float(y[k - 2]))
+        if k == 3:
+            return self.normal_force(y, mode)
+        if k == 2:
+            return pr.pitch_limit - abs(float(y[0 if mode in _STANCE_A else 1]))
+        phi = float(y[2])
+        sign = 1.0 if mode in _STANCE_A else -1.0
+        if mode in (_A, _B):
+            return sign * phi if k == 0 else self.alpha - sign * phi
+        return sign * phi - self.alpha if k == 0 else pr.roll_limit - sign * phi
+
+    def guards(self, y, mode: int) -> np.ndarray:
+        """All four guard values (see `guard`)."""
+        return np.array([self.guard(y, mode, k) for k in range(4)])
+
+    def energy(self, y, mode: int) -> float:
+        """Total mechanical energy T + V (J)."""
+        q = self.coordinates(y, mode)
+        qd = self.velocities(y, mode, q).tolist()
+        return _KINETIC(q, qd, self.p) + _POTENTIAL(q, self.p, self.beta)
+
+
+# ---------------------------------------------------------------------------------- driver
+class _Integrator:
+    """Hybrid integration with `solve_ivp`, one constant field per `advance` call."""
+
+    def __init__(
+        self,
+        model: ReferenceModel,
+        rtol,
+        atol,
+        method,
+        max_step,
+        first_step,
+        ds_speed,
+        ds_interval,
+        record,
+    ):
+        self.model = model
+        self.rtol = rtol
+        self.atol = np.full(_N_Y, atol)
+        self.atol[8:] *= 1e-3  # X, Y are in metres
+        self.method = method
+        self.max_step = max_step
+        self.first_step = first_step
+        self.ds_speed = ds_speed
+        self.ds_interval = ds_interval
+        self.record = record
+        self.t_last_impact = -math.inf
+        self.steps = 0
+        self.nfev = 0
+        self.rec_t: list = []
+        self.rec_y: list = []
+        self.rec_m: list = []
+        self.y_pre = np.full(_N_Y, np.nan)
+        self.impulse = None
+        self.mode_pre = -1
+
+    def _store(self, t, y, mode):
+        if self.record:
+            y = np.array(y, dtype=float)
+            if mode == _DS:
+                y[7] = self.model.velocities(y, mode)[3]
+            self.rec_t.append(float(t))
+            self.rec_y.append(y)
+            self.rec_m.append(mode)
+
+    def _events(self, mode):
+        model = self.model
+        events = []
+        for k in range(4):
+
+            def ev(t, y, k=k):
+                return model.guard(y, mode, k)
+
+            ev.terminal = True
+            ev.direction = -1.0
+            events.append(ev)
+        return events
+
+    def _exit_ds(self, y, g):
+        """Leave a double support that cannot hold (a foot's roll acceleration points out)."""
+        mode = _A if g[0] <= g[1] else _B
+        self.model.derivative(y, mode)
+        return mode
+
+    def advance(self, y, mode, t, t_stop):
+        """Integrate from (t, y) until t_stop or the first impact / double-support switch.
+
+        ``y`` is updated in place. Returns (event code, mode, t).
+        """
+        model = self.model
+        if not np.all(np.isfinite(y)):
+            return core.EV_FAIL_NONFINITE, mode, t
+        try:
+            model.derivative(y, mode)
+            g = model.guards(y, mode)
+        except DynamicsError:
+            return core.EV_FAIL_NONFINITE, mode, t
+        if mode == _DS and (g[0] <= 0.0 or g[1] <= 0.0):
+            try:
+                mode = self._exit_ds(y, g)
+            except DynamicsError:
+                return core.EV_FAIL_NONFINITE, mode, t
+            return core.EV_DS_EXIT, mode, t
+        stalled = 0
+        while t < t_stop:
+
+            def fun(t, yy, mode=mode):
+                return model.derivative(yy, mode)
+
+            t_start = t
+            first = None if self.first_step is None else min(self.first_step, t_stop - t)
+            try:
+                sol = solve_ivp(
+                    fun,
+                    (t, t_stop),
+                    y.copy(),
+                    method=self.method,
+                    rtol=self.rtol,
+                    atol=self.atol,
+                    events=self._events(mode),
+                    max_step=self.max_step,
+                    first_step=first,
+                )
+            except DynamicsError:
+                return core.EV_FAIL_NONFINITE, mode, t
+            self.nfev += sol.nfev
+            n = sol.t.size
+            self.steps += n - 1
+            for i in range(1, n):
+                self._store(sol.t[i], sol.y[:, i], mode)
+            if sol.status == -1:
+                y[:] = sol.y[:, -1]
+                return core.EV_FAIL_STEP, mode, float(sol.t[-1])
+            y[:] = sol.y[:, -1]
+            if mode == _DS:  # the yaw rate of double support follows from the constraints
+                y[7] = model.velocities(y, mode)[3]
+            if sol.status == 0:
+                t = t_stop
+                break
+            t = float(sol.t[-1])
+            # the guard that fired first (solve_ivp stops at the earliest terminal root)
+            kev = min(
+                (k for k in range(4) if sol.t_events[k].size), key=lambda k: sol.t_events[k][0]
+            )
+            stalled = stalled + 1 if t == t_start else 0
+            if stalled > _MAX_STALLED_SWITCHES:
+                return core.EV_FAIL_STEPS, mode, t
+            try:
+                ev, mode = self._switch(y, mode, t, kev)
+            except DynamicsError:
+                return core.EV_FAIL_NONFINITE, mode, t
+            if ev in (core.EV_FALL, core.EV_LIFTOFF):
+                return ev, mode, t
+            if ev != core.EV_EDGE:
+                return ev, mode, t
+        return core.EV_TIME, mode, t
+
+    def _switch(self, y, mode, t, kev):
+        """Apply the discrete transition of guard ``kev`` at (t, y); y is updated in place."""
+        model = self.model
+        new_mode = mode
+        if mode == _DS:
+            if kev == 0:
+                new_mode, ev = _A, core.EV_DS_EXIT
+            elif kev == 1:
+                new_mode, ev = _B, core.EV_DS_EXIT
+            else:
+                return core.EV_FALL, mode
+        elif kev == 3:
+            return core.EV_LIFTOFF, mode
+        elif kev == 2:
+            return core.EV_FALL, mode
+        elif kev == 1:
+            if mode in (_C, _D):
+                return core.EV_FALL, mode
+            ev = core.EV_EDGE
+            new_mode = _C if mode == _A else _D
+            y[2] = model.alpha if mode == _A else -model.alpha
+        elif mode in (_C, _D):
+            ev = core.EV_EDGE
+            new_mode = _A if mode == _C else _B
+            y[2] = model.alpha if mode == _C else -model.alpha
+        else:
+            # stance switch at φ = 0: plastic impact onto the other foot
+            y[2] = 0.0
+            self.y_pre = y.copy()
+            self.mode_pre = mode
+            target = _B if mode == _A else _A
+            y_new, lam = model.impact(self.y_pre, mode, target)
+            moving_in = y_new[6] < 0.0 if target == _B else y_new[6] > 0.0
+            zeno = abs(y_new[6]) < self.ds_speed or t - self.t_last_impact < self.ds_interval
+            self.t_last_impact = t
+            if moving_in and not zeno:
+                new_mode, ev = target, core.EV_IMPACT
+            else:
+                y_new, lam = model.impact(self.y_pre, mode, _DS)
+                new_mode, ev = _DS, core.EV_DS_ENTER
+            y[:] = y_new
+            self.impulse = lam
+        mode = new_mode
+        if mode == _DS:
+            y[2] = 0.0
+            y[6] = 0.0
+        model.derivative(y, mode)
+        g = model.guards(y, mode)
+        if mode == _DS and (g[0] <= 0.0 or g[1] <= 0.0):
+            mode = self._exit_ds(y, g)
+            if ev == core.EV_DS_ENTER:
+                ev = core.EV_IMPACT
+        self._store(t, y, mode)
+        return ev, mode
+
+
+def simulate(
+    params,
+    schedule,
+    t_end: float,
+    slope: float,
+    y,
+    mode: int,
+    *,
+    record: bool = True,
+    stall_time: float = math.inf,
+    rtol: float = 1e-10,
+    atol: float = 1e-12,
+    method: str = "DOP853",
+    **solver_opts,
+):
+    """Simulate with the reference formulation; same inputs and result as the compiled backend.
+
+    Called by `bigfoot_gym.sim.simulate.simulate` with ``backend="scipy"`` after it has
+    validated the inputs and built the internal initial state.
+
+    Args:
+        params: `BigFootParams`.
+        schedule: field schedule (``reset``, ``command``, ``notify``).
+        t_end: duration (s).
+        slope: inclination β (rad).
+        y: internal initial state (10,): θ1, θ2, φ, ψ, θ̇1, θ̇2, φ̇, ψ̇, X, Y.
+        mode: initial contact state (0..4).
+        record: keep every accepted step (True) or only the start and the end (False).
+        stall_time: end with status "stalled" after this long (s) in double support without a
+            stance switch.
+        rtol: relative tolerance of `solve_ivp`.
+        atol: absolute tolerance of `solve_ivp` (scaled by 1e-3 for X, Y, in metres).
+        method: `solve_ivp` method ("DOP853", "RK45", ...).
+        **solver_opts: the other options of `core.make_opts`: ``hmax`` (-> ``max_step``),
+            ``h0`` (-> ``first_step``), ``ds_speed`` and ``ds_interval`` are used; ``hmin``
+            and ``max_steps`` are accepted and ignored (solve_ivp has its own controls).
+
+    Returns:
+        A `Trajectory`; ``stats`` holds ``steps``, ``rhs_evaluations`` (KKT solves) and
+        ``impulse``: per stance switch, the impulse Λ (N·s) of the new contact(s) (3 components
+        in the platform frame for an impact, 5 rows for double support: A's three, B's along
+        i1 and k).
+
+    Raises:
+        TypeError: for an option that `core.make_opts` does not know.
+        ValueError: for ``fixed_step`` > 0 (not supported here).
+    """
+    unknown = set(solver_opts) - set(_OPT_DEFAULTS)
+    if unknown:
+        raise TypeError(f"unknown solver option(s): {', '.join(sorted(unknown))}")
+    opts = {**_OPT_DEFAULTS, **solver_opts}
+    if opts["fixed_step"] > 0.0:
+        raise ValueError("fixed_step is not supported by the scipy backend")
+    h0 = solver_opts.get("h0")  # solve_ivp chooses the first step unless it is given
+    model = ReferenceModel(params, slope)
+    integ = _Integrator(
+        model, rtol, atol, method, opts["hmax"], h0, opts["ds_speed"], opts["ds_interval"], record
+    )
+    y = np.array(y, dtype=float)
+    mode = int(mode)
+    t = 0.0
+    integ.record = True
+    integ._store(0.0, y, mode)
+    integ.record = record
+    imp_t, imp_pre, imp_post, imp_kind, imp_mb, imp_ma, impulses = [], [], [], [], [], [], []
+    events = []
+    status, reason = "ok", f"reached t_end = {t_end:g} s"
+    schedule.reset()
+    t_last_switch = 0.0
+    while t < t_end:
+        P_m, phi_m, psi_m, t_until = schedule.command(t, y, mode)
+        model.set_field(P_m, phi_m, psi_m)
+        t_stop = min(t_end, t_until)
+        if not t_stop > t:
+            t_stop = min(t_end, t + 1e-9)
+        if mode == _DS and math.isfinite(stall_time):
+            t_stop = min(t_stop, t_last_switch + stall_time + 1e-12)
+        ev, mode, t = integ.advance(y, mode, t, t_stop)
+        if ev in _sim._STATUS:
+            status, reason = _sim._STATUS[ev]
+            reason = f"{reason} at t = {t:.6g} s"
+            events.append((t, core.EV_NAMES[ev]))
+            break
+        if ev in _sim._EVENT_NAMES:
+            name = _sim._EVENT_NAMES[ev]
+            events.append((t, name))
+            if ev in (core.EV_IMPACT, core.EV_DS_ENTER):
+                imp_t.append(t)
+                imp_pre.append(integ.y_pre[:8].copy())
+                imp_post.append(y[:8].copy())
+                imp_kind.append(name)
+                imp_mb.append(integ.mode_pre)
+                imp_ma.append(mode)
+                impulses.append(integ.impulse.copy())
+                t_last_switch = t
+            schedule.notify(name, t, y, mode)
+        if mode == _DS and t - t_last_switch >= stall_time and t < t_end:
+            status, reason = "stalled", f"in double support since t = {t_last_switch:.6g} s"
+            break
+    if not record:
+        integ.record = True
+        integ._store(t, y, mode)
+    T = np.array(integ.rec_t)
+    Yall = np.array(integ.rec_y).reshape(-1, _N_Y)
+    Mall = np.array(integ.rec_m, dtype=np.int64)
+    energy = np.array([model.energy(Yall[i], int(Mall[i])) for i in range(len(T))])
+    impacts = _sim.Impacts(
+        t=np.array(imp_t),
+        pre=np.array(imp_pre).reshape(-1, 8),
+        post=np.array(imp_post).reshape(-1, 8),
+        kind=imp_kind,
+        mode_before=np.array(imp_mb, dtype=np.int64),
+        mode_after=np.array(imp_ma, dtype=np.int64),
+    )
+    return _sim.Trajectory(
+        t=T,
+        state=Yall[:, :8].copy(),
+        x=-Yall[:, core.I_X],
+        y=-Yall[:, core.I_Y],
+        mode=Mall,
+        energy=energy,
+        impacts=impacts,
+        events=events,
+        status=status,
+        reason=reason,
+        params=params,
+        slope=float(slope),
+        stats={
+            "steps": integ.steps,
+            "rhs_evaluations": model.evaluations,
+            "impulse": impulses,
+            "backend": "scipy",
+            "method": method,
+        },
+    )
