@@ -463,3 +463,62 @@ def test_fall_is_detected():
     tr = simulate(P0, ConstantField(20.0, math.radians(90), 0.0), t_end=0.5)
     assert tr.status in ("fell", "lifted")
     assert np.all(np.isfinite(tr.state))
+
+
+# ----------------------------------------------------------------------------- stepping API
+def test_stepper_reproduces_simulate():
+    """Driving the Stepper pulse by pulse gives the same walk as `simulate` with the scheme."""
+    from bigfoot_gym.sim.stepper import Stepper
+
+    fm, pm, Pm, PL = math.radians(60), math.radians(20), 10 / 22.5, 22.5e-3
+    ref = simulate(P0, paper_hs(), t_end=1.0)
+    st = Stepper(P0)
+    st.reset()
+    sign, t_on, impacts = 1.0, 0.0, []
+    while st.t < 1.0:
+        if st.t < t_on + PL:
+            ev = st.advance(min(1.0, t_on + PL), Pm, sign * fm, sign * pm)
+        else:
+            ev = st.advance(min(1.0, t_on + 0.5))
+            if ev == "time" and st.t >= t_on + 0.5:  # fallback, as HeelStrikePulse does
+                t_on, sign = st.t, (-sign if st.mode == core.MODE_DS else sign)
+        assert ev not in {"fall", "lift_off", "non_finite", "step_underflow", "too_many_steps"}
+        if ev == "impact":
+            impacts.append(st.t)
+            t_on, sign = st.t, (1.0 if st.mode in (0, 2) else -1.0)
+    np.testing.assert_allclose(impacts, ref.impacts.t, atol=1e-12)
+    assert st.x == pytest.approx(ref.x[-1], abs=1e-12)
+
+
+def test_normal_force_stays_positive_along_the_gait():
+    """The stance foot is pressed on the ground throughout the walk (no hidden lift-off)."""
+    tr = simulate(P0, paper_hs(), t_end=1.0)
+    pa = P0.to_array()
+    w = np.empty(core.W_SIZE)
+    F = np.empty(3)
+    N = []
+    for k in range(0, len(tr.t), 5):
+        if tr.mode[k] == core.MODE_DS:
+            continue
+        y = np.concatenate([tr.state[k], [0.0, 0.0]])
+        b = np.zeros(3)  # the field that was on at that time
+        Pm, fm, pm, _ = _field_at(tr, tr.t[k])
+        core.field_vector(Pm, fm, pm, 0.0, pa, b)
+        assert core.contact_force(y, int(tr.mode[k]), pa, 0.0, b, w, F)
+        N.append(F[2])
+    assert len(N) > 100
+    assert min(N) > 0.0
+
+
+def _field_at(tr, t):
+    """Field of the paper's heel-strike scheme at time t of a trajectory."""
+    fm, pm, Pm, PL = math.radians(60), math.radians(20), 10 / 22.5, 22.5e-3
+    starts = np.concatenate([[0.0], tr.impacts.t])
+    k = np.searchsorted(starts, t, side="right") - 1
+    if t - starts[k] >= PL:
+        return 0.0, 0.0, 0.0, None
+    if k == 0:
+        s = 1.0
+    else:
+        s = 1.0 if tr.impacts.mode_after[k - 1] in (0, 2) else -1.0
+    return Pm, s * fm, s * pm, None

@@ -1,0 +1,128 @@
+"""`Stepper`: the allocation-light stepping interface that environments build on.
+
+One `Stepper` holds the parameter array, the solver options and the carried solver state of
+one robot; `advance` integrates with a constant field until a given time or the first stop
+event and says which event ended it. Nothing is recorded and nothing is allocated per call
+except the small return tuple.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from bigfoot_gym.model.params import BigFootParams
+from bigfoot_gym.sim import core
+from bigfoot_gym.sim.simulate import initial_state
+
+TERMINAL_EVENTS = frozenset({"fall", "lift_off", "non_finite", "step_underflow", "too_many_steps"})
+
+
+class Stepper:
+    """Advance one robot segment by segment.
+
+    Args:
+        params: model parameters.
+        slope: walking-surface inclination β (rad), > 0 uphill for forward (+x) walking.
+        stop_on_edge: also stop at edge <-> sole switches (by default they are handled inside).
+        **solver_opts: see `core.make_opts`.
+
+    Attributes:
+        y: internal state (10,): θ1, θ2, φ, ψ, θ̇1, θ̇2, φ̇, ψ̇, X, Y (X = −x, Y = −y).
+        mode: contact state (0..4 = a, b, c, d, double support).
+        t: time (s).
+        y_pre: state just before the last stance switch.
+    """
+
+    def __init__(
+        self,
+        params: BigFootParams | None = None,
+        slope: float = 0.0,
+        stop_on_edge: bool = False,
+        **solver_opts,
+    ):
+        """Build a stepper; call `reset` before the first `advance`."""
+        self.params = params if params is not None else BigFootParams()
+        slope = float(slope)
+        if not (math.isfinite(slope) and abs(slope) < math.pi / 2):
+            raise ValueError(f"slope = {slope!r} rad must be finite and within (-pi/2, pi/2)")
+        self.slope = slope
+        self._p = self.params.to_array()
+        self._opts = core.make_opts(**solver_opts)
+        self._mask = core.STOP_DEFAULT | (core.STOP_EDGE if stop_on_edge else 0)
+        self._solver = np.array([0.0, -math.inf, 0.0, 0.0, 0.0])
+        self._field = np.zeros(3)
+        self._none_t = np.empty(0)
+        self._none_y = np.empty((0, core.N_Y))
+        self._none_m = np.empty(0, dtype=np.int64)
+        self.y = np.zeros(core.N_Y)
+        self.y_pre = np.zeros(core.N_Y)
+        self.mode = core.MODE_DS
+        self.t = 0.0
+
+    def reset(self, initial=None, t: float = 0.0) -> None:
+        """Start from ``initial`` (see `simulate.initial_state`; None = upright at rest)."""
+        self.y, self.mode = initial_state(initial, self.params)
+        self.t = float(t)
+        self._solver[:] = (0.0, -math.inf, 0.0, 0.0, 0.0)
+
+    def advance(
+        self, t_stop: float, P_m: float = 0.0, phi_m: float = 0.0, psi_m: float = 0.0
+    ) -> str:
+        """Integrate with the field (P_m, φ_m, ψ_m) held until ``t_stop`` or the first event.
+
+        Returns:
+            The event that ended the call: "time", "impact", "double_support_enter",
+            "double_support_exit", or a terminal one ("fall", "lift_off", "non_finite",
+            "step_underflow", "too_many_steps"); "edge_switch" only with ``stop_on_edge``.
+        """
+        f = self._field
+        f[0], f[1], f[2] = P_m, phi_m, psi_m
+        ev, self.mode, self.t, _ = core.advance(
+            self.y,
+            self.mode,
+            self.t,
+            float(t_stop),
+            f,
+            self.slope,
+            self._p,
+            self._opts,
+            self._solver,
+            self.y_pre,
+            self._none_t,
+            self._none_y,
+            self._none_m,
+            0,
+            self._mask,
+        )
+        return core.EV_NAMES[ev]
+
+    @property
+    def x(self) -> float:
+        """Forward position of the shaft centre (m)."""
+        return -float(self.y[core.I_X])
+
+    @property
+    def lateral(self) -> float:
+        """Lateral position of the shaft centre (m)."""
+        return -float(self.y[core.I_Y])
+
+    @property
+    def heading(self) -> float:
+        """Heading (rad)."""
+        return float(self.y[core.I_PSI])
+
+    @property
+    def state(self) -> np.ndarray:
+        """The paper's dynamic state (8,), a copy."""
+        return self.y[:8].copy()
+
+    @property
+    def stats(self) -> dict:
+        """Solver counters since the last reset."""
+        return {
+            "steps": int(self._solver[2]),
+            "rhs_evaluations": int(self._solver[3]),
+            "rejected_steps": int(self._solver[4]),
+        }
