@@ -43,7 +43,8 @@ def _args(spec, rng, p):
     beta = rng.uniform(-0.3, 0.3)
     b = rng.uniform(-1e-5, 1e-5, 3)
     values = {"q": q, "qd": qd, "p": p, "beta": beta, "b": b}
-    return [values[a] for a in spec.args], values
+    scalars = {"phi": q[2], "psi": q[3], "bx": b[0], "by": b[1], "bz": b[2]}
+    return [values[a] if a in values else scalars[a] for a in spec.args], values
 
 
 def _subs_symbols(values):
@@ -80,6 +81,8 @@ def test_every_kernel_equals_lambdify(specs):
             )
             if spec.kind == "scalar":
                 got = np.array([[kernel(*args)]])
+            elif spec.kind == "tuple":
+                got = np.array(kernel(*args), dtype=float).reshape(spec.expr.shape)
             else:
                 got = np.empty(spec.expr.shape)
                 kernel(*args, got.reshape(-1) if spec.expr.cols == 1 else got)

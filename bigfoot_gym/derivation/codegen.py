@@ -36,9 +36,10 @@ QD_NAMES = ("dth1", "dth2", "dphi", "dpsi", "dX", "dY", "dZ")
 class KernelSpec:
     """One generated function: its name, arguments and the sympy matrix it evaluates.
 
-    ``kind`` is "array" (writes ``out`` with the shape of ``expr``) or "scalar" (returns a
-    float). ``args`` names the array arguments in order (``q``, ``qd``, ``p``, ``beta``,
-    ``b``); the dispatcher kernels over the contact state are written separately.
+    ``kind`` is "array" (writes ``out`` with the shape of ``expr``), "scalar" (returns a
+    float) or "tuple" (returns the entries, row-major, as a tuple of floats). ``args`` names
+    the arguments in order: the arrays ``q``, ``qd``, ``p``, ``b`` or scalar symbols by
+    name; the dispatcher kernels over the contact state are written separately.
     """
 
     name: str
@@ -70,6 +71,13 @@ def kernel_specs(d: sym.Derivation | None = None) -> list[KernelSpec]:
         KernelSpec("com_jacobian", ("q", "p"), d.com_jacobian),
         KernelSpec("com_bias", ("q", "qd", "p"), d.com_bias),
         KernelSpec("mag_force", ("q", "b"), d.mag_force),
+        # the two nonzero components (on φ and ψ) as a tuple of scalars, for the hot loop
+        KernelSpec(
+            "mag_torque",
+            ("phi", "psi", "bx", "by", "bz"),
+            sp.Matrix([d.mag_force[2], d.mag_force[3]]),
+            "tuple",
+        ),
         KernelSpec("field_space_to_platform", ("beta",), d.field_space_to_platform),
         KernelSpec("ds_map", ("q", "p"), d.ds_map),
         KernelSpec("ds_bias", ("q", "qd", "p"), d.ds_bias),
@@ -133,7 +141,12 @@ def _render(spec: KernelSpec, printer: _Printer) -> str:
     sig = list(spec.args) + (["out"] if spec.kind == "array" else [])
     body = _arg_bindings(spec.args, used)
     body += [f"{s} = {printer.doprint(r)}" for s, r in reps]
-    if spec.kind == "array":
+    if spec.kind == "tuple":
+        flat = [printer.doprint(r) for r in reduced]
+        values = iter(flat)
+        items = [next(values) if e != 0 else "0.0" for _, _, e in entries]
+        body.append(f"return ({', '.join(items)},)")
+    elif spec.kind == "array":
         is_vec = expr.cols == 1
         if len(nonzero) < len(entries):
             body.append("out[:] = 0.0" if is_vec else "out[:, :] = 0.0")
@@ -143,7 +156,7 @@ def _render(spec: KernelSpec, printer: _Printer) -> str:
     else:
         body.append(f"return {printer.doprint(reduced[0]) if reduced else '0.0'}")
     shape = f"{expr.rows}" if expr.cols == 1 else f"{expr.rows}x{expr.cols}"
-    doc = f'    """Generated: {spec.name} ({shape if spec.kind == "array" else "scalar"})."""'
+    doc = f'    """Generated: {spec.name} ({shape if spec.kind != "scalar" else "scalar"})."""'
     lines = ["@njit(cache=True)", f"def {spec.name}({', '.join(sig)}):", doc]
     lines += ["    " + ln for ln in body]
     return "\n".join(lines) + "\n"

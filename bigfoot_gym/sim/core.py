@@ -227,46 +227,42 @@ def field_vector(P_m, phi_m, psi_m, beta, p, b):
 
 
 @njit(cache=True)
-def generalized_forces(y, mode, p, q, b, Q):
-    """Applied generalized forces: magnetic torque, rolling/pivot friction, leg damping.
+def generalized_forces(y, mode, p, b):
+    """Applied generalized forces (Q_θ1, Q_θ2, Q_φ, Q_ψ): field, friction, leg damping.
 
     Paper's Q_ir (with sgn regularised as tanh(v / ε)), Q_if (absolute or relative leg
-    damping) and Q_3m, Q_4m (from the generated magnetic kernel).
+    damping) and Q_3m, Q_4m (the generated magnetic kernel). All are pure torques: nothing
+    acts on X, Y, Z.
     """
-    gk.mag_force(q, b, Q)
+    Qphi, Qpsi = gk.mag_torque(y[I_PHI], y[I_PSI], b[0], b[1], b[2])
     eps = p[P_friction_eps]
-    stance_a = mode == MODE_A or mode == MODE_C or mode == MODE_DS
-    stance_b = mode == MODE_B or mode == MODE_D or mode == MODE_DS
-    if stance_a:
-        Q[0] -= p[P_c_r1] * math.tanh(y[I_DTH1] / eps)
-    if stance_b:
-        Q[1] -= p[P_c_r1] * math.tanh(y[I_DTH2] / eps)
-    Q[2] -= p[P_c_r2] * math.tanh(y[I_DPHI] / eps)
-    Q[3] -= p[P_c_r2] * math.tanh(y[I_DPSI] / eps)
+    cr1 = p[P_c_r1]
+    cr2 = p[P_c_r2]
     cf = p[P_c_f1]
+    d1 = y[I_DTH1]
+    d2 = y[I_DTH2]
+    Q0 = 0.0
+    Q1 = 0.0
+    if mode == MODE_A or mode == MODE_C or mode == MODE_DS:
+        Q0 -= cr1 * math.tanh(d1 / eps)
+    if mode == MODE_B or mode == MODE_D or mode == MODE_DS:
+        Q1 -= cr1 * math.tanh(d2 / eps)
+    Qphi -= cr2 * math.tanh(y[I_DPHI] / eps)
+    Qpsi -= cr2 * math.tanh(y[I_DPSI] / eps)
     if p[P_LEG_DAMPING] > 0.5:
-        rel = y[I_DTH1] - y[I_DTH2]
-        Q[0] -= cf * rel
-        Q[1] += cf * rel
+        rel = cf * (d1 - d2)
+        Q0 -= rel
+        Q1 += rel
     else:
-        Q[0] -= cf * y[I_DTH1]
-        Q[1] -= cf * y[I_DTH2]
+        Q0 -= cf * d1
+        Q1 -= cf * d2
+    return Q0, Q1, Qphi, Qpsi
 
 
 @njit(cache=True)
-def rhs(y, mode, p, beta, b, w, dy):
-    """State derivative dy = f(y) in the given contact state. Returns False on failure.
-
-    ``w`` is a work array of size W_SIZE; on return ``w[0:7]`` holds q̈ and ``w[7:14]`` q̇.
-    The reduced dynamics Bᵀ M B u̇ = Bᵀ (Q − h − M Ḃu) are the generated `dyn` kernels.
-    """
-    q = w[16:23]
-    Q = w[96:103]
-    q[0] = y[I_TH1]
-    q[1] = y[I_TH2]
-    q[2] = y[I_PHI]
-    q[3] = y[I_PSI]
-    generalized_forces(y, mode, p, q, b, Q)
+def _deriv(y, mode, p, beta, b, w):
+    """Core of `rhs`: (ok, the 10 derivatives) as a tuple; leaves q̈, q̇ in w[0:14]."""
+    Q0, Q1, Q2, Q3 = generalized_forces(y, mode, p, b)
     r = gk.dyn(
         mode,
         y[I_TH1],
@@ -279,22 +275,12 @@ def rhs(y, mode, p, beta, b, w, dy):
         y[I_DPSI],
         p,
         beta,
-        Q[0],
-        Q[1],
-        Q[2],
-        Q[3],
+        Q0,
+        Q1,
+        Q2,
+        Q3,
     )
     dphi = 0.0 if mode == MODE_DS else y[I_DPHI]
-    dy[I_TH1] = y[I_DTH1]
-    dy[I_TH2] = y[I_DTH2]
-    dy[I_PHI] = dphi
-    dy[I_PSI] = r[11]
-    dy[I_DTH1] = r[1]
-    dy[I_DTH2] = r[2]
-    dy[I_DPHI] = r[3]
-    dy[I_DPSI] = r[4]
-    dy[I_X] = r[5]
-    dy[I_Y] = r[6]
     w[0] = r[1]
     w[1] = r[2]
     w[2] = r[3]
@@ -309,7 +295,51 @@ def rhs(y, mode, p, beta, b, w, dy):
     w[11] = r[5]
     w[12] = r[6]
     w[13] = r[7]
-    if r[0] == 0.0:
+    w[16] = y[I_TH1]
+    w[17] = y[I_TH2]
+    w[18] = y[I_PHI]
+    w[19] = y[I_PSI]
+    ok = r[0] != 0.0
+    return (ok, y[I_DTH1], y[I_DTH2], dphi, r[11], r[1], r[2], r[3], r[4], r[5], r[6])
+
+
+@njit(cache=True)
+def _rhs_row(y, mode, p, beta, b, w, K, row):
+    """Write f(y) into K[row]; False on failure (singular system or non-finite result)."""
+    r = _deriv(y, mode, p, beta, b, w)
+    K[row, 0] = r[1]
+    K[row, 1] = r[2]
+    K[row, 2] = r[3]
+    K[row, 3] = r[4]
+    K[row, 4] = r[5]
+    K[row, 5] = r[6]
+    K[row, 6] = r[7]
+    K[row, 7] = r[8]
+    K[row, 8] = r[9]
+    K[row, 9] = r[10]
+    s = r[1] + r[2] + r[3] + r[4] + r[5] + r[6] + r[7] + r[8] + r[9] + r[10]
+    return r[0] and math.isfinite(s)
+
+
+@njit(cache=True)
+def rhs(y, mode, p, beta, b, w, dy):
+    """State derivative dy = f(y) in the given contact state. Returns False on failure.
+
+    ``w`` is a work array of size W_SIZE; on return ``w[0:7]`` holds q̈ and ``w[7:14]`` q̇.
+    The reduced dynamics Bᵀ M B u̇ = Bᵀ (Q − h − M Ḃu) are the generated `dyn` kernels.
+    """
+    r = _deriv(y, mode, p, beta, b, w)
+    dy[0] = r[1]
+    dy[1] = r[2]
+    dy[2] = r[3]
+    dy[3] = r[4]
+    dy[4] = r[5]
+    dy[5] = r[6]
+    dy[6] = r[7]
+    dy[7] = r[8]
+    dy[8] = r[9]
+    dy[9] = r[10]
+    if not r[0]:
         return False
     for i in range(N_Y):
         if not math.isfinite(dy[i]):
@@ -554,33 +584,31 @@ def _dp_step(y, mode, p, beta, b, h, K, w, ynew, ytmp):
     """
     for i in range(N_Y):
         ytmp[i] = y[i] + h * _A21 * K[0, i]
-    if not rhs(ytmp, mode, p, beta, b, w, K[1]):
+    if not _rhs_row(ytmp, mode, p, beta, b, w, K, 1):
         return False
     for i in range(N_Y):
         ytmp[i] = y[i] + h * (_A31 * K[0, i] + _A32 * K[1, i])
-    if not rhs(ytmp, mode, p, beta, b, w, K[2]):
+    if not _rhs_row(ytmp, mode, p, beta, b, w, K, 2):
         return False
     for i in range(N_Y):
         ytmp[i] = y[i] + h * (_A41 * K[0, i] + _A42 * K[1, i] + _A43 * K[2, i])
-    if not rhs(ytmp, mode, p, beta, b, w, K[3]):
+    if not _rhs_row(ytmp, mode, p, beta, b, w, K, 3):
         return False
     for i in range(N_Y):
         ytmp[i] = y[i] + h * (_A51 * K[0, i] + _A52 * K[1, i] + _A53 * K[2, i] + _A54 * K[3, i])
-    if not rhs(ytmp, mode, p, beta, b, w, K[4]):
+    if not _rhs_row(ytmp, mode, p, beta, b, w, K, 4):
         return False
     for i in range(N_Y):
         ytmp[i] = y[i] + h * (
             _A61 * K[0, i] + _A62 * K[1, i] + _A63 * K[2, i] + _A64 * K[3, i] + _A65 * K[4, i]
         )
-    if not rhs(ytmp, mode, p, beta, b, w, K[5]):
+    if not _rhs_row(ytmp, mode, p, beta, b, w, K, 5):
         return False
     for i in range(N_Y):
         ynew[i] = y[i] + h * (
             _B1 * K[0, i] + _B3 * K[2, i] + _B4 * K[3, i] + _B5 * K[4, i] + _B6 * K[5, i]
         )
-    if not rhs(ynew, mode, p, beta, b, w, K[6]):
-        return False
-    return True
+    return _rhs_row(ynew, mode, p, beta, b, w, K, 6)
 
 
 @njit(cache=True)
@@ -721,7 +749,7 @@ def advance(
     for i in range(N_Y):
         if not math.isfinite(y[i]):
             return EV_FAIL_NONFINITE, mode, t, nrec
-    if not rhs(y, mode, p, beta, b, w, K[0]):
+    if not _rhs_row(y, mode, p, beta, b, w, K, 0):
         return EV_FAIL_NONFINITE, mode, t, nrec
     state[3] += 1
     guards(y, mode, p, beta, b, w, g0, 1)
@@ -730,7 +758,7 @@ def advance(
             mode = MODE_A if g0[0] <= g0[1] else MODE_B
             if stop_mask & STOP_DS:
                 return EV_DS_EXIT, mode, t, nrec
-            if not rhs(y, mode, p, beta, b, w, K[0]):
+            if not _rhs_row(y, mode, p, beta, b, w, K, 0):
                 return EV_FAIL_NONFINITE, mode, t, nrec
             guards(y, mode, p, beta, b, w, g0, 1)
     while t < t_stop:
@@ -861,14 +889,14 @@ def advance(
             return ev, mode, t, nrec
         mode = new_mode
         enter_mode(y, mode, p)
-        if not rhs(y, mode, p, beta, b, w, K[0]):
+        if not _rhs_row(y, mode, p, beta, b, w, K, 0):
             return EV_FAIL_NONFINITE, mode, t, nrec
         state[3] += 1
         guards(y, mode, p, beta, b, w, g0, 1)
         if mode == MODE_DS and (g0[0] <= 0.0 or g0[1] <= 0.0):
             # double support that cannot hold: leave it at once
             mode = MODE_A if g0[0] <= g0[1] else MODE_B
-            if not rhs(y, mode, p, beta, b, w, K[0]):
+            if not _rhs_row(y, mode, p, beta, b, w, K, 0):
                 return EV_FAIL_NONFINITE, mode, t, nrec
             guards(y, mode, p, beta, b, w, g0, 1)
             if ev == EV_DS_ENTER:
