@@ -53,7 +53,7 @@ def test_defaults_are_valid_and_documented():
 
 def test_field_order_and_names():
     assert PARAM_NAMES[:3] == ("m_A", "m_B", "m_C")
-    assert list(FIELDS)[-2:] == ["field_frame", "leg_damping"]
+    assert list(FIELDS)[-3:] == ["field_frame", "leg_damping", "friction_model"]
     assert len(PARAM_NAMES) + len(OPTIONS) == len(FIELDS) == N_PARAMS
 
 
@@ -62,7 +62,8 @@ def test_index_constants_match_names():
         assert getattr(params_module, f"P_{name}") == i, name
     assert P_FIELD_FRAME == len(PARAM_NAMES)
     assert P_LEG_DAMPING == len(PARAM_NAMES) + 1
-    assert N_PARAMS == len(PARAM_NAMES) + 2
+    assert params_module.P_FRICTION_MODEL == len(PARAM_NAMES) + 2
+    assert N_PARAMS == len(PARAM_NAMES) + 3
 
 
 @pytest.mark.parametrize("name", list(FIELDS))

@@ -522,3 +522,75 @@ def _field_at(tr, t):
     else:
         s = 1.0 if tr.impacts.mode_after[k - 1] in (0, 2) else -1.0
     return Pm, s * fm, s * pm, None
+
+
+# ----------------------------------------------------------------------------- Coulomb friction
+COULOMB = dataclasses.replace(P0, friction_model="coulomb")
+
+
+def test_coulomb_static_friction_holds_and_releases():
+    """A yaw torque below the pivot friction c_r2 leaves ψ exactly at rest while the robot
+    rocks; twice c_r2 turns it. The regularised law cannot hold: it creeps."""
+    y0 = [0.0, 0.0, 0.2, 0.0, 0.0, 0.0, 0.0, 0.0]  # rocking in roll only, legs hanging
+
+    def run(params, torque):
+        # a horizontal field along -i: pure yaw torque k_m P_m cos φ on the upright robot
+        Pm = torque / params.k_m
+        return simulate(
+            params, ConstantField(Pm, 0.0, math.pi / 2), t_end=0.04, initial=y0, **TIGHT
+        )
+
+    held = run(COULOMB, 0.5 * P0.c_r2)
+    assert np.ptp(held.state[:, 2]) > 0.05  # it did rock (and strike: symmetric, no yaw)
+    assert np.all(held.state[:, 3] == 0.0) and np.all(held.state[:, 7] == 0.0)
+    turns = run(COULOMB, 2.0 * P0.c_r2)
+    assert abs(turns.state[-1, 3]) > 1e-4
+    creep = run(P0, 0.5 * P0.c_r2)
+    assert abs(creep.state[-1, 3]) > 1e-7
+
+
+def test_coulomb_power_balance():
+    """dE/dt = −Σ c_k |v_k| over slipping coordinates − leg damping; stuck ones do no work."""
+    tr = simulate(
+        COULOMB, None, t_end=0.06, initial=[0.3, -0.2, 0.2, 0.0, 4.0, -3.0, 1.0, 2.0], **TIGHT
+    )
+    idx = next(_phases(tr))
+    t, E, Y, m = tr.t[idx], tr.energy[idx], tr.state[idx], tr.mode[idx]
+    assert len(idx) > 20 and np.all(m < 4)
+    stance = np.where(np.isin(m, [0, 2]), Y[:, 4], Y[:, 5])
+    P = -COULOMB.c_r1 * np.abs(stance) - COULOMB.c_r2 * (np.abs(Y[:, 6]) + np.abs(Y[:, 7]))
+    P -= COULOMB.c_f1 * (Y[:, 4] ** 2 + Y[:, 5] ** 2)
+    W = np.concatenate([[0.0], np.cumsum(0.5 * (P[1:] + P[:-1]) * np.diff(t))])
+    assert np.max(np.abs((E - E[0]) - W)) < 2e-3 * np.max(np.abs(W))
+    assert np.all(np.diff(E) <= 1e-12 * abs(E[0]))
+
+
+def test_coulomb_is_the_limit_of_the_regularised_law():
+    """As ε shrinks, the tanh law's walk approaches the exact Coulomb law's."""
+    ref = simulate(COULOMB, paper_hs(), t_end=1.0, rtol=1e-9, atol=1e-11)
+    d = []
+    for eps in (0.08, 0.01):
+        p = dataclasses.replace(P0, friction_eps=eps)
+        tr = simulate(p, paper_hs(), t_end=1.0, rtol=1e-9, atol=1e-11)
+        d.append(abs(tr.x[-1] - ref.x[-1]) + abs(tr.y[-1] - ref.y[-1]))
+    assert d[1] < d[0]
+    assert d[1] < 0.02 * abs(ref.x[-1])
+
+
+def test_coulomb_walks_and_is_mirror_symmetric():
+    tr = simulate(COULOMB, paper_hs(), t_end=3.0)
+    assert tr.status == "ok" and len(tr.impacts) >= 15 and tr.x[-1] > 0.045
+    y0 = np.array([0.05, -0.05, 0.2, 0.0, 0.0, 0.0, -1.0, 0.0])
+    t1 = simulate(COULOMB, paper_hs(), t_end=0.5, initial=y0, **TIGHT)
+    t2 = simulate(COULOMB, paper_hs(), t_end=0.5, initial=mirror(y0), **TIGHT)
+    np.testing.assert_allclose(t1.impacts.t, t2.impacts.t, atol=1e-9)
+    np.testing.assert_allclose(mirror(t1.state[-1]), t2.state[-1], atol=1e-7)
+
+
+def test_coulomb_energy_never_increases_and_sticking_happens():
+    tr = simulate(
+        COULOMB, None, t_end=1.0, initial=[0.2, -0.1, 0.45, 0.1, 1.0, -2.0, 0.0, 0.5], **TIGHT
+    )
+    assert np.all(np.diff(tr.energy) <= 1e-10 * abs(tr.energy[0]))
+    # some coordinate is held at exactly zero velocity for a while
+    assert np.any(tr.state[:, 7] == 0.0) or np.any(tr.state[:, 4] == 0.0)

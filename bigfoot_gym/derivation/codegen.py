@@ -323,6 +323,37 @@ def _render_fused(d: sym.Derivation, state: str, printer: _Printer) -> str:
                     continue
                 parts.append(f"MB_{i}_{c}" if be == "1" else f"({be})*MB_{i}_{c}")
             body.append(f"A_{a}_{c} = {' + '.join(parts)}")
+    # the linear system without its solution, for the stick-slip friction of the core
+    sys_text = ""
+    if state != "ds":
+        sb = list(body)
+        for i in (4, 5, 6):
+            parts = []
+            for a in range(n):
+                be = Bentry(i, a)
+                if be is None:
+                    continue
+                parts.append(f"({be})*{u[a].name}")
+            sb.append(f"qd_{i} = {' + '.join(parts) if parts else '0.0'}")
+        items = [f"A_{a}_{c}" for a in range(n) for c in range(a, n)]
+        items += [f"f_{a}" for a in range(n)]
+        for i in (4, 5, 6):
+            items.append(f"bu_{i}" if f"bu_{i}" in have else "0.0")
+            items += [Bentry(i, a) or "0.0" for a in range(n)]
+        items += ["qd_4", "qd_5", "qd_6"]
+        sb.append("return (" + ", ".join(items) + ",)")
+        sdoc = (
+            f'    """Generated: the reduced system A u̇ = f in state {state}, unsolved. Returns '
+            "(A upper triangle row by row (10), f (4), for Ẍ, Ÿ, Z̈: Ḃu and the row of B "
+            '(5 each), Ẋ, Ẏ, Ż)."""'
+        )
+        sys_text = (
+            "\n".join(
+                ["@njit(cache=True)", f"def sys_{state}({', '.join(args)}):", sdoc]
+                + ["    " + ln for ln in sb]
+            )
+            + "\n\n\n"
+        )
     # unrolled Cholesky A = L Lᵀ and the two triangular solves
     for j in range(n):
         s = f"A_{j}_{j}" + "".join(f" - L_{j}_{k}*L_{j}_{k}" for k in range(j))
@@ -376,7 +407,7 @@ def _render_fused(d: sym.Derivation, state: str, printer: _Printer) -> str:
     )
     lines = ["@njit(cache=True)", f"def dyn_{state}({', '.join(args)}):", doc]
     lines += ["    " + ln for ln in body]
-    return "\n".join(lines) + "\n"
+    return sys_text + "\n".join(lines) + "\n"
 
 
 def _fused_dispatcher() -> str:
@@ -388,6 +419,13 @@ def _fused_dispatcher() -> str:
         lines.append(f"    {kw} state == {k}:")
         lines.append(f"        return dyn_{s}({args})")
     lines.append(f"    return dyn_a({args})")
+    lines += ["", "", "@njit(cache=True)", f"def sys(state, {args}):"]
+    lines.append('    """Generated: the unsolved reduced system for contact state 0..3."""')
+    for k, s in enumerate(sym.STATE_NAMES):
+        kw = "if" if k == 0 else "elif"
+        lines.append(f"    {kw} state == {k}:")
+        lines.append(f"        return sys_{s}({args})")
+    lines.append(f"    return sys_a({args})")
     return "\n".join(lines) + "\n"
 
 

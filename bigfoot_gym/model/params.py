@@ -31,11 +31,13 @@ import numpy as np
 __all__ = [
     "BigFootParams",
     "FIELD_FRAME_CODES",
+    "FRICTION_MODEL_CODES",
     "LEG_DAMPING_CODES",
     "N_PARAMS",
     "PARAM_NAMES",
     "PROVENANCES",
     "P_FIELD_FRAME",
+    "P_FRICTION_MODEL",
     "P_LEG_DAMPING",
     "P_m_A",
     "P_m_B",
@@ -70,6 +72,8 @@ PROVENANCES: tuple[str, ...] = ("measured", "dimensions", "calibrated", "convent
 FIELD_FRAME_CODES: dict[str, float] = {"platform": 0.0, "space": 1.0}
 #: Code of each ``leg_damping`` option in :meth:`BigFootParams.to_array`.
 LEG_DAMPING_CODES: dict[str, float] = {"absolute": 0.0, "relative": 1.0}
+#: Code of each ``friction_model`` option in :meth:`BigFootParams.to_array`.
+FRICTION_MODEL_CODES: dict[str, float] = {"tanh": 0.0, "coulomb": 1.0}
 
 _MASS_BOUNDS = (1e-6, 1e-2)  # kg
 _INERTIA_BOUNDS = (1e-14, 1e-6)  # kg*m^2
@@ -263,6 +267,13 @@ class BigFootParams:
         "leg joint damping: 'absolute' (Q_i = -c_f1*dtheta_i, as printed in the paper) or "
         "'relative' (Q_1 = -c_f1*(dtheta_1 - dtheta_2), Q_2 = +c_f1*(dtheta_1 - dtheta_2))",
     )
+    friction_model: str = _option(
+        "tanh",
+        FRICTION_MODEL_CODES,
+        "law of the rolling, roll and pivot friction: 'tanh' (sgn(v) regularised as "
+        "tanh(v/friction_eps)) or 'coulomb' (exact sgn(v) with stick-slip events in single "
+        "support; double support keeps the regularised law)",
+    )
 
     def __post_init__(self) -> None:
         """Coerce numeric fields to float and validate every field."""
@@ -311,12 +322,14 @@ class BigFootParams:
         Returns:
             A ``float64`` array of length :data:`N_PARAMS`: the numeric fields in declaration order
             (indices ``P_<name>``), then the ``field_frame`` code at :data:`P_FIELD_FRAME` and the
-            ``leg_damping`` code at :data:`P_LEG_DAMPING` (see :data:`FIELD_FRAME_CODES`,
-            :data:`LEG_DAMPING_CODES`).
+            ``leg_damping`` code at :data:`P_LEG_DAMPING` and the ``friction_model`` code at
+            :data:`P_FRICTION_MODEL` (see :data:`FIELD_FRAME_CODES`, :data:`LEG_DAMPING_CODES`,
+            :data:`FRICTION_MODEL_CODES`).
         """
         values = [getattr(self, name) for name in PARAM_NAMES]
         values.append(FIELD_FRAME_CODES[self.field_frame])
         values.append(LEG_DAMPING_CODES[self.leg_damping])
+        values.append(FRICTION_MODEL_CODES[self.friction_model])
         return np.array(values, dtype=np.float64)
 
     @classmethod
@@ -389,8 +402,9 @@ P_roll_limit = 22
 P_pitch_limit = 23
 P_FIELD_FRAME = 24
 P_LEG_DAMPING = 25
+P_FRICTION_MODEL = 26
 #: Length of ``BigFootParams.to_array()``.
-N_PARAMS = 26
+N_PARAMS = 27
 
 
 def _unit(name: str) -> str:

@@ -24,6 +24,7 @@ from numba import njit
 from bigfoot_gym._generated import kernels as gk
 from bigfoot_gym.model.params import (
     P_FIELD_FRAME,
+    P_FRICTION_MODEL,
     P_H_B,
     P_L,
     P_LEG_DAMPING,
@@ -58,6 +59,7 @@ EV_FAIL_NONFINITE = 7  # the state or its derivative became non-finite
 EV_FAIL_STEP = 8  # step size underflow
 EV_FAIL_STEPS = 9  # too many steps in one call
 EV_BUFFER = 10  # recording buffer full (the call can be resumed)
+EV_FRICTION = 11  # Coulomb friction: a coordinate stuck or broke away (friction_model="coulomb")
 EV_NAMES = (
     "time",
     "impact",
@@ -70,6 +72,7 @@ EV_NAMES = (
     "step_underflow",
     "too_many_steps",
     "buffer_full",
+    "friction",
 )
 
 # Solver options array (`opts`), all SI.
@@ -260,8 +263,37 @@ def generalized_forces(y, mode, p, b):
 
 
 @njit(cache=True)
-def _deriv(y, mode, p, beta, b, w):
-    """Core of `rhs`: (ok, the 10 derivatives) as a tuple; leaves q̈, q̇ in w[0:14]."""
+def _store_rates(y, dphi, r, w):
+    """Leave q̈ and q̇ (from a `dyn`-shaped result r) in w[0:14], the angles in w[16:20]."""
+    w[0] = r[1]
+    w[1] = r[2]
+    w[2] = r[3]
+    w[3] = r[4]
+    w[4] = r[8]
+    w[5] = r[9]
+    w[6] = r[10]
+    w[7] = y[I_DTH1]
+    w[8] = y[I_DTH2]
+    w[9] = dphi
+    w[10] = r[11]
+    w[11] = r[5]
+    w[12] = r[6]
+    w[13] = r[7]
+    w[16] = y[I_TH1]
+    w[17] = y[I_TH2]
+    w[18] = y[I_PHI]
+    w[19] = y[I_PSI]
+
+
+@njit(cache=True)
+def _deriv(y, mode, p, beta, b, w, fs):
+    """Core of `rhs`: (ok, the 10 derivatives) as a tuple; leaves q̈, q̇ in w[0:14].
+
+    ``fs`` is the Coulomb friction state (see `_deriv_coulomb`); it is used only with
+    ``friction_model = coulomb`` in single support.
+    """
+    if p[P_FRICTION_MODEL] > 0.5 and mode != MODE_DS:
+        return _deriv_coulomb(y, mode, p, beta, b, w, fs)
     Q0, Q1, Q2, Q3 = generalized_forces(y, mode, p, b)
     r = gk.dyn(
         mode,
@@ -281,32 +313,240 @@ def _deriv(y, mode, p, beta, b, w):
         Q3,
     )
     dphi = 0.0 if mode == MODE_DS else y[I_DPHI]
-    w[0] = r[1]
-    w[1] = r[2]
-    w[2] = r[3]
-    w[3] = r[4]
-    w[4] = r[8]
-    w[5] = r[9]
-    w[6] = r[10]
-    w[7] = y[I_DTH1]
-    w[8] = y[I_DTH2]
-    w[9] = dphi
-    w[10] = r[11]
-    w[11] = r[5]
-    w[12] = r[6]
-    w[13] = r[7]
-    w[16] = y[I_TH1]
-    w[17] = y[I_TH2]
-    w[18] = y[I_PHI]
-    w[19] = y[I_PSI]
+    _store_rates(y, dphi, r, w)
     ok = r[0] != 0.0
     return (ok, y[I_DTH1], y[I_DTH2], dphi, r[11], r[1], r[2], r[3], r[4], r[5], r[6])
 
 
+# ----------------------------------------------------------------------------- Coulomb friction
+# Friction "slots" of single support: 0 = the stance leg's pitch θ (c_r1), 1 = φ and
+# 2 = ψ (c_r2). The state fs[k] is +1 or -1 (slipping: the velocity has that sign and the
+# friction is -c_k fs[k]) or 0 (stuck: the velocity is held at exactly zero and the friction
+# is whatever keeps it there, which must stay within ±c_k).
 @njit(cache=True)
-def _rhs_row(y, mode, p, beta, b, w, K, row):
+def slot_index(mode, k):
+    """Index in u = (θ̇1, θ̇2, φ̇, ψ̇) of friction slot k in a single-support state."""
+    if k == 0:
+        return 0 if (mode == MODE_A or mode == MODE_C) else 1
+    return k + 1
+
+
+@njit(cache=True)
+def slot_coef(p, k):
+    """Coulomb coefficient (N·m) of friction slot k."""
+    return p[P_c_r1] if k == 0 else p[P_c_r2]
+
+
+@njit(cache=True)
+def _deriv_coulomb(y, mode, p, beta, b, w, fs):
+    """`_deriv` with exact sgn friction and stuck coordinates (single support only).
+
+    Solves A u̇ = f + Σ_stuck λ_k e_k with u̇_k = 0 for the stuck slots; leaves the holding
+    torques λ_k (N·m) in w[20:23] (0 for slipping slots).
+    """
+    Qphi, Qpsi = gk.mag_torque(y[I_PHI], y[I_PSI], b[0], b[1], b[2])
+    cf = p[P_c_f1]
+    d1 = y[I_DTH1]
+    d2 = y[I_DTH2]
+    if p[P_LEG_DAMPING] > 0.5:
+        Q0 = -cf * (d1 - d2)
+        Q1 = cf * (d1 - d2)
+    else:
+        Q0 = -cf * d1
+        Q1 = -cf * d2
+    st = w[28:32]
+    st[0] = 0.0
+    st[1] = 0.0
+    st[2] = 0.0
+    st[3] = 0.0
+    for k in range(3):
+        c = slot_coef(p, k)
+        idx = slot_index(mode, k)
+        if c <= 0.0:
+            continue
+        if fs[k] == 0.0:
+            st[idx] = 1.0
+        else:
+            fk = -c * fs[k]
+            if idx == 0:
+                Q0 += fk
+            elif idx == 1:
+                Q1 += fk
+            elif idx == 2:
+                Qphi += fk
+            else:
+                Qpsi += fk
+    if st[0] + st[1] + st[2] + st[3] == 0.0:
+        # nothing stuck (the common case): the solved kernel, as for the regularised law
+        w[20] = 0.0
+        w[21] = 0.0
+        w[22] = 0.0
+        rr = gk.dyn(
+            mode,
+            y[I_TH1],
+            y[I_TH2],
+            y[I_PHI],
+            y[I_PSI],
+            d1,
+            d2,
+            y[I_DPHI],
+            y[I_DPSI],
+            p,
+            beta,
+            Q0,
+            Q1,
+            Qphi,
+            Qpsi,
+        )
+        _store_rates(y, y[I_DPHI], rr, w)
+        return (
+            rr[0] != 0.0,
+            d1,
+            d2,
+            y[I_DPHI],
+            y[I_DPSI],
+            rr[1],
+            rr[2],
+            rr[3],
+            rr[4],
+            rr[5],
+            rr[6],
+        )
+    r = gk.sys(
+        mode,
+        y[I_TH1],
+        y[I_TH2],
+        y[I_PHI],
+        y[I_PSI],
+        d1,
+        d2,
+        y[I_DPHI],
+        y[I_DPSI],
+        p,
+        beta,
+        Q0,
+        Q1,
+        Qphi,
+        Qpsi,
+    )
+    A = w[40:56].reshape((4, 4))
+    A[0, 0] = r[0]
+    A[0, 1] = r[1]
+    A[0, 2] = r[2]
+    A[0, 3] = r[3]
+    A[1, 1] = r[4]
+    A[1, 2] = r[5]
+    A[1, 3] = r[6]
+    A[2, 2] = r[7]
+    A[2, 3] = r[8]
+    A[3, 3] = r[9]
+    for i in range(4):
+        for j in range(i):
+            A[i, j] = A[j, i]
+    f = w[56:60]
+    f[0] = r[10]
+    f[1] = r[11]
+    f[2] = r[12]
+    f[3] = r[13]
+    # free subsystem
+    Af = w[64:80].reshape((4, 4))
+    ff = w[80:84]
+    xf = w[84:88]
+    free = w[88:92]
+    nf = 0
+    for i in range(4):
+        if st[i] == 0.0:
+            free[nf] = i
+            nf += 1
+    for a in range(nf):
+        ia = int(free[a])
+        ff[a] = f[ia]
+        for c in range(nf):
+            Af[a, c] = A[ia, int(free[c])]
+    ud = w[92:96]
+    ud[0] = 0.0
+    ud[1] = 0.0
+    ud[2] = 0.0
+    ud[3] = 0.0
+    ok = True
+    if nf > 0:
+        ok = _cholesky_solve(Af, ff, nf, xf)
+        for a in range(nf):
+            ud[int(free[a])] = xf[a]
+    for k in range(3):
+        idx = slot_index(mode, k)
+        lam = 0.0
+        if st[idx] != 0.0:
+            lam = -f[idx]
+            for j in range(4):
+                lam += A[idx, j] * ud[j]
+        w[20 + k] = lam
+    ax = r[14] + r[15] * ud[0] + r[16] * ud[1] + r[17] * ud[2] + r[18] * ud[3]
+    ay = r[19] + r[20] * ud[0] + r[21] * ud[1] + r[22] * ud[2] + r[23] * ud[3]
+    az = r[24] + r[25] * ud[0] + r[26] * ud[1] + r[27] * ud[2] + r[28] * ud[3]
+    res = (
+        1.0 if ok else 0.0,
+        ud[0],
+        ud[1],
+        ud[2],
+        ud[3],
+        r[29],
+        r[30],
+        r[31],
+        ax,
+        ay,
+        az,
+        y[I_DPSI],
+    )
+    _store_rates(y, y[I_DPHI], res, w)
+    return (ok, d1, d2, y[I_DPHI], y[I_DPSI], ud[0], ud[1], ud[2], ud[3], r[29], r[30])
+
+
+@njit(cache=True)
+def friction_init(y, mode, p, beta, b, w, fs):
+    """Friction state from the velocities: slipping where nonzero, else stuck if it can hold.
+
+    A zero-velocity slot starts stuck; stuck slots whose holding torque exceeds their
+    coefficient are released, the largest excess first, until the state is consistent.
+    """
+    if mode == MODE_DS:
+        fs[0] = 1.0
+        fs[1] = 1.0
+        fs[2] = 1.0
+        return
+    for k in range(3):
+        v = y[4 + slot_index(mode, k)]
+        fs[k] = 1.0 if v > 0.0 else (-1.0 if v < 0.0 else 0.0)
+    friction_release(y, mode, p, beta, b, w, fs)
+
+
+@njit(cache=True)
+def friction_release(y, mode, p, beta, b, w, fs):
+    """Release stuck slots that cannot hold (largest excess first), until consistent."""
+    if p[P_FRICTION_MODEL] < 0.5 or mode == MODE_DS:
+        return
+    if fs[0] != 0.0 and fs[1] != 0.0 and fs[2] != 0.0:
+        return
+    for _ in range(4):
+        _deriv_coulomb(y, mode, p, beta, b, w, fs)
+        worst = -1
+        excess = 0.0
+        for k in range(3):
+            c = slot_coef(p, k)
+            if fs[k] == 0.0 and c > 0.0:
+                e = abs(w[20 + k]) / c
+                if e > 1.0 and e > excess:
+                    excess = e
+                    worst = k
+        if worst < 0:
+            return
+        fs[worst] = -1.0 if w[20 + worst] > 0.0 else 1.0
+
+
+@njit(cache=True)
+def _rhs_row(y, mode, p, beta, b, w, K, row, fs):
     """Write f(y) into K[row]; False on failure (singular system or non-finite result)."""
-    r = _deriv(y, mode, p, beta, b, w)
+    r = _deriv(y, mode, p, beta, b, w, fs)
     K[row, 0] = r[1]
     K[row, 1] = r[2]
     K[row, 2] = r[3]
@@ -327,8 +567,12 @@ def rhs(y, mode, p, beta, b, w, dy):
 
     ``w`` is a work array of size W_SIZE; on return ``w[0:7]`` holds q̈ and ``w[7:14]`` q̇.
     The reduced dynamics Bᵀ M B u̇ = Bᵀ (Q − h − M Ḃu) are the generated `dyn` kernels.
+    With ``friction_model = coulomb`` the friction state is taken from the velocities
+    (`friction_init`).
     """
-    r = _deriv(y, mode, p, beta, b, w)
+    fs = np.empty(3)
+    friction_init(y, mode, p, beta, b, w, fs)
+    r = _deriv(y, mode, p, beta, b, w, fs)
     dy[0] = r[1]
     dy[1] = r[2]
     dy[2] = r[3]
@@ -443,17 +687,50 @@ def impact_project(y, mode_old, mode_new, p, w, y_out):
 
 
 # ----------------------------------------------------------------------------- guards
-N_GUARDS = 4
+N_GUARDS = 7
 
 
 @njit(cache=True)
-def guards(y, mode, p, beta, b, w, g, need_force):
+def _phi_accel_tanh(y, mode, p, beta, b, w):
+    """φ̈ in a single-support state with the regularised friction law (for ds exits).
+
+    At φ̇ = 0 the regularised roll friction vanishes, so a foot lifts out of double support
+    when the roll torque beats gravity, for either friction law.
+    """
+    Q0, Q1, Q2, Q3 = generalized_forces(y, mode, p, b)
+    r = gk.dyn(
+        mode,
+        y[I_TH1],
+        y[I_TH2],
+        y[I_PHI],
+        y[I_PSI],
+        y[I_DTH1],
+        y[I_DTH2],
+        y[I_DPHI],
+        y[I_DPSI],
+        p,
+        beta,
+        Q0,
+        Q1,
+        Q2,
+        Q3,
+    )
+    if r[0] == 0.0 or not math.isfinite(r[3]):
+        return math.nan
+    return r[3]
+
+
+@njit(cache=True)
+def guards(y, mode, p, beta, b, w, g, need_force, fs):
     """Guard values g[k] (event when g[k] falls from > 0 to <= 0) for the contact state.
 
     a: g0 = φ (impact onto B), g1 = α − φ (-> c), g2 = pitch margin of leg A, g3 = N.
     c: g0 = φ − α (-> a), g1 = roll_limit − φ (fall), g2 = pitch margin, g3 = N.
     b, d: mirror images. ds: g0 = −φ̈ with A alone on the ground (B lifts, -> a),
     g1 = φ̈ with B alone on the ground (A lifts, -> b), g2, g3 = pitch margins.
+    g4..g6: Coulomb friction slots (see `_deriv_coulomb`): fs[k]·v_k while slipping (the
+    velocity reaches zero), c_k − |λ_k| while stuck (the holding torque reaches c_k); +1
+    with the regularised law.
     ``need_force``: 0 skips the force-based guards (they are then +1), 1 computes them,
     2 takes q̈ from the `rhs` call at y that the caller has just made (single support).
     """
@@ -461,6 +738,9 @@ def guards(y, mode, p, beta, b, w, g, need_force):
     rl = p[P_roll_limit]
     pl = p[P_pitch_limit]
     phi = y[I_PHI]
+    g[4] = 1.0
+    g[5] = 1.0
+    g[6] = 1.0
     if mode == MODE_A:
         g[0] = phi
         g[1] = al - phi
@@ -481,31 +761,33 @@ def guards(y, mode, p, beta, b, w, g, need_force):
         g[2] = pl - abs(y[I_TH1])
         g[3] = pl - abs(y[I_TH2])
         if need_force > 0:
-            dy = w[240:250]
-            if rhs(y, MODE_A, p, beta, b, w, dy):
-                g[0] = -dy[I_DPHI]
-            else:
-                g[0] = 1.0
-            if rhs(y, MODE_B, p, beta, b, w, dy):
-                g[1] = dy[I_DPHI]
-            else:
-                g[1] = 1.0
+            a_ = _phi_accel_tanh(y, MODE_A, p, beta, b, w)
+            g[0] = -a_ if math.isfinite(a_) else 1.0
+            b_ = _phi_accel_tanh(y, MODE_B, p, beta, b, w)
+            g[1] = b_ if math.isfinite(b_) else 1.0
         else:
             g[0] = 1.0
             g[1] = 1.0
         return
-    if need_force == 2:
+    if need_force == 1:
+        r = _deriv(y, mode, p, beta, b, w, fs)
+        if not r[0]:
+            need_force = 0
+    if need_force > 0:
         F = w[250:253]
         _force_from_rates(p, beta, w, F)
         g[3] = F[2]
-    elif need_force == 1:
-        F = w[250:253]
-        if contact_force(y, mode, p, beta, b, w, F):
-            g[3] = F[2]
-        else:
-            g[3] = 1.0
     else:
         g[3] = 1.0
+    if p[P_FRICTION_MODEL] > 0.5:
+        for k in range(3):
+            c = slot_coef(p, k)
+            if c <= 0.0:
+                continue
+            if fs[k] != 0.0:
+                g[4 + k] = fs[k] * y[4 + slot_index(mode, k)]
+            elif need_force > 0:
+                g[4 + k] = c - abs(w[20 + k])
 
 
 # ----------------------------------------------------------------------------- Dormand–Prince 5(4)
@@ -577,38 +859,38 @@ def _dense(y0, K, h, theta, out):
 
 
 @njit(cache=True)
-def _dp_step(y, mode, p, beta, b, h, K, w, ynew, ytmp):
+def _dp_step(y, mode, p, beta, b, h, K, w, ynew, ytmp, fs):
     """One Dormand–Prince step from y with K[0] = f(y) already set. Fills K[1..6], ynew.
 
     Returns False if a stage evaluation failed.
     """
     for i in range(N_Y):
         ytmp[i] = y[i] + h * _A21 * K[0, i]
-    if not _rhs_row(ytmp, mode, p, beta, b, w, K, 1):
+    if not _rhs_row(ytmp, mode, p, beta, b, w, K, 1, fs):
         return False
     for i in range(N_Y):
         ytmp[i] = y[i] + h * (_A31 * K[0, i] + _A32 * K[1, i])
-    if not _rhs_row(ytmp, mode, p, beta, b, w, K, 2):
+    if not _rhs_row(ytmp, mode, p, beta, b, w, K, 2, fs):
         return False
     for i in range(N_Y):
         ytmp[i] = y[i] + h * (_A41 * K[0, i] + _A42 * K[1, i] + _A43 * K[2, i])
-    if not _rhs_row(ytmp, mode, p, beta, b, w, K, 3):
+    if not _rhs_row(ytmp, mode, p, beta, b, w, K, 3, fs):
         return False
     for i in range(N_Y):
         ytmp[i] = y[i] + h * (_A51 * K[0, i] + _A52 * K[1, i] + _A53 * K[2, i] + _A54 * K[3, i])
-    if not _rhs_row(ytmp, mode, p, beta, b, w, K, 4):
+    if not _rhs_row(ytmp, mode, p, beta, b, w, K, 4, fs):
         return False
     for i in range(N_Y):
         ytmp[i] = y[i] + h * (
             _A61 * K[0, i] + _A62 * K[1, i] + _A63 * K[2, i] + _A64 * K[3, i] + _A65 * K[4, i]
         )
-    if not _rhs_row(ytmp, mode, p, beta, b, w, K, 5):
+    if not _rhs_row(ytmp, mode, p, beta, b, w, K, 5, fs):
         return False
     for i in range(N_Y):
         ynew[i] = y[i] + h * (
             _B1 * K[0, i] + _B3 * K[2, i] + _B4 * K[3, i] + _B5 * K[4, i] + _B6 * K[5, i]
         )
-    return _rhs_row(ynew, mode, p, beta, b, w, K, 6)
+    return _rhs_row(ynew, mode, p, beta, b, w, K, 6, fs)
 
 
 @njit(cache=True)
@@ -631,13 +913,13 @@ def _error_norm(y, ynew, K, h, rtol, atol):
 
 # ----------------------------------------------------------------------------- event handling
 @njit(cache=True)
-def _locate(y0, K, h, mode, p, beta, b, w, k, ytmp, gtmp, need_force):
+def _locate(y0, K, h, mode, p, beta, b, w, k, ytmp, gtmp, need_force, fs):
     """Earliest θ in (0, 1] with guard k crossing zero on the dense output (Illinois)."""
     lo, hi = 0.0, 1.0
-    guards(y0, mode, p, beta, b, w, gtmp, need_force)
+    guards(y0, mode, p, beta, b, w, gtmp, need_force, fs)
     glo = gtmp[k]
     _dense(y0, K, h, 1.0, ytmp)
-    guards(ytmp, mode, p, beta, b, w, gtmp, need_force)
+    guards(ytmp, mode, p, beta, b, w, gtmp, need_force, fs)
     ghi = gtmp[k]
     side = 0
     for _ in range(80):
@@ -650,7 +932,7 @@ def _locate(y0, K, h, mode, p, beta, b, w, k, ytmp, gtmp, need_force):
         if not (lo < th < hi):
             th = 0.5 * (lo + hi)
         _dense(y0, K, h, th, ytmp)
-        guards(ytmp, mode, p, beta, b, w, gtmp, need_force)
+        guards(ytmp, mode, p, beta, b, w, gtmp, need_force, fs)
         gm = gtmp[k]
         if gm > 0.0:
             lo, glo = th, gm
@@ -693,6 +975,7 @@ def mode_from_phi(phi, p):
 STOP_IMPACT = 1
 STOP_DS = 2
 STOP_EDGE = 4
+STOP_FRICTION = 8
 STOP_DEFAULT = STOP_IMPACT | STOP_DS
 
 
@@ -749,18 +1032,21 @@ def advance(
     for i in range(N_Y):
         if not math.isfinite(y[i]):
             return EV_FAIL_NONFINITE, mode, t, nrec
-    if not _rhs_row(y, mode, p, beta, b, w, K, 0):
+    fs = np.empty(3)
+    friction_init(y, mode, p, beta, b, w, fs)
+    if not _rhs_row(y, mode, p, beta, b, w, K, 0, fs):
         return EV_FAIL_NONFINITE, mode, t, nrec
     state[3] += 1
-    guards(y, mode, p, beta, b, w, g0, 1)
+    guards(y, mode, p, beta, b, w, g0, 2, fs)
     if mode == MODE_DS:
         if g0[0] <= 0.0 or g0[1] <= 0.0:
             mode = MODE_A if g0[0] <= g0[1] else MODE_B
             if stop_mask & STOP_DS:
                 return EV_DS_EXIT, mode, t, nrec
-            if not _rhs_row(y, mode, p, beta, b, w, K, 0):
+            friction_init(y, mode, p, beta, b, w, fs)
+            if not _rhs_row(y, mode, p, beta, b, w, K, 0, fs):
                 return EV_FAIL_NONFINITE, mode, t, nrec
-            guards(y, mode, p, beta, b, w, g0, 1)
+            guards(y, mode, p, beta, b, w, g0, 2, fs)
     while t < t_stop:
         if steps >= max_steps:
             state[0] = h
@@ -770,7 +1056,7 @@ def advance(
             return EV_BUFFER, mode, t, nrec
         hh = min(h, t_stop - t)
         last = hh >= t_stop - t
-        ok = _dp_step(y, mode, p, beta, b, hh, K, w, ynew, ytmp)
+        ok = _dp_step(y, mode, p, beta, b, hh, K, w, ynew, ytmp, fs)
         state[3] += 6
         if fixed > 0.0:
             err = 0.0 if ok else 2.0
@@ -792,14 +1078,21 @@ def advance(
         steps += 1
         state[2] += 1
         # guards at the end of the step
-        guards(ynew, mode, p, beta, b, w, g1, 2)
+        guards(ynew, mode, p, beta, b, w, g1, 2, fs)
         kev = -1
         th_ev = 2.0
         for k in range(N_GUARDS):
             # A guard that starts at exactly 0 (the state was just put on it by a switch)
             # counts as crossed when it ends below 0: it must have risen and come back.
             if (g0[k] > 0.0 and g1[k] <= 0.0) or (g0[k] == 0.0 and g1[k] < 0.0):
-                th = _locate(y, K, hh, mode, p, beta, b, w, k, ytmp, gt, 1)
+                # only the force-based guards need the dynamics at the trial points
+                force_based = (
+                    (mode == MODE_DS and k < 2)
+                    or (mode != MODE_DS and k == 3)
+                    or (k >= 4 and fs[k - 4] == 0.0)
+                )
+                nf = 1 if force_based else 0
+                th = _locate(y, K, hh, mode, p, beta, b, w, k, ytmp, gt, nf, fs)
                 if th < th_ev:
                     th_ev = th
                     kev = k
@@ -840,7 +1133,19 @@ def advance(
             nrec += 1
         ev = -1
         new_mode = mode
-        if mode == MODE_DS:
+        if kev >= 4:
+            # Coulomb friction: a slipping coordinate reached zero velocity, or a stuck one
+            # can no longer be held
+            kf = kev - 4
+            if fs[kf] != 0.0:
+                y[4 + slot_index(mode, kf)] = 0.0
+                fs[kf] = 0.0
+            else:
+                _deriv_coulomb(y, mode, p, beta, b, w, fs)
+                fs[kf] = -1.0 if w[20 + kf] > 0.0 else 1.0
+            friction_release(y, mode, p, beta, b, w, fs)
+            ev = EV_FRICTION
+        elif mode == MODE_DS:
             if kev == 0:
                 new_mode = MODE_A
                 ev = EV_DS_EXIT
@@ -887,18 +1192,21 @@ def advance(
         state[0] = h
         if ev == EV_FALL or ev == EV_LIFTOFF:
             return ev, mode, t, nrec
+        if new_mode != mode:
+            friction_init(y, new_mode, p, beta, b, w, fs)
         mode = new_mode
         enter_mode(y, mode, p)
-        if not _rhs_row(y, mode, p, beta, b, w, K, 0):
+        if not _rhs_row(y, mode, p, beta, b, w, K, 0, fs):
             return EV_FAIL_NONFINITE, mode, t, nrec
         state[3] += 1
-        guards(y, mode, p, beta, b, w, g0, 1)
+        guards(y, mode, p, beta, b, w, g0, 2, fs)
         if mode == MODE_DS and (g0[0] <= 0.0 or g0[1] <= 0.0):
             # double support that cannot hold: leave it at once
             mode = MODE_A if g0[0] <= g0[1] else MODE_B
-            if not _rhs_row(y, mode, p, beta, b, w, K, 0):
+            friction_init(y, mode, p, beta, b, w, fs)
+            if not _rhs_row(y, mode, p, beta, b, w, K, 0, fs):
                 return EV_FAIL_NONFINITE, mode, t, nrec
-            guards(y, mode, p, beta, b, w, g0, 1)
+            guards(y, mode, p, beta, b, w, g0, 2, fs)
             if ev == EV_DS_ENTER:
                 ev = EV_IMPACT
         if cap > 0 and nrec < cap:
@@ -911,6 +1219,7 @@ def advance(
             (ev == EV_IMPACT and (stop_mask & STOP_IMPACT))
             or ((ev == EV_DS_ENTER or ev == EV_DS_EXIT) and (stop_mask & STOP_DS))
             or (ev == EV_EDGE and (stop_mask & STOP_EDGE))
+            or (ev == EV_FRICTION and (stop_mask & STOP_FRICTION))
         )
         if stop:
             return ev, mode, t, nrec

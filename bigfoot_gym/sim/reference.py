@@ -25,6 +25,20 @@ constraints. A plastic impact onto a new contact set J_new solves
 
 with Λ the impulse of the new contact(s) on the robot (N·s); the old stance foot carries none.
 
+With ``friction_model = "coulomb"`` the friction of single support is exact Coulomb friction
+on three "slots": the stance leg's pitch θ (coefficient c_r1), φ and ψ (c_r2). A slipping slot
+carries the generalized force −c_k sgn(v_k); a stuck one is one more constraint row e_kᵀ q̈ = 0
+of the saddle-point system,
+
+    [M  −Jᵀ  −Eᵀ] [q̈]   [Q − h ]
+    [J   0    0 ] [λ ] = [−J̇ q̇ ],
+    [E   0    0 ] [μ ]   [  0   ]
+
+whose multiplier μ_k is the holding generalized force the ground supplies (N·m); it must stay
+within ±c_k. A slipping slot sticks when its velocity reaches zero (the velocity is then set to
+exactly zero) unless it cannot be held, a stuck one breaks away when |μ_k| reaches c_k, and it
+slips on with the sign −sgn(μ_k). Double support keeps the regularised law.
+
 The continuous phases are integrated by `scipy.integrate.solve_ivp` with its terminal event
 functions for the guards, restarting at every event. The guards, the switching rules and the
 way the field schedule is applied are those of the compiled simulator (`simulate`).
@@ -61,6 +75,7 @@ _STANCE_B = (_B, _D, _DS)
 _N_Y = core.N_Y
 _CACHE_SIZE = 16
 _MAX_STALLED_SWITCHES = 1000
+_N_GUARDS = core.N_GUARDS
 
 # Solver options of `core.make_opts` and their defaults (the names `simulate` passes on).
 _OPT_DEFAULTS = {
@@ -68,8 +83,21 @@ _OPT_DEFAULTS = {
 }
 
 
+_N_SLOTS = 3  # Coulomb friction slots: stance pitch, φ, ψ
+
+
 class DynamicsError(RuntimeError):
     """The constrained dynamics could not be evaluated (singular or non-finite)."""
+
+
+def slot_index(mode: int, k: int) -> int:
+    """Index in q (and in u = (θ̇1, θ̇2, φ̇, ψ̇)) of friction slot k in a single-support state.
+
+    Slot 0 is the stance leg's pitch (θ1 on leg A, θ2 on leg B), slots 1 and 2 are φ and ψ.
+    """
+    if k == 0:
+        return 0 if mode in (_A, _C) else 1
+    return k + 1
 
 
 class ReferenceModel:
@@ -87,6 +115,8 @@ class ReferenceModel:
         self.p = self.p_array.tolist()
         self.beta = float(slope)
         self.alpha = math.asin(params.L / params.H_B)
+        self.coulomb = params.friction_model == "coulomb"
+        self.slot_coef = (params.c_r1, params.c_r2, params.c_r2)
         self.b = np.zeros(3)
         self._b_key = (0.0, 0.0, 0.0)
         self._cache: dict = {}
@@ -113,18 +143,33 @@ class ReferenceModel:
         self.b = b
         self._b_key = key
 
-    def generalized_forces(self, mode: int, q, qd) -> np.ndarray:
-        """Applied generalized forces Q (7): magnetic torque, friction, leg damping."""
+    def generalized_forces(self, mode: int, q, qd, fs=None) -> np.ndarray:
+        """Applied generalized forces Q (7): magnetic torque, friction, leg damping.
+
+        Args:
+            mode: contact state.
+            q: coordinates (7).
+            qd: velocities (7).
+            fs: None for the regularised friction law (sgn as tanh(v / ε)); else a Coulomb
+                friction state (3, see `friction_state`): slot k carries −c_k fs[k], and
+                nothing where it is stuck (fs[k] = 0; the holding force is a multiplier).
+        """
         Q = np.empty(7)
         _MAG_FORCE(q, self._b_key, Q)
         pr = self.params
-        eps = pr.friction_eps
-        if mode in _STANCE_A:
-            Q[0] -= pr.c_r1 * math.tanh(qd[0] / eps)
-        if mode in _STANCE_B:
-            Q[1] -= pr.c_r1 * math.tanh(qd[1] / eps)
-        Q[2] -= pr.c_r2 * math.tanh(qd[2] / eps)
-        Q[3] -= pr.c_r2 * math.tanh(qd[3] / eps)
+        if fs is None:
+            eps = pr.friction_eps
+            if mode in _STANCE_A:
+                Q[0] -= pr.c_r1 * math.tanh(qd[0] / eps)
+            if mode in _STANCE_B:
+                Q[1] -= pr.c_r1 * math.tanh(qd[1] / eps)
+            Q[2] -= pr.c_r2 * math.tanh(qd[2] / eps)
+            Q[3] -= pr.c_r2 * math.tanh(qd[3] / eps)
+        else:
+            for k in range(_N_SLOTS):
+                c = self.slot_coef[k]
+                if c > 0.0 and fs[k] != 0.0:
+                    Q[slot_index(mode, k)] -= c * fs[k]
         if pr.leg_damping == "relative":
             rel = qd[0] - qd[1]
             Q[0] -= pr.c_f1 * rel
@@ -192,21 +237,31 @@ class ReferenceModel:
         return qd
 
     # ------------------------------------------------------------------ dynamics
-    def kkt(self, y, mode: int):
-        """Solve the KKT system of a contact state at the state y.
+    def _law(self, y, mode: int, fs):
+        """The friction state that a call uses: None (regularised law) or a tuple of 3."""
+        if not self.coulomb or mode == _DS:
+            return None
+        if fs is None:
+            return self.friction_state(y, mode)
+        return tuple(float(v) for v in fs)
 
-        Returns:
-            (q, q̇, q̈, λ): coordinates (list of 7), velocities (7), accelerations (7) and
-            the contact force(s) λ on the robot (3 in single support, 5 in ds; N).
+    def _stuck(self, mode: int, fs) -> list:
+        """Slots held by a constraint row: stuck (fs[k] = 0) and with c_k > 0."""
+        if fs is None:
+            return []
+        return [k for k in range(_N_SLOTS) if fs[k] == 0.0 and self.slot_coef[k] > 0.0]
 
-        Raises:
-            DynamicsError: if the system is singular or the result not finite.
+    def _solve(self, y, mode: int, fs):
+        """KKT solve with an explicit friction law (``fs``: None = regularised, else Coulomb).
+
+        Returns (q, q̇, q̈, λ, μ); μ (3) holds the holding forces of the stuck slots (0 else).
         """
-        key = (mode, y.tobytes())
+        key = (mode, fs, y.tobytes())
         hit = self._cache.get(key)
         if hit is not None:
             return hit
         self.evaluations += 1
+        stuck = self._stuck(mode, fs)
         try:
             q = self.coordinates(y, mode)
             qd = self.velocities(y, mode, q)
@@ -215,27 +270,101 @@ class ReferenceModel:
             h = np.empty(7)
             _MASS_MATRIX(q, self.p, M)
             _BIAS(q, qd.tolist(), self.p, self.beta, h)
-            Q = self.generalized_forces(mode, q, qd)
+            Q = self.generalized_forces(mode, q, qd, fs)
             m = J.shape[0]
-            A = np.zeros((7 + m, 7 + m))
+            n = 7 + m + len(stuck)
+            A = np.zeros((n, n))
             A[:7, :7] = M
-            A[:7, 7:] = -J.T
-            A[7:, :7] = J
-            rhs = np.concatenate([Q - h, -self.jdot_qd(mode, q, qd)])
+            A[:7, 7 : 7 + m] = -J.T
+            A[7 : 7 + m, :7] = J
+            for i, k in enumerate(stuck):  # e_kᵀ q̈ = 0, generalized force μ_k e_k
+                j = slot_index(mode, k)
+                A[j, 7 + m + i] = -1.0
+                A[7 + m + i, j] = 1.0
+            rhs = np.concatenate([Q - h, -self.jdot_qd(mode, q, qd), np.zeros(len(stuck))])
             x = np.linalg.solve(A, rhs)
         except (np.linalg.LinAlgError, ValueError, ZeroDivisionError) as err:
             raise DynamicsError(str(err)) from err
         if not np.all(np.isfinite(x)):
             raise DynamicsError("non-finite accelerations")
-        out = (q, qd, x[:7], x[7:])
+        qdd = x[:7].copy()
+        mu = np.zeros(_N_SLOTS)
+        for i, k in enumerate(stuck):
+            qdd[slot_index(mode, k)] = 0.0  # held exactly (not to roundoff)
+            mu[k] = x[7 + m + i]
+        out = (q, qd, qdd, x[7 : 7 + m], mu)
         if len(self._cache) >= _CACHE_SIZE:
             self._cache.pop(next(iter(self._cache)))
         self._cache[key] = out
         return out
 
-    def derivative(self, y, mode: int) -> np.ndarray:
-        """State derivative dy/dt (10) in a contact state (layout of `core`)."""
-        _, qd, qdd, _ = self.kkt(y, mode)
+    def kkt(self, y, mode: int, fs=None):
+        """Solve the KKT system of a contact state at the state y.
+
+        Args:
+            y: state (10).
+            mode: contact state.
+            fs: Coulomb friction state (3: +1 / −1 slipping with that sign, 0 stuck), used
+                with ``friction_model = "coulomb"`` in single support; None takes it from the
+                velocities (`friction_state`). Ignored with the regularised law.
+
+        Returns:
+            (q, q̇, q̈, λ): coordinates (list of 7), velocities (7), accelerations (7) and
+            the contact force(s) λ on the robot (3 in single support, 5 in ds; N).
+
+        Raises:
+            DynamicsError: if the system is singular or the result not finite.
+        """
+        return self._solve(y, mode, self._law(y, mode, fs))[:4]
+
+    def holding_forces(self, y, mode: int, fs=None) -> np.ndarray:
+        """Generalized forces μ_k (3, N·m) that hold the stuck friction slots (0 where slipping).
+
+        μ_k is the multiplier of the row e_kᵀ q̈ = 0: the force the ground supplies on the
+        slot's coordinate. ``fs`` as in `kkt`; zeros with the regularised law.
+        """
+        return self._solve(y, mode, self._law(y, mode, fs))[4].copy()
+
+    def friction_release(self, y, mode: int, fs) -> tuple:
+        """Release stuck slots that cannot hold, the largest excess |μ_k| / c_k first.
+
+        A released slot slips with the sign −sgn(μ_k) (the way the unheld coordinate would
+        start to move). Returns the consistent friction state (tuple of 3).
+        """
+        fs = [float(v) for v in fs]
+        if not self.coulomb or mode == _DS or all(v != 0.0 for v in fs):
+            return tuple(fs)
+        for _ in range(_N_SLOTS + 1):
+            mu = self._solve(y, mode, tuple(fs))[4]
+            worst, excess = -1, 0.0
+            for k in range(_N_SLOTS):
+                c = self.slot_coef[k]
+                if fs[k] == 0.0 and c > 0.0:
+                    e = abs(mu[k]) / c
+                    if e > 1.0 and e > excess:
+                        worst, excess = k, e
+            if worst < 0:
+                break
+            fs[worst] = -1.0 if mu[worst] > 0.0 else 1.0
+        return tuple(fs)
+
+    def friction_state(self, y, mode: int) -> tuple:
+        """Coulomb friction state (3) from the velocities, as at the start of `advance`.
+
+        Each slot slips with the sign of its velocity, or is stuck (0) where that is exactly
+        zero; then `friction_release`. (1, 1, 1) in double support (regularised law).
+        """
+        if mode == _DS:
+            return (1.0, 1.0, 1.0)
+        fs = []
+        for k in range(_N_SLOTS):
+            v = float(y[4 + slot_index(mode, k)])
+            fs.append(1.0 if v > 0.0 else (-1.0 if v < 0.0 else 0.0))
+        return self.friction_release(y, mode, fs)
+
+    def derivative(self, y, mode: int, fs=None) -> np.ndarray:
+        """State derivative dy/dt (10) in a contact state (layout of `core`; ``fs`` as in `kkt`)."""
+        _, qd, qdd, _ = self.kkt(y, mode, fs)
         dy = np.empty(_N_Y)
         dy[0:4] = qd[0:4]
         dy[4:8] = qdd[0:4]
@@ -245,17 +374,18 @@ class ReferenceModel:
             dy[6] = 0.0
         return dy
 
-    def normal_force(self, y, mode: int) -> float:
-        """Normal force λ_z of the single stance contact (N)."""
-        return float(self.kkt(y, mode)[3][2])
+    def normal_force(self, y, mode: int, fs=None) -> float:
+        """Normal force λ_z of the single stance contact (N; ``fs`` as in `kkt`)."""
+        return float(self.kkt(y, mode, fs)[3][2])
 
-    def contact_force(self, y, mode: int) -> np.ndarray:
+    def contact_force(self, y, mode: int, fs=None) -> np.ndarray:
         """Ground reaction force on the robot (3, platform frame, N): sum of the λ of the state.
 
         In double support the five multipliers are A's three components and B's along i1 and
         k (B's lateral component is not determined separately and is counted in A's).
+        ``fs`` as in `kkt`.
         """
-        q, _, _, lam = self.kkt(y, mode)
+        q, _, _, lam = self.kkt(y, mode, fs)
         if mode != _DS:
             return lam.copy()
         i1 = np.array([math.cos(q[3]), math.sin(q[3]), 0.0])
@@ -293,22 +423,34 @@ class ReferenceModel:
         return y_out, x[7:]
 
     # ------------------------------------------------------------------ guards and energy
-    def guard(self, y, mode: int, k: int) -> float:
-        """Guard k (0..3) of the contact state; an event is a fall from > 0 to <= 0.
+    def guard(self, y, mode: int, k: int, fs=None) -> float:
+        """Guard k (0..6) of the contact state; an event is a fall from > 0 to <= 0.
 
         a: φ (impact), α − φ (-> c), pitch margin of leg A, normal force. c: φ − α (-> a),
         roll_limit − φ (fall), pitch margin, normal force. b, d mirrored. ds: −φ̈ with A's
-        contact alone (-> a), φ̈ with B's alone (-> b), pitch margins of A and B.
+        contact alone (-> a), φ̈ with B's alone (-> b), pitch margins of A and B (the ds exits
+        use the regularised friction law, under which the roll friction vanishes at φ̇ = 0).
+        4..6: Coulomb friction slot k − 4 in single support: fs·v while slipping (it reaches
+        zero velocity), c − |μ| while stuck (the holding force reaches c); +1 otherwise.
+        ``fs`` as in `kkt`.
         """
         pr = self.params
+        if k >= 4:
+            fs = self._law(y, mode, fs)
+            kf = k - 4
+            if fs is None or not self.slot_coef[kf] > 0.0:
+                return 1.0
+            if fs[kf] != 0.0:
+                return fs[kf] * float(y[4 + slot_index(mode, kf)])
+            return self.slot_coef[kf] - abs(float(self.holding_forces(y, mode, fs)[kf]))
         if mode == _DS:
             if k == 0:
-                return float(-self.kkt(y, _A)[2][2])
+                return float(-self._solve(y, _A, None)[2][2])
             if k == 1:
-                return float(self.kkt(y, _B)[2][2])
+                return float(self._solve(y, _B, None)[2][2])
             return pr.pitch_limit - abs(float(y[k - 2]))
         if k == 3:
-            return self.normal_force(y, mode)
+            return self.normal_force(y, mode, fs)
         if k == 2:
             return pr.pitch_limit - abs(float(y[0 if mode in _STANCE_A else 1]))
         phi = float(y[2])
@@ -317,9 +459,10 @@ class ReferenceModel:
             return sign * phi if k == 0 else self.alpha - sign * phi
         return sign * phi - self.alpha if k == 0 else pr.roll_limit - sign * phi
 
-    def guards(self, y, mode: int) -> np.ndarray:
-        """All four guard values (see `guard`)."""
-        return np.array([self.guard(y, mode, k) for k in range(4)])
+    def guards(self, y, mode: int, fs=None) -> np.ndarray:
+        """All seven guard values (see `guard`)."""
+        fs = self._law(y, mode, fs)
+        return np.array([self.guard(y, mode, k, fs) for k in range(_N_GUARDS)])
 
     def energy(self, y, mode: int) -> float:
         """Total mechanical energy T + V (J)."""
@@ -363,6 +506,8 @@ class _Integrator:
         self.y_pre = np.full(_N_Y, np.nan)
         self.impulse = None
         self.mode_pre = -1
+        self.fs = (1.0, 1.0, 1.0)  # Coulomb friction state within one `advance` call
+        self.friction_events = 0
 
     def _store(self, t, y, mode):
         if self.record:
@@ -373,13 +518,13 @@ class _Integrator:
             self.rec_y.append(y)
             self.rec_m.append(mode)
 
-    def _events(self, mode):
+    def _events(self, mode, fs):
         model = self.model
         events = []
-        for k in range(4):
+        for k in range(_N_GUARDS):
 
             def ev(t, y, k=k):
-                return model.guard(y, mode, k)
+                return model.guard(y, mode, k, fs)
 
             ev.terminal = True
             ev.direction = -1.0
@@ -389,20 +534,25 @@ class _Integrator:
     def _exit_ds(self, y, g):
         """Leave a double support that cannot hold (a foot's roll acceleration points out)."""
         mode = _A if g[0] <= g[1] else _B
-        self.model.derivative(y, mode)
+        self.fs = self.model.friction_state(y, mode)
+        self.model.derivative(y, mode, self.fs)
         return mode
 
     def advance(self, y, mode, t, t_stop):
         """Integrate from (t, y) until t_stop or the first impact / double-support switch.
 
-        ``y`` is updated in place. Returns (event code, mode, t).
+        ``y`` is updated in place. The Coulomb friction state is set from the velocities at
+        the start (stuck where a slot's velocity is exactly zero and it can hold) and after
+        every change of contact state, and carried across the friction events in between.
+        Returns (event code, mode, t).
         """
         model = self.model
         if not np.all(np.isfinite(y)):
             return core.EV_FAIL_NONFINITE, mode, t
         try:
-            model.derivative(y, mode)
-            g = model.guards(y, mode)
+            self.fs = model.friction_state(y, mode)
+            model.derivative(y, mode, self.fs)
+            g = model.guards(y, mode, self.fs)
         except DynamicsError:
             return core.EV_FAIL_NONFINITE, mode, t
         if mode == _DS and (g[0] <= 0.0 or g[1] <= 0.0):
@@ -413,9 +563,10 @@ class _Integrator:
             return core.EV_DS_EXIT, mode, t
         stalled = 0
         while t < t_stop:
+            fs = self.fs
 
-            def fun(t, yy, mode=mode):
-                return model.derivative(yy, mode)
+            def fun(t, yy, mode=mode, fs=fs):
+                return model.derivative(yy, mode, fs)
 
             t_start = t
             first = None if self.first_step is None else min(self.first_step, t_stop - t)
@@ -427,7 +578,7 @@ class _Integrator:
                     method=self.method,
                     rtol=self.rtol,
                     atol=self.atol,
-                    events=self._events(mode),
+                    events=self._events(mode, fs),
                     max_step=self.max_step,
                     first_step=first,
                 )
@@ -450,7 +601,8 @@ class _Integrator:
             t = float(sol.t[-1])
             # the guard that fired first (solve_ivp stops at the earliest terminal root)
             kev = min(
-                (k for k in range(4) if sol.t_events[k].size), key=lambda k: sol.t_events[k][0]
+                (k for k in range(_N_GUARDS) if sol.t_events[k].size),
+                key=lambda k: sol.t_events[k][0],
             )
             stalled = stalled + 1 if t == t_start else 0
             if stalled > _MAX_STALLED_SWITCHES:
@@ -461,7 +613,7 @@ class _Integrator:
                 return core.EV_FAIL_NONFINITE, mode, t
             if ev in (core.EV_FALL, core.EV_LIFTOFF):
                 return ev, mode, t
-            if ev != core.EV_EDGE:
+            if ev not in (core.EV_EDGE, core.EV_FRICTION):
                 return ev, mode, t
         return core.EV_TIME, mode, t
 
@@ -469,7 +621,22 @@ class _Integrator:
         """Apply the discrete transition of guard ``kev`` at (t, y); y is updated in place."""
         model = self.model
         new_mode = mode
-        if mode == _DS:
+        if kev >= 4:
+            # Coulomb friction: a slipping slot reached zero velocity (it sticks, with its
+            # velocity exactly zero), or a stuck one can no longer be held (it slips on the
+            # way the holding force would otherwise push it back)
+            kf = kev - 4
+            fs = list(self.fs)
+            if fs[kf] != 0.0:
+                y[4 + slot_index(mode, kf)] = 0.0
+                fs[kf] = 0.0
+            else:
+                mu = model.holding_forces(y, mode, self.fs)
+                fs[kf] = -1.0 if mu[kf] > 0.0 else 1.0
+            self.fs = model.friction_release(y, mode, fs)
+            self.friction_events += 1
+            ev = core.EV_FRICTION
+        elif mode == _DS:
             if kev == 0:
                 new_mode, ev = _A, core.EV_DS_EXIT
             elif kev == 1:
@@ -507,12 +674,14 @@ class _Integrator:
                 new_mode, ev = _DS, core.EV_DS_ENTER
             y[:] = y_new
             self.impulse = lam
+        if new_mode != mode:
+            self.fs = model.friction_state(y, new_mode)
         mode = new_mode
         if mode == _DS:
             y[2] = 0.0
             y[6] = 0.0
-        model.derivative(y, mode)
-        g = model.guards(y, mode)
+        model.derivative(y, mode, self.fs)
+        g = model.guards(y, mode, self.fs)
         if mode == _DS and (g[0] <= 0.0 or g[1] <= 0.0):
             mode = self._exit_ds(y, g)
             if ev == core.EV_DS_ENTER:
@@ -559,10 +728,10 @@ def simulate(
             and ``max_steps`` are accepted and ignored (solve_ivp has its own controls).
 
     Returns:
-        A `Trajectory`; ``stats`` holds ``steps``, ``rhs_evaluations`` (KKT solves) and
-        ``impulse``: per stance switch, the impulse Λ (N·s) of the new contact(s) (3 components
-        in the platform frame for an impact, 5 rows for double support: A's three, B's along
-        i1 and k).
+        A `Trajectory`; ``stats`` holds ``steps``, ``rhs_evaluations`` (KKT solves),
+        ``friction_events`` (Coulomb stick and break-away events) and ``impulse``: per stance
+        switch, the impulse Λ (N·s) of the new contact(s) (3 components in the platform frame
+        for an impact, 5 rows for double support: A's three, B's along i1 and k).
 
     Raises:
         TypeError: for an option that `core.make_opts` does not know.
@@ -652,6 +821,7 @@ def simulate(
             "steps": integ.steps,
             "rhs_evaluations": model.evaluations,
             "impulse": impulses,
+            "friction_events": integ.friction_events,
             "backend": "scipy",
             "method": method,
         },
