@@ -1,11 +1,18 @@
 """Run every benchmark and print one table: ``python -m benchmarks``."""
 
+import dataclasses
+
 from benchmarks import core_speed
+from bigfoot_gym import BigFootParams
 
 
 def main() -> None:
-    """Run the suite."""
-    print(core_speed.report(core_speed.run()))
+    """Run the suite: the core with both friction laws (reference for the default one)."""
+    default = BigFootParams()
+    print(core_speed.report(core_speed.run(params=default)))
+    other = "tanh" if default.friction_model == "coulomb" else "coulomb"
+    p = dataclasses.replace(default, friction_model=other)
+    print(core_speed.report(core_speed.run(params=p, reference=False)))
 
 
 if __name__ == "__main__":

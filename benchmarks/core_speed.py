@@ -9,6 +9,7 @@ the reference runs once.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import time
 
@@ -26,9 +27,10 @@ def run(
     rtol: float = 1e-6,
     atol: float = 1e-8,
     reference: bool = True,
+    params: BigFootParams | None = None,
 ) -> dict:
     """Measure both backends; returns the figures as a dict."""
-    p = BigFootParams()
+    p = params if params is not None else BigFootParams()
     opts = {"rtol": rtol, "atol": atol}
     simulate(p, _gait(), t_end=0.2, **opts)  # warm-up: load or compile the kernels
     best = math.inf
@@ -37,6 +39,7 @@ def run(
         tr = simulate(p, _gait(), t_end=duration, **opts)
         best = min(best, time.perf_counter() - t0)
     out = {
+        "friction_model": p.friction_model,
         "duration_s": duration,
         "rtol": rtol,
         "atol": atol,
@@ -65,8 +68,8 @@ def run(
 def report(r: dict) -> str:
     """A short table of the figures."""
     lines = [
-        f"core speed: {r['duration_s']:g} s heel-strike gait, rtol {r['rtol']:g}, "
-        f"atol {r['atol']:g} ({r['impacts']} impacts)",
+        f"core speed: {r['duration_s']:g} s heel-strike gait, friction {r['friction_model']}, "
+        f"rtol {r['rtol']:g}, atol {r['atol']:g} ({r['impacts']} impacts)",
         f"  numba  {r['numba_wall_s'] * 1e3:9.1f} ms  {r['numba_realtime_x']:8.0f}x real time  "
         f"({r['numba_steps']} steps, {r['numba_rhs_evaluations']} rhs; "
         f"{r['numba_velocity_mm_s']:.3f} mm/s)",
@@ -86,8 +89,12 @@ def main(argv=None) -> None:
     ap.add_argument("--duration", type=float, default=10.0, help="simulated time (s)")
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--no-reference", action="store_true", help="skip the scipy reference")
+    ap.add_argument("--friction-model", choices=["tanh", "coulomb"], default=None)
     a = ap.parse_args(argv)
-    print(report(run(a.duration, a.repeats, reference=not a.no_reference)))
+    p = BigFootParams()
+    if a.friction_model:
+        p = dataclasses.replace(p, friction_model=a.friction_model)
+    print(report(run(a.duration, a.repeats, reference=not a.no_reference, params=p)))
 
 
 if __name__ == "__main__":

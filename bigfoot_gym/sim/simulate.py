@@ -55,6 +55,26 @@ class Impacts:
         return len(self.t)
 
 
+class _LazyEnergy:
+    """Descriptor: the energy column is computed on first access unless it was given."""
+
+    def __get__(self, obj, owner=None):
+        if obj is None:
+            return None  # the dataclass default
+        value = obj.__dict__.get("_energy")
+        if value is None:
+            y = np.empty((len(obj.t), core.N_Y))
+            y[:, :8] = obj.state
+            y[:, core.I_X] = -obj.x
+            y[:, core.I_Y] = -obj.y
+            value = core.energies(y, obj.mode, obj.params.to_array(), obj.slope)
+            obj.__dict__["_energy"] = value
+        return value
+
+    def __set__(self, obj, value):
+        obj.__dict__["_energy"] = None if value is None else np.asarray(value, dtype=float)
+
+
 @dataclass
 class Trajectory:
     """Result of `simulate`.
@@ -64,7 +84,7 @@ class Trajectory:
         state: (N, 8) θ1, θ2, φ, ψ (rad), θ̇1, θ̇2, φ̇, ψ̇ (rad/s).
         x, y: shaft centre on the walking surface (m); +x forward and up the slope.
         mode: contact state per sample (0..4 = a, b, c, d, ds; `MODE_NAMES`).
-        energy: total mechanical energy T + V (J).
+        energy: total mechanical energy T + V (J); computed on first access.
         impacts: stance switches (see `Impacts`).
         events: list of (t, name) of every event that ended a segment.
         status: "ok" (reached t_end), "fell", "lifted", "stalled" or "failed".
@@ -78,8 +98,8 @@ class Trajectory:
     x: np.ndarray
     y: np.ndarray
     mode: np.ndarray
-    energy: np.ndarray
-    impacts: Impacts
+    energy: np.ndarray | None = _LazyEnergy()
+    impacts: Impacts | None = None
     events: list = field(default_factory=list)
     status: str = "ok"
     reason: str = ""
@@ -289,7 +309,6 @@ def _simulate_numba(params, schedule, t_end, slope, y, mode, record, stall_time,
     T = np.concatenate(samples_t)
     Yall = np.concatenate(samples_y)
     Mall = np.concatenate(samples_m).astype(np.int64)
-    energy = core.energies(Yall, Mall, p, slope)
     impacts = Impacts(
         t=np.array(imp_t),
         pre=np.array(imp_pre).reshape(-1, 8),
@@ -304,7 +323,6 @@ def _simulate_numba(params, schedule, t_end, slope, y, mode, record, stall_time,
         x=-Yall[:, core.I_X],
         y=-Yall[:, core.I_Y],
         mode=Mall,
-        energy=energy,
         impacts=impacts,
         events=events,
         status=status,
