@@ -445,6 +445,12 @@ def test_numerical_failure_is_reported_not_raised():
     assert np.all(np.isfinite(tr.state))
 
 
+def test_too_many_events_is_reported():
+    tr = simulate(P0, paper_hs(), t_end=1.0, max_events=1)
+    assert tr.status == "failed"
+    assert "too many events" in tr.reason
+
+
 def test_bad_input_raises_clear_errors():
     with pytest.raises(ValueError, match="initial"):
         simulate(P0, None, t_end=0.1, initial=[np.nan] * 8)

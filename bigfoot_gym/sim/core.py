@@ -60,6 +60,7 @@ EV_FAIL_STEP = 8  # step size underflow
 EV_FAIL_STEPS = 9  # too many steps in one call
 EV_BUFFER = 10  # recording buffer full (the call can be resumed)
 EV_FRICTION = 11  # Coulomb friction: a coordinate stuck or broke away (friction_model="coulomb")
+EV_FAIL_EVENTS = 12  # too many events in one call (chattering)
 EV_NAMES = (
     "time",
     "impact",
@@ -73,11 +74,13 @@ EV_NAMES = (
     "too_many_steps",
     "buffer_full",
     "friction",
+    "too_many_events",
 )
 
 # Solver options array (`opts`), all SI.
 O_RTOL, O_ATOL, O_H0, O_HMAX, O_HMIN, O_MAXSTEPS, O_DS_SPEED, O_DS_INTERVAL, O_FIXED = range(9)
-N_OPTS = 9
+O_MAXEVENTS = 9
+N_OPTS = 10
 # Work array layout
 W_SIZE = 256
 
@@ -92,6 +95,7 @@ def make_opts(
     ds_speed: float = 1e-3,
     ds_interval: float = 2e-4,
     fixed_step: float = 0.0,
+    max_events: int = 100_000,
 ) -> np.ndarray:
     """Solver options array for `advance` (SI units).
 
@@ -106,6 +110,8 @@ def make_opts(
             double support (Zeno rocking).
         ds_interval: so does an impact less than this (s) after the previous one.
         fixed_step: > 0 uses this fixed step (s) without error control.
+        max_events: most events (contact switches, impacts, friction) in one call of
+            `advance`; more ends the run with "too many events".
     """
     o = np.empty(N_OPTS)
     o[O_RTOL] = rtol
@@ -117,6 +123,7 @@ def make_opts(
     o[O_DS_SPEED] = ds_speed
     o[O_DS_INTERVAL] = ds_interval
     o[O_FIXED] = fixed_step
+    o[O_MAXEVENTS] = max_events
     return o
 
 
@@ -1025,6 +1032,8 @@ def advance(
     if fixed > 0.0:
         h = fixed
     max_steps = int(opts[O_MAXSTEPS])
+    max_events = int(opts[O_MAXEVENTS])
+    n_events = 0
     steps = 0
     rejected = False
     err_old = 1e-4
@@ -1121,6 +1130,10 @@ def advance(
                 nrec += 1
             continue
         # ---- an event inside the step: move to it
+        n_events += 1
+        if n_events > max_events:
+            state[0] = h
+            return EV_FAIL_EVENTS, mode, t, nrec
         _dense(y, K, hh, th_ev, ye)
         t = t + th_ev * hh
         for i in range(N_Y):

@@ -27,6 +27,7 @@ _STATUS = {
     core.EV_FAIL_NONFINITE: ("failed", "non-finite state or singular dynamics"),
     core.EV_FAIL_STEP: ("failed", "step size underflow"),
     core.EV_FAIL_STEPS: ("failed", "too many steps"),
+    core.EV_FAIL_EVENTS: ("failed", "too many events"),
 }
 _EVENT_NAMES = {
     core.EV_IMPACT: "impact",

@@ -16,7 +16,9 @@ from bigfoot_gym.model.params import BigFootParams
 from bigfoot_gym.sim import core
 from bigfoot_gym.sim.simulate import initial_state
 
-TERMINAL_EVENTS = frozenset({"fall", "lift_off", "non_finite", "step_underflow", "too_many_steps"})
+TERMINAL_EVENTS = frozenset(
+    {"fall", "lift_off", "non_finite", "step_underflow", "too_many_steps", "too_many_events"}
+)
 
 
 class Stepper:
