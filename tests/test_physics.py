@@ -220,7 +220,7 @@ def test_energy_with_constant_field_conserves_magnetic_potential():
 @pytest.mark.parametrize("damping", ["absolute", "relative"])
 def test_power_balance_of_friction_and_damping(damping):
     """dE/dt equals the power of the dissipative generalized forces (both damping forms)."""
-    p = dataclasses.replace(P0, leg_damping=damping, friction_eps=0.5)
+    p = dataclasses.replace(P0, leg_damping=damping, friction_eps=0.5, friction_model="tanh")
     tr = simulate(p, None, t_end=0.06, initial=[0.3, -0.2, 0.2, 0.0, 4.0, -3.0, 1.0, 2.0], **TIGHT)
     idx = next(_phases(tr))
     t, E, Y = tr.t[idx], tr.energy[idx], tr.state[idx]
@@ -431,7 +431,7 @@ def test_friction_regularisation_width_matters_and_converges():
     """A smaller ε approaches sign friction: results change less and less."""
     xs = []
     for eps in (0.4, 0.1, 0.025):
-        p = dataclasses.replace(P0, friction_eps=eps)
+        p = dataclasses.replace(P0, friction_eps=eps, friction_model="tanh")
         xs.append(simulate(p, paper_hs(), t_end=1.0, rtol=1e-9, atol=1e-11).x[-1])
     assert xs[0] != xs[1]
     assert abs(xs[2] - xs[1]) < abs(xs[1] - xs[0])
@@ -503,7 +503,7 @@ def test_normal_force_stays_positive_along_the_gait():
     w = np.empty(core.W_SIZE)
     F = np.empty(3)
     N = []
-    for k in range(0, len(tr.t), 5):
+    for k in range(len(tr.t)):
         if tr.mode[k] == core.MODE_DS:
             continue
         y = np.concatenate([tr.state[k], [0.0, 0.0]])
@@ -551,7 +551,7 @@ def test_coulomb_static_friction_holds_and_releases():
     assert np.all(held.state[:, 3] == 0.0) and np.all(held.state[:, 7] == 0.0)
     turns = run(COULOMB, 2.0 * P0.c_r2)
     assert abs(turns.state[-1, 3]) > 1e-4
-    creep = run(P0, 0.5 * P0.c_r2)
+    creep = run(dataclasses.replace(P0, friction_model="tanh"), 0.5 * P0.c_r2)
     assert abs(creep.state[-1, 3]) > 1e-7
 
 
@@ -576,7 +576,7 @@ def test_coulomb_is_the_limit_of_the_regularised_law():
     ref = simulate(COULOMB, paper_hs(), t_end=1.0, rtol=1e-9, atol=1e-11)
     d = []
     for eps in (0.08, 0.01):
-        p = dataclasses.replace(P0, friction_eps=eps)
+        p = dataclasses.replace(P0, friction_eps=eps, friction_model="tanh")
         tr = simulate(p, paper_hs(), t_end=1.0, rtol=1e-9, atol=1e-11)
         d.append(abs(tr.x[-1] - ref.x[-1]) + abs(tr.y[-1] - ref.y[-1]))
     assert d[1] < d[0]

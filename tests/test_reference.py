@@ -2,6 +2,7 @@
 
 import dataclasses
 import functools
+import itertools
 import math
 
 import numpy as np
@@ -11,14 +12,14 @@ from bigfoot_gym._generated import kernels as gk
 from bigfoot_gym.actuation.schedules import HeelStrikePulse
 from bigfoot_gym.model.params import BigFootParams
 from bigfoot_gym.sim import core
-from bigfoot_gym.sim.reference import ReferenceModel
+from bigfoot_gym.sim.reference import ReferenceModel, slot_index
 from bigfoot_gym.sim.simulate import simulate
 
 RTOL_DYN = 1e-9
 RTOL_IMPACT = 1e-10
 N_STATES = 20
 
-PARAMS = BigFootParams()
+PARAMS = BigFootParams(friction_model="tanh")  # the coulomb law is tested below
 # Both formulation options and a lab-fixed field, to cover every branch of the forces.
 PARAMS_ALT = dataclasses.replace(PARAMS, field_frame="space", leg_damping="relative")
 FIELDS = [
@@ -260,3 +261,138 @@ def test_record_false_keeps_start_and_end():
     short = simulate(FREE, None, 0.02, initial=ini, backend="scipy", record=False)
     assert short.t.tolist() == [0.0, 0.02]
     np.testing.assert_allclose(short.final, full.final, rtol=0.0, atol=1e-12)
+
+
+# ----------------------------------------------------------------------------- 4. Coulomb friction
+SINGLE = [core.MODE_A, core.MODE_B, core.MODE_C, core.MODE_D]
+COULOMB_FIELDS = [
+    pytest.param(dataclasses.replace(p, friction_model="coulomb"), slope, field, id=par.id)
+    for par in FIELDS
+    for p, slope, field in [par.values]
+]
+# every friction state of the three slots (stance pitch, φ, ψ): +1 / −1 slipping, 0 stuck
+FRICTION_STATES = list(itertools.product([-1.0, 0.0, 1.0], repeat=3))
+
+
+def _with_friction_state(y, mode, fs):
+    """The state with each slot's velocity of the sign of fs (exactly 0 where stuck)."""
+    y = y.copy()
+    for k in range(3):
+        j = 4 + slot_index(mode, k)
+        y[j] = fs[k] * abs(y[j])
+    return y
+
+
+@pytest.mark.parametrize("mode", SINGLE, ids=core.MODE_NAMES[:4])
+@pytest.mark.parametrize("p, slope, field", COULOMB_FIELDS)
+def test_coulomb_dynamics_and_holding_forces_match_core(mode, p, slope, field):
+    """Stuck slots as KKT rows e_kᵀ q̈ = 0: the same accelerations, multipliers and guards."""
+    rng = np.random.default_rng(400 + mode)
+    model = _model(p, slope, field)
+    b = _core_field(p, slope, field)
+    pa = p.to_array()
+    w = np.empty(core.W_SIZE)
+    g = np.empty(core.N_GUARDS)
+    for combo in FRICTION_STATES:
+        fs = np.array(combo)
+        y = _with_friction_state(_random_state(rng, mode, p), mode, fs)
+        ok, *dy = core._deriv_coulomb(y, mode, pa, slope, b, w, fs)
+        assert ok
+        lam = w[20:23].copy()
+        d_ref = model.derivative(y, mode, fs)
+        _assert_close(d_ref, dy, RTOL_DYN)
+        _assert_close(model.holding_forces(y, mode, fs), lam, RTOL_DYN)
+        for k in range(3):
+            if fs[k] == 0.0:  # held exactly, not to roundoff
+                assert d_ref[4 + slot_index(mode, k)] == 0.0
+            else:
+                assert lam[k] == 0.0
+        core.guards(y, mode, pa, slope, b, w, g, 1, fs)
+        _assert_close(model.guards(y, mode, fs)[3:], g[3:], RTOL_DYN)
+
+
+@pytest.mark.parametrize("mode", SINGLE, ids=core.MODE_NAMES[:4])
+def test_coulomb_friction_state_matches_core(mode):
+    """Zero velocities start stuck; those that cannot hold are released, the worst first."""
+    p = dataclasses.replace(PARAMS, friction_model="coulomb", c_r1=1e-6, c_r2=1e-6)
+    rng = np.random.default_rng(500 + mode)
+    model = ReferenceModel(p)
+    pa = p.to_array()
+    w = np.empty(core.W_SIZE)
+    fs = np.empty(3)
+    outcomes = set()
+    for _ in range(N_STATES):
+        y = _random_state(rng, mode, p)
+        y[4:8] *= 0.1
+        for k in range(3):
+            if rng.random() < 0.7:
+                y[4 + slot_index(mode, k)] = 0.0
+        core.friction_init(y, mode, pa, 0.0, np.zeros(3), w, fs)
+        assert model.friction_state(y, mode) == tuple(fs)
+        outcomes.update(fs[k] for k in range(3) if y[4 + slot_index(mode, k)] == 0.0)
+    assert outcomes == {-1.0, 0.0, 1.0}  # held, and released either way
+
+
+COULOMB = dataclasses.replace(PARAMS, friction_model="coulomb")
+# c_r2 above the roll holding torque of the tilted robot at rest (3.1e-6 N·m at α − 0.005)
+COULOMB_STICKY = dataclasses.replace(COULOMB, c_r2=5e-6)
+TILTED = [0.0, 0.0, PARAMS.alpha - 0.005, 0.0, 0.0, 0.0, 0.0, 0.0]
+COULOMB_RUNS = {
+    "walking": (COULOMB, "heel-strike", 0.5, 0.0, None),
+    # the default c_r2 cannot hold the tilted robot: it breaks away at once and rocks down
+    "tilted": (COULOMB, None, 0.2, 0.0, TILTED),
+    "tilted-held": (COULOMB_STICKY, None, 0.2, 0.0, TILTED),
+    # edge switch c -> a, stick-slip while rocking, Zeno rocking into ds
+    "sole-to-ds": (COULOMB, None, 0.6, 0.1, [0.2, 0.1, 0.5, 0.3, 1.0, 0.0, 0.0, 0.0]),
+}
+
+
+@functools.cache
+def _coulomb_run(name):
+    p, sched, t_end, slope, initial = COULOMB_RUNS[name]
+    fast = simulate(p, _schedule(sched), t_end, slope, initial, rtol=1e-10, atol=1e-12)
+    ref = simulate(
+        p, _schedule(sched), t_end, slope, initial, backend="scipy", rtol=1e-10, atol=1e-12
+    )
+    return name, fast, ref
+
+
+@pytest.mark.parametrize("name", sorted(COULOMB_RUNS))
+def test_coulomb_backends_agree(name):
+    _, fast, ref = _coulomb_run(name)
+    assert fast.status == ref.status == "ok"
+    assert [e for _, e in fast.events] == [e for _, e in ref.events]
+    assert fast.impacts.kind == ref.impacts.kind
+    np.testing.assert_array_equal(fast.impacts.mode_after, ref.impacts.mode_after)
+    np.testing.assert_allclose(ref.impacts.t, fast.impacts.t, rtol=0.0, atol=1e-8)
+    np.testing.assert_allclose(ref.impacts.pre, fast.impacts.pre, rtol=0.0, atol=1e-6)
+    assert ref.t[-1] == fast.t[-1]
+    np.testing.assert_allclose(ref.final, fast.final, rtol=0.0, atol=1e-6)
+    assert ref.final_mode == fast.final_mode
+    assert ref.energy[-1] == pytest.approx(fast.energy[-1], rel=1e-6)
+
+
+def test_coulomb_runs_stick_and_slip():
+    _, _, walk = _coulomb_run("walking")
+    assert len(walk.impacts) >= 3 and walk.stats["friction_events"] > 10
+    assert np.any(walk.state[:, 4:8] == 0.0)  # some slot held at exactly zero velocity
+    _, _, tilted = _coulomb_run("tilted")
+    assert tilted.stats["friction_events"] > 0 and len(tilted.impacts) > 0
+    assert tilted.final_mode == core.MODE_DS
+
+
+def test_coulomb_static_friction_holds_tilted_robot_exactly():
+    _, fast, ref = _coulomb_run("tilted-held")
+    for tr in (fast, ref):
+        assert np.all(tr.mode == core.MODE_A) and not tr.impacts.t.size
+        np.testing.assert_array_equal(tr.state, np.tile(TILTED, (len(tr.t), 1)))
+    assert ref.stats["friction_events"] == 0
+
+
+def test_coulomb_event_cap_ends_both_backends():
+    """Both backends count the events of one constant-field segment against max_events."""
+    initial = [0.2, -0.1, 0.45, 0.1, 1.0, -2.0, 0.0, 0.5]
+    for backend in ("numba", "scipy"):
+        tr = simulate(COULOMB, None, 0.3, initial=initial, backend=backend, max_events=1)
+        assert tr.status == "failed" and tr.reason.startswith("too many events")
+        assert 0.01 < tr.t[-1] < 0.015  # the second event: a stick near t = 12 ms

@@ -6,5 +6,22 @@ from bigfoot_gym.actuation.schedules import (
     NoField,
     PiecewiseConstant,
 )
+from bigfoot_gym.actuation.schemes import (
+    ConstantPulseWave,
+    HeelStrike,
+    coil_voltages,
+    field_from_coils,
+    pulse_height,
+)
 
-__all__ = ["ConstantField", "HeelStrikePulse", "NoField", "PiecewiseConstant"]
+__all__ = [
+    "ConstantField",
+    "ConstantPulseWave",
+    "HeelStrike",
+    "HeelStrikePulse",
+    "NoField",
+    "PiecewiseConstant",
+    "coil_voltages",
+    "field_from_coils",
+    "pulse_height",
+]

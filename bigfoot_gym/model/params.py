@@ -268,7 +268,7 @@ class BigFootParams:
         "'relative' (Q_1 = -c_f1*(dtheta_1 - dtheta_2), Q_2 = +c_f1*(dtheta_1 - dtheta_2))",
     )
     friction_model: str = _option(
-        "tanh",
+        "coulomb",
         FRICTION_MODEL_CODES,
         "law of the rolling, roll and pivot friction: 'tanh' (sgn(v) regularised as "
         "tanh(v/friction_eps)) or 'coulomb' (exact sgn(v) with stick-slip events in single "

@@ -51,6 +51,7 @@ import math
 
 import numpy as np
 from scipy.integrate import solve_ivp
+from scipy.optimize import brentq
 
 from bigfoot_gym._generated import kernels as _gk
 from bigfoot_gym.sim import core
@@ -76,6 +77,7 @@ _N_Y = core.N_Y
 _CACHE_SIZE = 16
 _MAX_STALLED_SWITCHES = 1000
 _N_GUARDS = core.N_GUARDS
+_EPS = float(np.finfo(float).eps)
 
 # Solver options of `core.make_opts` and their defaults (the names `simulate` passes on).
 _OPT_DEFAULTS = {
@@ -486,8 +488,10 @@ class _Integrator:
         ds_speed,
         ds_interval,
         record,
+        max_events=math.inf,
     ):
         self.model = model
+        self.max_events = max_events
         self.rtol = rtol
         self.atol = np.full(_N_Y, atol)
         self.atol[8:] *= 1e-3  # X, Y are in metres
@@ -518,18 +522,69 @@ class _Integrator:
             self.rec_y.append(y)
             self.rec_m.append(mode)
 
-    def _events(self, mode, fs):
+    def _events(self, mode, fs, t0, g0):
+        """The terminal guards 0..6, then one watch per friction slot (see `_missed_stick`).
+
+        ``g0`` are the guards at the start t0. One that is exactly 0 there (the state was
+        just put on it by a switch) reads +1 at t0: it counts as crossed only where it ends a
+        step below 0 and its root is sought after t0 (solve_ivp's root finder would otherwise
+        return t0 itself, even where the guard rose and came back within the first step).
+        """
         model = self.model
         events = []
         for k in range(_N_GUARDS):
 
-            def ev(t, y, k=k):
+            def ev(t, y, k=k, on=g0[k] == 0.0):
+                if on and t == t0:
+                    return 1.0
                 return model.guard(y, mode, k, fs)
 
             ev.terminal = True
             ev.direction = -1.0
             events.append(ev)
+        coulomb = model.coulomb and mode != _DS
+        for k in range(_N_SLOTS):
+            j = 4 + slot_index(mode, k)
+            slipping = coulomb and fs[k] != 0.0 and model.slot_coef[k] > 0.0
+
+            def watch(t, y, k=k, j=j, slipping=slipping):
+                # d/dt of the slip guard fs·v: rises through 0 where the guard is smallest
+                return fs[k] * model.derivative(y, mode, fs)[j] if slipping else 1.0
+
+            watch.terminal = False
+            watch.direction = 1.0
+            events.append(watch)
         return events
+
+    def _missed_stick(self, sol, mode, fs):
+        """A slipping slot whose velocity reached zero inside a step and turned back.
+
+        The slip guard fs·v is then positive at both ends of the step and solve_ivp, which
+        compares signs at step ends, does not see it. Its minima are the watch events; one at
+        which fs·v <= 0 after a step start where it was > 0 brackets the missed crossing,
+        found on the step's dense output. Returns (t, guard index) of the earliest, or None.
+        """
+        best = None
+        for k in range(_N_SLOTS):
+            te = sol.t_events[_N_GUARDS + k]
+            if not te.size or fs[k] == 0.0:
+                continue
+            j = 4 + slot_index(mode, k)
+            for tm, ym in zip(te, sol.y_events[_N_GUARDS + k], strict=True):
+                if fs[k] * ym[j] > 0.0:
+                    continue
+                i = int(np.searchsorted(sol.t, tm, side="left"))
+                if i == 0 or not fs[k] * sol.y[j, i - 1] > 0.0:
+                    continue
+
+                def g(t, k=k, j=j):
+                    return fs[k] * sol.sol(t)[j]
+
+                root = brentq(g, float(sol.t[i - 1]), float(tm), xtol=4 * _EPS, rtol=4 * _EPS)
+                if best is None or root < best[0]:
+                    best = (root, 4 + k)
+                break
+        return best
 
     def _exit_ds(self, y, g):
         """Leave a double support that cannot hold (a foot's roll acceleration points out)."""
@@ -562,8 +617,13 @@ class _Integrator:
                 return core.EV_FAIL_NONFINITE, mode, t
             return core.EV_DS_EXIT, mode, t
         stalled = 0
+        n_events = 0
         while t < t_stop:
             fs = self.fs
+            try:
+                g = model.guards(y, mode, fs)
+            except DynamicsError:
+                return core.EV_FAIL_NONFINITE, mode, t
 
             def fun(t, yy, mode=mode, fs=fs):
                 return model.derivative(yy, mode, fs)
@@ -578,32 +638,45 @@ class _Integrator:
                     method=self.method,
                     rtol=self.rtol,
                     atol=self.atol,
-                    events=self._events(mode, fs),
+                    events=self._events(mode, fs, t, g),
                     max_step=self.max_step,
                     first_step=first,
+                    dense_output=True,
                 )
+                missed = None if sol.status == -1 else self._missed_stick(sol, mode, fs)
             except DynamicsError:
                 return core.EV_FAIL_NONFINITE, mode, t
             self.nfev += sol.nfev
             n = sol.t.size
+            if missed is not None:  # the solution past the missed stick is discarded
+                n = int(np.searchsorted(sol.t, missed[0], side="left"))
             self.steps += n - 1
             for i in range(1, n):
                 self._store(sol.t[i], sol.y[:, i], mode)
             if sol.status == -1:
                 y[:] = sol.y[:, -1]
                 return core.EV_FAIL_STEP, mode, float(sol.t[-1])
-            y[:] = sol.y[:, -1]
-            if mode == _DS:  # the yaw rate of double support follows from the constraints
-                y[7] = model.velocities(y, mode)[3]
-            if sol.status == 0:
-                t = t_stop
-                break
-            t = float(sol.t[-1])
-            # the guard that fired first (solve_ivp stops at the earliest terminal root)
-            kev = min(
-                (k for k in range(_N_GUARDS) if sol.t_events[k].size),
-                key=lambda k: sol.t_events[k][0],
-            )
+            if missed is not None:
+                t, kev = missed
+                y[:] = sol.sol(t)
+                self.steps += 1
+                self._store(t, y, mode)
+            else:
+                y[:] = sol.y[:, -1]
+                if mode == _DS:  # the yaw rate of double support follows from the constraints
+                    y[7] = model.velocities(y, mode)[3]
+                if sol.status == 0:
+                    t = t_stop
+                    break
+                t = float(sol.t[-1])
+                # the guard that fired first (solve_ivp stops at the earliest terminal root)
+                kev = min(
+                    (k for k in range(_N_GUARDS) if sol.t_events[k].size),
+                    key=lambda k: sol.t_events[k][0],
+                )
+            n_events += 1
+            if n_events > self.max_events:
+                return core.EV_FAIL_EVENTS, mode, t
             stalled = stalled + 1 if t == t_start else 0
             if stalled > _MAX_STALLED_SWITCHES:
                 return core.EV_FAIL_STEPS, mode, t
@@ -724,8 +797,9 @@ def simulate(
         atol: absolute tolerance of `solve_ivp` (scaled by 1e-3 for X, Y, in metres).
         method: `solve_ivp` method ("DOP853", "RK45", ...).
         **solver_opts: the other options of `core.make_opts`: ``hmax`` (-> ``max_step``),
-            ``h0`` (-> ``first_step``), ``ds_speed`` and ``ds_interval`` are used; ``hmin``
-            and ``max_steps`` are accepted and ignored (solve_ivp has its own controls).
+            ``h0`` (-> ``first_step``), ``ds_speed``, ``ds_interval`` and ``max_events``
+            (most events in one constant-field segment) are used; ``hmin`` and ``max_steps``
+            are accepted and ignored (solve_ivp has its own controls).
 
     Returns:
         A `Trajectory`; ``stats`` holds ``steps``, ``rhs_evaluations`` (KKT solves),
@@ -746,7 +820,16 @@ def simulate(
     h0 = solver_opts.get("h0")  # solve_ivp chooses the first step unless it is given
     model = ReferenceModel(params, slope)
     integ = _Integrator(
-        model, rtol, atol, method, opts["hmax"], h0, opts["ds_speed"], opts["ds_interval"], record
+        model,
+        rtol,
+        atol,
+        method,
+        opts["hmax"],
+        h0,
+        opts["ds_speed"],
+        opts["ds_interval"],
+        record,
+        opts["max_events"],
     )
     y = np.array(y, dtype=float)
     mode = int(mode)

@@ -1,0 +1,166 @@
+"""The paper's two actuation schemes, in its own parameters, and the coil mapping.
+
+Both schemes apply a square pulse of height P_m = P_Area / P_L (dimensionless) and length P_L,
+with the field direction mirrored by stance: (+φ_m, +ψ_m + ψ_d) for a step on leg A,
+(−φ_m, −ψ_m + ψ_d) for a step on leg B, where ψ_d is the steering angle (ψ_m → ψ_m + ψ_d).
+Angles are in radians and times in seconds (the command line converts from degrees and ms).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from bigfoot_gym.actuation.schedules import HeelStrikePulse, _check
+
+
+def pulse_height(pulse_length: float, pulse_area: float) -> float:
+    """P_m = P_Area / P_L (both in the same time unit), validated."""
+    pl = _check("pulse_length", pulse_length, 0.0, 10.0, "s", open_lo=True)
+    pa = _check("pulse_area", pulse_area, 0.0, 1e3, "s", open_lo=True)
+    return pa / pl
+
+
+class HeelStrike(HeelStrikePulse):
+    """Heel-strike scheme: a pulse right after every stance switch (paper, scheme I).
+
+    Args:
+        phi_m, psi_m: field angles φ_in, ψ_in (rad).
+        pulse_length: P_L (s).
+        pulse_area: P_Area = P_L · P_m (s).
+        psi_d: steering angle added to ψ_m (rad).
+        fallback: when no stance switch comes this long (s) after the last pulse began, the
+            next pulse starts anyway (not in the paper; a dead gait must not hang a run).
+    """
+
+    def __init__(
+        self,
+        phi_m: float,
+        psi_m: float,
+        pulse_length: float,
+        pulse_area: float,
+        psi_d: float = 0.0,
+        fallback: float = 0.5,
+    ):
+        """Build the scheme; see the class docstring."""
+        self.pulse_area = float(pulse_area)
+        super().__init__(
+            phi_m,
+            psi_m,
+            pulse_height(pulse_length, pulse_area),
+            pulse_length,
+            psi_d=psi_d,
+            fallback=fallback,
+        )
+
+
+@dataclass
+class ConstantPulseWave:
+    """Constant-period scheme: an open-loop square wave (paper, scheme II).
+
+    With t1 = P_L, t2 = P_L + t_off, t3 = 2 P_L + t_off, t4 = 2 P_L + 2 t_off and
+    τ = mod(t − t0, t4): the field is (P_m, +φ_m, +ψ_m + ψ_d) for 0 ≤ τ < t1,
+    (P_m, −φ_m, −ψ_m + ψ_d) for t2 ≤ τ < t3, and off otherwise. No heel strike is sensed.
+
+    Args:
+        phi_m, psi_m: field angles (rad). pulse_length: P_L (s). pulse_area: P_Area (s).
+        t_off: off time between pulses (s). psi_d: steering angle (rad).
+        t0: time of the wave's first rising edge (s).
+    """
+
+    phi_m: float
+    psi_m: float
+    pulse_length: float
+    pulse_area: float
+    t_off: float
+    psi_d: float = 0.0
+    t0: float = 0.0
+
+    def __post_init__(self):
+        """Validate the arguments."""
+        self.phi_m = _check("phi_m", self.phi_m, -math.pi / 2, math.pi / 2, "rad")
+        self.psi_m = _check("psi_m", self.psi_m, -math.pi, math.pi, "rad")
+        self.P_m = pulse_height(self.pulse_length, self.pulse_area)
+        self.pulse_length = float(self.pulse_length)
+        self.t_off = _check("t_off", self.t_off, 0.0, 10.0, "s")
+        self.psi_d = _check("psi_d", self.psi_d, -4 * math.pi, 4 * math.pi, "rad")
+        self.t0 = _check("t0", self.t0, -1e6, 1e6, "s")
+
+    @property
+    def period(self) -> float:
+        """t4 = 2 P_L + 2 t_off (s): one pulse on each leg."""
+        return 2.0 * (self.pulse_length + self.t_off)
+
+    def phase(self, t: float) -> float:
+        """τ / t4 in [0, 1): the wave's phase at time t (for the non-autonomous section)."""
+        return ((t - self.t0) % self.period) / self.period
+
+    def reset(self) -> None:
+        """Nothing to reset: the wave depends on time only."""
+
+    def command(self, t, y, mode):
+        """The wave's value at t and the time of its next edge (always later than t)."""
+        t1 = self.pulse_length
+        t2 = t1 + self.t_off
+        t3 = t2 + self.pulse_length
+        t4 = self.period
+        eps = 1e-12 * max(1.0, abs(t))  # an edge within rounding of t counts as passed
+        base = self.t0 + math.floor((t - self.t0) / t4) * t4
+        if base + t4 <= t + eps:
+            base += t4
+        elif base > t + eps:
+            base -= t4
+        tau = t - base
+        if tau < t1 - eps:
+            return self.P_m, self.phi_m, self.psi_m + self.psi_d, base + t1
+        if tau < t2 - eps:
+            return 0.0, 0.0, 0.0, base + t2
+        if tau < t3 - eps:
+            return self.P_m, -self.phi_m, -self.psi_m + self.psi_d, base + t3
+        return 0.0, 0.0, 0.0, base + t4
+
+    def notify(self, event, t, y, mode) -> None:
+        """Open loop: ignores events."""
+
+
+# ------------------------------------------------------------------------------------ coils
+def coil_voltages(
+    P: float, phi_m: float, psi_m: float, k: tuple[float, float, float] = (1.0, 1.0, 1.0)
+) -> tuple[float, float, float]:
+    """The paper's coil equations: (P_x, P_y, P_z) from power P and field angles (rad).
+
+    P_x = P cos φ_m cos ψ_m k_x, P_y = P cos φ_m sin ψ_m k_y, P_z = P sin φ_m k_z, with the
+    correction factors k = (k_x, k_y, k_z) > 0. The coils' axes are the lab frame of the
+    experiment: the model's field direction j_m = (−cos φ_m sin ψ_m, cos φ_m cos ψ_m, sin φ_m)
+    is the same vector with the model's x axis along the coils' −y and its y axis along the
+    coils' x.
+    """
+    kx, ky, kz = _check_k(k)
+    P = _check("P", P, 0.0, 1e6, "(power)")
+    c = math.cos(phi_m)
+    return P * c * math.cos(psi_m) * kx, P * c * math.sin(psi_m) * ky, P * math.sin(phi_m) * kz
+
+
+def field_from_coils(
+    Px: float, Py: float, Pz: float, k: tuple[float, float, float] = (1.0, 1.0, 1.0)
+) -> tuple[float, float, float]:
+    """Inverse of `coil_voltages`: (P, φ_m, ψ_m) with φ_m in [−π/2, π/2], ψ_m in (−π, π]."""
+    kx, ky, kz = _check_k(k)
+    for name, v in (("P_x", Px), ("P_y", Py), ("P_z", Pz)):
+        if not math.isfinite(float(v)):
+            raise ValueError(f"{name} = {v!r} must be finite")
+    ux, uy, uz = Px / kx, Py / ky, Pz / kz
+    P = math.sqrt(ux * ux + uy * uy + uz * uz)
+    if P == 0.0:
+        return 0.0, 0.0, 0.0
+    return P, math.asin(max(-1.0, min(1.0, uz / P))), math.atan2(uy, ux)
+
+
+def _check_k(k) -> tuple[float, float, float]:
+    if len(k) != 3:
+        raise ValueError("k must have three correction factors (k_x, k_y, k_z)")
+    out = tuple(float(v) for v in k)
+    for name, v in zip(("k_x", "k_y", "k_z"), out, strict=True):
+        if not (math.isfinite(v) and v > 0.0):
+            raise ValueError(f"{name} = {v!r} must be a positive finite number")
+    return out
