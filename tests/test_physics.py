@@ -398,6 +398,15 @@ def test_results_converge_as_tolerances_tighten():
     assert errs[1] < 1e-5
 
 
+def test_no_event_is_missed_with_the_default_step_limit():
+    """A ten times smaller largest step gives the same event sequence and the same walk."""
+    a = simulate(P0, paper_hs(), t_end=2.0, rtol=1e-9, atol=1e-11)
+    b = simulate(P0, paper_hs(), t_end=2.0, rtol=1e-9, atol=1e-11, hmax=5e-4)
+    assert [e for _, e in a.events] == [e for _, e in b.events]
+    np.testing.assert_allclose(a.impacts.t, b.impacts.t, atol=1e-7)
+    assert abs(a.x[-1] - b.x[-1]) < 1e-6
+
+
 def test_fixed_step_error_is_bounded():
     ref = simulate(P0, paper_hs(), t_end=0.5, rtol=1e-12, atol=1e-14)
     tr = simulate(P0, paper_hs(), t_end=0.5, fixed_step=5e-5)

@@ -175,7 +175,7 @@ def test_downward_roll_impact_pushes_up():
 FREE = dataclasses.replace(PARAMS, c_r1=0.0, c_r2=0.0, c_f1=0.0)
 RUNS = {
     "rocking": (FREE, None, 0.15, [0.1, -0.1, 0.3, 0.0, 0.0, 0.0, 0.0, 0.0]),
-    "walking": (PARAMS, "heel-strike", 0.5, None),
+    "walking": (PARAMS, "heel-strike", 1.0, None),
     # starts on the curved sole (c): edge switch c -> a, then impacts; friction ends it in ds
     "sole-to-ds": (PARAMS, None, 0.6, [0.2, 0.1, 0.5, 0.3, 1.0, 0.0, 0.0, 0.0]),
 }
@@ -396,3 +396,15 @@ def test_coulomb_event_cap_ends_both_backends():
         tr = simulate(COULOMB, None, 0.3, initial=initial, backend=backend, max_events=1)
         assert tr.status == "failed" and tr.reason.startswith("too many events")
         assert 0.01 < tr.t[-1] < 0.015  # the second event: a stick near t = 12 ms
+
+
+def test_reference_converges_as_tolerances_tighten():
+    """The reference's own error falls with its tolerance (against a tighter run of itself)."""
+    hs = functools.partial(HeelStrikePulse, math.radians(60), math.radians(20), 10 / 22.5, 22.5e-3)
+    ref = simulate(PARAMS, hs(), 0.3, backend="scipy", rtol=1e-12, atol=1e-14)
+    errs = []
+    for rtol in (1e-6, 1e-8, 1e-10):
+        tr = simulate(PARAMS, hs(), 0.3, backend="scipy", rtol=rtol, atol=rtol * 1e-2)
+        assert len(tr.impacts) == len(ref.impacts)
+        errs.append(np.max(np.abs(tr.state[-1] - ref.state[-1])))
+    assert errs[0] > errs[1] > errs[2]

@@ -92,6 +92,7 @@ class Trajectory:
         reason: human-readable detail of the status.
         params, slope: the inputs.
         stats: solver counters (steps, rhs evaluations).
+        field_segments: (n, 5) segments of constant field: t_start, t_end (s), P_m, φ_m, ψ_m (rad).
     """
 
     t: np.ndarray
@@ -107,6 +108,7 @@ class Trajectory:
     params: BigFootParams | None = None
     slope: float = 0.0
     stats: dict = field(default_factory=dict)
+    field_segments: np.ndarray | None = None
 
     MODE_NAMES = core.MODE_NAMES
 
@@ -243,12 +245,14 @@ def _simulate_numba(params, schedule, t_end, slope, y, mode, record, stall_time,
     samples_m = [np.array([mode])]
     imp_t, imp_pre, imp_post, imp_kind, imp_mb, imp_ma = [], [], [], [], [], []
     events = []
+    segments = []
     status, reason = "ok", f"reached t_end = {t_end:g} s"
     schedule.reset()
     t_last_switch = 0.0
     while t < t_end:
         P_m, phi_m, psi_m, t_until = schedule.command(t, y, mode)
         field_cmd[0], field_cmd[1], field_cmd[2] = P_m, phi_m, psi_m
+        t_seg = t
         t_stop = min(t_end, t_until)
         if not t_stop > t:
             t_stop = min(t_end, t + 1e-9)
@@ -271,6 +275,7 @@ def _simulate_numba(params, schedule, t_end, slope, y, mode, record, stall_time,
             nrec,
             core.STOP_DEFAULT,
         )
+        segments.append((t_seg, t, P_m, phi_m, psi_m))
         if ev == core.EV_BUFFER or (record and nrec >= cap):
             chunks.append((rec_t[:nrec].copy(), rec_y[:nrec].copy(), rec_m[:nrec].copy()))
             nrec = 0
@@ -335,4 +340,5 @@ def _simulate_numba(params, schedule, t_end, slope, y, mode, record, stall_time,
             "rhs_evaluations": int(solver[3]),
             "rejected_steps": int(solver[4]),
         },
+        field_segments=np.array(segments, dtype=float).reshape(-1, 5),
     )

@@ -1,0 +1,1 @@
+"""Analysis: Poincaré map, fixed points, Floquet multipliers, gait classification, metrics."""

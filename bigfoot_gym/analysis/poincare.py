@@ -1,0 +1,282 @@
+"""Poincaré map of the heel-strike gait, its fixed points and Floquet multipliers.
+
+Section (the paper's): φ = 0 with φ̇ < 0, i.e. the stance switch from leg A onto leg B. We take
+the state **just after** the impact (standing on B's inner edge). With the heel-strike scheme a
+pulse starts exactly there, so the map is autonomous. One return is one stride (two steps).
+
+Section coordinates ξ = (θ1, θ2, ψ, θ̇1, θ̇2, φ̇, ψ̇) (rad, rad/s): the paper's state without φ,
+which is 0 on the section. Positions x, y are cyclic and not part of ξ.
+
+Floquet multipliers are the eigenvalues of the Jacobian of the map at a fixed point; stability
+means every |λ| < 1 (we use |λ|, as the paper's algorithm does, not |Re λ|). Two estimates:
+
+* `floquet` — sound: central differences with small absolute per-component perturbations.
+* `floquet_paper` — the paper's algorithm as printed: each component scaled by (1 + δ) and
+  one-sided differences, for δ from 0.01 to 0.1, the largest multiplier averaged over δ. A
+  component that is zero at the fixed point is not perturbed by a relative δ; its column is
+  then left at zero and reported in ``unperturbed``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from bigfoot_gym.model.params import BigFootParams
+from bigfoot_gym.sim import core
+from bigfoot_gym.sim.stepper import TERMINAL_EVENTS, Stepper
+
+SECTION_LABELS = ("theta1", "theta2", "psi", "dtheta1", "dtheta2", "dphi", "dpsi")
+_SECTION_IDX = (
+    core.I_TH1,
+    core.I_TH2,
+    core.I_PSI,
+    core.I_DTH1,
+    core.I_DTH2,
+    core.I_DPHI,
+    core.I_DPSI,
+)
+
+
+def to_section(y: np.ndarray) -> np.ndarray:
+    """Section coordinates ξ (7,) of an internal state y (10,) or paper state (8,)."""
+    return np.asarray(y, dtype=float)[list(_SECTION_IDX)].copy()
+
+
+def from_section(xi: np.ndarray) -> np.ndarray:
+    """Internal state y (10,) on the section: φ = 0, at the origin."""
+    xi = np.asarray(xi, dtype=float).reshape(-1)
+    if xi.shape != (7,):
+        raise ValueError(f"a section state has 7 components, got {xi.shape[0]}")
+    y = np.zeros(core.N_Y)
+    y[list(_SECTION_IDX)] = xi
+    return y
+
+
+@dataclass
+class Return:
+    """One application of the Poincaré map.
+
+    Attributes:
+        xi: the section state after one stride (None if the gait did not return).
+        time: stride duration (s). dx, dy: displacement of the shaft centre over the stride (m).
+        steps: stance switches in the stride (2 for a regular stride).
+        status: "ok" or why no return came ("fell", "lifted", "no return", "failed").
+    """
+
+    xi: np.ndarray | None
+    time: float
+    dx: float
+    dy: float
+    steps: int
+    status: str
+
+
+@dataclass
+class PoincareMap:
+    """The stride-to-stride map ξ_k -> ξ_{k+1} of a heel-strike scheme.
+
+    Args:
+        scheme: a schedule that restarts its pulse at every stance switch (``HeelStrike``);
+            it is reset and told of a stance switch onto B at t = 0 of every evaluation.
+        params: model parameters. slope: β (rad).
+        t_max: longest stride (s) before the return counts as lost.
+        solver_opts: passed to `Stepper` (rtol, atol, ...).
+    """
+
+    scheme: object
+    params: BigFootParams = field(default_factory=BigFootParams)
+    slope: float = 0.0
+    t_max: float = 2.0
+    solver_opts: dict = field(default_factory=lambda: {"rtol": 1e-10, "atol": 1e-12})
+
+    def __post_init__(self):
+        """Build the stepper."""
+        self._stepper = Stepper(self.params, self.slope, **self.solver_opts)
+
+    def __call__(self, xi: np.ndarray) -> Return:
+        """Integrate one stride from the section state ξ."""
+        st = self._stepper
+        y0 = from_section(xi)
+        if not np.all(np.isfinite(y0)):
+            return Return(None, 0.0, 0.0, 0.0, 0, "failed")
+        if not y0[core.I_DPHI] < 0.0:
+            raise ValueError("on the section φ̇ must be < 0 (the robot rolls onto leg B)")
+        st.y[:] = y0
+        st.mode = core.MODE_B
+        st.t = 0.0
+        st._solver[:] = (0.0, -math.inf, 0.0, 0.0, 0.0)
+        sched = self.scheme
+        sched.reset()
+        sched.notify("impact", 0.0, st.y, st.mode)
+        steps = 0
+        while st.t < self.t_max:
+            P_m, phi_m, psi_m, t_until = sched.command(st.t, st.y, st.mode)
+            t_stop = min(self.t_max, t_until)
+            if not t_stop > st.t:
+                t_stop = st.t + 1e-9
+            ev = st.advance(t_stop, P_m, phi_m, psi_m)
+            if ev in TERMINAL_EVENTS:
+                status = "fell" if ev == "fall" else ("lifted" if ev == "lift_off" else "failed")
+                return Return(None, st.t, 0.0, 0.0, steps, status)
+            if ev in ("impact", "double_support_enter", "double_support_exit"):
+                sched.notify(ev, st.t, st.y, st.mode)
+            if ev == "impact":
+                steps += 1
+                if st.mode == core.MODE_B:  # back on the section: onto B, rolling onto it
+                    return Return(
+                        to_section(st.y),
+                        st.t,
+                        -float(st.y[core.I_X]),
+                        -float(st.y[core.I_Y]),
+                        steps,
+                        "ok",
+                    )
+        return Return(None, st.t, 0.0, 0.0, steps, "no return")
+
+    def iterate(self, xi: np.ndarray, n: int) -> list[Return]:
+        """Apply the map n times from ξ (stops early when the gait is lost)."""
+        out = []
+        for _ in range(n):
+            r = self(xi)
+            out.append(r)
+            if r.xi is None:
+                break
+            xi = r.xi
+        return out
+
+    # ---------------------------------------------------------------- derivatives
+    def jacobian(self, xi: np.ndarray, delta: float = 1e-6) -> np.ndarray:
+        """∂P/∂ξ by central differences with absolute steps δ·max(1, |ξ_n|)."""
+        xi = np.asarray(xi, dtype=float)
+        J = np.empty((7, 7))
+        for n in range(7):
+            h = delta * max(1.0, abs(xi[n]))
+            e = np.zeros(7)
+            e[n] = h
+            rp, rm = self(xi + e), self(xi - e)
+            if rp.xi is None or rm.xi is None:
+                raise ArithmeticError(f"the map is undefined near the point (component {n})")
+            if rp.steps != rm.steps:
+                raise ArithmeticError("the perturbed strides differ in their number of steps")
+            J[:, n] = (rp.xi - rm.xi) / (2.0 * h)
+        return J
+
+
+@dataclass
+class FixedPoint:
+    """Result of `find_fixed_point`: the point, residual, Jacobian and multipliers."""
+
+    xi: np.ndarray
+    residual: float
+    iterations: int
+    converged: bool
+    jacobian: np.ndarray | None = None
+    multipliers: np.ndarray | None = None
+    stride: Return | None = None
+
+    @property
+    def max_multiplier(self) -> float:
+        """The largest |λ| (nan if unknown)."""
+        if self.multipliers is None:
+            return math.nan
+        return float(np.max(np.abs(self.multipliers)))
+
+    @property
+    def stable(self) -> bool:
+        """Every Floquet multiplier inside the unit circle."""
+        return self.max_multiplier < 1.0
+
+
+def find_fixed_point(
+    pmap: PoincareMap,
+    xi0: np.ndarray,
+    *,
+    tol: float = 1e-9,
+    max_iter: int = 20,
+    delta: float = 1e-6,
+) -> FixedPoint:
+    """Newton iteration on P(ξ) − ξ = 0 from ξ0, with a finite-difference Jacobian.
+
+    The step is damped (halved up to 8 times) when it does not reduce the residual. The
+    returned Jacobian is that of P at the final point, and ``multipliers`` its eigenvalues.
+    """
+    xi = np.asarray(xi0, dtype=float).copy()
+    r = pmap(xi)
+    if r.xi is None:
+        return FixedPoint(xi, math.inf, 0, False, stride=r)
+    F = r.xi - xi
+    res = float(np.max(np.abs(F)))
+    it = 0
+    J = None
+    while it < max_iter and res > tol:
+        it += 1
+        J = pmap.jacobian(xi, delta)
+        try:
+            step = np.linalg.solve(J - np.eye(7), -F)
+        except np.linalg.LinAlgError:
+            break
+        lam = 1.0
+        for _ in range(9):
+            cand = xi + lam * step
+            rc = pmap(cand)
+            if rc.xi is not None:
+                Fc = rc.xi - cand
+                rc_res = float(np.max(np.abs(Fc)))
+                if rc_res < res:
+                    xi, F, res, r = cand, Fc, rc_res, rc
+                    break
+            lam *= 0.5
+        else:
+            break
+    J = pmap.jacobian(xi, delta)
+    mult = np.linalg.eigvals(J)
+    return FixedPoint(xi, res, it, res <= tol, J, mult, r)
+
+
+def floquet(pmap: PoincareMap, xi_star: np.ndarray, delta: float = 1e-6) -> np.ndarray:
+    """Floquet multipliers (complex eigenvalues) from the central-difference Jacobian."""
+    return np.linalg.eigvals(pmap.jacobian(xi_star, delta))
+
+
+@dataclass
+class PaperFloquet:
+    """The paper's estimate: the largest |λ| for each δ and their average."""
+
+    deltas: np.ndarray
+    max_multipliers: np.ndarray
+    average: float
+    unperturbed: tuple[int, ...]
+
+
+def floquet_paper(
+    pmap: PoincareMap, xi_star: np.ndarray, deltas=(0.01, 0.025, 0.05, 0.075, 0.1)
+) -> PaperFloquet:
+    """The paper's algorithm: S_n(0) -> (1 + δ) S_n(0); A[:, n] = (S* − S(t_f)) / (δ S_n(0)).
+
+    S(t_f) is the return of the perturbed state and S* the fixed point, as printed; the sign
+    of the columns does not change the eigenvalues' moduli.
+    """
+    xi_star = np.asarray(xi_star, dtype=float)
+    zero = tuple(int(n) for n in np.nonzero(xi_star == 0.0)[0])
+    maxima = []
+    for d in deltas:
+        A = np.zeros((7, 7))
+        for n in range(7):
+            if n in zero:
+                continue
+            pert = xi_star.copy()
+            pert[n] = (1.0 + d) * xi_star[n]
+            r = pmap(pert)
+            if r.xi is None:
+                A[:, n] = np.nan
+                continue
+            A[:, n] = (xi_star - r.xi) / (d * xi_star[n])
+        if np.all(np.isfinite(A)):
+            maxima.append(float(np.max(np.abs(np.linalg.eigvals(A)))))
+        else:
+            maxima.append(math.nan)
+    m = np.array(maxima)
+    return PaperFloquet(np.asarray(deltas, dtype=float), m, float(np.nanmean(m)), zero)
