@@ -88,15 +88,15 @@ def _cmd_params(args: argparse.Namespace) -> int:
 
 
 # --------------------------------------------------------------------------------------------
-# Simulator hook: the ``simulate`` command is carried out by bigfoot_gym.sim.cli_simulate.run.
+# Simulator hook: the ``simulate`` command is carried out by bigfoot_gym.analysis.walk.run.
 # It receives the parsed arguments in the command line's units (ms, degrees, s) and converts them
 # to SI itself; it returns an exit status (or None for success). It is imported only here, after
 # the arguments have been validated, so that usage errors never need the simulator.
 # --------------------------------------------------------------------------------------------
 def _cmd_simulate(args: argparse.Namespace) -> int:
-    """Run the ``simulate`` command through ``bigfoot_gym.sim.cli_simulate.run``."""
+    """Run the ``simulate`` command through ``bigfoot_gym.analysis.walk.run``."""
     try:
-        from bigfoot_gym.sim.cli_simulate import run
+        from bigfoot_gym.analysis.walk import run
     except ModuleNotFoundError as err:
         print(f"{PROG}: error: the simulator could not be imported ({err})", file=sys.stderr)
         return EXIT_UNAVAILABLE
@@ -128,9 +128,18 @@ def _build_parser() -> _Parser:
     )
     simulate.add_argument(
         "--scheme",
-        choices=["heel-strike"],
+        choices=["heel-strike", "constant-pulse-wave"],
         default="heel-strike",
-        help="pulse scheme: heel-strike starts a pulse at each heel strike (default: %(default)s)",
+        help="pulse scheme: heel-strike starts a pulse at each heel strike; constant-pulse-wave "
+        "is the open-loop square wave with off time --t-off (default: %(default)s)",
+    )
+    simulate.add_argument(
+        "--t-off",
+        type=_real("ms", max_abs=10000.0),
+        default=60.0,
+        metavar="MS",
+        help="off time between pulses of the constant pulse wave in ms, >= 0 "
+        "(default: %(default)s)",
     )
     simulate.add_argument(
         "--phi-m",

@@ -12,7 +12,7 @@ from bigfoot_gym.cli import main
 from bigfoot_gym.model.params import BigFootParams
 
 REPO = Path(__file__).resolve().parents[1]
-SIM_CLI = "bigfoot_gym.sim.cli_simulate"
+SIM_CLI = "bigfoot_gym.analysis.walk"
 
 
 @pytest.fixture

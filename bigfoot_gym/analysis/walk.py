@@ -1,0 +1,168 @@
+"""One walk under one of the paper's schemes, summarised in the paper's units.
+
+This is what ``bigfoot simulate`` runs: simulate for the given duration from rest, then report
+the paper's metrics (velocity = distance / duration, stride = distance / steps), the step
+period and cost of transport, the gait class of the stride-to-stride returns, and — for the
+heel-strike scheme, whose Poincaré map is autonomous — the largest Floquet multiplier of the
+fixed point found by Newton's method from the last return.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+
+import numpy as np
+
+from bigfoot_gym.actuation.schemes import ConstantPulseWave, HeelStrike
+from bigfoot_gym.analysis.metrics import gait_metrics
+from bigfoot_gym.analysis.poincare import PoincareMap, find_fixed_point
+from bigfoot_gym.model.params import BigFootParams
+from bigfoot_gym.sim import core
+from bigfoot_gym.sim.simulate import simulate
+
+SCHEMES = ("heel-strike", "constant-pulse-wave")
+
+
+def make_scheme(
+    scheme: str,
+    phi_m: float,
+    psi_m: float,
+    pulse_length: float,
+    pulse_area: float,
+    t_off: float = 0.06,
+    psi_d: float = 0.0,
+):
+    """The paper's scheme by name (SI arguments: rad, s)."""
+    if scheme == "heel-strike":
+        return HeelStrike(phi_m, psi_m, pulse_length, pulse_area, psi_d=psi_d)
+    if scheme == "constant-pulse-wave":
+        return ConstantPulseWave(phi_m, psi_m, pulse_length, pulse_area, t_off, psi_d=psi_d)
+    raise ValueError(f"scheme = {scheme!r} must be one of {', '.join(SCHEMES)}")
+
+
+def section_returns(tr) -> tuple[np.ndarray, np.ndarray]:
+    """Post-impact section states ξ_k (k x 7) at every switch onto leg B, and x there (m)."""
+    imp = tr.impacts
+    k = np.nonzero(imp.mode_after == core.MODE_B)[0]
+    xi = np.delete(imp.post[k], 2, axis=1) if len(k) else np.empty((0, 7))
+    x = np.interp(imp.t[k], tr.t, tr.x) if len(k) else np.empty(0)
+    return xi, x
+
+
+def classify_run(tr):
+    """Gait class of a trajectory's returns (None if the classifier is unavailable)."""
+    try:
+        from bigfoot_gym.analysis.classify import classify
+    except ImportError:  # pragma: no cover - the classifier ships with the package
+        return None
+    xi, x = section_returns(tr)
+    status = "fell" if tr.status == "lifted" else tr.status
+    if len(xi) == 0:
+        return classify(np.empty((0, 7)), np.empty(0), status)
+    return classify(xi, x, status)
+
+
+def heel_strike_floquet(params, scheme: HeelStrike, tr, slope: float):
+    """Fixed point and Floquet multipliers of a heel-strike gait, from its last return."""
+    xi, _ = section_returns(tr)
+    if len(xi) == 0:
+        return None
+    pm = PoincareMap(scheme, params, slope)
+    try:
+        fp = find_fixed_point(pm, xi[-1], tol=1e-8)
+    except ArithmeticError:
+        return None
+    return fp if fp.converged else None
+
+
+def walk(
+    params: BigFootParams,
+    scheme_name: str,
+    phi_m: float,
+    psi_m: float,
+    pulse_length: float,
+    pulse_area: float,
+    t_off: float = 0.06,
+    slope: float = 0.0,
+    duration: float = 10.0,
+    floquet: bool = True,
+) -> dict:
+    """Simulate and summarise one walk (SI inputs; the result is in the paper's units)."""
+    scheme = make_scheme(scheme_name, phi_m, psi_m, pulse_length, pulse_area, t_off)
+    tr = simulate(params, scheme, t_end=duration, slope=slope)
+    m = gait_metrics(tr, duration)
+    gait = classify_run(tr)
+    fp = None
+    if floquet and scheme_name == "heel-strike" and tr.status == "ok":
+        fp = heel_strike_floquet(
+            params, make_scheme(scheme_name, phi_m, psi_m, pulse_length, pulse_area), tr, slope
+        )
+    out = {
+        "status": tr.status,
+        "reason": tr.reason,
+        **m.as_paper_units(),
+        "gait": gait.label if gait is not None else None,
+        "gait_detail": gait.detail if gait is not None else None,
+        "max_floquet": fp.max_multiplier if fp is not None else None,
+        "fixed_point": fp.xi.tolist() if fp is not None else None,
+        "final_heading_deg": math.degrees(float(tr.heading[-1])),
+        "max_roll_deg": math.degrees(float(np.max(np.abs(tr.state[:, 2])))),
+    }
+    return out
+
+
+def run(args) -> int:
+    """Carry out the parsed ``simulate`` command (paper units in, paper units out)."""
+    if args.t_off < 0.0:
+        raise ValueError(f"--t-off {args.t_off:g} ms must be >= 0 ms")
+    t0 = time.perf_counter()
+    summary = walk(
+        BigFootParams(),
+        args.scheme,
+        math.radians(args.phi_m),
+        math.radians(args.psi_m),
+        args.pulse_length * 1e-3,
+        args.pulse_area * 1e-3,
+        t_off=args.t_off * 1e-3,
+        slope=math.radians(args.slope),
+        duration=args.duration,
+    )
+    wall = time.perf_counter() - t0
+    out = {
+        "scheme": args.scheme,
+        "phi_m_deg": args.phi_m,
+        "psi_m_deg": args.psi_m,
+        "pulse_length_ms": args.pulse_length,
+        "pulse_area_ms": args.pulse_area,
+        "P_m": args.pulse_area / args.pulse_length,
+        "t_off_ms": args.t_off if args.scheme == "constant-pulse-wave" else None,
+        "slope_deg": args.slope,
+        **summary,
+        "wall_s": wall,
+    }
+    if args.json:
+        print(json.dumps(out))
+        return 0
+    scheme = args.scheme + (f", t_off {args.t_off:g} ms" if out["t_off_ms"] is not None else "")
+    print(
+        f"{scheme}: phi_m {args.phi_m:g} deg, psi_m {args.psi_m:g} deg, "
+        f"P_L {args.pulse_length:g} ms, P_Area {args.pulse_area:g} ms (P_m {out['P_m']:.3g}), "
+        f"slope {args.slope:g} deg, {args.duration:g} s from rest"
+    )
+    print(f"status {out['status']} ({out['reason']}); gait {out['gait']}")
+    print(
+        f"velocity {out['velocity_mm_s']:.2f} mm/s, stride {out['stride_mm']:.2f} mm, "
+        f"{out['steps']} steps, step period {out['step_period_ms']:.1f} ms, "
+        f"lateral drift {out['lateral_mm']:.2f} mm"
+    )
+    mf = out["max_floquet"]
+    print(
+        "max Floquet multiplier "
+        + (f"{mf:.4f}" if mf is not None else "n/a")
+        + f", cost of transport {out['cost_of_transport']:.3g}, max roll "
+        f"{out['max_roll_deg']:.1f} deg"
+    )
+    print(f"wall time {wall:.2f} s")
+    return 0

@@ -1,0 +1,70 @@
+"""`bigfoot simulate` end to end (paper units) and the walk summary."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+
+import pytest
+
+from bigfoot_gym import BigFootParams
+from bigfoot_gym.analysis.walk import make_scheme, walk
+from bigfoot_gym.cli import main
+
+
+def test_simulate_json_end_to_end():
+    out = subprocess.run(
+        [sys.executable, "-m", "bigfoot_gym", "simulate", "--duration", "2", "--json"],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    d = json.loads(out.stdout)
+    for key in ("velocity_mm_s", "stride_mm", "steps", "gait", "max_floquet", "status"):
+        assert key in d
+    assert d["status"] == "ok"
+    assert d["velocity_mm_s"] > 20.0
+    assert d["stride_mm"] == pytest.approx(d["distance_mm"] / d["steps"])
+    assert 0.0 < d["max_floquet"] < 1.0  # the paper's 22.5 ms heel-strike gait is stable
+
+
+def test_constant_pulse_wave_and_errors(capsys):
+    assert (
+        main(
+            [
+                "simulate",
+                "--scheme",
+                "constant-pulse-wave",
+                "--pulse-length",
+                "5",
+                "--duration",
+                "1",
+                "--json",
+            ]
+        )
+        == 0
+    )
+    d = json.loads(capsys.readouterr().out)
+    assert d["t_off_ms"] == 60.0 and d["max_floquet"] is None and d["steps"] > 5
+    assert main(["simulate", "--scheme", "constant-pulse-wave", "--t-off", "-1"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "t-off" in err and "Traceback" not in err
+    assert main(["simulate", "--scheme", "zigzag"]) == 2
+
+
+def test_walk_summary_and_scheme_names():
+    s = walk(
+        BigFootParams(),
+        "heel-strike",
+        math.radians(60),
+        math.radians(20),
+        22.5e-3,
+        10e-3,
+        duration=1.0,
+        floquet=False,
+    )
+    assert s["max_floquet"] is None and s["steps"] >= 5
+    with pytest.raises(ValueError, match="scheme"):
+        make_scheme("zigzag", 1.0, 0.3, 1e-2, 1e-2)
