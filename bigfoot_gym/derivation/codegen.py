@@ -283,6 +283,14 @@ def _render_fused(d: sym.Derivation, state: str, printer: _Printer) -> str:
             return "1"
         return printer.doprint(e.subs(sp.sqrt(sym.H_B**2 - sym.L**2), _H))
 
+    def qd_lines():
+        # Ẋ, Ẏ, Ż = rows 4..6 of B times u
+        lines = []
+        for i in (4, 5, 6):
+            parts = [f"({Bentry(i, a)})*{u[a].name}" for a in range(n) if Bentry(i, a)]
+            lines.append(f"qd_{i} = {' + '.join(parts) if parts else '0.0'}")
+        return lines
+
     Q = ["Q0", "Q1", "Q2", "Q3", None, None, None]
     # r = Q - h - M bu
     for i in range(7):
@@ -326,15 +334,7 @@ def _render_fused(d: sym.Derivation, state: str, printer: _Printer) -> str:
     # the linear system without its solution, for the stick-slip friction of the core
     sys_text = ""
     if state != "ds":
-        sb = list(body)
-        for i in (4, 5, 6):
-            parts = []
-            for a in range(n):
-                be = Bentry(i, a)
-                if be is None:
-                    continue
-                parts.append(f"({be})*{u[a].name}")
-            sb.append(f"qd_{i} = {' + '.join(parts) if parts else '0.0'}")
+        sb = list(body) + qd_lines()
         items = [f"A_{a}_{c}" for a in range(n) for c in range(a, n)]
         items += [f"f_{a}" for a in range(n)]
         for i in (4, 5, 6):
@@ -380,14 +380,7 @@ def _render_fused(d: sym.Derivation, state: str, printer: _Printer) -> str:
                 continue
             parts.append(f"ud_{a}" if be == "1" else f"({be})*ud_{a}")
         body.append(f"qdd_{i} = {' + '.join(parts) if parts else '0.0'}")
-    for i in (4, 5, 6):
-        parts = []
-        for a in range(n):
-            be = Bentry(i, a)
-            if be is None:
-                continue
-            parts.append(f"({be})*{u[a].name}")
-        body.append(f"qd_{i} = {' + '.join(parts) if parts else '0.0'}")
+    body += qd_lines()
     outs = ["1.0"] + [f"qdd_{i}" for i in range(4)] + ["qd_4", "qd_5", "qd_6"]
     outs += ["qdd_4", "qdd_5", "qdd_6"]
     if state == "ds":

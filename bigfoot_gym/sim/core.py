@@ -293,16 +293,10 @@ def _store_rates(y, dphi, r, w):
 
 
 @njit(cache=True)
-def _deriv(y, mode, p, beta, b, w, fs):
-    """Core of `rhs`: (ok, the 10 derivatives) as a tuple; leaves q̈, q̇ in w[0:14].
-
-    ``fs`` is the Coulomb friction state (see `_deriv_coulomb`); it is used only with
-    ``friction_model = coulomb`` in single support.
-    """
-    if p[P_FRICTION_MODEL] > 0.5 and mode != MODE_DS:
-        return _deriv_coulomb(y, mode, p, beta, b, w, fs)
+def _dyn_regularised(y, mode, p, beta, b):
+    """The generated reduced dynamics with the regularised (tanh) friction law."""
     Q0, Q1, Q2, Q3 = generalized_forces(y, mode, p, b)
-    r = gk.dyn(
+    return gk.dyn(
         mode,
         y[I_TH1],
         y[I_TH2],
@@ -319,6 +313,18 @@ def _deriv(y, mode, p, beta, b, w, fs):
         Q2,
         Q3,
     )
+
+
+@njit(cache=True)
+def _deriv(y, mode, p, beta, b, w, fs):
+    """Core of `rhs`: (ok, the 10 derivatives) as a tuple; leaves q̈, q̇ in w[0:14].
+
+    ``fs`` is the Coulomb friction state (see `_deriv_coulomb`); it is used only with
+    ``friction_model = coulomb`` in single support.
+    """
+    if p[P_FRICTION_MODEL] > 0.5 and mode != MODE_DS:
+        return _deriv_coulomb(y, mode, p, beta, b, w, fs)
+    r = _dyn_regularised(y, mode, p, beta, b)
     dphi = 0.0 if mode == MODE_DS else y[I_DPHI]
     _store_rates(y, dphi, r, w)
     ok = r[0] != 0.0
@@ -704,24 +710,7 @@ def _phi_accel_tanh(y, mode, p, beta, b, w):
     At φ̇ = 0 the regularised roll friction vanishes, so a foot lifts out of double support
     when the roll torque beats gravity, for either friction law.
     """
-    Q0, Q1, Q2, Q3 = generalized_forces(y, mode, p, b)
-    r = gk.dyn(
-        mode,
-        y[I_TH1],
-        y[I_TH2],
-        y[I_PHI],
-        y[I_PSI],
-        y[I_DTH1],
-        y[I_DTH2],
-        y[I_DPHI],
-        y[I_DPSI],
-        p,
-        beta,
-        Q0,
-        Q1,
-        Q2,
-        Q3,
-    )
+    r = _dyn_regularised(y, mode, p, beta, b)
     if r[0] == 0.0 or not math.isfinite(r[3]):
         return math.nan
     return r[3]
