@@ -104,6 +104,14 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     return 0 if status is None else int(status)
 
 
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    """Run the ``sweep`` command through ``bigfoot_gym.analysis.sweep_cli.run``."""
+    from bigfoot_gym.analysis.sweep_cli import run
+
+    status = run(args)
+    return 0 if status is None else int(status)
+
+
 def _build_parser() -> _Parser:
     """Build the argument parser with its subcommands."""
     parser = _Parser(
@@ -185,6 +193,82 @@ def _build_parser() -> _Parser:
     )
     simulate.add_argument("--json", action="store_true", help="print JSON instead of text")
     simulate.set_defaults(handler=_cmd_simulate)
+
+    sweep = commands.add_parser(
+        "sweep",
+        help="the paper's slope protocol: 0.5 deg steps until the gait is lost (paper units)",
+        description="Raise the slope in steps from 0 deg, continuing each run from the previous "
+        "one, until the robot walks backward or loses locomotion. Without --pulse-length and "
+        "--pulse-area, runs the paper's grid P_L in {5, 22.5, 40} ms x P_Area in "
+        "{2, 4, 6, 8, 10} ms.",
+    )
+    sweep.add_argument(
+        "--scheme",
+        choices=["heel-strike", "constant-pulse-wave"],
+        default="heel-strike",
+        help="pulse scheme (default: %(default)s)",
+    )
+    sweep.add_argument(
+        "--phi-m",
+        type=_real("deg", max_abs=90.0),
+        default=60.0,
+        metavar="DEG",
+        help="field elevation phi_m in degrees (default: %(default)s)",
+    )
+    sweep.add_argument(
+        "--psi-m",
+        type=_real("deg", max_abs=180.0),
+        default=20.0,
+        metavar="DEG",
+        help="field azimuth psi_m in degrees (default: %(default)s)",
+    )
+    sweep.add_argument(
+        "--pulse-length",
+        type=_real("ms", positive=True),
+        default=None,
+        metavar="MS",
+        help="pulse length P_L in ms (default: the paper's grid)",
+    )
+    sweep.add_argument(
+        "--pulse-area",
+        type=_real("ms", positive=True),
+        default=None,
+        metavar="MS",
+        help="pulse area P_Area in ms (default: the paper's grid)",
+    )
+    sweep.add_argument(
+        "--t-off",
+        type=_real("ms", max_abs=10000.0),
+        default=60.0,
+        metavar="MS",
+        help="off time of the constant pulse wave in ms (default: %(default)s)",
+    )
+    sweep.add_argument(
+        "--step",
+        type=_real("deg", positive=True, max_abs=10.0),
+        default=0.5,
+        metavar="DEG",
+        help="slope increment in degrees (default: %(default)s)",
+    )
+    sweep.add_argument(
+        "--max-slope",
+        type=_real("deg", positive=True, max_abs=45.0),
+        default=30.0,
+        metavar="DEG",
+        help="stop at this slope at the latest (default: %(default)s)",
+    )
+    sweep.add_argument(
+        "--duration",
+        type=_real("s", positive=True),
+        default=10.0,
+        metavar="S",
+        help="simulated time per slope in s (default: %(default)s)",
+    )
+    sweep.add_argument(
+        "--no-floquet", action="store_true", help="skip the Floquet multipliers (faster)"
+    )
+    sweep.add_argument("--json", action="store_true", help="print JSON instead of text")
+    sweep.set_defaults(handler=_cmd_sweep)
     return parser
 
 
@@ -211,7 +295,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as exc:  # --help and --version exit early with status 0
         return exc.code if isinstance(exc.code, int) else 0
     if args.command is None:
-        return _error("a command is required: params or simulate (see --help)")
+        return _error("a command is required: params, simulate or sweep (see --help)")
     try:
         return args.handler(args)
     except ValueError as err:  # invalid values found by the library, e.g. BigFootParams

@@ -1,0 +1,74 @@
+"""The paper's slope protocol (short rungs, to stay fast)."""
+
+from __future__ import annotations
+
+import json
+import math
+
+from bigfoot_gym import BigFootParams
+from bigfoot_gym.analysis.sweep import slope_ladder
+from bigfoot_gym.cli import main
+
+DEG = math.pi / 180
+
+
+def test_slope_ladder_climbs_and_stops():
+    lad = slope_ladder(
+        BigFootParams(),
+        "heel-strike",
+        60 * DEG,
+        20 * DEG,
+        22.5e-3,
+        10e-3,
+        step=2.0 * DEG,
+        duration=3.0,
+        floquet=False,
+    )
+    slopes = [p.slope for p in lad.points]
+    assert slopes[:3] == [0.0, 2.0 * DEG, 4.0 * DEG]
+    assert lad.max_slope is not None and lad.max_slope >= 2.0 * DEG
+    assert lad.stop_reason  # it stopped for a stated reason
+    last = lad.points[-1]
+    assert (not last.walks_forward) or lad.stop_reason == "reached max_slope"
+    # velocity falls as the slope rises
+    v = [p.velocity for p in lad.points if p.walks_forward]
+    assert v[0] > v[-1]
+
+
+def test_no_lift_means_no_max_slope():
+    """The 40 ms pulse (P_m = 0.25) cannot lift a foot from rest: no slope is walked."""
+    lad = slope_ladder(
+        BigFootParams(),
+        "heel-strike",
+        60 * DEG,
+        20 * DEG,
+        40e-3,
+        10e-3,
+        duration=1.0,
+        floquet=False,
+    )
+    assert lad.max_slope is None and "no steps" in lad.stop_reason
+
+
+def test_sweep_cli_json(capsys):
+    assert (
+        main(
+            [
+                "sweep",
+                "--pulse-length",
+                "22.5",
+                "--pulse-area",
+                "10",
+                "--step",
+                "3",
+                "--duration",
+                "2",
+                "--json",
+            ]
+        )
+        == 0
+    )
+    d = json.loads(capsys.readouterr().out)
+    assert d["max_slope_deg"] >= 3.0
+    assert {"slope_deg", "gait", "max_floquet", "velocity_mm_s", "stride_mm"} <= set(d["points"][0])
+    assert main(["sweep", "--pulse-length", "5"]) == 2
