@@ -191,6 +191,21 @@ def _build_parser() -> _Parser:
         metavar="S",
         help="simulated time in s, > 0 (default: %(default)s)",
     )
+    simulate.add_argument(
+        "--warmup-pulse-length",
+        type=_real("ms", positive=True),
+        default=None,
+        metavar="MS",
+        help="start from a heel-strike gait with this pulse length (same area) walked from rest "
+        "for --warmup-duration, instead of from rest (continuation)",
+    )
+    simulate.add_argument(
+        "--warmup-duration",
+        type=_real("s", positive=True),
+        default=5.0,
+        metavar="S",
+        help="duration of the warm-up walk in s (default: %(default)s)",
+    )
     simulate.add_argument("--json", action="store_true", help="print JSON instead of text")
     simulate.set_defaults(handler=_cmd_simulate)
 
@@ -266,6 +281,21 @@ def _build_parser() -> _Parser:
     )
     sweep.add_argument(
         "--no-floquet", action="store_true", help="skip the Floquet multipliers (faster)"
+    )
+    sweep.add_argument(
+        "--warmup-pulse-length",
+        type=_real("ms", positive=True),
+        default=None,
+        metavar="MS",
+        help="start from a heel-strike gait with this pulse length (same area) walked from rest "
+        "for --warmup-duration, instead of from rest (continuation)",
+    )
+    sweep.add_argument(
+        "--warmup-duration",
+        type=_real("s", positive=True),
+        default=5.0,
+        metavar="S",
+        help="duration of the warm-up walk in s (default: %(default)s)",
     )
     sweep.add_argument("--json", action="store_true", help="print JSON instead of text")
     sweep.set_defaults(handler=_cmd_sweep)

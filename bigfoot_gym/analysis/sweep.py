@@ -15,10 +15,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-import numpy as np
-
 from bigfoot_gym.analysis.metrics import gait_metrics
-from bigfoot_gym.analysis.walk import classify_run, heel_strike_floquet, make_scheme
+from bigfoot_gym.analysis.walk import (
+    after_last_switch,
+    classify_run,
+    heel_strike_floquet,
+    make_scheme,
+)
 from bigfoot_gym.model.params import BigFootParams
 from bigfoot_gym.sim.simulate import simulate
 
@@ -74,17 +77,6 @@ class SlopeLadder:
             "stop_reason": self.stop_reason,
             "points": [pt.as_paper_units() for pt in self.points],
         }
-
-
-def _continuation_state(tr) -> np.ndarray | None:
-    """State (10,: 8 dynamic + x, y) right after the run's last stance switch."""
-    if len(tr.impacts) == 0:
-        return None
-    k = len(tr.impacts) - 1
-    t = tr.impacts.t[k]
-    x = float(np.interp(t, tr.t, tr.x))
-    y = float(np.interp(t, tr.t, tr.y))
-    return np.concatenate([tr.impacts.post[k], [x, y]])
 
 
 def slope_ladder(
@@ -156,6 +148,6 @@ def slope_ladder(
         if m.velocity <= 0.0:
             out.stop_reason = f"walked backward at {math.degrees(slope):g} deg"
             break
-        state = _continuation_state(tr)
+        state = after_last_switch(tr)
         k += 1
     return out

@@ -7,6 +7,7 @@ import math
 import time
 
 from bigfoot_gym.analysis.sweep import slope_ladder
+from bigfoot_gym.analysis.walk import warmup_state
 from bigfoot_gym.model.params import BigFootParams
 
 PAPER_PULSE_LENGTHS_MS = (5.0, 22.5, 40.0)
@@ -27,6 +28,16 @@ def run(args) -> int:
     results = []
     t0 = time.perf_counter()
     for pl, pa in grid:
+        initial = None
+        if args.warmup_pulse_length is not None:
+            initial = warmup_state(
+                params,
+                math.radians(args.phi_m),
+                math.radians(args.psi_m),
+                args.warmup_pulse_length * 1e-3,
+                pa * 1e-3,
+                duration=args.warmup_duration,
+            )
         lad = slope_ladder(
             params,
             args.scheme,
@@ -39,6 +50,7 @@ def run(args) -> int:
             max_slope=math.radians(args.max_slope),
             duration=args.duration,
             floquet=not args.no_floquet,
+            initial=initial,
         )
         results.append({"pulse_length_ms": pl, "pulse_area_ms": pa, **lad.as_paper_units()})
         if not args.json:

@@ -77,6 +77,37 @@ def heel_strike_floquet(params, scheme: HeelStrike, tr, slope: float):
     return fp if fp.converged else None
 
 
+def warmup_state(
+    params: BigFootParams,
+    phi_m: float,
+    psi_m: float,
+    pulse_length: float,
+    pulse_area: float,
+    duration: float = 5.0,
+    slope: float = 0.0,
+):
+    """State right after the last stance switch of a heel-strike walk from rest.
+
+    Continuation: the paper's protocol continues each run from the previous gait; starting
+    a setting from a running gait (e.g. the 22.5 ms one) instead of from rest lets pulses that
+    cannot lift a foot from rest keep a gait going. Returns None if that walk took no step.
+    """
+    tr = simulate(
+        params, HeelStrike(phi_m, psi_m, pulse_length, pulse_area), t_end=duration, slope=slope
+    )
+    return after_last_switch(tr)
+
+
+def after_last_switch(tr) -> np.ndarray | None:
+    """State (10,: 8 dynamic + x, y) right after a trajectory's last stance switch."""
+    if len(tr.impacts) == 0:
+        return None
+    k = len(tr.impacts) - 1
+    t = tr.impacts.t[k]
+    x, y = float(np.interp(t, tr.t, tr.x)), float(np.interp(t, tr.t, tr.y))
+    return np.concatenate([tr.impacts.post[k], [x, y]])
+
+
 def walk(
     params: BigFootParams,
     scheme_name: str,
@@ -88,10 +119,14 @@ def walk(
     slope: float = 0.0,
     duration: float = 10.0,
     floquet: bool = True,
+    initial=None,
 ) -> dict:
-    """Simulate and summarise one walk (SI inputs; the result is in the paper's units)."""
+    """Simulate and summarise one walk (SI inputs; the result is in the paper's units).
+
+    ``initial`` is the start state (None: upright at rest; see `warmup_state`).
+    """
     scheme = make_scheme(scheme_name, phi_m, psi_m, pulse_length, pulse_area, t_off)
-    tr = simulate(params, scheme, t_end=duration, slope=slope)
+    tr = simulate(params, scheme, t_end=duration, slope=slope, initial=initial)
     m = gait_metrics(tr, duration)
     gait = classify_run(tr)
     fp = None
@@ -113,13 +148,32 @@ def walk(
     return out
 
 
+def initial_from_args(args, params: BigFootParams):
+    """The start state asked for by ``--warmup-pulse-length`` (None: from rest)."""
+    if getattr(args, "warmup_pulse_length", None) is None:
+        return None
+    s = warmup_state(
+        params,
+        math.radians(args.phi_m),
+        math.radians(args.psi_m),
+        args.warmup_pulse_length * 1e-3,
+        args.pulse_area * 1e-3,
+        duration=args.warmup_duration,
+    )
+    if s is None:
+        raise ValueError(f"the warm-up gait at {args.warmup_pulse_length:g} ms took no step")
+    return s
+
+
 def run(args) -> int:
     """Carry out the parsed ``simulate`` command (paper units in, paper units out)."""
     if args.t_off < 0.0:
         raise ValueError(f"--t-off {args.t_off:g} ms must be >= 0 ms")
     t0 = time.perf_counter()
+    params = BigFootParams()
+    initial = initial_from_args(args, params)
     summary = walk(
-        BigFootParams(),
+        params,
         args.scheme,
         math.radians(args.phi_m),
         math.radians(args.psi_m),
@@ -128,6 +182,7 @@ def run(args) -> int:
         t_off=args.t_off * 1e-3,
         slope=math.radians(args.slope),
         duration=args.duration,
+        initial=initial,
     )
     wall = time.perf_counter() - t0
     out = {
@@ -139,6 +194,7 @@ def run(args) -> int:
         "P_m": args.pulse_area / args.pulse_length,
         "t_off_ms": args.t_off if args.scheme == "constant-pulse-wave" else None,
         "slope_deg": args.slope,
+        "warmup_pulse_length_ms": args.warmup_pulse_length,
         **summary,
         "wall_s": wall,
     }
@@ -149,7 +205,8 @@ def run(args) -> int:
     print(
         f"{scheme}: phi_m {args.phi_m:g} deg, psi_m {args.psi_m:g} deg, "
         f"P_L {args.pulse_length:g} ms, P_Area {args.pulse_area:g} ms (P_m {out['P_m']:.3g}), "
-        f"slope {args.slope:g} deg, {args.duration:g} s from rest"
+        f"slope {args.slope:g} deg, {args.duration:g} s from "
+        + ("rest" if initial is None else f"a {args.warmup_pulse_length:g} ms gait")
     )
     print(f"status {out['status']} ({out['reason']}); gait {out['gait']}")
     print(
