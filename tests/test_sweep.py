@@ -72,3 +72,24 @@ def test_sweep_cli_json(capsys):
     assert d["max_slope_deg"] >= 3.0
     assert {"slope_deg", "gait", "max_floquet", "velocity_mm_s", "stride_mm"} <= set(d["points"][0])
     assert main(["sweep", "--pulse-length", "5"]) == 2
+
+
+def test_continuation_from_a_running_gait():
+    """From the 22.5 ms gait, the 40 ms pulse that cannot start a walk from rest keeps one."""
+    from bigfoot_gym.analysis.walk import warmup_state
+
+    s0 = warmup_state(BigFootParams(), 60 * DEG, 20 * DEG, 22.5e-3, 10e-3, duration=3.0)
+    assert s0 is not None and s0[2] == 0.0
+    lad = slope_ladder(
+        BigFootParams(),
+        "heel-strike",
+        60 * DEG,
+        20 * DEG,
+        40e-3,
+        10e-3,
+        duration=3.0,
+        floquet=False,
+        initial=s0,
+        max_slope=0.0,
+    )
+    assert lad.points[0].walks_forward
