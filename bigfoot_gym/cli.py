@@ -283,6 +283,20 @@ def _build_parser() -> _Parser:
         "--no-floquet", action="store_true", help="skip the Floquet multipliers (faster)"
     )
     sweep.add_argument(
+        "--jobs",
+        type=int,
+        default=None,
+        metavar="N",
+        help="worker processes for the grid (default: all cores)",
+    )
+    sweep.add_argument(
+        "--out",
+        default=None,
+        metavar="FILE",
+        help="append each finished setting to FILE (JSON lines); a rerun skips the settings "
+        "already there",
+    )
+    sweep.add_argument(
         "--warmup-pulse-length",
         type=_real("ms", positive=True),
         default=None,

@@ -93,3 +93,33 @@ def test_continuation_from_a_running_gait():
         max_slope=0.0,
     )
     assert lad.points[0].walks_forward
+
+
+def test_grid_runs_in_parallel_and_resumes(tmp_path, capsys):
+    out = tmp_path / "grid.jsonl"
+    argv = [
+        "sweep",
+        "--duration",
+        "0.5",
+        "--max-slope",
+        "0.5",
+        "--no-floquet",
+        "--jobs",
+        "2",
+        "--out",
+        str(out),
+        "--json",
+    ]
+    assert main(argv) == 0
+    first = json.loads(capsys.readouterr().out)
+    assert len(first["grid"]) == 15
+    assert {(g["pulse_length_ms"], g["pulse_area_ms"]) for g in first["grid"]} == {
+        (pl, pa) for pl in (5.0, 22.5, 40.0) for pa in (2.0, 4.0, 6.0, 8.0, 10.0)
+    }
+    assert len(out.read_text().splitlines()) == 15
+    assert main(argv) == 0  # resumed: nothing is rerun, the same results come back
+    second = json.loads(capsys.readouterr().out)
+    assert len(out.read_text().splitlines()) == 15
+    assert [g["max_slope_deg"] for g in second["grid"]] == [
+        g["max_slope_deg"] for g in first["grid"]
+    ]

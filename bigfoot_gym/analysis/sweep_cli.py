@@ -1,10 +1,19 @@
-"""`bigfoot sweep`: the slope ladder for one setting or the paper's grid (paper units)."""
+"""`bigfoot sweep`: the slope ladder for one setting or the paper's grid (paper units).
+
+Grid settings run in parallel worker processes (``--jobs``, all cores by default); with
+``--out FILE`` each finished setting is appended to FILE as one JSON line, and a rerun with the
+same options skips the settings already there (resume).
+"""
 
 from __future__ import annotations
 
 import json
 import math
+import os
+import sys
 import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
 
 from bigfoot_gym.analysis.sweep import slope_ladder
 from bigfoot_gym.analysis.walk import warmup_state
@@ -14,69 +23,134 @@ PAPER_PULSE_LENGTHS_MS = (5.0, 22.5, 40.0)
 PAPER_PULSE_AREAS_MS = (2.0, 4.0, 6.0, 8.0, 10.0)
 
 
+def ladder_task(task: dict) -> dict:
+    """One grid setting (paper units in and out); runs in a worker process."""
+    params = BigFootParams()
+    deg = math.radians
+    initial = None
+    if task["warmup_pulse_length_ms"] is not None:
+        initial = warmup_state(
+            params,
+            deg(task["phi_m_deg"]),
+            deg(task["psi_m_deg"]),
+            task["warmup_pulse_length_ms"] * 1e-3,
+            task["pulse_area_ms"] * 1e-3,
+            duration=task["warmup_duration_s"],
+        )
+    lad = slope_ladder(
+        params,
+        task["scheme"],
+        deg(task["phi_m_deg"]),
+        deg(task["psi_m_deg"]),
+        task["pulse_length_ms"] * 1e-3,
+        task["pulse_area_ms"] * 1e-3,
+        t_off=task["t_off_ms"] * 1e-3,
+        step=deg(task["step_deg"]),
+        max_slope=deg(task["slope_limit_deg"]),
+        duration=task["duration_s"],
+        floquet=task["floquet"],
+        initial=initial,
+    )
+    return {**task, **lad.as_paper_units()}
+
+
+def _key(task: dict) -> tuple:
+    return tuple(sorted((k, v) for k, v in task.items() if not isinstance(v, (list, dict))))
+
+
+def _tasks(args) -> list[dict]:
+    if args.pulse_length is None:
+        grid = [(pl, pa) for pl in PAPER_PULSE_LENGTHS_MS for pa in PAPER_PULSE_AREAS_MS]
+    else:
+        grid = [(args.pulse_length, args.pulse_area)]
+    return [
+        {
+            "scheme": args.scheme,
+            "phi_m_deg": args.phi_m,
+            "psi_m_deg": args.psi_m,
+            "pulse_length_ms": pl,
+            "pulse_area_ms": pa,
+            "t_off_ms": args.t_off,
+            "step_deg": args.step,
+            "slope_limit_deg": args.max_slope,
+            "duration_s": args.duration,
+            "floquet": not args.no_floquet,
+            "warmup_pulse_length_ms": args.warmup_pulse_length,
+            "warmup_duration_s": args.warmup_duration,
+        }
+        for pl, pa in grid
+    ]
+
+
+def _load(path: Path | None, tasks: list[dict]) -> dict:
+    """Finished results in the output file, by task key (a resumed run skips them)."""
+    done = {}
+    if path is None or not path.exists():
+        return done
+    wanted = {_key(t) for t in tasks}
+    for line in path.read_text().splitlines():
+        try:
+            r = json.loads(line)
+        except json.JSONDecodeError:
+            continue  # a line cut short by an interrupted run
+        task = {k: r.get(k) for k in tasks[0]}
+        if _key(task) in wanted:
+            done[_key(task)] = r
+    return done
+
+
 def run(args) -> int:
     """Carry out the parsed ``sweep`` command."""
     if args.t_off < 0.0:
         raise ValueError(f"--t-off {args.t_off:g} ms must be >= 0 ms")
     if (args.pulse_length is None) != (args.pulse_area is None):
         raise ValueError("give both --pulse-length and --pulse-area, or neither (the grid)")
-    if args.pulse_length is None:
-        grid = [(pl, pa) for pl in PAPER_PULSE_LENGTHS_MS for pa in PAPER_PULSE_AREAS_MS]
-    else:
-        grid = [(args.pulse_length, args.pulse_area)]
-    params = BigFootParams()
-    results = []
+    jobs = args.jobs if args.jobs is not None else (os.cpu_count() or 1)
+    if jobs < 1:
+        raise ValueError(f"--jobs {jobs} must be >= 1")
+    tasks = _tasks(args)
+    out_path = Path(args.out) if args.out else None
+    done = _load(out_path, tasks)
+    todo = [t for t in tasks if _key(t) not in done]
     t0 = time.perf_counter()
-    for pl, pa in grid:
-        initial = None
-        if args.warmup_pulse_length is not None:
-            initial = warmup_state(
-                params,
-                math.radians(args.phi_m),
-                math.radians(args.psi_m),
-                args.warmup_pulse_length * 1e-3,
-                pa * 1e-3,
-                duration=args.warmup_duration,
-            )
-        lad = slope_ladder(
-            params,
-            args.scheme,
-            math.radians(args.phi_m),
-            math.radians(args.psi_m),
-            pl * 1e-3,
-            pa * 1e-3,
-            t_off=args.t_off * 1e-3,
-            step=math.radians(args.step),
-            max_slope=math.radians(args.max_slope),
-            duration=args.duration,
-            floquet=not args.no_floquet,
-            initial=initial,
-        )
-        results.append({"pulse_length_ms": pl, "pulse_area_ms": pa, **lad.as_paper_units()})
-        if not args.json:
-            r = results[-1]
+
+    def finished(r):
+        done[_key({k: r[k] for k in tasks[0]})] = r
+        if out_path is not None:
+            with out_path.open("a") as f:
+                f.write(json.dumps(r) + "\n")
+        if not args.json or len(tasks) > 1:
             ms = r["max_slope_deg"]
             print(
-                f"P_L {pl:5g} ms  P_Area {pa:4g} ms  max slope "
+                f"[{len(done)}/{len(tasks)}] P_L {r['pulse_length_ms']:5g} ms  P_Area "
+                f"{r['pulse_area_ms']:4g} ms  max slope "
                 + (f"{ms:4.1f} deg" if ms is not None else "   - ")
-                + f"  ({r['stop_reason']})"
+                + f"  ({r['stop_reason']})",
+                file=sys.stderr if args.json else sys.stdout,
             )
+
+    if jobs == 1 or len(todo) <= 1:
+        for t in todo:
+            finished(ladder_task(t))
+    else:
+        with ProcessPoolExecutor(max_workers=min(jobs, len(todo))) as pool:
+            futures = [pool.submit(ladder_task, t) for t in todo]
+            for fut in as_completed(futures):
+                finished(fut.result())
     wall = time.perf_counter() - t0
+    results = [done[_key(t)] for t in tasks]
     if args.json:
-        out = {
-            "scheme": args.scheme,
-            "phi_m_deg": args.phi_m,
-            "psi_m_deg": args.psi_m,
-            "t_off_ms": args.t_off if args.scheme == "constant-pulse-wave" else None,
-            "step_deg": args.step,
-            "duration_s": args.duration,
-            "wall_s": wall,
+        common = {
+            k: v for k, v in tasks[0].items() if k not in ("pulse_length_ms", "pulse_area_ms")
         }
+        out = {**common, "wall_s": wall}
         if len(results) == 1:
             out.update(results[0])
         else:
             out["grid"] = results
         print(json.dumps(out))
     else:
-        print(f"wall time {wall:.1f} s")
+        print(
+            f"wall time {wall:.1f} s ({len(todo)} settings run, {len(tasks) - len(todo)} resumed)"
+        )
     return 0
