@@ -104,3 +104,27 @@ def test_lost_gait_is_reported():
     assert r.xi is None and r.status in ("fell", "lifted", "no return", "failed")
     with pytest.raises(ValueError, match="φ̇"):
         pm(np.array([0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0]))
+
+
+def test_wave_period_map_fixed_point_reproduces_under_rollout():
+    """The constant pulse wave's period map (phase added to the section): a periodic state
+    found by Newton repeats under an independent `simulate` run at every period start."""
+    from bigfoot_gym.actuation import ConstantPulseWave
+    from bigfoot_gym.analysis.poincare import StroboscopicMap, find_periodic_state
+
+    wave = ConstantPulseWave(60 * DEG, 20 * DEG, 5e-3, 10e-3, 60e-3)
+    sm = StroboscopicMap(wave, P0)
+    s = np.zeros(8)
+    for _ in range(30):
+        s = sm(s).xi
+    fp = find_periodic_state(sm, s)
+    assert fp.converged and fp.stable
+    T = wave.period
+    tr = simulate(P0, wave, t_end=5 * T, initial=fp.xi, rtol=1e-10, atol=1e-12)
+    for k in range(1, 6):
+        i = np.nonzero(np.abs(tr.t - k * T) < 1e-12)[0]
+        assert len(i), f"no sample at the period start {k}"
+        np.testing.assert_allclose(tr.state[i[-1]], fp.xi, atol=1e-6)
+    m1 = np.sort(np.abs(np.linalg.eigvals(sm.jacobian(fp.xi, 1e-4))))[::-1][:2]
+    m2 = np.sort(np.abs(np.linalg.eigvals(sm.jacobian(fp.xi, 1e-6))))[::-1][:2]
+    np.testing.assert_allclose(m1, m2, atol=1e-4)

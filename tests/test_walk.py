@@ -47,7 +47,8 @@ def test_constant_pulse_wave_and_errors(capsys):
         == 0
     )
     d = json.loads(capsys.readouterr().out)
-    assert d["t_off_ms"] == 60.0 and d["max_floquet"] is None and d["steps"] > 5
+    assert d["t_off_ms"] == 60.0 and d["steps"] > 5
+    assert 0.0 < d["max_floquet"] < 1.0  # its wave-period map has a stable periodic state
     assert main(["simulate", "--scheme", "constant-pulse-wave", "--t-off", "-1"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "t-off" in err and "Traceback" not in err

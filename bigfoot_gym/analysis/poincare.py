@@ -280,3 +280,113 @@ def floquet_paper(
             maxima.append(math.nan)
     m = np.array(maxima)
     return PaperFloquet(np.asarray(deltas, dtype=float), m, float(np.nanmean(m)), zero)
+
+
+# ------------------------------------------------------------------------------- wave period
+@dataclass
+class StroboscopicMap:
+    """The period map of the constant pulse wave, from one wave period's start to the next.
+
+    The wave does not sense heel strikes, so its flow is not autonomous; adding the wave's
+    phase to the section (sampling at phase 0, a rising edge of the A pulse) makes the map
+    well defined. State: the paper's 8 components (θ1, θ2, φ, ψ, θ̇1, θ̇2, φ̇, ψ̇); the contact
+    state follows from φ (and from φ̇ at φ = 0) as in `simulate`.
+
+    Args:
+        scheme: a `ConstantPulseWave` (its ``t0`` is the phase origin).
+        params: model parameters.
+        slope: β (rad).
+        solver_opts: passed to `Stepper`.
+    """
+
+    scheme: object
+    params: BigFootParams = field(default_factory=BigFootParams)
+    slope: float = 0.0
+    solver_opts: dict = field(default_factory=lambda: {"rtol": 1e-10, "atol": 1e-12})
+
+    def __post_init__(self):
+        """Build the stepper."""
+        self._stepper = Stepper(self.params, self.slope, **self.solver_opts)
+
+    def __call__(self, s: np.ndarray) -> Return:
+        """Integrate one wave period from the 8-component state s (at phase 0)."""
+        st = self._stepper
+        s = np.asarray(s, dtype=float).reshape(-1)
+        if s.shape != (8,):
+            raise ValueError(f"a wave-period state has 8 components, got {s.shape[0]}")
+        if not np.all(np.isfinite(s)):
+            return Return(None, 0.0, 0.0, 0.0, 0, "failed")
+        st.reset(s, t=self.scheme.t0)
+        T = self.scheme.period
+        t_end = self.scheme.t0 + T
+        steps = 0
+        while st.t < t_end:
+            P_m, phi_m, psi_m, t_until = self.scheme.command(st.t, st.y, st.mode)
+            ev = st.advance(min(t_end, t_until), P_m, phi_m, psi_m)
+            if ev in TERMINAL_EVENTS:
+                status = "fell" if ev == "fall" else ("lifted" if ev == "lift_off" else "failed")
+                return Return(None, st.t - self.scheme.t0, 0.0, 0.0, steps, status)
+            if ev == "impact":
+                steps += 1
+        return Return(st.state, T, st.x, st.lateral, steps, "ok")
+
+    def jacobian(self, s: np.ndarray, delta: float = 1e-6) -> np.ndarray:
+        """∂P/∂s by central differences (absolute steps δ·max(1, |s_n|)).
+
+        A perturbation of φ or φ̇ that changes the contact state at the start would cross a
+        switching surface: such components are differentiated one-sidedly into the state's
+        own region.
+        """
+        s = np.asarray(s, dtype=float)
+        J = np.empty((8, 8))
+        base = self(s)
+        if base.xi is None:
+            raise ArithmeticError("the map is undefined at the point")
+        for n in range(8):
+            h = delta * max(1.0, abs(s[n]))
+            e = np.zeros(8)
+            e[n] = h
+            rp, rm = self(s + e), self(s - e)
+            if rp.xi is None or rm.xi is None or rp.steps != rm.steps:
+                raise ArithmeticError(f"the map is not smooth near the point (component {n})")
+            J[:, n] = (rp.xi - rm.xi) / (2.0 * h)
+        return J
+
+
+def find_periodic_state(
+    smap: StroboscopicMap,
+    s0: np.ndarray,
+    *,
+    tol: float = 1e-9,
+    max_iter: int = 20,
+    delta: float = 1e-6,
+) -> FixedPoint:
+    """Newton iteration on the wave-period map (8 components); see `find_fixed_point`."""
+    s = np.asarray(s0, dtype=float).copy()
+    r = smap(s)
+    if r.xi is None:
+        return FixedPoint(s, math.inf, 0, False, stride=r)
+    F = r.xi - s
+    res = float(np.max(np.abs(F)))
+    it = 0
+    while it < max_iter and res > tol:
+        it += 1
+        J = smap.jacobian(s, delta)
+        try:
+            step = np.linalg.solve(J - np.eye(8), -F)
+        except np.linalg.LinAlgError:
+            break
+        lam = 1.0
+        for _ in range(9):
+            cand = s + lam * step
+            rc = smap(cand)
+            if rc.xi is not None:
+                Fc = rc.xi - cand
+                if float(np.max(np.abs(Fc))) < res:
+                    s, F, res, r = cand, Fc, float(np.max(np.abs(Fc))), rc
+                    break
+            lam *= 0.5
+        else:
+            break
+    J = smap.jacobian(s, delta)
+    return FixedPoint(s, res, it, res <= tol, J, np.linalg.eigvals(J), r)

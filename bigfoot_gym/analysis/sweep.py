@@ -21,6 +21,7 @@ from bigfoot_gym.analysis.walk import (
     classify_run,
     heel_strike_floquet,
     make_scheme,
+    wave_floquet,
 )
 from bigfoot_gym.model.params import BigFootParams
 from bigfoot_gym.sim.simulate import simulate
@@ -125,10 +126,12 @@ def slope_ladder(
         m = gait_metrics(tr, duration)
         g = classify_run(tr)
         fp = None
-        if floquet and scheme == "heel-strike" and tr.status == "ok" and m.steps >= 4:
-            fp = heel_strike_floquet(
-                params, make_scheme(scheme, phi_m, psi_m, pulse_length, pulse_area), tr, slope
-            )
+        if floquet and tr.status == "ok" and m.steps >= 4:
+            fresh = make_scheme(scheme, phi_m, psi_m, pulse_length, pulse_area, t_off)
+            if scheme == "heel-strike":
+                fp = heel_strike_floquet(params, fresh, tr, slope)
+            else:
+                fp = wave_floquet(params, fresh, tr, slope)
         pt = SlopePoint(
             slope,
             tr.status,

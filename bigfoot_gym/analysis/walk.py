@@ -17,7 +17,12 @@ import numpy as np
 
 from bigfoot_gym.actuation.schemes import ConstantPulseWave, HeelStrike
 from bigfoot_gym.analysis.metrics import gait_metrics
-from bigfoot_gym.analysis.poincare import PoincareMap, find_fixed_point
+from bigfoot_gym.analysis.poincare import (
+    PoincareMap,
+    StroboscopicMap,
+    find_fixed_point,
+    find_periodic_state,
+)
 from bigfoot_gym.model.params import BigFootParams
 from bigfoot_gym.sim import core
 from bigfoot_gym.sim.simulate import simulate
@@ -77,6 +82,30 @@ def heel_strike_floquet(params, scheme: HeelStrike, tr, slope: float):
     return fp if fp.converged else None
 
 
+def wave_floquet(params, scheme: ConstantPulseWave, tr, slope: float):
+    """Periodic state and multipliers of the constant pulse wave's period map.
+
+    Newton starts from the run's last wave-period start; None when it does not converge.
+    """
+    T = scheme.period
+    k = np.floor((tr.t[-1] - scheme.t0) / T + 1e-9)
+    while k > 0:
+        t_k = scheme.t0 + k * T
+        hit = np.nonzero(np.abs(tr.t - t_k) < 1e-9)[0]
+        if len(hit):
+            s0 = tr.state[hit[-1]]
+            break
+        k -= 1
+    else:
+        return None
+    smap = StroboscopicMap(scheme, params, slope)
+    try:
+        fp = find_periodic_state(smap, s0, tol=1e-8)
+    except ArithmeticError:
+        return None
+    return fp if fp.converged else None
+
+
 def warmup_state(
     params: BigFootParams,
     phi_m: float,
@@ -130,10 +159,12 @@ def walk(
     m = gait_metrics(tr, duration)
     gait = classify_run(tr)
     fp = None
-    if floquet and scheme_name == "heel-strike" and tr.status == "ok":
-        fp = heel_strike_floquet(
-            params, make_scheme(scheme_name, phi_m, psi_m, pulse_length, pulse_area), tr, slope
-        )
+    if floquet and tr.status == "ok":
+        fresh = make_scheme(scheme_name, phi_m, psi_m, pulse_length, pulse_area, t_off)
+        if scheme_name == "heel-strike":
+            fp = heel_strike_floquet(params, fresh, tr, slope)
+        else:
+            fp = wave_floquet(params, fresh, tr, slope)
     out = {
         "status": tr.status,
         "reason": tr.reason,
