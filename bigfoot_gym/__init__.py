@@ -15,6 +15,22 @@ from bigfoot_gym.model.params import BigFootParams
 
 __version__ = "0.1.0"
 
+
+def _register_envs() -> None:
+    """Register the environments with Gymnasium (string entry points: nothing is imported)."""
+    from gymnasium.envs.registration import register, registry
+
+    specs = {
+        "BigFoot-Speed-v0": "bigfoot_gym.envs.tasks:SpeedEnv",
+        "BigFoot-Uphill-v0": "bigfoot_gym.envs.tasks:UphillEnv",
+    }
+    for env_id, entry in specs.items():
+        if env_id not in registry:
+            register(id=env_id, entry_point=entry, max_episode_steps=400)
+
+
+_register_envs()
+
 __all__ = ["BigFootParams", "Trajectory", "__version__", "simulate"]
 
 _LAZY = {"simulate": "bigfoot_gym.sim.simulate", "Trajectory": "bigfoot_gym.sim.simulate"}

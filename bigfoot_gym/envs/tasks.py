@@ -1,0 +1,120 @@
+"""Task environments over `BigFootEnv`: flat-ground speed and uphill walking."""
+
+from __future__ import annotations
+
+import math
+
+from bigfoot_gym.envs.base import DEG, BigFootEnv
+
+
+class _ProgressTask(BigFootEnv):
+    """Reward terms shared by the straight-walking tasks (all lengths in mm)."""
+
+    def __init__(
+        self,
+        *,
+        forward_weight: float = 1.0,
+        lateral_weight: float = 0.1,
+        effort_weight: float = 0.0,
+        **kwargs,
+    ):
+        """See the task docstrings; remaining arguments go to `BigFootEnv`."""
+        for name, v in (
+            ("forward_weight", forward_weight),
+            ("lateral_weight", lateral_weight),
+            ("effort_weight", effort_weight),
+        ):
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0.0):
+                raise ValueError(f"{name} = {v!r} must be a finite number >= 0")
+        self.forward_weight = float(forward_weight)
+        self.lateral_weight = float(lateral_weight)
+        self.effort_weight = float(effort_weight)
+        super().__init__(**kwargs)
+
+    def _task_reward(self, dx, dy, dt, pulse):
+        return {
+            "forward": self.forward_weight * 1e3 * dx,
+            "lateral": -self.lateral_weight * 1e3 * abs(dy),
+            "effort": -self.effort_weight * pulse["P_m"] * 1e3 * pulse["pulse_length"],
+        }
+
+
+class SpeedEnv(_ProgressTask):
+    """BigFoot-Speed: walk forward as fast as possible on flat ground.
+
+    ## Description
+    See `BigFootEnv` for the robot, the actions, the triggers and the observation (11 entries;
+    this task adds none). Episodes last `episode_time` simulated seconds (10 s), so the summed
+    forward reward is the distance walked, i.e. the mean speed times the episode time.
+
+    ## Rewards
+    - `reward_forward = forward_weight · Δx` (mm, forward progress of the shaft centre);
+    - `reward_lateral = −lateral_weight · |Δy|` (mm);
+    - `reward_effort = −effort_weight · P_m · P_L` (the pulse area in ms);
+    - `reward_fall = −fall_penalty` on a fall, lift-off or numerical failure.
+    Metric: mean speed in mm/s (`info["speed"]` × 1000).
+
+    ## Arguments
+    `forward_weight` (1.0), `lateral_weight` (0.1), `effort_weight` (0.0), and those of
+    `BigFootEnv`. The slope is 0.
+
+    ## Version History
+    - v0: first release.
+    """
+
+    def __init__(self, **kwargs):
+        """Build the task; keyword arguments as in the class docstring."""
+        kwargs.setdefault("slope_range_deg", (0.0, 0.0))
+        super().__init__(**kwargs)
+
+
+class UphillEnv(_ProgressTask):
+    """BigFoot-Uphill: walk up a slope drawn per episode.
+
+    ## Description
+    See `BigFootEnv`. The slope is drawn uniformly from `slope_range_deg` (default 0–6°) at
+    every reset; `reset(options={"slope": deg})` fixes it. The observation's entry 9 is the
+    slope.
+
+    ## Rewards
+    - `reward_forward = forward_weight · Δx` (mm up the slope);
+    - `reward_lateral = −lateral_weight · |Δy|` (mm);
+    - `reward_effort = −effort_weight · P_m · P_L` (ms);
+    - `reward_fall = −fall_penalty` on a fall, lift-off or numerical failure.
+
+    ## Episode End
+    As `BigFootEnv`, and "backward" when the robot has slid back more than
+    `backward_tolerance` (m) from the furthest point it reached.
+
+    ## Arguments
+    `slope_range_deg` ((0, 6)), `backward_tolerance` (5e-3 m), the reward weights, and those of
+    `BigFootEnv`.
+
+    ## Version History
+    - v0: first release.
+    """
+
+    def __init__(self, backward_tolerance: float = 5e-3, **kwargs):
+        """Build the task; keyword arguments as in the class docstring."""
+        if not (
+            isinstance(backward_tolerance, (int, float))
+            and math.isfinite(backward_tolerance)
+            and backward_tolerance > 0.0
+        ):
+            raise ValueError(f"backward_tolerance = {backward_tolerance!r} m must be > 0")
+        self.backward_tolerance = float(backward_tolerance)
+        kwargs.setdefault("slope_range_deg", (0.0, 6.0))
+        super().__init__(**kwargs)
+
+    def _task_reset(self, options):
+        self._x_max = 0.0
+
+    def _task_termination(self):
+        x = self._stepper.x
+        self._x_max = max(self._x_max, x)
+        if x < self._x_max - self.backward_tolerance:
+            return "backward"
+        return None
+
+
+__all__ = ["SpeedEnv", "UphillEnv", "DEG"]

@@ -1,0 +1,187 @@
+"""Environment contract tests, over every registered id and both triggers."""
+
+from __future__ import annotations
+
+import math
+import pickle
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import bigfoot_gym  # noqa: F401  (registers the environments)
+from bigfoot_gym import BigFootParams, simulate
+from bigfoot_gym.actuation import ConstantPulseWave, HeelStrike
+
+IDS = [k for k in gym.registry if k.startswith("BigFoot-")]
+TRIGGERS = ["heel_strike", "period"]
+DEG = math.pi / 180
+
+
+def test_ids_are_registered():
+    assert {"BigFoot-Speed-v0", "BigFoot-Uphill-v0"} <= set(IDS)
+    env = gym.make("bigfoot_gym:BigFoot-Uphill-v0")
+    assert env.spec.max_episode_steps > 0
+
+
+@pytest.mark.parametrize("env_id", IDS)
+@pytest.mark.parametrize("trigger", TRIGGERS)
+def test_gymnasium_and_sb3_env_checkers_pass_without_warnings(env_id, trigger):
+    from gymnasium.utils.env_checker import check_env
+    from stable_baselines3.common.env_checker import check_env as sb3_check
+
+    env = gym.make(env_id, trigger=trigger).unwrapped
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(env, skip_render_check=True)
+        sb3_check(env, warn=True)
+
+
+def _rollout(env, seed, n, rng_seed=0):
+    rng = np.random.default_rng(rng_seed)
+    obs, _ = env.reset(seed=seed)
+    out = [obs]
+    for _ in range(n):
+        obs, r, term, trunc, info = env.step(rng.uniform(-1, 1, 4).astype(np.float32))
+        out.append(obs)
+        if term or trunc:
+            obs, _ = env.reset()
+            out.append(obs)
+    return np.array(out)
+
+
+@pytest.mark.parametrize("env_id", IDS)
+@pytest.mark.parametrize("trigger", TRIGGERS)
+def test_same_seed_same_rollout_and_pickling(env_id, trigger):
+    a = _rollout(gym.make(env_id, trigger=trigger), 3, 25)
+    b = _rollout(gym.make(env_id, trigger=trigger), 3, 25)
+    np.testing.assert_array_equal(a, b)
+    env = gym.make(env_id, trigger=trigger)
+    env.reset(seed=1)
+    env.step(env.action_space.sample())
+    clone = pickle.loads(pickle.dumps(env))
+    act = np.zeros(4, dtype=np.float32)
+    o1 = env.step(act)[0]
+    o2 = clone.step(act)[0]
+    np.testing.assert_array_equal(o1, o2)
+
+
+@pytest.mark.parametrize("env_id", IDS)
+@pytest.mark.parametrize("trigger", TRIGGERS)
+def test_random_steps_are_finite_and_rewards_decompose(env_id, trigger):
+    env = gym.make(env_id, trigger=trigger)
+    env.action_space.seed(0)
+    obs, _ = env.reset(seed=0)
+    seen = [obs]
+    for _ in range(150):
+        obs, r, term, trunc, info = env.step(env.action_space.sample())
+        assert np.all(np.isfinite(obs)) and env.observation_space.contains(obs)
+        terms = [v for k, v in info.items() if k.startswith("reward_")]
+        assert r == pytest.approx(sum(terms), abs=1e-9)
+        for key in ("x", "y", "heading", "distance", "speed", "step_duration", "pulse"):
+            assert key in info
+        assert info["step_duration"] >= 0.0
+        seen.append(obs)
+        if term or trunc:
+            assert term == (info["termination"] is not None)
+            obs, _ = env.reset()
+    assert np.ptp(np.array(seen), axis=0)[:8].max() > 0.0  # observations are not constant
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_bad_actions_and_arguments(env_id):
+    env = gym.make(env_id)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="NaN"):
+        env.step(np.array([np.nan, 0, 0, 0], dtype=np.float32))
+    with pytest.raises(ValueError, match="4 components"):
+        env.step(np.zeros(3, dtype=np.float32))
+    # out-of-range values are clipped, not an error
+    env.step(np.array([5.0, -5.0, 2.0, -9.0], dtype=np.float32))
+    for kwargs in (
+        {"trigger": "sometimes"},
+        {"t_off": -1.0},
+        {"slope_range_deg": (0, 90)},
+        {"action_ranges": {"P_m": (1.0, 0.5)}},
+        {"action_ranges": {"foo": (0, 1)}},
+        {"domain_randomization": {"nope": (0.9, 1.1)}},
+        {"params": 3},
+    ):
+        with pytest.raises(ValueError):
+            gym.make(env_id, **kwargs)
+
+
+def test_action_pulse_mapping_round_trip():
+    env = gym.make("BigFoot-Speed-v0").unwrapped
+    a = env.pulse_to_action(60 * DEG, 20 * DEG, 0.5, 22.5e-3)
+    p = env.action_to_pulse(a)
+    assert p["phi_m"] == pytest.approx(60 * DEG, rel=1e-6)
+    assert p["psi_m"] == pytest.approx(20 * DEG, rel=1e-6)
+    assert p["P_m"] == pytest.approx(0.5, rel=1e-6)
+    assert p["pulse_length"] == pytest.approx(22.5e-3, rel=1e-6)
+    assert env.action_to_pulse([-1, -1, -1, -1])["pulse_length"] == pytest.approx(1e-3)
+    assert env.action_to_pulse([1, 1, 1, 1])["pulse_length"] == pytest.approx(0.3)
+
+
+def test_constant_action_replays_the_papers_schemes():
+    """A constant action is the paper's heel-strike scheme (heel_strike trigger) or its
+    constant pulse wave (period trigger): the env walks exactly as `simulate` does."""
+    p = BigFootParams()
+    env = gym.make("BigFoot-Speed-v0").unwrapped
+    a = env.pulse_to_action(60 * DEG, 20 * DEG, 10 / 22.5, 22.5e-3)
+    pulse = env.action_to_pulse(a)
+    env.reset(seed=0)
+    while True:
+        *_, term, trunc, info = env.step(a)
+        if term or trunc:
+            break
+    tr = simulate(
+        p,
+        HeelStrike(
+            pulse["phi_m"],
+            pulse["psi_m"],
+            pulse["pulse_length"],
+            pulse["P_m"] * pulse["pulse_length"],
+        ),
+        t_end=10.0,
+    )
+    assert info["x"] == pytest.approx(tr.x[-1], abs=1e-9)
+    env = gym.make("BigFoot-Speed-v0", trigger="period").unwrapped
+    a = env.pulse_to_action(60 * DEG, 20 * DEG, 2.0, 5e-3)
+    pulse = env.action_to_pulse(a)
+    env.reset(seed=0)
+    while True:
+        *_, term, trunc, info = env.step(a)
+        if term or trunc:
+            break
+    tr = simulate(
+        p,
+        ConstantPulseWave(
+            pulse["phi_m"],
+            pulse["psi_m"],
+            pulse["pulse_length"],
+            pulse["P_m"] * pulse["pulse_length"],
+            0.06,
+        ),
+        t_end=10.0,
+    )
+    assert info["x"] == pytest.approx(tr.x[-1], abs=1e-7)
+
+
+def test_uphill_slope_option_and_backward_termination():
+    env = gym.make("BigFoot-Uphill-v0")
+    obs, info = env.reset(seed=0, options={"slope": 3.0})
+    assert info["slope"] == pytest.approx(3.0 * DEG)
+    assert obs[9] == pytest.approx(3.0 * DEG)
+    slopes = {round(env.reset(seed=s)[1]["slope"], 6) for s in range(5)}
+    assert len(slopes) > 1 and all(0.0 <= s <= 6.0 * DEG + 1e-12 for s in slopes)
+    # a steep slope with weak pulses slides the robot back, or it stalls
+    env = gym.make("BigFoot-Uphill-v0", slope_range_deg=(20.0, 20.0))
+    env.reset(seed=0)
+    a = env.unwrapped.pulse_to_action(60 * DEG, 20 * DEG, 10 / 22.5, 22.5e-3)
+    for _ in range(100):
+        *_, term, trunc, info = env.step(a)
+        if term or trunc:
+            break
+    assert term and info["termination"] in ("backward", "stalled", "fell")
