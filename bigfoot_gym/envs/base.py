@@ -179,6 +179,8 @@ class BigFootEnv(gym.Env):
         self.action_space = spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float32)
         lo_b, hi_b = self._obs_bounds()
         self.observation_space = spaces.Box(lo_b, hi_b, dtype=np.float32)
+        self._obs_lo = [float(v) for v in lo_b]
+        self._obs_hi = [float(v) for v in hi_b]
         self._stepper: Stepper | None = None
         self.slope = 0.0
         self.psi_d = 0.0
@@ -192,11 +194,12 @@ class BigFootEnv(gym.Env):
 
     def action_to_pulse(self, action) -> dict:
         """Physical pulse (SI) of an action in [-1, 1]^4 (clipped)."""
-        a = np.clip(np.asarray(action, dtype=float).reshape(-1), -1.0, 1.0)
         out = {}
         for i, k in enumerate(ACTION_NAMES):
+            v = float(action[i])
+            v = -1.0 if v < -1.0 else (1.0 if v > 1.0 else v)
             lo, hi = self.action_ranges[k]
-            out[k] = lo + 0.5 * (a[i] + 1.0) * (hi - lo)
+            out[k] = lo + 0.5 * (v + 1.0) * (hi - lo)
         return out
 
     def pulse_to_action(
@@ -226,7 +229,7 @@ class BigFootEnv(gym.Env):
             th_st, th_sw, d_st, d_sw = y[1], y[0], y[5], y[4]
         m = -1.0 if s < 0.0 else 1.0
         phase = 0.0 if self.trigger == "heel_strike" else self._next_side
-        base = [
+        vals = [
             th_st,
             th_sw,
             m * y[2],
@@ -239,11 +242,15 @@ class BigFootEnv(gym.Env):
             self.slope,
             phase,
         ]
-        obs = np.array(base + list(self._task_obs()), dtype=np.float64)
-        low, high = self.observation_space.low, self.observation_space.high
-        clipped = bool(np.any(obs < low) or np.any(obs > high)) or not np.all(np.isfinite(obs))
-        obs = np.nan_to_num(obs, nan=0.0, posinf=0.0, neginf=0.0)
-        return np.clip(obs, low, high).astype(np.float32), clipped
+        vals += list(self._task_obs())
+        # clip into the documented bounds (plain Python on a dozen floats: no numpy overhead)
+        clipped = False
+        for i, v in enumerate(vals):
+            lo, hi = self._obs_lo[i], self._obs_hi[i]
+            if not lo <= v <= hi:  # also catches NaN
+                clipped = True
+                vals[i] = 0.0 if v != v else (lo if v < lo else hi)
+        return np.array(vals, dtype=np.float32), clipped
 
     # ------------------------------------------------------------------ gym API
     def reset(self, *, seed=None, options=None):
