@@ -21,12 +21,15 @@ def _register_envs() -> None:
     from gymnasium.envs.registration import register, registry
 
     specs = {
-        "BigFoot-Speed-v0": "bigfoot_gym.envs.tasks:SpeedEnv",
-        "BigFoot-Uphill-v0": "bigfoot_gym.envs.tasks:UphillEnv",
+        "BigFoot-Speed-v0": ("bigfoot_gym.envs.tasks:SpeedEnv", {}, 400),
+        "BigFoot-Uphill-v0": ("bigfoot_gym.envs.tasks:UphillEnv", {}, 400),
+        "BigFoot-Square-v0": ("bigfoot_gym.envs.paths:PathEnv", {"path": "square"}, 1000),
+        "BigFoot-Circle-v0": ("bigfoot_gym.envs.paths:PathEnv", {"path": "circle"}, 1000),
+        "BigFoot-Figure8-v0": ("bigfoot_gym.envs.paths:PathEnv", {"path": "figure8"}, 1000),
     }
-    for env_id, entry in specs.items():
+    for env_id, (entry, kwargs, steps) in specs.items():
         if env_id not in registry:
-            register(id=env_id, entry_point=entry, max_episode_steps=400)
+            register(id=env_id, entry_point=entry, kwargs=kwargs, max_episode_steps=steps)
 
 
 _register_envs()

@@ -20,7 +20,13 @@ DEG = math.pi / 180
 
 
 def test_ids_are_registered():
-    assert {"BigFoot-Speed-v0", "BigFoot-Uphill-v0"} <= set(IDS)
+    assert {
+        "BigFoot-Speed-v0",
+        "BigFoot-Uphill-v0",
+        "BigFoot-Square-v0",
+        "BigFoot-Circle-v0",
+        "BigFoot-Figure8-v0",
+    } <= set(IDS)
     env = gym.make("bigfoot_gym:BigFoot-Uphill-v0")
     assert env.spec.max_episode_steps > 0
 
@@ -43,7 +49,8 @@ def _rollout(env, seed, n, rng_seed=0):
     obs, _ = env.reset(seed=seed)
     out = [obs]
     for _ in range(n):
-        obs, r, term, trunc, info = env.step(rng.uniform(-1, 1, 4).astype(np.float32))
+        a = rng.uniform(-1, 1, env.action_space.shape).astype(np.float32)
+        obs, r, term, trunc, info = env.step(a)
         out.append(obs)
         if term or trunc:
             obs, _ = env.reset()
@@ -61,7 +68,7 @@ def test_same_seed_same_rollout_and_pickling(env_id, trigger):
     env.reset(seed=1)
     env.step(env.action_space.sample())
     clone = pickle.loads(pickle.dumps(env))
-    act = np.zeros(4, dtype=np.float32)
+    act = np.zeros(env.action_space.shape, dtype=np.float32)
     o1 = env.step(act)[0]
     o2 = clone.step(act)[0]
     np.testing.assert_array_equal(o1, o2)
@@ -93,12 +100,15 @@ def test_random_steps_are_finite_and_rewards_decompose(env_id, trigger):
 def test_bad_actions_and_arguments(env_id):
     env = gym.make(env_id)
     env.reset(seed=0)
+    n = env.action_space.shape[0]
+    bad = np.zeros(n, dtype=np.float32)
+    bad[0] = np.nan
     with pytest.raises(ValueError, match="NaN"):
-        env.step(np.array([np.nan, 0, 0, 0], dtype=np.float32))
-    with pytest.raises(ValueError, match="4 components"):
-        env.step(np.zeros(3, dtype=np.float32))
+        env.step(bad)
+    with pytest.raises(ValueError, match="components"):
+        env.step(np.zeros(n - 1, dtype=np.float32))
     # out-of-range values are clipped, not an error
-    env.step(np.array([5.0, -5.0, 2.0, -9.0], dtype=np.float32))
+    env.step(np.array([5.0, -5.0, 2.0, -9.0, 7.0][:n], dtype=np.float32))
     for kwargs in (
         {"trigger": "sometimes"},
         {"t_off": -1.0},
@@ -185,3 +195,33 @@ def test_uphill_slope_option_and_backward_termination():
         if term or trunc:
             break
     assert term and info["termination"] in ("backward", "stalled", "fell")
+
+
+def test_path_geometry_and_the_papers_square_maneuver():
+    """Projection onto the path, and the scripted square (straights, +90° on ψ_d) progresses
+    along it with a bounded cross-track error."""
+    from bigfoot_gym.envs.paths import circle_path, figure8_path, square_path
+
+    sq = square_path(0.2)
+    assert sq.shape == (5, 2) and np.allclose(sq[0], sq[-1])
+    c = circle_path(0.5)
+    r = 0.5 / (2 * math.pi)
+    assert np.allclose(np.hypot(c[:, 0], c[:, 1] - r), r)
+    assert len(figure8_path()) > len(circle_path())
+    env = gym.make("BigFoot-Square-v0").unwrapped
+    s, e, tangent = env.project(0.05, 0.003)
+    assert s == pytest.approx(0.05) and e == pytest.approx(0.003) and tangent == 0.0
+    env.reset(seed=0)
+    base = env.pulse_to_action(60 * DEG, 20 * DEG, 10 / 22.5, 22.5e-3)
+    heading, steps = 0.0, 0
+    info = {}
+    for _ in range(200):
+        side = min(3, int(info.get("completion", 0.0) * 4 + 1e-9))
+        heading = side * math.pi / 2
+        a = np.append(base, np.float32(math.remainder(heading, 2 * math.pi) / math.pi))
+        *_, term, trunc, info = env.step(a)
+        steps += 1
+        if term or trunc:
+            break
+    assert info["completion"] > 0.1
+    assert info["mean_cross_track_mm"] < 20.0

@@ -105,6 +105,8 @@ class BigFootEnv(gym.Env):
     """
 
     metadata = {"render_modes": [], "render_fps": 30}
+    #: Path tasks add a fifth action component, the steering angle ψ_d (see `PathEnv`).
+    STEERING = False
 
     def __init__(
         self,
@@ -176,7 +178,8 @@ class BigFootEnv(gym.Env):
         self.solver_opts = dict(solver_opts or {})
         self.episode_time = None if episode_time is None else float(episode_time)
         self.render_mode = render_mode
-        self.action_space = spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float32)
+        self._n_action = 5 if self.STEERING else 4
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(self._n_action,), dtype=np.float32)
         lo_b, hi_b = self._obs_bounds()
         self.observation_space = spaces.Box(lo_b, hi_b, dtype=np.float32)
         self._obs_lo = [float(v) for v in lo_b]
@@ -288,13 +291,16 @@ class BigFootEnv(gym.Env):
     def step(self, action):
         """Apply one pulse and integrate to the end of the step."""
         a = np.asarray(action, dtype=float).reshape(-1)
-        if a.shape != (4,):
-            raise ValueError(f"action must have 4 components, got shape {a.shape}")
+        if a.shape != (self._n_action,):
+            raise ValueError(f"action must have {self._n_action} components, got shape {a.shape}")
         if not np.all(np.isfinite(a)):
             raise ValueError(f"action contains NaN or inf: {a.tolist()}")
         if self._stepper is None:
             raise RuntimeError("call reset() before step()")
         pulse = self.action_to_pulse(a)
+        if self.STEERING:
+            v = min(1.0, max(-1.0, float(a[4])))
+            self.psi_d = math.pi * v
         st = self._stepper
         x_before, y_before, t0 = st.x, st.lateral, st.t
         if self.trigger == "heel_strike":
@@ -348,6 +354,7 @@ class BigFootEnv(gym.Env):
             "phi_m": fm,
             "psi_m": pm,
             "pulse_length": pulse["pulse_length"],
+            "psi_d": self.psi_d,
         }
         truncated = (
             termination is None
