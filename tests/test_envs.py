@@ -225,3 +225,25 @@ def test_path_geometry_and_the_papers_square_maneuver():
             break
     assert info["completion"] > 0.1
     assert info["mean_cross_track_mm"] < 20.0
+
+
+@pytest.mark.parametrize("mode", ["sync", "async"])
+def test_make_vec(mode):
+    envs = gym.make_vec("BigFoot-Speed-v0", num_envs=2, vectorization_mode=mode)
+    try:
+        obs, _ = envs.reset(seed=0)
+        assert obs.shape == (2, 11)
+        for _ in range(3):
+            obs, r, term, trunc, info = envs.step(envs.action_space.sample())
+            assert np.all(np.isfinite(obs)) and r.shape == (2,)
+    finally:
+        envs.close()
+
+
+def test_domain_randomization_changes_the_model_per_episode():
+    env = gym.make("BigFoot-Speed-v0", domain_randomization={"k_m": (0.8, 1.2)}).unwrapped
+    ks = set()
+    for s in range(4):
+        env.reset(seed=s)
+        ks.add(env._stepper.params.k_m)
+    assert len(ks) == 4 and all(0.8 * 2.3e-5 <= k <= 1.2 * 2.3e-5 for k in ks)
