@@ -26,6 +26,7 @@ def _register_envs() -> None:
         "BigFoot-Square-v0": ("bigfoot_gym.envs.paths:PathEnv", {"path": "square"}, 1000),
         "BigFoot-Circle-v0": ("bigfoot_gym.envs.paths:PathEnv", {"path": "circle"}, 1000),
         "BigFoot-Figure8-v0": ("bigfoot_gym.envs.paths:PathEnv", {"path": "figure8"}, 1000),
+        "BigFoot-Maze-v0": ("bigfoot_gym.envs.maze:MazeEnv", {}, 1000),
     }
     for env_id, (entry, kwargs, steps) in specs.items():
         if env_id not in registry:

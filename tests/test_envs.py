@@ -247,3 +247,38 @@ def test_domain_randomization_changes_the_model_per_episode():
         env.reset(seed=s)
         ks.add(env._stepper.params.k_m)
     assert len(ks) == 4 and all(0.8 * 2.3e-5 <= k <= 1.2 * 2.3e-5 for k in ks)
+
+
+def test_maze_layout_distance_field_and_walls():
+    from bigfoot_gym.envs.maze import PITCH, corridor_maze
+
+    env = gym.make("BigFoot-Maze-v0").unwrapped
+    obs, info = env.reset(seed=0)
+    assert info["wall_clearance_mm"] == pytest.approx(3.5 * PITCH * 1e3)
+    d0 = info["exit_distance_mm"]
+    assert np.isfinite(d0) and d0 > 300.0
+    # the distance falls along the first corridor and is zero in the exit
+    assert env.exit_distance(10 * PITCH, 0.0) < env.exit_distance(0.0, 0.0)
+    iy, ix = np.argwhere(env._exit)[0]
+    assert env._dist[iy, ix] == 0.0
+    # walking into the side wall (steering 90° right) ends the episode
+    base = env.pulse_to_action(60 * DEG, 20 * DEG, 10 / 22.5, 22.5e-3)
+    for _ in range(300):
+        *_, term, trunc, info = env.step(np.append(base, np.float32(-0.5)))
+        if term or trunc:
+            break
+    assert info["termination"] == "hit_wall" and not info["success"]
+    # layouts are data: validation and generation
+    for bad in ((), ("#S#", "##"), ("#S#", "#x#"), ("###", "#.#"), ("#SS#", "#EE#")):
+        with pytest.raises(ValueError):
+            gym.make("BigFoot-Maze-v0", maze=bad)
+    with pytest.raises(ValueError, match="reachable"):
+        gym.make("BigFoot-Maze-v0", maze=("#####", "#S#E#", "#####"))
+    small = corridor_maze(((0, 12),), width=7)
+    env = gym.make("BigFoot-Maze-v0", maze=small).unwrapped
+    env.reset(seed=0)
+    for _ in range(100):
+        *_, term, trunc, info = env.step(np.append(base, np.float32(0.0)))
+        if term or trunc:
+            break
+    assert info["termination"] in ("completed", "hit_wall")
