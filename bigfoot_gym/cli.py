@@ -112,6 +112,70 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     return 0 if status is None else int(status)
 
 
+def _add_pulse_options(p: argparse.ArgumentParser, *, pulse_length, pulse_area) -> None:
+    """The options shared by ``simulate`` and ``sweep`` (paper units)."""
+    grid = " (default: the paper's grid)" if pulse_length is None else " (default: %(default)s)"
+    p.add_argument(
+        "--scheme",
+        choices=["heel-strike", "constant-pulse-wave"],
+        default="heel-strike",
+        help="pulse scheme: heel-strike starts a pulse at each heel strike; constant-pulse-wave "
+        "is the open-loop square wave with off time --t-off (default: %(default)s)",
+    )
+    p.add_argument(
+        "--phi-m",
+        type=_real("deg", max_abs=90.0),
+        default=60.0,
+        metavar="DEG",
+        help="field elevation phi_m in degrees, |phi_m| <= 90 (default: %(default)s)",
+    )
+    p.add_argument(
+        "--psi-m",
+        type=_real("deg", max_abs=180.0),
+        default=20.0,
+        metavar="DEG",
+        help="field azimuth psi_m in degrees, |psi_m| <= 180 (default: %(default)s)",
+    )
+    p.add_argument(
+        "--pulse-length",
+        type=_real("ms", positive=True),
+        default=pulse_length,
+        metavar="MS",
+        help="pulse length P_L in ms, > 0" + grid,
+    )
+    p.add_argument(
+        "--pulse-area",
+        type=_real("ms", positive=True),
+        default=pulse_area,
+        metavar="MS",
+        help="pulse area P_Area = P_L * P_m in ms, > 0" + grid,
+    )
+    p.add_argument(
+        "--t-off",
+        type=_real("ms", max_abs=10000.0),
+        default=60.0,
+        metavar="MS",
+        help="off time between pulses of the constant pulse wave in ms, >= 0 "
+        "(default: %(default)s)",
+    )
+    p.add_argument(
+        "--warmup-pulse-length",
+        type=_real("ms", positive=True),
+        default=None,
+        metavar="MS",
+        help="start from a heel-strike gait with this pulse length (same area) walked from rest "
+        "for --warmup-duration, instead of from rest (continuation)",
+    )
+    p.add_argument(
+        "--warmup-duration",
+        type=_real("s", positive=True),
+        default=5.0,
+        metavar="S",
+        help="duration of the warm-up walk in s (default: %(default)s)",
+    )
+    p.add_argument("--json", action="store_true", help="print JSON instead of text")
+
+
 def _build_parser() -> _Parser:
     """Build the argument parser with its subcommands."""
     parser = _Parser(
@@ -134,49 +198,7 @@ def _build_parser() -> _Parser:
         description="Simulate a walk under a pulse scheme. Options are in the paper's units: "
         "pulse lengths and areas in ms, angles in degrees, the duration in s.",
     )
-    simulate.add_argument(
-        "--scheme",
-        choices=["heel-strike", "constant-pulse-wave"],
-        default="heel-strike",
-        help="pulse scheme: heel-strike starts a pulse at each heel strike; constant-pulse-wave "
-        "is the open-loop square wave with off time --t-off (default: %(default)s)",
-    )
-    simulate.add_argument(
-        "--t-off",
-        type=_real("ms", max_abs=10000.0),
-        default=60.0,
-        metavar="MS",
-        help="off time between pulses of the constant pulse wave in ms, >= 0 "
-        "(default: %(default)s)",
-    )
-    simulate.add_argument(
-        "--phi-m",
-        type=_real("deg", max_abs=90.0),
-        default=60.0,
-        metavar="DEG",
-        help="field elevation phi_m in degrees, |phi_m| <= 90 (default: %(default)s)",
-    )
-    simulate.add_argument(
-        "--psi-m",
-        type=_real("deg", max_abs=180.0),
-        default=20.0,
-        metavar="DEG",
-        help="field azimuth psi_m in degrees, |psi_m| <= 180 (default: %(default)s)",
-    )
-    simulate.add_argument(
-        "--pulse-length",
-        type=_real("ms", positive=True),
-        default=22.5,
-        metavar="MS",
-        help="pulse length P_L in ms, > 0 (default: %(default)s)",
-    )
-    simulate.add_argument(
-        "--pulse-area",
-        type=_real("ms", positive=True),
-        default=10.0,
-        metavar="MS",
-        help="pulse area P_Area = P_L * P_m in ms, > 0 (default: %(default)s)",
-    )
+    _add_pulse_options(simulate, pulse_length=22.5, pulse_area=10.0)
     simulate.add_argument(
         "--slope",
         type=_real("deg", max_abs=30.0),
@@ -191,22 +213,6 @@ def _build_parser() -> _Parser:
         metavar="S",
         help="simulated time in s, > 0 (default: %(default)s)",
     )
-    simulate.add_argument(
-        "--warmup-pulse-length",
-        type=_real("ms", positive=True),
-        default=None,
-        metavar="MS",
-        help="start from a heel-strike gait with this pulse length (same area) walked from rest "
-        "for --warmup-duration, instead of from rest (continuation)",
-    )
-    simulate.add_argument(
-        "--warmup-duration",
-        type=_real("s", positive=True),
-        default=5.0,
-        metavar="S",
-        help="duration of the warm-up walk in s (default: %(default)s)",
-    )
-    simulate.add_argument("--json", action="store_true", help="print JSON instead of text")
     simulate.set_defaults(handler=_cmd_simulate)
 
     sweep = commands.add_parser(
@@ -217,47 +223,7 @@ def _build_parser() -> _Parser:
         "--pulse-area, runs the paper's grid P_L in {5, 22.5, 40} ms x P_Area in "
         "{2, 4, 6, 8, 10} ms.",
     )
-    sweep.add_argument(
-        "--scheme",
-        choices=["heel-strike", "constant-pulse-wave"],
-        default="heel-strike",
-        help="pulse scheme (default: %(default)s)",
-    )
-    sweep.add_argument(
-        "--phi-m",
-        type=_real("deg", max_abs=90.0),
-        default=60.0,
-        metavar="DEG",
-        help="field elevation phi_m in degrees (default: %(default)s)",
-    )
-    sweep.add_argument(
-        "--psi-m",
-        type=_real("deg", max_abs=180.0),
-        default=20.0,
-        metavar="DEG",
-        help="field azimuth psi_m in degrees (default: %(default)s)",
-    )
-    sweep.add_argument(
-        "--pulse-length",
-        type=_real("ms", positive=True),
-        default=None,
-        metavar="MS",
-        help="pulse length P_L in ms (default: the paper's grid)",
-    )
-    sweep.add_argument(
-        "--pulse-area",
-        type=_real("ms", positive=True),
-        default=None,
-        metavar="MS",
-        help="pulse area P_Area in ms (default: the paper's grid)",
-    )
-    sweep.add_argument(
-        "--t-off",
-        type=_real("ms", max_abs=10000.0),
-        default=60.0,
-        metavar="MS",
-        help="off time of the constant pulse wave in ms (default: %(default)s)",
-    )
+    _add_pulse_options(sweep, pulse_length=None, pulse_area=None)
     sweep.add_argument(
         "--step",
         type=_real("deg", positive=True, max_abs=10.0),
@@ -296,22 +262,6 @@ def _build_parser() -> _Parser:
         help="append each finished setting to FILE (JSON lines); a rerun skips the settings "
         "already there",
     )
-    sweep.add_argument(
-        "--warmup-pulse-length",
-        type=_real("ms", positive=True),
-        default=None,
-        metavar="MS",
-        help="start from a heel-strike gait with this pulse length (same area) walked from rest "
-        "for --warmup-duration, instead of from rest (continuation)",
-    )
-    sweep.add_argument(
-        "--warmup-duration",
-        type=_real("s", positive=True),
-        default=5.0,
-        metavar="S",
-        help="duration of the warm-up walk in s (default: %(default)s)",
-    )
-    sweep.add_argument("--json", action="store_true", help="print JSON instead of text")
     sweep.set_defaults(handler=_cmd_sweep)
     return parser
 

@@ -190,6 +190,44 @@ class FixedPoint:
         return self.max_multiplier < 1.0
 
 
+def _newton(pmap, x0: np.ndarray, *, tol: float, max_iter: int, delta: float) -> FixedPoint:
+    """Newton iteration on P(x) − x = 0 for a map with ``__call__`` and ``jacobian``.
+
+    The step is damped (halved up to 8 times) when it does not reduce the residual. The
+    returned Jacobian is that of P at the final point, and ``multipliers`` its eigenvalues.
+    """
+    x = np.asarray(x0, dtype=float).copy()
+    n = len(x)
+    r = pmap(x)
+    if r.xi is None:
+        return FixedPoint(x, math.inf, 0, False, stride=r)
+    F = r.xi - x
+    res = float(np.max(np.abs(F)))
+    it = 0
+    while it < max_iter and res > tol:
+        it += 1
+        J = pmap.jacobian(x, delta)
+        try:
+            step = np.linalg.solve(J - np.eye(n), -F)
+        except np.linalg.LinAlgError:
+            break
+        lam = 1.0
+        for _ in range(9):
+            cand = x + lam * step
+            rc = pmap(cand)
+            if rc.xi is not None:
+                Fc = rc.xi - cand
+                rc_res = float(np.max(np.abs(Fc)))
+                if rc_res < res:
+                    x, F, res, r = cand, Fc, rc_res, rc
+                    break
+            lam *= 0.5
+        else:
+            break
+    J = pmap.jacobian(x, delta)
+    return FixedPoint(x, res, it, res <= tol, J, np.linalg.eigvals(J), r)
+
+
 def find_fixed_point(
     pmap: PoincareMap,
     xi0: np.ndarray,
@@ -198,42 +236,8 @@ def find_fixed_point(
     max_iter: int = 20,
     delta: float = 1e-6,
 ) -> FixedPoint:
-    """Newton iteration on P(ξ) − ξ = 0 from ξ0, with a finite-difference Jacobian.
-
-    The step is damped (halved up to 8 times) when it does not reduce the residual. The
-    returned Jacobian is that of P at the final point, and ``multipliers`` its eigenvalues.
-    """
-    xi = np.asarray(xi0, dtype=float).copy()
-    r = pmap(xi)
-    if r.xi is None:
-        return FixedPoint(xi, math.inf, 0, False, stride=r)
-    F = r.xi - xi
-    res = float(np.max(np.abs(F)))
-    it = 0
-    J = None
-    while it < max_iter and res > tol:
-        it += 1
-        J = pmap.jacobian(xi, delta)
-        try:
-            step = np.linalg.solve(J - np.eye(7), -F)
-        except np.linalg.LinAlgError:
-            break
-        lam = 1.0
-        for _ in range(9):
-            cand = xi + lam * step
-            rc = pmap(cand)
-            if rc.xi is not None:
-                Fc = rc.xi - cand
-                rc_res = float(np.max(np.abs(Fc)))
-                if rc_res < res:
-                    xi, F, res, r = cand, Fc, rc_res, rc
-                    break
-            lam *= 0.5
-        else:
-            break
-    J = pmap.jacobian(xi, delta)
-    mult = np.linalg.eigvals(J)
-    return FixedPoint(xi, res, it, res <= tol, J, mult, r)
+    """Fixed point of the stride map by Newton's method from ξ0 (see `_newton`)."""
+    return _newton(pmap, xi0, tol=tol, max_iter=max_iter, delta=delta)
 
 
 def floquet(pmap: PoincareMap, xi_star: np.ndarray, delta: float = 1e-6) -> np.ndarray:
@@ -361,32 +365,5 @@ def find_periodic_state(
     max_iter: int = 20,
     delta: float = 1e-6,
 ) -> FixedPoint:
-    """Newton iteration on the wave-period map (8 components); see `find_fixed_point`."""
-    s = np.asarray(s0, dtype=float).copy()
-    r = smap(s)
-    if r.xi is None:
-        return FixedPoint(s, math.inf, 0, False, stride=r)
-    F = r.xi - s
-    res = float(np.max(np.abs(F)))
-    it = 0
-    while it < max_iter and res > tol:
-        it += 1
-        J = smap.jacobian(s, delta)
-        try:
-            step = np.linalg.solve(J - np.eye(8), -F)
-        except np.linalg.LinAlgError:
-            break
-        lam = 1.0
-        for _ in range(9):
-            cand = s + lam * step
-            rc = smap(cand)
-            if rc.xi is not None:
-                Fc = rc.xi - cand
-                if float(np.max(np.abs(Fc))) < res:
-                    s, F, res, r = cand, Fc, float(np.max(np.abs(Fc))), rc
-                    break
-            lam *= 0.5
-        else:
-            break
-    J = smap.jacobian(s, delta)
-    return FixedPoint(s, res, it, res <= tol, J, np.linalg.eigvals(J), r)
+    """Periodic state of the wave-period map by Newton's method from s0 (see `_newton`)."""
+    return _newton(smap, s0, tol=tol, max_iter=max_iter, delta=delta)
