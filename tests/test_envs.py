@@ -282,3 +282,25 @@ def test_maze_layout_distance_field_and_walls():
         if term or trunc:
             break
     assert info["termination"] in ("completed", "hit_wall")
+
+
+@pytest.mark.parametrize("env_id", ["BigFoot-Speed-v0", "BigFoot-Maze-v0"])
+def test_rgb_array_rendering(env_id):
+    from gymnasium.utils.env_checker import check_env
+
+    env = gym.make(env_id, render_mode="rgb_array")
+    env.reset(seed=0)
+    n = env.action_space.shape[0]
+    first = None
+    for _ in range(4):
+        env.step(np.full(n, 0.2, dtype=np.float32))
+        img = env.render()
+        assert img.dtype == np.uint8 and img.ndim == 3 and img.shape[2] == 3
+        first = img if first is None else first
+    assert np.any(img != first)  # the trail moved
+    plain = gym.make(env_id)
+    plain.reset(seed=0)
+    assert plain.render() is None  # no render mode, no frame
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(gym.make(env_id, render_mode="rgb_array").unwrapped)

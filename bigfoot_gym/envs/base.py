@@ -98,13 +98,14 @@ class BigFootEnv(gym.Env):
     `params` (BigFootParams), `trigger`, `t_off` (s), `step_timeout` (s), `slope_range_deg`,
     `action_ranges`, `fall_penalty`, `max_timeouts`, `reset_noise_scale`,
     `domain_randomization`, `solver_opts` (dict for the integrator), `episode_time` (s),
-    `render_mode` (None; rendering is not implemented yet).
+    `render_mode` (None or "rgb_array": a top-down frame of the trail, the path or maze and the
+    robot, with a front-view inset of its roll; one frame per step for now).
 
     ## Version History
     - v0: first release.
     """
 
-    metadata = {"render_modes": [], "render_fps": 30}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
     #: Path tasks add a fifth action component, the steering angle ψ_d (see `PathEnv`).
     STEERING = False
 
@@ -284,6 +285,7 @@ class BigFootEnv(gym.Env):
         self._steps = 0
         self._x0 = 0.0
         self.psi_d = 0.0
+        self._trail = [(0.0, 0.0)]
         self._task_reset(options)
         obs, _ = self._obs()
         return obs, self._info({}, "", 0.0, None)
@@ -340,6 +342,7 @@ class BigFootEnv(gym.Env):
                 termination = "stalled"
         dt = st.t - t0
         dx, dy = st.x - x_before, st.lateral - y_before
+        self._trail.append((st.x, st.lateral))
         terms = self._task_reward(dx, dy, dt, pulse)
         if termination is None:
             termination = self._task_termination()
@@ -381,7 +384,32 @@ class BigFootEnv(gym.Env):
             info[f"reward_{k}"] = float(v)
         return info
 
+    def render(self):
+        """An RGB frame (H, W, 3) uint8 of the walk so far (``render_mode="rgb_array"``)."""
+        if self.render_mode != "rgb_array" or self._stepper is None:
+            return None
+        from bigfoot_gym.render.topdown import draw_frame
+
+        path, walls = self._render_geometry()
+        st = self._stepper
+        title = (
+            f"{type(self).__name__}  t = {st.t:.2f} s  x = {1e3 * st.x:.1f} mm  "
+            f"slope {math.degrees(self.slope):.1f}°"
+        )
+        return draw_frame(
+            np.array(self._trail),
+            st.state,
+            path=path,
+            walls=walls,
+            title=title,
+            half_spacing=self.params.L,
+        )
+
     # ------------------------------------------------------------------ task hooks
+    def _render_geometry(self):
+        """(path (n, 2) or None, walls [(x0, y0, x1, y1)] or None) to draw, in m."""
+        return None, None
+
     def _task_obs_bounds(self):
         return [], []
 

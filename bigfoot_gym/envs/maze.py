@@ -220,6 +220,22 @@ class MazeEnv(_ProgressTask):
         return self.RAY_RANGE
 
     # ------------------------------------------------------------------ task hooks
+    def _render_geometry(self):
+        walls = []  # runs of wall cells along each row, one rectangle per run
+        ny, nx = self._wall.shape
+        for iy in range(ny):
+            ix = 0
+            while ix < nx:
+                if not self._wall[iy, ix]:
+                    ix += 1
+                    continue
+                start = ix
+                while ix < nx and self._wall[iy, ix]:
+                    ix += 1
+                x0, y0 = start * PITCH - self._origin[0], iy * PITCH - self._origin[1]
+                walls.append((x0, y0, ix * PITCH - self._origin[0], y0 + PITCH))
+        return None, walls
+
     def _task_obs_bounds(self):
         return ([0.0] * self.N_RAYS + [-1.0, -1.0], [self.RAY_RANGE] * self.N_RAYS + [1.0, 1.0])
 

@@ -149,6 +149,9 @@ class PathEnv(_ProgressTask):
         return best[1], best[2], best[3]
 
     # ------------------------------------------------------------------ task hooks
+    def _render_geometry(self):
+        return self.path, None
+
     def _task_obs_bounds(self):
         return [-0.5, -math.pi, -1.0, -1.0, 0.0], [0.5, math.pi, 1.0, 1.0, 1.0]
 

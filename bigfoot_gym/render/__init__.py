@@ -1,0 +1,1 @@
+"""Drawing the robot and its path (matplotlib, imported lazily)."""
