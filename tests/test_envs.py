@@ -304,3 +304,28 @@ def test_rgb_array_rendering(env_id):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         check_env(gym.make(env_id, render_mode="rgb_array").unwrapped)
+
+
+def test_uphill_curriculum_and_max_slope_metric():
+    from bigfoot_gym.envs.metrics import constant_policy, uphill_max_slope
+
+    env = gym.make(
+        "BigFoot-Uphill-v0", curriculum=True, slope_range_deg=(0.0, 1.0), episode_time=1.5
+    ).unwrapped
+    a = env.pulse_to_action(60 * DEG, 20 * DEG, 10 / 22.5, 22.5e-3)
+    tops = []
+    for ep in range(4):
+        env.reset(seed=ep)
+        assert env.slope <= env.curriculum_max + 1e-12
+        while True:
+            *_, term, trunc, info = env.step(a)
+            if term or trunc:
+                break
+        tops.append(env.curriculum_max)
+    env.reset(seed=9)
+    assert env.curriculum_max == pytest.approx(1.0 * DEG)  # rose in 0.5° steps, capped
+    assert tops[0] == 0.0
+    walks = uphill_max_slope(constant_policy(a), steps=30, max_deg=3.0)
+    assert walks is not None and walks >= 2.0
+    idle = constant_policy(env.pulse_to_action(0.1, 0.0, 0.0, 0.02))
+    assert uphill_max_slope(idle, steps=6) is None

@@ -1,0 +1,55 @@
+"""Evaluation metrics of policies on the environments (paper units where they are reported)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import gymnasium as gym
+import numpy as np
+
+
+def uphill_max_slope(
+    policy: Callable[[np.ndarray], np.ndarray],
+    *,
+    env_kwargs=None,
+    step_deg: float = 0.5,
+    max_deg: float = 30.0,
+    steps: int = 40,
+    seed: int = 0,
+) -> float | None:
+    """Steepest slope (deg) on which ``policy`` keeps walking uphill, on the paper's ladder.
+
+    From 0°, in ``step_deg`` steps: one episode of ``steps`` pulses (two pulses a stride) on
+    `BigFoot-Uphill-v0` with the slope fixed; the rung counts if the episode did not
+    terminate and the robot ended higher up than it started. The ladder stops at the first rung
+    that fails; None if the first one does.
+    """
+    env = gym.make("BigFoot-Uphill-v0", **(env_kwargs or {}))
+    best = None
+    k = 0
+    while k * step_deg <= max_deg + 1e-9:
+        slope = k * step_deg
+        obs, info = env.reset(seed=seed, options={"slope": slope})
+        ok = True
+        for _ in range(steps):
+            obs, _, term, trunc, info = env.step(policy(obs))
+            if term:
+                ok = False
+                break
+            if trunc:
+                break
+        if not ok or info["distance"] <= 0.0:
+            break
+        best = slope
+        k += 1
+    env.close()
+    return best
+
+
+def constant_policy(action) -> Callable[[np.ndarray], np.ndarray]:
+    """A policy that always returns ``action`` (the paper's fixed schemes)."""
+    a = np.asarray(action, dtype=np.float32)
+    return lambda obs: a
+
+
+__all__ = ["constant_policy", "uphill_max_slope"]
