@@ -26,7 +26,7 @@ import numpy as np
 
 from bigfoot_gym.model.params import BigFootParams
 from bigfoot_gym.sim import core
-from bigfoot_gym.sim.stepper import TERMINAL_EVENTS, Stepper
+from bigfoot_gym.sim.stepper import TERMINAL_EVENTS, Stepper, lost_status
 
 SECTION_LABELS = ("theta1", "theta2", "psi", "dtheta1", "dtheta2", "dphi", "dpsi")
 _SECTION_IDX = (
@@ -119,8 +119,7 @@ class PoincareMap:
                 t_stop = st.t + 1e-9
             ev = st.advance(t_stop, P_m, phi_m, psi_m)
             if ev in TERMINAL_EVENTS:
-                status = "fell" if ev == "fall" else ("lifted" if ev == "lift_off" else "failed")
-                return Return(None, st.t, 0.0, 0.0, steps, status)
+                return Return(None, st.t, 0.0, 0.0, steps, lost_status(ev))
             if ev in ("impact", "double_support_enter", "double_support_exit"):
                 sched.notify(ev, st.t, st.y, st.mode)
             if ev == "impact":
@@ -149,20 +148,30 @@ class PoincareMap:
 
     # ---------------------------------------------------------------- derivatives
     def jacobian(self, xi: np.ndarray, delta: float = 1e-6) -> np.ndarray:
-        """∂P/∂ξ by central differences with absolute steps δ·max(1, |ξ_n|)."""
-        xi = np.asarray(xi, dtype=float)
-        J = np.empty((7, 7))
-        for n in range(7):
-            h = delta * max(1.0, abs(xi[n]))
-            e = np.zeros(7)
-            e[n] = h
-            rp, rm = self(xi + e), self(xi - e)
-            if rp.xi is None or rm.xi is None:
-                raise ArithmeticError(f"the map is undefined near the point (component {n})")
-            if rp.steps != rm.steps:
-                raise ArithmeticError("the perturbed strides differ in their number of steps")
-            J[:, n] = (rp.xi - rm.xi) / (2.0 * h)
-        return J
+        """∂P/∂ξ by central differences (see `_central_jacobian`)."""
+        return _central_jacobian(self, xi, delta)
+
+
+def _central_jacobian(fmap, x: np.ndarray, delta: float) -> np.ndarray:
+    """Jacobian of a section map by central differences with absolute steps δ·max(1, |x_n|).
+
+    Raises ArithmeticError where the map is not smooth: a perturbed start does not return, or
+    the two perturbations take different numbers of steps (a switching surface lies between).
+    """
+    x = np.asarray(x, dtype=float)
+    n = len(x)
+    J = np.empty((n, n))
+    for k in range(n):
+        h = delta * max(1.0, abs(x[k]))
+        e = np.zeros(n)
+        e[k] = h
+        rp, rm = fmap(x + e), fmap(x - e)
+        if rp.xi is None or rm.xi is None:
+            raise ArithmeticError(f"the map is undefined near the point (component {k})")
+        if rp.steps != rm.steps:
+            raise ArithmeticError(f"the map is not smooth near the point (component {k})")
+        J[:, k] = (rp.xi - rm.xi) / (2.0 * h)
+    return J
 
 
 @dataclass
@@ -328,33 +337,14 @@ class StroboscopicMap:
             P_m, phi_m, psi_m, t_until = self.scheme.command(st.t, st.y, st.mode)
             ev = st.advance(min(t_end, t_until), P_m, phi_m, psi_m)
             if ev in TERMINAL_EVENTS:
-                status = "fell" if ev == "fall" else ("lifted" if ev == "lift_off" else "failed")
-                return Return(None, st.t - self.scheme.t0, 0.0, 0.0, steps, status)
+                return Return(None, st.t - self.scheme.t0, 0.0, 0.0, steps, lost_status(ev))
             if ev == "impact":
                 steps += 1
         return Return(st.state, T, st.x, st.lateral, steps, "ok")
 
     def jacobian(self, s: np.ndarray, delta: float = 1e-6) -> np.ndarray:
-        """∂P/∂s by central differences (absolute steps δ·max(1, |s_n|)).
-
-        A perturbation of φ or φ̇ that changes the contact state at the start would cross a
-        switching surface: such components are differentiated one-sidedly into the state's
-        own region.
-        """
-        s = np.asarray(s, dtype=float)
-        J = np.empty((8, 8))
-        base = self(s)
-        if base.xi is None:
-            raise ArithmeticError("the map is undefined at the point")
-        for n in range(8):
-            h = delta * max(1.0, abs(s[n]))
-            e = np.zeros(8)
-            e[n] = h
-            rp, rm = self(s + e), self(s - e)
-            if rp.xi is None or rm.xi is None or rp.steps != rm.steps:
-                raise ArithmeticError(f"the map is not smooth near the point (component {n})")
-            J[:, n] = (rp.xi - rm.xi) / (2.0 * h)
-        return J
+        """∂P/∂s by central differences (see `_central_jacobian`)."""
+        return _central_jacobian(self, s, delta)
 
 
 def find_periodic_state(

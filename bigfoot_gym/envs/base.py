@@ -16,7 +16,7 @@ from gymnasium import spaces
 
 from bigfoot_gym.model.params import BigFootParams
 from bigfoot_gym.sim import core
-from bigfoot_gym.sim.stepper import TERMINAL_EVENTS, Stepper
+from bigfoot_gym.sim.stepper import TERMINAL_EVENTS, Stepper, lost_status
 
 DEG = math.pi / 180.0
 #: Default physical ranges of the action components (SI: rad, rad, -, s).
@@ -335,7 +335,7 @@ class BigFootEnv(gym.Env):
         self._steps += 1
         termination = None
         if event in TERMINAL_EVENTS:
-            termination = {"fall": "fell", "lift_off": "lifted"}.get(event, "failed")
+            termination = lost_status(event)
         if self.trigger == "heel_strike":
             self._timeouts = 0 if switched else self._timeouts + 1
             if termination is None and self._timeouts >= self.max_timeouts:

@@ -21,6 +21,11 @@ TERMINAL_EVENTS = frozenset(
 )
 
 
+def lost_status(event: str) -> str:
+    """Run status of a terminal event: "fell", "lifted" or (numerical) "failed"."""
+    return {"fall": "fell", "lift_off": "lifted"}.get(event, "failed")
+
+
 class Stepper:
     """Advance one robot segment by segment.
 
