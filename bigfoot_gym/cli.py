@@ -112,6 +112,20 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     return 0 if status is None else int(status)
 
 
+def _cmd_calibrate(args: argparse.Namespace) -> int:
+    """Run the ``calibrate`` command through ``bigfoot_gym.analysis.calibrate.run``."""
+    from bigfoot_gym.analysis.calibrate import run
+
+    return int(run(args) or 0)
+
+
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    """Run the ``reproduce`` command through ``bigfoot_gym.analysis.reproduce.run``."""
+    from bigfoot_gym.analysis.reproduce import run
+
+    return int(run(args) or 0)
+
+
 def _add_pulse_options(p: argparse.ArgumentParser, *, pulse_length, pulse_area) -> None:
     """The options shared by ``simulate`` and ``sweep`` (paper units)."""
     grid = " (default: the paper's grid)" if pulse_length is None else " (default: %(default)s)"
@@ -263,6 +277,89 @@ def _build_parser() -> _Parser:
         "already there",
     )
     sweep.set_defaults(handler=_cmd_sweep)
+
+    calibrate = commands.add_parser(
+        "calibrate",
+        help="fit the free parameters to the paper's three calibration targets",
+        description="Fit magnet strength, friction, damping, geometry, leg mass and inertia "
+        "scale (within physically plausible bounds) to the three calibration targets, test the "
+        "best points under +-10 %% parameter changes, write the result as the package's default "
+        "parameters and print the residuals (mm/s, mm, degrees).",
+    )
+    calibrate.add_argument(
+        "--budget",
+        type=int,
+        default=96,
+        metavar="N",
+        help="target evaluations of the search, about 1 s each (default: %(default)s)",
+    )
+    calibrate.add_argument(
+        "--population",
+        type=int,
+        default=8,
+        metavar="N",
+        help="candidates per generation (default: %(default)s)",
+    )
+    calibrate.add_argument("--seed", type=int, default=0, help="search seed (default: 0)")
+    calibrate.add_argument(
+        "--jobs", type=int, default=None, metavar="N", help="worker processes (default: all cores)"
+    )
+    calibrate.add_argument(
+        "--out",
+        default=None,
+        metavar="FILE",
+        help="where to write the calibration (default: the package's calibration.json, which "
+        "supplies BigFootParams' defaults)",
+    )
+    calibrate.add_argument("--no-write", action="store_true", help="only print the result")
+    calibrate.add_argument(
+        "--quick",
+        action="store_true",
+        help="short protocol runs (2 s instead of 5 + 10 s, ladder to 1 deg) for smoke tests; "
+        "its numbers are not the calibration",
+    )
+    calibrate.add_argument("--quiet", action="store_true", help="no progress bar")
+    calibrate.add_argument("--json", action="store_true", help="print JSON instead of text")
+    calibrate.set_defaults(handler=_cmd_calibrate)
+
+    reproduce = commands.add_parser(
+        "reproduce",
+        help="run the paper's simulation study and write its figures, data and a report",
+        description="Run the paper's simulation study (both schemes over the pulse grid, the "
+        "slope protocol, Floquet multipliers, return maps, regimes, the experiment protocols) "
+        "and write PNG figures, JSON data and docs/REPRODUCTION.md.",
+    )
+    reproduce.add_argument(
+        "--out",
+        default=None,
+        metavar="DIR",
+        help="folder for figures and data (default: docs/reproduction, or reproduction-quick "
+        "with --quick)",
+    )
+    reproduce.add_argument(
+        "--report",
+        default=None,
+        metavar="FILE",
+        help="where to write the Markdown report (default: docs/REPRODUCTION.md without --out "
+        "and --quick, else DIR/REPRODUCTION.md)",
+    )
+    reproduce.add_argument(
+        "--quick",
+        action="store_true",
+        help="a small version for a smoke test: a reduced grid and short runs (minutes -> s)",
+    )
+    reproduce.add_argument(
+        "--jobs", type=int, default=None, metavar="N", help="worker processes (default: all cores)"
+    )
+    reproduce.add_argument("--quiet", action="store_true", help="no progress bar")
+    reproduce.add_argument("--json", action="store_true", help="print a JSON summary")
+    reproduce.set_defaults(handler=_cmd_reproduce)
+    try:  # lazy: the agents package (installed alongside) adds ``evaluate``
+        from agents.evaluate import add_evaluate_parser
+    except ModuleNotFoundError:
+        pass
+    else:
+        add_evaluate_parser(commands)
     return parser
 
 
@@ -289,7 +386,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as exc:  # --help and --version exit early with status 0
         return exc.code if isinstance(exc.code, int) else 0
     if args.command is None:
-        return _error("a command is required: params, simulate or sweep (see --help)")
+        return _error(
+            "a command is required: params, simulate, sweep, calibrate, reproduce (see --help)"
+        )
     try:
         return args.handler(args)
     except ValueError as err:  # invalid values found by the library, e.g. BigFootParams

@@ -38,7 +38,8 @@ def _bad_value_raises(name, value):
 
 def test_defaults_are_valid_and_documented():
     p = BigFootParams()
-    assert p.m_A == pytest.approx(103e-6)
+    assert p.m_A == p.m_B  # the calibration keeps the legs alike
+    assert p.m_total == pytest.approx(0.3e-3)
     assert p.field_frame == "platform"
     assert p.leg_damping == "absolute"
     for name, f in FIELDS.items():
@@ -94,8 +95,8 @@ def test_ints_are_coerced_to_float():
 
 def test_derived_geometry():
     p = BigFootParams()
-    assert p.H == pytest.approx(math.sqrt(8e-3**2 - 2.456e-3**2), rel=1e-15)
-    assert p.alpha == pytest.approx(math.asin(2.456e-3 / 8e-3), rel=1e-15)
+    assert p.H == pytest.approx(math.sqrt(p.H_B**2 - p.L**2), rel=1e-15)
+    assert p.alpha == pytest.approx(math.asin(p.L / p.H_B), rel=1e-15)
     # The inner-edge circle, the offset and the sole radius form a right triangle.
     assert p.H == pytest.approx(p.H_B * math.cos(p.alpha), rel=1e-12)
     assert p.L == pytest.approx(p.H_B * math.sin(p.alpha), rel=1e-12)
@@ -205,7 +206,7 @@ def test_describe():
     for row in rows:
         assert set(row) == {"name", "value", "unit", "min", "max", "allowed", "provenance", "doc"}
     by_name = {r["name"]: r for r in rows}
-    assert by_name["L"]["value"] == 2.456e-3
+    assert by_name["L"]["value"] == BigFootParams().L
     assert by_name["L"]["unit"] == "m"
     assert by_name["H_B"]["provenance"] == "measured"
     assert by_name["field_frame"]["allowed"] == ["platform", "space"]

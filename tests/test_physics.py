@@ -437,13 +437,16 @@ def test_field_frames():
 
 
 def test_friction_regularisation_width_matters_and_converges():
-    """A smaller ε approaches sign friction: results change less and less."""
-    xs = []
-    for eps in (0.4, 0.1, 0.025):
+    """A smaller ε approaches sign friction: the tanh law's walk tends to the Coulomb law's."""
+    opts = dict(t_end=1.0, rtol=1e-9, atol=1e-11)
+    x_sign = simulate(dataclasses.replace(P0, friction_model="coulomb"), paper_hs(), **opts).x[-1]
+    errors = []
+    for eps in (0.1, 0.025, 0.00625):
         p = dataclasses.replace(P0, friction_eps=eps, friction_model="tanh")
-        xs.append(simulate(p, paper_hs(), t_end=1.0, rtol=1e-9, atol=1e-11).x[-1])
-    assert xs[0] != xs[1]
-    assert abs(xs[2] - xs[1]) < abs(xs[1] - xs[0])
+        errors.append(abs(simulate(p, paper_hs(), **opts).x[-1] - x_sign))
+    assert errors[0] > 1e-7  # the width matters
+    assert errors[0] > errors[1] > errors[2]
+    assert errors[2] < 0.1 * errors[0]
 
 
 # ----------------------------------------------------------------------------- failures

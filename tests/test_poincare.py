@@ -112,7 +112,8 @@ def test_wave_period_map_fixed_point_reproduces_under_rollout():
     from bigfoot_gym.actuation import ConstantPulseWave
     from bigfoot_gym.analysis.poincare import StroboscopicMap, find_periodic_state
 
-    wave = ConstantPulseWave(60 * DEG, 20 * DEG, 5e-3, 10e-3, 60e-3)
+    # 5/8 ms: a setting on which the default model's wave walks (docs/REPRODUCTION.md)
+    wave = ConstantPulseWave(60 * DEG, 20 * DEG, 5e-3, 8e-3, 60e-3)
     sm = StroboscopicMap(wave, P0)
     s = np.zeros(8)
     for _ in range(30):

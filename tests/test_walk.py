@@ -39,6 +39,8 @@ def test_constant_pulse_wave_and_errors(capsys):
                 "constant-pulse-wave",
                 "--pulse-length",
                 "5",
+                "--pulse-area",
+                "8",  # a setting on which the default model's wave walks (docs/REPRODUCTION.md)
                 "--duration",
                 "1",
                 "--json",

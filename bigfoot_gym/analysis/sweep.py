@@ -16,6 +16,7 @@ import math
 from dataclasses import dataclass, field
 
 from bigfoot_gym.analysis.metrics import gait_metrics
+from bigfoot_gym.analysis.poincare import PoincareMap, floquet_paper
 from bigfoot_gym.analysis.walk import (
     after_last_switch,
     classify_run,
@@ -38,6 +39,7 @@ class SlopePoint:
     stride: float
     steps: int
     max_floquet: float | None
+    paper_floquet: float | None = None
 
     @property
     def walks_forward(self) -> bool:
@@ -51,6 +53,7 @@ class SlopePoint:
             "status": self.status,
             "gait": self.gait,
             "max_floquet": self.max_floquet,
+            "paper_floquet": self.paper_floquet,
             "velocity_mm_s": 1e3 * self.velocity,
             "stride_mm": 1e3 * self.stride,
             "steps": self.steps,
@@ -63,6 +66,9 @@ class SlopeLadder:
 
     points: list[SlopePoint] = field(default_factory=list)
     stop_reason: str = ""
+    #: State (10,) right after the last stance switch of the last rung that walked forward
+    #: (where a continuation would start); None if no rung did.
+    final_state: object = None
 
     @property
     def max_slope(self) -> float | None:
@@ -93,6 +99,7 @@ def slope_ladder(
     max_slope: float = math.radians(30.0),
     duration: float = 10.0,
     floquet: bool = True,
+    paper_floquet: bool = False,
     initial=None,
 ) -> SlopeLadder:
     """Run the paper's slope protocol for one setting of the scheme (SI arguments).
@@ -108,7 +115,10 @@ def slope_ladder(
         step: slope increment (rad, the paper's 0.5°).
         max_slope: stop there at the latest (rad).
         duration: simulated time per rung (s).
-        floquet: compute the heel-strike fixed point's largest Floquet multiplier per rung.
+        floquet: compute the largest Floquet multiplier of each rung's fixed point (heel strike)
+            or periodic wave state (constant pulse wave).
+        paper_floquet: also the paper's finite-difference estimate (average over δ of the
+            largest multiplier, `floquet_paper`) at heel-strike fixed points.
         initial: start state of the first rung (None: upright at rest).
     """
     if not (math.isfinite(step) and step > 0.0):
@@ -126,10 +136,15 @@ def slope_ladder(
         m = gait_metrics(tr, duration)
         g = classify_run(tr)
         fp = None
+        paper = None
         if floquet and tr.status == "ok" and m.steps >= 4:
             fresh = make_scheme(scheme, phi_m, psi_m, pulse_length, pulse_area, t_off)
             if scheme == "heel-strike":
                 fp = heel_strike_floquet(params, fresh, tr, slope)
+                if fp is not None and paper_floquet:
+                    pm = PoincareMap(fresh, params, slope)
+                    paper = floquet_paper(pm, fp.xi).average
+                    paper = paper if math.isfinite(paper) else None
             else:
                 fp = wave_floquet(params, fresh, tr, slope)
         pt = SlopePoint(
@@ -140,6 +155,7 @@ def slope_ladder(
             m.stride,
             m.steps,
             fp.max_multiplier if fp is not None else None,
+            paper,
         )
         out.points.append(pt)
         if tr.status != "ok":
@@ -152,5 +168,6 @@ def slope_ladder(
             out.stop_reason = f"walked backward at {math.degrees(slope):g} deg"
             break
         state = after_last_switch(tr)
+        out.final_state = state
         k += 1
     return out

@@ -49,6 +49,7 @@ def ladder_task(task: dict) -> dict:
         max_slope=deg(task["slope_limit_deg"]),
         duration=task["duration_s"],
         floquet=task["floquet"],
+        paper_floquet=task.get("paper_floquet", False),
         initial=initial,
     )
     return {**task, **lad.as_paper_units()}

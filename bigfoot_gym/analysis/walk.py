@@ -56,6 +56,17 @@ def section_returns(tr) -> tuple[np.ndarray, np.ndarray]:
     return xi, x
 
 
+#: A run whose last stance switch is longer ago than this at its end has stalled (s).
+STALL_TIME = 1.0
+
+
+def stalled(tr) -> bool:
+    """No stance switch within the last `STALL_TIME` of the run (or none at all)."""
+    if len(tr.impacts) == 0:
+        return True
+    return float(tr.t[-1] - tr.impacts.t[-1]) > STALL_TIME
+
+
 def classify_run(tr):
     """Gait class of a trajectory's returns (None if the classifier is unavailable)."""
     try:
@@ -64,6 +75,8 @@ def classify_run(tr):
         return None
     xi, x = section_returns(tr)
     status = "fell" if tr.status == "lifted" else tr.status
+    if status == "ok" and stalled(tr):
+        status = "stalled"
     if len(xi) == 0:
         return classify(np.empty((0, 7)), np.empty(0), status)
     return classify(xi, x, status)

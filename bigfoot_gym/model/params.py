@@ -21,15 +21,19 @@ indexed by the ``P_*`` constants of this module.
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 import numbers
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 __all__ = [
     "BigFootParams",
+    "CALIBRATION_FILE",
+    "DIMENSION_INERTIAS",
     "FIELD_FRAME_CODES",
     "FRICTION_MODEL_CODES",
     "LEG_DAMPING_CODES",
@@ -75,6 +79,32 @@ LEG_DAMPING_CODES: dict[str, float] = {"absolute": 0.0, "relative": 1.0}
 #: Code of each ``friction_model`` option in :meth:`BigFootParams.to_array`.
 FRICTION_MODEL_CODES: dict[str, float] = {"tanh": 0.0, "coulomb": 1.0}
 
+#: The calibration that supplies the defaults of every "calibrated" field (`bigfoot calibrate`).
+CALIBRATION_FILE = Path(__file__).with_name("calibration.json")
+
+#: Dimension-based principal inertias (kg*m^2): leg + foot block about its COM (legs A and B),
+#: and shaft cylinder + shaft about D. The calibration scales them by one common factor.
+DIMENSION_INERTIAS: dict[str, float] = {
+    "I_A_xx": 4.3e-10,
+    "I_A_yy": 5.5e-10,
+    "I_A_zz": 4.6e-10,
+    "I_B_xx": 4.3e-10,
+    "I_B_yy": 5.5e-10,
+    "I_B_zz": 4.6e-10,
+    "I_C_xx": 1.6e-10,
+    "I_C_yy": 0.74e-10,
+    "I_C_zz": 1.6e-10,
+}
+
+
+def _load_calibration() -> dict[str, float]:
+    """The calibrated default values, from `CALIBRATION_FILE`."""
+    record = json.loads(CALIBRATION_FILE.read_text())
+    return {k: float(v) for k, v in record["parameters"].items()}
+
+
+_CAL = _load_calibration()
+
 _MASS_BOUNDS = (1e-6, 1e-2)  # kg
 _INERTIA_BOUNDS = (1e-14, 1e-6)  # kg*m^2
 _FRICTION_BOUNDS = (0.0, 1e-3)  # N*m or N*m*s
@@ -116,7 +146,8 @@ def _leg_inertia(default: float, leg: str, axis: str) -> Any:
         default,
         "kg*m^2",
         f"principal inertia of leg {leg} + foot about its COM, {axis} axis of the leg frame "
-        "(x forward, y along the shaft, z along the leg); about 2x the dimension-based estimate",
+        "(x forward, y along the shaft, z along the leg); a calibrated multiple of "
+        "DIMENSION_INERTIAS",
         _INERTIA_BOUNDS,
         "calibrated",
     )
@@ -128,7 +159,7 @@ def _shaft_inertia(default: float, axis: str) -> Any:
         default,
         "kg*m^2",
         f"principal inertia of the shaft body about its centre D, {axis} axis of the shaft frame "
-        "(y along the shaft); about 2x the dimension-based estimate",
+        "(y along the shaft); a calibrated multiple of DIMENSION_INERTIAS",
         _INERTIA_BOUNDS,
         "calibrated",
     )
@@ -150,10 +181,14 @@ class BigFootParams:
     """
 
     # Masses.
-    m_A: float = _number(103e-6, "kg", "mass of leg A with its foot", _MASS_BOUNDS, "calibrated")
-    m_B: float = _number(103e-6, "kg", "mass of leg B with its foot", _MASS_BOUNDS, "calibrated")
+    m_A: float = _number(
+        _CAL["m_A"], "kg", "mass of leg A with its foot", _MASS_BOUNDS, "calibrated"
+    )
+    m_B: float = _number(
+        _CAL["m_B"], "kg", "mass of leg B with its foot", _MASS_BOUNDS, "calibrated"
+    )
     m_C: float = _number(
-        94e-6,
+        _CAL["m_C"],
         "kg",
         "mass of the shaft body: cylinder, shaft, magnets and collars (0.3 g total minus two legs)",
         _MASS_BOUNDS,
@@ -161,7 +196,7 @@ class BigFootParams:
     )
     # Geometry.
     L: float = _number(
-        2.456e-3,
+        _CAL["L"],
         "m",
         "half hip spacing: lateral offset of each foot's inner face from the shaft centre D",
         (1e-4, 2e-2),
@@ -176,33 +211,33 @@ class BigFootParams:
         "measured",
     )
     L_G: float = _number(
-        3.295e-3,
+        _CAL["L_G"],
         "m",
         "lateral offset of each leg's centre of mass from D, outboard",
         (0.0, 2e-2),
         "calibrated",
     )
     H_G: float = _number(
-        4.94e-3,
+        _CAL["H_G"],
         "m",
         "distance of each leg's centre of mass below the hip, along the leg",
         (0.0, 5e-2),
         "calibrated",
     )
     # Inertias.
-    I_A_xx: float = _leg_inertia(8.6e-10, "A", "x")
-    I_A_yy: float = _leg_inertia(11.0e-10, "A", "y")
-    I_A_zz: float = _leg_inertia(9.2e-10, "A", "z")
-    I_B_xx: float = _leg_inertia(8.6e-10, "B", "x")
-    I_B_yy: float = _leg_inertia(11.0e-10, "B", "y")
-    I_B_zz: float = _leg_inertia(9.2e-10, "B", "z")
-    I_C_xx: float = _shaft_inertia(3.2e-10, "x")
-    I_C_yy: float = _shaft_inertia(1.48e-10, "y")
-    I_C_zz: float = _shaft_inertia(3.2e-10, "z")
+    I_A_xx: float = _leg_inertia(_CAL["I_A_xx"], "A", "x")
+    I_A_yy: float = _leg_inertia(_CAL["I_A_yy"], "A", "y")
+    I_A_zz: float = _leg_inertia(_CAL["I_A_zz"], "A", "z")
+    I_B_xx: float = _leg_inertia(_CAL["I_B_xx"], "B", "x")
+    I_B_yy: float = _leg_inertia(_CAL["I_B_yy"], "B", "y")
+    I_B_zz: float = _leg_inertia(_CAL["I_B_zz"], "B", "z")
+    I_C_xx: float = _shaft_inertia(_CAL["I_C_xx"], "x")
+    I_C_yy: float = _shaft_inertia(_CAL["I_C_yy"], "y")
+    I_C_zz: float = _shaft_inertia(_CAL["I_C_zz"], "z")
     # Gravity and actuation.
     g: float = _number(9.81, "m/s^2", "gravitational acceleration", (0.0, 100.0), "measured")
     k_m: float = _number(
-        2.30e-5,
+        _CAL["k_m"],
         "N*m",
         "magnet strength times field magnitude at pulse magnitude P_m = 1 (only the product "
         "k_m*p_m is identifiable); the magnetic torque is k_m*P_m*(j2 x j_m)",
@@ -211,21 +246,21 @@ class BigFootParams:
     )
     # Dissipation.
     c_r1: float = _number(
-        2.08e-7,
+        _CAL["c_r1"],
         "N*m",
         "rolling resistance of the stance foot, acting on the leg pitch angles theta_i",
         _FRICTION_BOUNDS,
         "calibrated",
     )
     c_r2: float = _number(
-        3.19e-7,
+        _CAL["c_r2"],
         "N*m",
         "roll and pivot (drilling) friction, acting on phi and psi",
         _FRICTION_BOUNDS,
         "calibrated",
     )
     c_f1: float = _number(
-        6.51e-8,
+        _CAL["c_f1"],
         "N*m*s",
         "viscous damping of the leg joints (form chosen by leg_damping)",
         _FRICTION_BOUNDS,
