@@ -1,6 +1,7 @@
 """`bigfoot sweep`: the slope ladder for one setting or the paper's grid (paper units).
 
-Grid settings run in parallel worker processes (``--jobs``, all cores by default); with
+Grid settings run in parallel worker processes (``--jobs``, all cores by default), with a
+progress bar on a terminal's stderr; with
 ``--out FILE`` each finished setting is appended to FILE as one JSON line, and a rerun with the
 same options skips the settings already there (resume).
 """
@@ -15,6 +16,7 @@ import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
+from bigfoot_gym.analysis.progress import progress_bar
 from bigfoot_gym.analysis.sweep import slope_ladder
 from bigfoot_gym.analysis.walk import warmup_state
 from bigfoot_gym.model.params import BigFootParams
@@ -130,14 +132,18 @@ def run(args) -> int:
                 file=sys.stderr if args.json else sys.stdout,
             )
 
-    if jobs == 1 or len(todo) <= 1:
-        for t in todo:
-            finished(ladder_task(t))
-    else:
-        with ProcessPoolExecutor(max_workers=min(jobs, len(todo))) as pool:
-            futures = [pool.submit(ladder_task, t) for t in todo]
-            for fut in as_completed(futures):
-                finished(fut.result())
+    with progress_bar(len(tasks), "sweep", disable=len(tasks) == 1) as bar:
+        bar.update_to(len(done))
+        if jobs == 1 or len(todo) <= 1:
+            for t in todo:
+                finished(ladder_task(t))
+                bar.update_to(len(done))
+        else:
+            with ProcessPoolExecutor(max_workers=min(jobs, len(todo))) as pool:
+                futures = [pool.submit(ladder_task, t) for t in todo]
+                for fut in as_completed(futures):
+                    finished(fut.result())
+                    bar.update_to(len(done))
     wall = time.perf_counter() - t0
     results = [done[_key(t)] for t in tasks]
     if args.json:
