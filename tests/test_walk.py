@@ -7,6 +7,7 @@ import math
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from bigfoot_gym import BigFootParams
@@ -71,3 +72,30 @@ def test_walk_summary_and_scheme_names():
     assert s["max_floquet"] is None and s["steps"] >= 5
     with pytest.raises(ValueError, match="scheme"):
         make_scheme("zigzag", 1.0, 0.3, 1e-2, 1e-2)
+
+
+def test_a_run_that_never_steps_is_stalled(capsys):
+    # 40 ms from rest: the pulse is below the static lift threshold, no foot ever lifts
+    assert main(["simulate", "--pulse-length", "40", "--duration", "2", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["steps"] == 0 and d["status"] == "ok" and d["gait"] == "stalled"
+
+
+def test_stalled_means_no_switch_in_the_last_second():
+    from bigfoot_gym.analysis.walk import STALL_TIME, stalled
+
+    class Impacts:
+        def __init__(self, t):
+            self.t = np.array(t)
+
+        def __len__(self):
+            return len(self.t)
+
+    class Tr:
+        def __init__(self, t_end, switches):
+            self.t = np.array([0.0, t_end])
+            self.impacts = Impacts(switches)
+
+    assert stalled(Tr(5.0, []))
+    assert stalled(Tr(5.0, [1.0, 2.0, 5.0 - STALL_TIME - 0.01]))
+    assert not stalled(Tr(5.0, [1.0, 2.0, 5.0 - STALL_TIME + 0.01]))
