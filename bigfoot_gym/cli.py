@@ -14,6 +14,7 @@ import sys
 from collections.abc import Callable, Sequence
 
 from bigfoot_gym import __version__
+from bigfoot_gym.analysis.executor import add_executor_options
 from bigfoot_gym.model.params import BigFootParams
 
 PROG = "bigfoot"
@@ -262,13 +263,7 @@ def _build_parser() -> _Parser:
     sweep.add_argument(
         "--no-floquet", action="store_true", help="skip the Floquet multipliers (faster)"
     )
-    sweep.add_argument(
-        "--jobs",
-        type=int,
-        default=None,
-        metavar="N",
-        help="worker processes for the grid (default: all cores)",
-    )
+    add_executor_options(sweep)
     sweep.add_argument(
         "--out",
         default=None,
@@ -301,9 +296,7 @@ def _build_parser() -> _Parser:
         help="candidates per generation (default: %(default)s)",
     )
     calibrate.add_argument("--seed", type=int, default=0, help="search seed (default: 0)")
-    calibrate.add_argument(
-        "--jobs", type=int, default=None, metavar="N", help="worker processes (default: all cores)"
-    )
+    add_executor_options(calibrate)
     calibrate.add_argument(
         "--out",
         default=None,
@@ -348,9 +341,7 @@ def _build_parser() -> _Parser:
         action="store_true",
         help="a small version for a smoke test: a reduced grid and short runs (minutes -> s)",
     )
-    reproduce.add_argument(
-        "--jobs", type=int, default=None, metavar="N", help="worker processes (default: all cores)"
-    )
+    add_executor_options(reproduce)
     reproduce.add_argument("--quiet", action="store_true", help="no progress bar")
     reproduce.add_argument("--json", action="store_true", help="print a JSON summary")
     reproduce.set_defaults(handler=_cmd_reproduce)

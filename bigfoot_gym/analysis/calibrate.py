@@ -34,15 +34,14 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import time
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
+from bigfoot_gym.analysis.executor import LocalExecutor, from_args
 from bigfoot_gym.analysis.metrics import gait_metrics
 from bigfoot_gym.analysis.sweep import slope_ladder
 from bigfoot_gym.analysis.walk import after_last_switch, make_scheme
@@ -239,12 +238,10 @@ def _evaluate_free(args: tuple[dict, dict, dict]) -> TargetValues | None:
     return evaluate_targets(params, **kwargs)
 
 
-def _map(fn: Callable, items: list, jobs: int):
-    """Map in worker processes (in order), or in this process for one job."""
-    if jobs <= 1 or len(items) <= 1:
-        return [fn(x) for x in items]
-    with ProcessPoolExecutor(max_workers=min(jobs, len(items))) as pool:
-        return list(pool.map(fn, items))
+def _map(fn: Callable, items: list, jobs):
+    """Fn over items in order: ``jobs`` local processes, or an executor (`executor.py`)."""
+    executor = LocalExecutor(jobs) if isinstance(jobs, int) else jobs
+    return executor.map(fn, items)
 
 
 def _cost(tv: TargetValues | None) -> float:
@@ -356,7 +353,7 @@ def calibrate(
         population: candidates per generation.
         sigma: initial step size in the unit cube of `FREE`.
         seed: seed of the search's random generator.
-        jobs: worker processes (default: all cores).
+        jobs: worker processes (default: all cores), or an executor (`executor.py`).
         candidates: how many of the best distinct points get the robustness test (the start
             point is always tested too).
         eval_kwargs: keyword arguments of `evaluate_targets` (protocol durations).
@@ -366,7 +363,8 @@ def calibrate(
         raise ValueError("budget >= 0, population >= 1, sigma > 0 and candidates >= 1 required")
     t_start = time.perf_counter()
     base = base or BigFootParams()
-    jobs = jobs or os.cpu_count() or 1
+    if jobs is None or isinstance(jobs, int):
+        jobs = LocalExecutor(jobs)
     kw = eval_kwargs or {}
     bd = asdict_params(base)
     rng = np.random.default_rng(seed)
@@ -491,8 +489,6 @@ def run(args) -> int:
 
     if args.budget < 0:
         raise ValueError(f"--budget {args.budget} must be >= 0")
-    if args.jobs is not None and args.jobs < 1:
-        raise ValueError(f"--jobs {args.jobs} must be >= 1")
     if args.population < 1:
         raise ValueError(f"--population {args.population} must be >= 1")
     kw = QUICK_PROTOCOL if args.quick else None
@@ -501,7 +497,7 @@ def run(args) -> int:
             budget=args.budget,
             population=args.population,
             seed=args.seed,
-            jobs=args.jobs,
+            jobs=from_args(args),
             eval_kwargs=kw,
             progress=lambda done, total, best: bar.update_to(done, best_cost=f"{best:.4g}"),
         )

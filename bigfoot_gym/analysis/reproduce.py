@@ -30,10 +30,8 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -41,6 +39,7 @@ import numpy as np
 
 from bigfoot_gym.analysis.calibrate import evaluate_targets
 from bigfoot_gym.analysis.classify import classify
+from bigfoot_gym.analysis.executor import LocalExecutor, RayExecutor, from_args
 from bigfoot_gym.analysis.metrics import gait_metrics
 from bigfoot_gym.analysis.progress import progress_bar
 from bigfoot_gym.analysis.sweep import slope_ladder
@@ -121,7 +120,9 @@ def _task_key(task: dict) -> str:
     return json.dumps({k: task[k] for k in sorted(task)}, sort_keys=True)
 
 
-def run_grid(cfg: StudyConfig, out: Path, jobs: int, quiet: bool = False) -> tuple[list[dict], int]:
+def run_grid(
+    cfg: StudyConfig, out: Path, jobs: int | LocalExecutor | RayExecutor, quiet: bool = False
+) -> tuple[list[dict], int]:
     """Run (or resume from ``out/grid.jsonl``) every grid ladder.
 
     Returns the rows in task order and how many of them were resumed from the file.
@@ -149,13 +150,9 @@ def run_grid(cfg: StudyConfig, out: Path, jobs: int, quiet: bool = False) -> tup
             f.flush()
             bar.update_to(len(done))
 
-        if jobs <= 1 or len(todo) <= 1:
-            for t in todo:
-                finished(ladder_task(t))
-        else:
-            with ProcessPoolExecutor(max_workers=min(jobs, len(todo))) as pool:
-                for fut in as_completed([pool.submit(ladder_task, t) for t in todo]):
-                    finished(fut.result())
+        executor = LocalExecutor(jobs) if isinstance(jobs, int) else jobs
+        for _, row in executor.imap_unordered(ladder_task, todo) if todo else ():
+            finished(row)
     return [done[_task_key(t)] for t in tasks], len(tasks) - len(todo)
 
 
@@ -353,11 +350,17 @@ def run_experiments(params: BigFootParams, cfg: StudyConfig) -> dict:
 
 
 def run_study(
-    out: Path, cfg: StudyConfig = StudyConfig(), jobs: int | None = None, quiet: bool = False
+    out: Path,
+    cfg: StudyConfig = StudyConfig(),
+    jobs: int | LocalExecutor | RayExecutor | None = None,
+    quiet: bool = False,
 ) -> dict:
-    """Run everything and return the study's data (paper units); writes ``out/study.json``."""
+    """Run everything and return the study's data (paper units); writes ``out/study.json``.
+
+    ``jobs``: worker processes for the grid (default all cores), or an executor.
+    """
     out.mkdir(parents=True, exist_ok=True)
-    jobs = jobs or os.cpu_count() or 1
+    executor = jobs if not isinstance(jobs, (int, type(None))) else LocalExecutor(jobs)
     params = BigFootParams()
     wall = {}
     t0 = time.perf_counter()
@@ -367,7 +370,7 @@ def run_study(
         targets = evaluate_targets(params, warmup=cfg.warmup_s, duration=cfg.duration_s)
     wall["targets_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    grid, resumed = run_grid(cfg, out, jobs, quiet)
+    grid, resumed = run_grid(cfg, out, executor, quiet)
     wall["grid_s"] = time.perf_counter() - t0
     wall["grid_resumed"] = resumed
     t0 = time.perf_counter()
@@ -385,7 +388,8 @@ def run_study(
         "regimes": regimes,
         "experiments": experiments,
         "wall": wall,
-        "jobs": jobs,
+        "jobs": executor.jobs,
+        "executor": executor.describe(),
     }
     (out / "study.json").write_text(json.dumps(study) + "\n")
     return study
@@ -405,7 +409,7 @@ def run(args) -> int:
         report_path = Path("docs/REPRODUCTION.md") if default_out else out / "REPRODUCTION.md"
     cfg = QUICK if args.quick else StudyConfig()
     t0 = time.perf_counter()
-    study = run_study(out, cfg, args.jobs, quiet=args.quiet)
+    study = run_study(out, cfg, from_args(args), quiet=args.quiet)
     files = figures.write_all(study, out)
     report.write(study, files, report_path)
     wall = time.perf_counter() - t0

@@ -1,7 +1,7 @@
 """`bigfoot sweep`: the slope ladder for one setting or the paper's grid (paper units).
 
-Grid settings run in parallel worker processes (``--jobs``, all cores by default), with a
-progress bar on a terminal's stderr; with
+Grid settings run in parallel through `executor` (local worker processes, ``--jobs``, all cores
+by default, or Ray with ``--executor ray``), with a progress bar on a terminal's stderr; with
 ``--out FILE`` each finished setting is appended to FILE as one JSON line, and a rerun with the
 same options skips the settings already there (resume).
 """
@@ -10,12 +10,11 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
+from bigfoot_gym.analysis.executor import from_args
 from bigfoot_gym.analysis.progress import progress_bar
 from bigfoot_gym.analysis.sweep import slope_ladder
 from bigfoot_gym.analysis.walk import warmup_state
@@ -108,9 +107,8 @@ def run(args) -> int:
         raise ValueError(f"--t-off {args.t_off:g} ms must be >= 0 ms")
     if (args.pulse_length is None) != (args.pulse_area is None):
         raise ValueError("give both --pulse-length and --pulse-area, or neither (the grid)")
-    jobs = args.jobs if args.jobs is not None else (os.cpu_count() or 1)
-    if jobs < 1:
-        raise ValueError(f"--jobs {jobs} must be >= 1")
+    if args.jobs is not None and args.jobs < 1:
+        raise ValueError(f"--jobs {args.jobs} must be >= 1")
     tasks = _tasks(args)
     out_path = Path(args.out) if args.out else None
     done = _load(out_path, tasks)
@@ -132,18 +130,12 @@ def run(args) -> int:
                 file=sys.stderr if args.json else sys.stdout,
             )
 
+    executor = from_args(args) if todo else None
     with progress_bar(len(tasks), "sweep", disable=len(tasks) == 1) as bar:
         bar.update_to(len(done))
-        if jobs == 1 or len(todo) <= 1:
-            for t in todo:
-                finished(ladder_task(t))
-                bar.update_to(len(done))
-        else:
-            with ProcessPoolExecutor(max_workers=min(jobs, len(todo))) as pool:
-                futures = [pool.submit(ladder_task, t) for t in todo]
-                for fut in as_completed(futures):
-                    finished(fut.result())
-                    bar.update_to(len(done))
+        for _, r in executor.imap_unordered(ladder_task, todo) if todo else ():
+            finished(r)
+            bar.update_to(len(done))
     wall = time.perf_counter() - t0
     results = [done[_key(t)] for t in tasks]
     if args.json:
