@@ -1,55 +1,116 @@
 """Cost of one environment step (one heel-strike pulse, about 130 ms of robot time).
 
-Runs BigFoot-Speed-v0 with the constant action that replays the paper's heel-strike scheme
-(60°, 20°, 22.5 ms, P_Area 10 ms), after a warm-up episode, and prints the median step cost,
-steps per second and simulated seconds per wall second. The core alone on the same gait is the
-reference printed beside it (`core_speed`).
+Runs BigFoot-Speed-v0 (no wrappers, ``render_mode=None``) with the constant action that replays
+the paper's heel-strike scheme (60°, 20°, 22.5 ms, P_Area 10 ms), after a warm-up episode, and
+prints the median step cost, steps per second and simulated seconds per wall second. The
+reference in the same process is the integrator itself: a second pass times every
+`Stepper.advance` call inside the steps, which splits the median step into the core and the
+Python shell around it. Last, the cost of a frame with ``render_mode="rgb_array_list"``.
 """
 
 from __future__ import annotations
 
+import argparse
 import math
 import statistics
 import time
 
-import gymnasium as gym
-
-import bigfoot_gym  # noqa: F401
+from bigfoot_gym.envs.tasks import SpeedEnv
 
 
-def run(episodes: int = 5) -> dict:
-    """Measure; returns the figures as a dict."""
-    env = gym.make("BigFoot-Speed-v0").unwrapped
-    a = env.pulse_to_action(math.radians(60), math.radians(20), 10 / 22.5, 22.5e-3)
-    costs, sim_time, wall = [], 0.0, 0.0
-    for ep in range(episodes + 1):
-        env.reset(seed=ep)
+def _episodes(env, action, episodes: int, seed0: int = 0) -> tuple[list[float], float]:
+    """Per-step wall times (s) and the simulated time (s) of ``episodes`` episodes."""
+    costs, sim_time = [], 0.0
+    for ep in range(episodes):
+        env.reset(seed=seed0 + ep)
         while True:
             t0 = time.perf_counter()
-            *_, term, trunc, info = env.step(a)
-            dt = time.perf_counter() - t0
-            if ep > 0:  # episode 0 warms up (loads the kernels)
-                costs.append(dt)
-                wall += dt
-                sim_time += info["step_duration"]
+            *_, term, trunc, info = env.step(action)
+            costs.append(time.perf_counter() - t0)
+            sim_time += info["step_duration"]
             if term or trunc:
                 break
-    return {
+    return costs, sim_time
+
+
+def run(episodes: int = 5, render_steps: int = 10) -> dict:
+    """Measure; returns the figures as a dict (times in µs unless named otherwise)."""
+    env = SpeedEnv()
+    a = env.pulse_to_action(math.radians(60), math.radians(20), 10 / 22.5, 22.5e-3)
+    _episodes(env, a, 1)  # warm-up (loads the kernels)
+    costs, sim_time = _episodes(env, a, episodes, seed0=1)
+    wall = sum(costs)
+    out = {
         "median_step_us": 1e6 * statistics.median(costs),
         "steps_per_s": len(costs) / wall,
         "realtime_x": sim_time / wall,
         "steps": len(costs),
     }
+    # the same steps again, with every integrator call timed
+    core_time = [0.0]
+
+    def timed_stepper(st):
+        advance = st.advance
+
+        def wrapper(*args):
+            t0 = time.perf_counter()
+            ev = advance(*args)
+            core_time[0] += time.perf_counter() - t0
+            return ev
+
+        st.advance = wrapper
+
+    step_costs, core_costs = [], []
+    for ep in range(episodes):
+        env.reset(seed=1 + ep)
+        timed_stepper(env._stepper)
+        while True:
+            core_time[0] = 0.0
+            t0 = time.perf_counter()
+            *_, term, trunc, _ = env.step(a)
+            step_costs.append(time.perf_counter() - t0)
+            core_costs.append(core_time[0])
+            if term or trunc:
+                break
+    out["median_core_us"] = 1e6 * statistics.median(core_costs)
+    out["median_shell_us"] = 1e6 * statistics.median(
+        [s - c for s, c in zip(step_costs, core_costs, strict=True)]
+    )
+    if render_steps > 0:
+        renv = SpeedEnv(render_mode="rgb_array_list")
+        renv.reset(seed=0)
+        renv.render()  # the first frame builds the figure
+        frames, t0 = 0, time.perf_counter()
+        for _ in range(render_steps):
+            renv.step(a)
+            frames += len(renv.render())
+        dt = time.perf_counter() - t0
+        out["render_frames"] = frames
+        out["render_ms_per_frame"] = 1e3 * dt / max(frames, 1)
+        out["render_frames_per_step"] = frames / render_steps
+        renv.close()
+    return out
 
 
 def report(r: dict) -> str:
-    """One line."""
-    return (
+    """One line per measurement."""
+    lines = [
         f"env step: BigFoot-Speed-v0, heel-strike pulse: median {r['median_step_us']:.0f} us"
         f", {r['steps_per_s']:.0f} steps/s, {r['realtime_x']:.0f}x real time "
-        f"({r['steps']} steps)"
-    )
+        f"({r['steps']} steps); of a step, integrator {r['median_core_us']:.0f} us"
+        f" + Python shell {r['median_shell_us']:.0f} us (medians)"
+    ]
+    if "render_frames" in r:
+        lines.append(
+            f"env render: rgb_array_list, {r['render_frames_per_step']:.1f} frames per step, "
+            f"{r['render_ms_per_frame']:.1f} ms per frame ({r['render_frames']} frames)"
+        )
+    return "\n".join(lines)
 
 
 if __name__ == "__main__":
-    print(report(run()))
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--episodes", type=int, default=5, help="timed episodes (10 s each)")
+    ap.add_argument("--render-steps", type=int, default=10, help="steps rendered (0: none)")
+    args = ap.parse_args()
+    print(report(run(args.episodes, args.render_steps)))

@@ -7,7 +7,9 @@ Task environments subclass `BigFootEnv` and override `_task_reset`, `_task_obs` 
 
 from __future__ import annotations
 
+import logging
 import math
+import operator
 from dataclasses import replace
 
 import gymnasium as gym
@@ -18,6 +20,7 @@ from bigfoot_gym.model.params import BigFootParams
 from bigfoot_gym.sim import core
 from bigfoot_gym.sim.stepper import TERMINAL_EVENTS, Stepper, lost_status
 
+_log = logging.getLogger(__name__)
 DEG = math.pi / 180.0
 #: Default physical ranges of the action components (SI: rad, rad, -, s).
 DEFAULT_ACTION_RANGES = {
@@ -30,6 +33,9 @@ ACTION_NAMES = ("phi_m", "psi_m", "P_m", "pulse_length")
 #: Observation bounds: angles (rad) and rates (rad/s).
 ANGLE_BOUND = math.pi
 RATE_BOUND = 200.0
+#: Stance sign per contact state (a, b, c, d, double support).
+_STANCE = {core.MODE_A: 1.0, core.MODE_B: -1.0, core.MODE_C: 1.0, core.MODE_D: -1.0}
+_STANCE[core.MODE_DS] = 0.0
 
 
 class BigFootEnv(gym.Env):
@@ -97,15 +103,41 @@ class BigFootEnv(gym.Env):
     ## Arguments
     `params` (BigFootParams), `trigger`, `t_off` (s), `step_timeout` (s), `slope_range_deg`,
     `action_ranges`, `fall_penalty`, `max_timeouts`, `reset_noise_scale`,
-    `domain_randomization`, `solver_opts` (dict for the integrator), `episode_time` (s),
-    `render_mode` (None or "rgb_array": a top-down frame of the trail, the path or maze and the
-    robot, with a front-view inset of its roll; one frame per step for now).
+    `domain_randomization`, `solver_opts` (dict for the integrator), `episode_time` (s), and
+    the rendering arguments below.
+
+    ## Rendering
+    A frame (RGB uint8, 480 × 640 × 3, lengths in mm) shows the walk from above (trail of the
+    shaft centre, the path or maze, the feet and the heading), a front view of the roll φ and a
+    side view of both legs' pitch θ (`bigfoot_gym.render.FrameRenderer`).
+
+    | argument | default | meaning |
+    |---|---|---|
+    | `render_mode` | None | None, "rgb_array", "rgb_array_list" or "human" |
+    | `render_fps` | 30 | frames per second of playback (`metadata["render_fps"]`) |
+    | `render_slowdown` | 2 | playback slow-motion factor: 1 s of motion lasts this many s |
+
+    - "rgb_array": `render()` returns the frame at the end of the last step.
+    - "rgb_array_list": each step samples the motion inside it (from the integrator's own
+      steps, interpolated) every 1 / (`render_fps` · `render_slowdown`) s of simulated time on a
+      grid from the episode start (about 8 frames per 0.13 s heel-strike step by default), plus
+      the final state when the episode ends; `render()` returns the frames since the last call
+      or `reset` (which adds the initial frame) and forgets them. Played at `render_fps`, a
+      clip runs `render_slowdown` × slower than the robot (a 200-step heel-strike episode, about
+      27 s of motion, makes a clip of about 54 s). `bigfoot_gym.render.RecordVideo` writes clips
+      (gymnasium's own `RecordVideo` keeps only the last frame of each step).
+    - "human": the same frames in a matplotlib window, paced to `render_fps` (one step then
+      takes its simulated duration × `render_slowdown` of wall time). Without a display or an
+      interactive matplotlib backend (a headless machine) the constructor logs a warning
+      (logger `bigfoot_gym.envs.base`) and the environment shows nothing: no window, no
+      waiting, no sampling; `render()` returns None.
+    Rendering does not change the motion, and with `render_mode=None` nothing is sampled.
 
     ## Version History
     - v0: first release.
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
+    metadata = {"render_modes": ["human", "rgb_array", "rgb_array_list"], "render_fps": 30}
     #: Path tasks add a fifth action component, the steering angle ψ_d (see `PathEnv`).
     STEERING = False
 
@@ -124,6 +156,8 @@ class BigFootEnv(gym.Env):
         solver_opts: dict | None = None,
         episode_time: float | None = 10.0,
         render_mode: str | None = None,
+        render_fps: float = 30,
+        render_slowdown: float = 2.0,
     ):
         """Build the environment; see the class docstring for the arguments."""
         if params is None:
@@ -162,7 +196,27 @@ class BigFootEnv(gym.Env):
         if ranges["P_m"][0] < 0.0 or ranges["pulse_length"][0] <= 0.0:
             raise ValueError("action_ranges: P_m must be >= 0 and pulse_length > 0")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode = {render_mode!r} is not supported")
+            raise ValueError(
+                f"render_mode = {render_mode!r} must be None or one of "
+                f"{self.metadata['render_modes']}"
+            )
+        for name, v in (("render_fps", render_fps), ("render_slowdown", render_slowdown)):
+            if not (
+                isinstance(v, (int, float))
+                and not isinstance(v, bool)
+                and math.isfinite(v)
+                and v > 0.0
+            ):
+                raise ValueError(f"{name} = {v!r} must be a positive number")
+        self._no_display = None  # why "human" shows nothing on this machine, if it does not
+        if render_mode == "human":
+            from bigfoot_gym.render.human import check_display
+
+            try:
+                check_display()
+            except ValueError as e:
+                self._no_display = str(e)
+                _log.warning("%s; %s shows nothing", e, type(self).__name__)
         for k in domain_randomization or {}:
             if k not in BigFootParams.__dataclass_fields__:
                 raise ValueError(f"domain_randomization: unknown parameter {k!r}")
@@ -179,6 +233,20 @@ class BigFootEnv(gym.Env):
         self.solver_opts = dict(solver_opts or {})
         self.episode_time = None if episode_time is None else float(episode_time)
         self.render_mode = render_mode
+        self.render_slowdown = float(render_slowdown)
+        if render_fps != type(self).metadata["render_fps"]:
+            self.metadata = {**type(self).metadata, "render_fps": render_fps}
+        # frames inside the steps: sampled only in these modes (None: nothing is recorded)
+        self._frame_dt = (
+            1.0 / (render_fps * self.render_slowdown)
+            if render_mode == "rgb_array_list"
+            or (render_mode == "human" and self._no_display is None)
+            else None
+        )
+        self._renderer = None  # bigfoot_gym.render.FrameRenderer, made on the first frame
+        self._viewer = None  # bigfoot_gym.render.HumanViewer
+        self._frames: list = []  # pending samples (t, state (8,), x, y, trail length)
+        self._scene = None  # the task geometry drawn, fetched again after each reset
         self._n_action = 5 if self.STEERING else 4
         self.action_space = spaces.Box(-1.0, 1.0, shape=(self._n_action,), dtype=np.float32)
         lo_b, hi_b = self._obs_bounds()
@@ -198,11 +266,15 @@ class BigFootEnv(gym.Env):
 
     def action_to_pulse(self, action) -> dict:
         """Physical pulse (SI) of an action in [-1, 1]^4 (clipped)."""
+        return self._pulse([float(action[i]) for i in range(4)])
+
+    def _pulse(self, vals: list) -> dict:
+        """`action_to_pulse` of a list of Python floats (the first four are used)."""
         out = {}
-        for i, k in enumerate(ACTION_NAMES):
-            v = float(action[i])
+        ranges = self.action_ranges
+        for k, v in zip(ACTION_NAMES, vals):
             v = -1.0 if v < -1.0 else (1.0 if v > 1.0 else v)
-            lo, hi = self.action_ranges[k]
+            lo, hi = ranges[k]
             out[k] = lo + 0.5 * (v + 1.0) * (hi - lo)
         return out
 
@@ -220,40 +292,27 @@ class BigFootEnv(gym.Env):
     @property
     def stance(self) -> float:
         """+1 standing on A, −1 on B, 0 in double support."""
-        m = self._stepper.mode
-        return 1.0 if m in (core.MODE_A, core.MODE_C) else (-1.0 if m in (1, 3) else 0.0)
+        return _STANCE[self._stepper.mode]
 
     def _obs(self):
-        st = self._stepper
-        y = st.y
+        # plain Python floats throughout: a dozen numbers, no numpy scalar overhead
+        th1, th2, phi, psi, d1, d2, dphi, dpsi = self._stepper.y[:8].tolist()
         s = self.stance
         if s >= 0.0:
-            th_st, th_sw, d_st, d_sw = y[0], y[1], y[4], y[5]
+            vals = [th1, th2, phi, psi, d1, d2, dphi, dpsi]
         else:
-            th_st, th_sw, d_st, d_sw = y[1], y[0], y[5], y[4]
-        m = -1.0 if s < 0.0 else 1.0
-        phase = 0.0 if self.trigger == "heel_strike" else self._next_side
-        vals = [
-            th_st,
-            th_sw,
-            m * y[2],
-            m * y[3],
-            d_st,
-            d_sw,
-            m * y[6],
-            m * y[7],
-            s,
-            self.slope,
-            phase,
-        ]
-        vals += list(self._task_obs())
-        # clip into the documented bounds (plain Python on a dozen floats: no numpy overhead)
-        clipped = False
-        for i, v in enumerate(vals):
-            lo, hi = self._obs_lo[i], self._obs_hi[i]
-            if not lo <= v <= hi:  # also catches NaN
-                clipped = True
-                vals[i] = 0.0 if v != v else (lo if v < lo else hi)
+            vals = [th2, th1, -phi, -psi, d2, d1, -dphi, -dpsi]
+        vals.append(s)
+        vals.append(self.slope)
+        vals.append(0.0 if self.trigger == "heel_strike" else self._next_side)
+        vals += self._task_obs()
+        # clip into the documented bounds (a comparison is False for NaN)
+        lo_b, hi_b = self._obs_lo, self._obs_hi
+        clipped = not (all(map(operator.le, lo_b, vals)) and all(map(operator.le, vals, hi_b)))
+        if clipped:
+            for i, (v, lo, hi) in enumerate(zip(vals, lo_b, hi_b)):
+                if not lo <= v <= hi:
+                    vals[i] = 0.0 if v != v else (lo if v < lo else hi)
         return np.array(vals, dtype=np.float32), clipped
 
     # ------------------------------------------------------------------ gym API
@@ -288,6 +347,9 @@ class BigFootEnv(gym.Env):
         self._trail = [(0.0, 0.0)]
         self._task_reset(options)
         obs, _ = self._obs()
+        self._scene = None
+        if self._frame_dt is not None:
+            self._frames_reset()
         return obs, self._info({}, "", 0.0, None)
 
     def step(self, action):
@@ -295,23 +357,25 @@ class BigFootEnv(gym.Env):
         a = np.asarray(action, dtype=float).reshape(-1)
         if a.shape != (self._n_action,):
             raise ValueError(f"action must have {self._n_action} components, got shape {a.shape}")
-        if not np.all(np.isfinite(a)):
-            raise ValueError(f"action contains NaN or inf: {a.tolist()}")
-        if self._stepper is None:
-            raise RuntimeError("call reset() before step()")
-        pulse = self.action_to_pulse(a)
-        if self.STEERING:
-            v = min(1.0, max(-1.0, float(a[4])))
-            self.psi_d = math.pi * v
+        act = a.tolist()
+        for v in act:
+            if not math.isfinite(v):
+                raise ValueError(f"action contains NaN or inf: {act}")
         st = self._stepper
+        if st is None:
+            raise RuntimeError("call reset() before step()")
+        pulse = self._pulse(act)
+        if self.STEERING:
+            v = min(1.0, max(-1.0, act[4]))
+            self.psi_d = math.pi * v
         x_before, y_before, t0 = st.x, st.lateral, st.t
         if self.trigger == "heel_strike":
-            side = self.stance if self.stance != 0.0 else self._next_side
+            side = self.stance or self._next_side
         else:
             side = self._next_side
         self._next_side = -side
         fm, pm = side * pulse["phi_m"], side * pulse["psi_m"] + self.psi_d
-        t_on_end = t0 + pulse["pulse_length"]
+        P_m, t_on_end = pulse["P_m"], t0 + pulse["pulse_length"]
         if self.trigger == "heel_strike":
             t_end = t0 + max(self.step_timeout, pulse["pulse_length"])
         else:
@@ -321,17 +385,17 @@ class BigFootEnv(gym.Env):
         event, switched = "time", False
         while st.t < t_end - 1e-12:
             if st.t < t_on_end - 1e-12:
-                ev = st.advance(min(t_on_end, t_end), pulse["P_m"], fm, pm)
+                ev = st.advance(min(t_on_end, t_end), P_m, fm, pm)
             else:
                 ev = st.advance(t_end)
             if ev in TERMINAL_EVENTS:
                 event = ev
                 break
-            if ev == "impact" and self.trigger == "heel_strike":
-                event, switched = ev, True
-                break
             if ev == "impact":
                 switched = True
+                if self.trigger == "heel_strike":
+                    event = ev
+                    break
         self._steps += 1
         termination = None
         if event in TERMINAL_EVENTS:
@@ -340,9 +404,10 @@ class BigFootEnv(gym.Env):
             self._timeouts = 0 if switched else self._timeouts + 1
             if termination is None and self._timeouts >= self.max_timeouts:
                 termination = "stalled"
-        dt = st.t - t0
-        dx, dy = st.x - x_before, st.lateral - y_before
-        self._trail.append((st.x, st.lateral))
+        t1, x1, y1 = st.t, st.x, st.lateral
+        dt = t1 - t0
+        dx, dy = x1 - x_before, y1 - y_before
+        self._trail.append((x1, y1))
         terms = self._task_reward(dx, dy, dt, pulse)
         if termination is None:
             termination = self._task_termination()
@@ -353,7 +418,7 @@ class BigFootEnv(gym.Env):
         info = self._info(terms, event, dt, termination)
         info["obs_clipped"] = clipped
         info["pulse"] = {
-            "P_m": pulse["P_m"],
+            "P_m": P_m,
             "phi_m": fm,
             "psi_m": pm,
             "pulse_length": pulse["pulse_length"],
@@ -362,20 +427,25 @@ class BigFootEnv(gym.Env):
         truncated = (
             termination is None
             and self.episode_time is not None
-            and st.t >= self.episode_time - 1e-12
+            and t1 >= self.episode_time - 1e-12
         )
+        if self._frame_dt is not None:
+            self._frames_step(termination is not None or truncated)
         return obs, reward, termination is not None, truncated, info
 
     def _info(self, terms, event, dt, termination):
         st = self._stepper
+        t = st.t
+        x, y = st.y[8:10].tolist()
+        distance = -x - self._x0
         info = {
-            "x": st.x,
-            "y": st.lateral,
+            "x": -x,
+            "y": -y,
             "heading": st.heading,
-            "distance": st.x - self._x0,
-            "speed": (st.x - self._x0) / st.t if st.t > 0 else 0.0,
+            "distance": distance,
+            "speed": distance / t if t > 0 else 0.0,
             "step_duration": dt,
-            "time": st.t,
+            "time": t,
             "event": event,
             "termination": termination,
             "slope": self.slope,
@@ -384,26 +454,114 @@ class BigFootEnv(gym.Env):
             info[f"reward_{k}"] = float(v)
         return info
 
-    def render(self):
-        """An RGB frame (H, W, 3) uint8 of the walk so far (``render_mode="rgb_array"``)."""
-        if self.render_mode != "rgb_array" or self._stepper is None:
-            return None
-        from bigfoot_gym.render.topdown import draw_frame
-
-        path, walls = self._render_geometry()
+    # ------------------------------------------------------------------ rendering
+    def _frames_reset(self) -> None:
+        """Start sampling frames inside the steps: the initial frame, and recording on."""
         st = self._stepper
-        title = (
-            f"{type(self).__name__}  t = {st.t:.2f} s  x = {1e3 * st.x:.1f} mm  "
-            f"slope {math.degrees(self.slope):.1f}°"
-        )
-        return draw_frame(
-            np.array(self._trail),
-            st.state,
-            path=path,
-            walls=walls,
-            title=title,
-            half_spacing=self.params.L,
-        )
+        st.record()
+        self._frame_k = 1  # index of the next frame on the time grid k * _frame_dt
+        self._frame_last = (st.t, st.y.copy())
+        self._frames = [(st.t, st.y[:8].copy(), st.x, st.lateral, 1)]
+        if self.render_mode == "human":
+            if self._viewer is not None:
+                self._viewer.reopen()
+            self.render()
+
+    def _frames_step(self, final: bool) -> None:
+        """Sample the step just taken on the frame grid (and its end when the episode ends)."""
+        st = self._stepper
+        t_rec, y_rec, _ = st.take_records()
+        t_prev, y_prev = self._frame_last
+        T = np.concatenate([[t_prev], t_rec])
+        Y = np.vstack([y_prev, y_rec])
+        t1 = st.t
+        k0, k1 = self._frame_k, math.floor((t1 + 1e-12) / self._frame_dt)
+        n_trail = len(self._trail) - 1  # the trail up to the previous step's end
+        if k1 >= k0 and len(T) > 1:
+            taus = np.arange(k0, k1 + 1) * self._frame_dt
+            i = np.clip(np.searchsorted(T, taus, side="right") - 1, 0, len(T) - 2)
+            span = T[i + 1] - T[i]
+            w = np.where(span > 0.0, (taus - T[i]) / np.where(span > 0.0, span, 1.0), 1.0)
+            S = Y[i] + np.clip(w, 0.0, 1.0)[:, None] * (Y[i + 1] - Y[i])
+            for tau, s in zip(taus.tolist(), S, strict=True):
+                self._frames.append((tau, s[:8], -s[core.I_X], -s[core.I_Y], n_trail))
+            last = taus[-1]
+        else:
+            last = -math.inf
+        self._frame_k = max(k0, k1 + 1)
+        if final and last < t1 - 1e-9:
+            self._frames.append((t1, st.y[:8].copy(), st.x, st.lateral, n_trail))
+        self._frame_last = (t1, st.y.copy())
+        if self.render_mode == "human":
+            self.render()
+
+    def _draw(self, t: float, state, x: float, y: float, n_trail: int) -> np.ndarray:
+        """One frame of the state (8,) at time t and position (x, y) (m)."""
+        if self._scene is None:
+            from bigfoot_gym.render.topdown import FrameRenderer
+
+            p = self._stepper.params  # this episode's (domain randomization may change it)
+            r = self._renderer
+            if r is None or (r.L, r.H_B, r.L_G, r.H_G) != (p.L, p.H_B, p.L_G, p.H_G):
+                self._renderer = FrameRenderer.from_params(p)
+            path, walls = self._render_geometry()
+            header = f"{type(self).__name__}   slope {math.degrees(self.slope):.1f}°"
+            if self._frame_dt is not None and self.render_slowdown != 1.0:
+                header += f"   slow motion ×{self.render_slowdown:g}"
+            self._renderer.set_scene(path, walls, header=header)
+            self._scene = (path, walls)
+        text = f"t = {t:.2f} s   x = {1e3 * x:.1f} mm   y = {1e3 * y:.1f} mm"
+        if not (math.isfinite(x) and math.isfinite(y) and np.all(np.isfinite(state))):
+            # a numerical failure: draw what is finite rather than fail in the renderer
+            state = np.nan_to_num(np.asarray(state, dtype=float), nan=0.0, posinf=0.0, neginf=0.0)
+            x, y = self._trail[n_trail - 1] if n_trail > 0 else (0.0, 0.0)
+            text += "   (non-finite state)"
+        return self._renderer.draw(self._trail[:n_trail], state, (x, y), text=text)
+
+    def render(self):
+        """The frames of the render mode (see Rendering in the class docstring).
+
+        Returns:
+            "rgb_array": the frame (H, W, 3) uint8 at the end of the last step;
+            "rgb_array_list": the frames since the last call or reset, oldest first;
+            "human": None (the frames are shown in the window as the steps run, or not at
+            all without a display);
+            None without a render mode or before `reset`.
+        """
+        if self.render_mode is None or self._stepper is None:
+            return None
+        if self.render_mode == "rgb_array":
+            st = self._stepper
+            return self._draw(st.t, st.state, st.x, st.lateral, len(self._trail) - 1)
+        if self._frame_dt is None:  # "human" on a machine without a display
+            return None
+        pending, self._frames = self._frames, []
+        if self.render_mode == "rgb_array_list":
+            return [self._draw(*f) for f in pending]
+        if self._viewer is None:
+            from bigfoot_gym.render.human import HumanViewer
+
+            self._viewer = HumanViewer(self.metadata["render_fps"], title=type(self).__name__)
+        for f in pending:
+            if self._viewer.closed:
+                break
+            self._viewer.show(self._draw(*f))
+        return None
+
+    def close(self):
+        """Close the window of "human" rendering and drop the figure."""
+        if self._viewer is not None:
+            self._viewer.close()
+            self._viewer = None
+        self._renderer = self._scene = None
+
+    def __getstate__(self):
+        """Pickle without the figure and the window (they are made again when needed)."""
+        state = self.__dict__.copy()
+        state["_renderer"] = None
+        state["_viewer"] = None
+        state["_scene"] = None
+        return state
 
     # ------------------------------------------------------------------ task hooks
     def _render_geometry(self):

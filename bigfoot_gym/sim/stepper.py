@@ -3,7 +3,7 @@
 One `Stepper` holds the parameter array, the solver options and the carried solver state of
 one robot; `advance` integrates with a constant field until a given time or the first stop
 event and says which event ended it. Nothing is recorded and nothing is allocated per call
-except the small return tuple.
+except the small return tuple, unless `record` asks for the intermediate states (rendering).
 """
 
 from __future__ import annotations
@@ -63,6 +63,8 @@ class Stepper:
         self._none_t = np.empty(0)
         self._none_y = np.empty((0, core.N_Y))
         self._none_m = np.empty(0, dtype=np.int64)
+        self._rec = (self._none_t, self._none_y, self._none_m)
+        self._chunks: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
         self.y = np.zeros(core.N_Y)
         self.y_pre = np.zeros(core.N_Y)
         self.mode = core.MODE_DS
@@ -73,6 +75,7 @@ class Stepper:
         self.y, self.mode = initial_state(initial, self.params)
         self.t = float(t)
         self._solver[:] = (0.0, -math.inf, 0.0, 0.0, 0.0)
+        self._chunks.clear()
 
     def advance(
         self, t_stop: float, P_m: float = 0.0, phi_m: float = 0.0, psi_m: float = 0.0
@@ -86,24 +89,64 @@ class Stepper:
         """
         f = self._field
         f[0], f[1], f[2] = P_m, phi_m, psi_m
-        ev, self.mode, self.t, _ = core.advance(
-            self.y,
-            self.mode,
-            self.t,
-            float(t_stop),
-            f,
-            self.slope,
-            self._p,
-            self._opts,
-            self._solver,
-            self.y_pre,
-            self._none_t,
-            self._none_y,
-            self._none_m,
-            0,
-            self._mask,
-        )
-        return core.EV_NAMES[ev]
+        rec_t, rec_y, rec_m = self._rec
+        while True:
+            ev, self.mode, self.t, n = core.advance(
+                self.y,
+                self.mode,
+                self.t,
+                float(t_stop),
+                f,
+                self.slope,
+                self._p,
+                self._opts,
+                self._solver,
+                self.y_pre,
+                rec_t,
+                rec_y,
+                rec_m,
+                0,
+                self._mask,
+            )
+            if n:  # recording: keep the records; resume a call that filled the buffer
+                self._chunks.append((rec_t[:n].copy(), rec_y[:n].copy(), rec_m[:n].copy()))
+                if ev == core.EV_BUFFER:
+                    continue
+            return core.EV_NAMES[ev]
+
+    def record(self, capacity: int = 8192) -> None:
+        """Keep every accepted step and event point of the following `advance` calls.
+
+        Recording does not change the integration, except that a call with more than
+        ``capacity`` records is resumed where its buffer filled, which restarts the step-size
+        controller (the trajectory can then differ in its last digits); choose ``capacity``
+        above the number of solver steps of one call. ``capacity = 0`` stops recording.
+        Read the records with `take_records`.
+        """
+        if not (isinstance(capacity, int) and capacity >= 0):
+            raise ValueError(f"capacity = {capacity!r} must be an integer >= 0")
+        if capacity == 0:
+            self._rec = (self._none_t, self._none_y, self._none_m)
+        else:
+            self._rec = (
+                np.empty(capacity),
+                np.empty((capacity, core.N_Y)),
+                np.empty(capacity, dtype=np.int64),
+            )
+
+    def take_records(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The records kept since the last call, and forget them.
+
+        Returns:
+            (t (n,) in s, y (n, 10) internal states as `y`, mode (n,) contact states), in time
+            order; an event appears twice at its time, before and after the switch.
+        """
+        ch = self._chunks
+        if not ch:
+            return np.empty(0), np.empty((0, core.N_Y)), np.empty(0, dtype=np.int64)
+        t, y, m = (np.concatenate(c) for c in zip(*ch, strict=True))
+        ch.clear()
+        return t, y, m
 
     @property
     def x(self) -> float:
