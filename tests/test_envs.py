@@ -329,3 +329,14 @@ def test_uphill_curriculum_and_max_slope_metric():
     assert walks is not None and walks >= 2.0
     idle = constant_policy(env.pulse_to_action(0.1, 0.0, 0.0, 0.02))
     assert uphill_max_slope(idle, steps=6) is None
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_docstring_is_the_manual(env_id):
+    from bigfoot_gym.envs._doc import SECTIONS
+
+    doc = type(gym.make(env_id).unwrapped).__doc__
+    positions = [doc.find(f"## {s}\n") for s in SECTIONS]
+    assert all(p >= 0 for p in positions), [s for s, p in zip(SECTIONS, positions) if p < 0]
+    assert positions == sorted(positions)
+    assert "| unit |" in doc or "| unit" in doc  # the units tables

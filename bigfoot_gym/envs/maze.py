@@ -13,6 +13,7 @@ import math
 
 import numpy as np
 
+from bigfoot_gym.envs._doc import with_base_sections
 from bigfoot_gym.envs.tasks import _ProgressTask
 
 #: LEGO stud pitch (m).
@@ -85,6 +86,7 @@ def _grid(maze):
     return rows
 
 
+@with_base_sections
 class MazeEnv(_ProgressTask):
     """BigFoot-Maze: walk from the start cell to an exit cell between LEGO walls.
 

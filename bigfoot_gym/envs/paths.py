@@ -12,6 +12,7 @@ import math
 
 import numpy as np
 
+from bigfoot_gym.envs._doc import with_base_sections
 from bigfoot_gym.envs.tasks import _ProgressTask
 
 #: Nominal forward progress per step (m) used to size the default paths.
@@ -47,6 +48,7 @@ def _wrap(a: float) -> float:
     return (a + math.pi) % (2 * math.pi) - math.pi
 
 
+@with_base_sections
 class PathEnv(_ProgressTask):
     """BigFoot-Square / -Circle / -Figure8: follow a path drawn on the walking surface.
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+from bigfoot_gym.envs._doc import with_base_sections
 from bigfoot_gym.envs.base import DEG, BigFootEnv
 
 
@@ -39,6 +40,7 @@ class _ProgressTask(BigFootEnv):
         }
 
 
+@with_base_sections
 class SpeedEnv(_ProgressTask):
     """BigFoot-Speed: walk forward as fast as possible on flat ground.
 
@@ -68,6 +70,7 @@ class SpeedEnv(_ProgressTask):
         super().__init__(**kwargs)
 
 
+@with_base_sections
 class UphillEnv(_ProgressTask):
     """BigFoot-Uphill: walk up a slope drawn per episode.
 
