@@ -329,6 +329,11 @@ def test_uphill_curriculum_and_max_slope_metric():
     assert walks is not None and walks >= 2.0
     idle = constant_policy(env.pulse_to_action(0.1, 0.0, 0.0, 0.02))
     assert uphill_max_slope(idle, steps=6) is None
+    # a rung counts only at a mean uphill speed of at least min_speed_mm_s
+    assert uphill_max_slope(constant_policy(a), steps=30, max_deg=0.0, min_speed_mm_s=0.0) == 0.0
+    assert uphill_max_slope(constant_policy(a), steps=30, max_deg=0.0, min_speed_mm_s=1e4) is None
+    with pytest.raises(ValueError, match="min_speed_mm_s"):
+        uphill_max_slope(constant_policy(a), min_speed_mm_s=-1.0)
 
 
 @pytest.mark.parametrize("env_id", IDS)
