@@ -1,0 +1,174 @@
+"""``bigfoot evaluate``: the metrics, the JSON, the error lines, PPO loading and --all."""
+
+from __future__ import annotations
+
+import json
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import bigfoot_gym  # noqa: F401  (registers the environments)
+from agents import evaluate as ev
+from agents.baselines import BEST_CONSTANT_FILE, load_data, make_policy, task_kind
+from bigfoot_gym.cli import main
+
+IDS = sorted(k for k in gym.registry if k.startswith("BigFoot-"))
+SMALL = ["--max-steps", "8", "--max-slope", "0.5", "--json"]
+TASK_KEYS = {
+    "speed": {"speed_mm_s", "mean_distance_mm"},
+    "uphill": {"max_slope_deg", "top_rung_speed_mm_s", "speed_mm_s"},
+    "path": {"completion", "mean_cross_track_mm", "max_cross_track_mm"},
+    "maze": {"success_rate", "progress"},
+}
+COMMON = {"metric", "metric_name", "episodes", "seed", "policy", "mean_return", "wall_time_s"}
+
+
+def _cases():
+    stored = load_data(BEST_CONSTANT_FILE).get("tasks", {})
+    for env_id in IDS:
+        names = ["heel-strike", "constant-pulse-wave"]
+        if task_kind(env_id) in ("path", "maze"):
+            names.append("scripted")
+        if env_id in stored:
+            names.append("best-constant")
+        for n in names:
+            yield env_id, n
+
+
+@pytest.mark.parametrize(("env_id", "name"), list(_cases()))
+def test_cli_json_on_each_baseline(env_id, name, capsys):
+    assert main(["evaluate", "--env", env_id, "--policy", name, *SMALL]) == 0
+    out = json.loads(capsys.readouterr().out)
+    kind = task_kind(env_id)
+    assert COMMON | TASK_KEYS[kind] <= set(out)
+    assert out["metric_name"] == ev.METRIC_NAMES[kind]
+    assert out["metric"] == out[out["metric_name"]]
+    assert out["policy"] == name and out["episodes"] == 1 and out["seed"] == 0
+    assert out["mean_length"] <= 8
+    if kind == "uphill":
+        assert out["max_slope_deg"] in (None, 0.0, 0.5)
+    if kind == "path":
+        assert 0.0 <= out["completion"] <= 1.0
+        assert out["max_cross_track_mm"] >= out["mean_cross_track_mm"] >= 0.0
+    if kind == "maze":
+        assert out["success_rate"] in (0.0, 1.0) and 0.0 <= out["progress"] <= 1.0
+
+
+def test_text_output_and_episodes(capsys):
+    args = ["evaluate", "--env", "BigFoot-Uphill-v0", "--policy", "heel-strike:22.5/10"]
+    assert (
+        main([*args, "--episodes", "2", "--seed", "3", "--max-steps", "6", "--max-slope", "1"]) == 0
+    )
+    out = capsys.readouterr().out
+    assert "max_slope_deg" in out and "over 2 episode(s) from seed 3" in out
+
+
+def test_speed_metric_is_distance_over_the_episode_time():
+    policy = make_policy("heel-strike:22.5/10", "BigFoot-Speed-v0")
+    r = ev.evaluate(policy, "BigFoot-Speed-v0")
+    env = policy.make_env()
+    obs, _ = env.reset(seed=0)
+    while True:
+        obs, _, term, trunc, info = env.step(policy(obs))
+        if term or trunc:
+            break
+    assert info["time"] == pytest.approx(10.0)
+    assert r["speed_mm_s"] == pytest.approx(100.0 * info["distance"])
+    assert 20.0 < r["speed_mm_s"] < 150.0  # the 22.5 ms gait walks (about 50 mm/s)
+
+
+def test_uphill_ladder_and_top_rung_speed():
+    policy = make_policy("heel-strike:22.5/10", "BigFoot-Uphill-v0")
+    r = ev.evaluate(policy, "BigFoot-Uphill-v0", ladder_max_deg=1.0, max_steps=4)
+    assert r["max_slope_deg"] == 1.0 and r["ladder"]["step_deg"] == 0.5
+    assert r["top_rung_speed_mm_s"] > 5.0  # it walks up 1 deg, not creeps
+    rung = ev.ladder_rung(policy, 1.0, 0)
+    assert rung["pulses"] == ev.LADDER_PULSES and rung["termination"] is None
+    assert r["top_rung_speed_mm_s"] == pytest.approx(rung["distance_mm"] / rung["time_s"])
+
+
+@pytest.mark.parametrize(
+    ("argv", "needle"),
+    [
+        (["--env", "BigFoot-Speed-v0", "--policy", "nope"], "unknown policy 'nope'"),
+        (["--env", "Nope-v0", "--policy", "heel-strike"], "not a registered environment"),
+        (["--env", "BigFoot-Speed-v0", "--policy", "heel-strike:abc"], "P_L/P_Area"),
+        (["--env", "BigFoot-Speed-v0", "--policy", "scripted"], "path or maze"),
+        (["--env", "BigFoot-Speed-v0", "--policy", "ppo:/no/such/model.zip"], "no model at"),
+        (["--env", "BigFoot-Speed-v0"], "needs --env ID and --policy"),
+        (
+            ["--env", "BigFoot-Speed-v0", "--policy", "heel-strike", "--episodes", "0"],
+            "must be >= 1",
+        ),
+        (["--env", "BigFoot-Speed-v0", "--policy", "heel-strike", "--seed", "-1"], "must be >= 0"),
+        (["--all", "--policy", "heel-strike"], "leave out --policy"),
+    ],
+)
+def test_error_lines(argv, needle, capsys):
+    assert main(["evaluate", *argv]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("bigfoot: error:") and needle in err
+    assert err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_ppo_without_a_pretrained_agent_fails_with_one_line(tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr(ev, "PRETRAINED_DIR", tmp_path)
+    assert main(["evaluate", "--env", "BigFoot-Speed-v0", "--policy", "ppo"]) == 2
+    err = capsys.readouterr().err
+    assert "no pretrained PPO agent for BigFoot-Speed-v0" in err and err.count("\n") == 1
+
+
+def test_ppo_run_folder_with_vecnormalize_and_config(tmp_path, monkeypatch, capsys):
+    pytest.importorskip("stable_baselines3")
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    env_id = "BigFoot-Speed-v0"
+    run = tmp_path / env_id
+    run.mkdir()
+    venv = VecNormalize(DummyVecEnv([lambda: gym.make(env_id, trigger="period")]))
+    PPO("MlpPolicy", venv, n_steps=8, batch_size=8, device="cpu", seed=0).save(run / "model.zip")
+    venv.obs_rms.mean[:] = 0.5  # distinguishable statistics: they must be the ones applied
+    venv.save(run / "vecnormalize.pkl")
+    (run / "config.yml").write_text("env_kwargs:\n  trigger: period\n")
+    assert main(["evaluate", "--env", env_id, "--policy", f"ppo:{run}", *SMALL]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["description"]["env_kwargs"] == {"trigger": "period"}
+    assert out["description"]["vecnormalize"].endswith("vecnormalize.pkl")
+    policy = ev.load_ppo(f"ppo:{run / 'model.zip'}", env_id)
+    assert np.allclose(policy.vecnormalize.obs_rms.mean, 0.5)
+    monkeypatch.setattr(ev, "PRETRAINED_DIR", tmp_path)  # the same folder as the pretrained one
+    assert main(["evaluate", "--env", env_id, "--policy", "ppo", *SMALL]) == 0
+    assert json.loads(capsys.readouterr().out)["policy"] == "ppo"
+    bad = tmp_path / "wrong"
+    bad.mkdir()
+    (bad / "model.zip").write_bytes((run / "model.zip").read_bytes())
+    assert main(["evaluate", "--env", "BigFoot-Square-v0", "--policy", f"ppo:{bad}"]) == 2
+    assert "does not fit" in capsys.readouterr().err
+
+
+def test_all_writes_the_table_and_the_plots(tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr(ev, "PRETRAINED_DIR", tmp_path / "none")
+    for env_id in ("BigFoot-Speed-v0", "BigFoot-Maze-v0"):
+        argv = [
+            "evaluate",
+            "--all",
+            "--env",
+            env_id,
+            "--out-dir",
+            str(tmp_path),
+            "--max-steps",
+            "6",
+        ]
+        assert main(argv) == 0
+    md = (tmp_path / "RESULTS.md").read_text()
+    assert "| `heel-strike:22.5/10` |" in md and "| Speed | Maze |" in md
+    assert "`ppo`: no pretrained PPO agent" in md
+    assert (tmp_path / "results" / "speed.png").stat().st_size > 1000
+    assert (tmp_path / "results" / "maze.png").stat().st_size > 1000
+    store = json.loads((tmp_path / "results" / "results.json").read_text())
+    assert set(store["tasks"]) == {"BigFoot-Speed-v0", "BigFoot-Maze-v0"}
+    maze = {r["policy"]: r for r in store["tasks"]["BigFoot-Maze-v0"]}
+    assert "scripted" in maze and len(maze["scripted"]["trail_mm"]) == 7
+    capsys.readouterr()
