@@ -172,3 +172,27 @@ def test_all_writes_the_table_and_the_plots(tmp_path, monkeypatch, capsys):
     maze = {r["policy"]: r for r in store["tasks"]["BigFoot-Maze-v0"]}
     assert "scripted" in maze and len(maze["scripted"]["trail_mm"]) == 7
     capsys.readouterr()
+
+
+@pytest.mark.parametrize("env_id", ["BigFoot-Speed-v0", "BigFoot-Uphill-v0"])
+def test_pretrained_agent_exports_and_evaluates(env_id, tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    from agents.pretrained import PRETRAINED_DIR, export
+
+    src = PRETRAINED_DIR / env_id
+    if not (src / "model.zip").exists():
+        pytest.skip(f"no pretrained agent for {env_id}")
+    dest = export(src, tmp_path)  # a committed folder is itself a valid run folder
+    assert (dest / "model.zip").read_bytes() == (src / "model.zip").read_bytes()
+    assert "timesteps" in (dest / "RECORD.md").read_text()
+    r = subprocess.run(
+        [sys.executable, "-m", "bigfoot_gym", "evaluate", "--env", env_id, "--policy", "ppo",
+         "--max-steps", "10", "--max-slope", "0.5", "--json"],
+        capture_output=True, text=True, timeout=300,
+    )
+    assert r.returncode == 0, r.stderr
+    d = json.loads(r.stdout)
+    assert d["metric"] is not None and d["policy"] == "ppo"
