@@ -2,7 +2,7 @@
 
 import dataclasses
 
-from benchmarks import core_speed, env_speed, sweep_speed
+from benchmarks import core_speed, env_speed, sweep_speed, vector_speed
 from bigfoot_gym import BigFootParams
 
 
@@ -14,6 +14,7 @@ def main() -> None:
     p = dataclasses.replace(default, friction_model=other)
     print(core_speed.report(core_speed.run(params=p, reference=False)))
     print(env_speed.report(env_speed.run()))
+    print(vector_speed.report(vector_speed.run(), vector_speed.compile_times()))
     print(sweep_speed.report(sweep_speed.run()))
 
 

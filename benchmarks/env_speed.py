@@ -3,9 +3,10 @@
 Runs BigFoot-Speed-v0 (no wrappers, ``render_mode=None``) with the constant action that replays
 the paper's heel-strike scheme (60°, 20°, 22.5 ms, P_Area 10 ms), after a warm-up episode, and
 prints the median step cost, steps per second and simulated seconds per wall second. The
-reference in the same process is the integrator itself: a second pass times every
-`Stepper.advance` call inside the steps, which splits the median step into the core and the
-Python shell around it. Last, the cost of a frame with ``render_mode="rgb_array_list"``.
+reference in the same process is the integrator itself: a second pass times the
+`Stepper.pulse` call of each step (the numba step: pulse, off segment, events), which splits
+the median step into the core and the Python shell around it. Last, the cost of a frame with
+``render_mode="rgb_array_list"``.
 """
 
 from __future__ import annotations
@@ -50,15 +51,14 @@ def run(episodes: int = 5, render_steps: int = 10) -> dict:
     core_time = [0.0]
 
     def timed_stepper(st):
-        advance = st.advance
+        pulse = st.pulse
 
         def wrapper(*args):
             t0 = time.perf_counter()
-            ev = advance(*args)
+            pulse(*args)
             core_time[0] += time.perf_counter() - t0
-            return ev
 
-        st.advance = wrapper
+        st.pulse = wrapper
 
     step_costs, core_costs = [], []
     for ep in range(episodes):

@@ -21,16 +21,22 @@ def _register_envs() -> None:
     from gymnasium.envs.registration import register, registry
 
     specs = {
-        "BigFoot-Speed-v0": ("bigfoot_gym.envs.tasks:SpeedEnv", {}, 400),
-        "BigFoot-Uphill-v0": ("bigfoot_gym.envs.tasks:UphillEnv", {}, 400),
-        "BigFoot-Square-v0": ("bigfoot_gym.envs.paths:PathEnv", {"path": "square"}, 1000),
-        "BigFoot-Circle-v0": ("bigfoot_gym.envs.paths:PathEnv", {"path": "circle"}, 1000),
-        "BigFoot-Figure8-v0": ("bigfoot_gym.envs.paths:PathEnv", {"path": "figure8"}, 1000),
-        "BigFoot-Maze-v0": ("bigfoot_gym.envs.maze:MazeEnv", {}, 1000),
+        "BigFoot-Speed-v0": ("tasks:SpeedEnv", "SpeedVectorEnv", {}, 400),
+        "BigFoot-Uphill-v0": ("tasks:UphillEnv", "UphillVectorEnv", {}, 400),
+        "BigFoot-Square-v0": ("paths:PathEnv", "PathVectorEnv", {"path": "square"}, 1000),
+        "BigFoot-Circle-v0": ("paths:PathEnv", "PathVectorEnv", {"path": "circle"}, 1000),
+        "BigFoot-Figure8-v0": ("paths:PathEnv", "PathVectorEnv", {"path": "figure8"}, 1000),
+        "BigFoot-Maze-v0": ("maze:MazeEnv", "MazeVectorEnv", {}, 1000),
     }
-    for env_id, (entry, kwargs, steps) in specs.items():
+    for env_id, (entry, vector, kwargs, steps) in specs.items():
         if env_id not in registry:
-            register(id=env_id, entry_point=entry, kwargs=kwargs, max_episode_steps=steps)
+            register(
+                id=env_id,
+                entry_point=f"bigfoot_gym.envs.{entry}",
+                vector_entry_point=f"bigfoot_gym.envs.vector:{vector}",
+                kwargs=kwargs,
+                max_episode_steps=steps,
+            )
 
 
 _register_envs()

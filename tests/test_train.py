@@ -1,5 +1,6 @@
 """Tests of the PPO training plumbing (train.py, agents/train.py, agents/plots.py)."""
 
+import importlib.util
 import json
 import pickle
 import subprocess
@@ -166,7 +167,10 @@ def test_every_env_has_a_complete_block(env_id):
 
 
 def test_rl_zoo3_trains_with_the_conf_file(tmp_path):
-    pytest.importorskip("rl_zoo3")
+    # find_spec, not importorskip: importing rl_zoo3 patches gymnasium's TimeLimit in this
+    # process (an extra "TimeLimit.truncated" info key), which other tests would then see
+    if importlib.util.find_spec("rl_zoo3") is None:
+        pytest.skip("rl_zoo3 is not installed")
     r = run_cli("--algo", "ppo", "--env", "BigFoot-Uphill-v0", "--gym-packages", "bigfoot_gym",
                 "--conf-file", str(T.DEFAULT_HYPERPARAMS), "-n", "200", "-f", str(tmp_path),
                 "--hyperparams", "n_steps:64", "n_epochs:1", "--seed", "0", "--num-threads", "1",

@@ -1,15 +1,18 @@
 """The base Gymnasium environment: one step is one magnetic pulse.
 
-Task environments subclass `BigFootEnv` and override `_task_reset`, `_task_obs` and
-`_task_reward` (see `speed.py`, `uphill.py`). The physics is the numba core through
-`bigfoot_gym.sim.stepper.Stepper`; this shell holds the state and the RNG.
+Task environments subclass `BigFootEnv` and override its task hooks (`_task_state`,
+`_task_reset`, `_task_obs`, `_task_reward`, `_task_termination`, `_task_info`; see
+`tasks.py`, `paths.py`, `maze.py`). The hooks are vectorised: they work on arrays over n robots
+at once, the per-robot task state living in a dict of arrays. The environment is a batch of
+one; `bigfoot_gym.envs.vector` runs the very same hooks and the same physics
+(`bigfoot_gym.sim.batch.pulse_step`, here through `Stepper.pulse`) for N robots. This shell holds
+the state and the RNG.
 """
 
 from __future__ import annotations
 
 import logging
 import math
-import operator
 from dataclasses import replace
 
 import gymnasium as gym
@@ -17,8 +20,8 @@ import numpy as np
 from gymnasium import spaces
 
 from bigfoot_gym.model.params import BigFootParams
-from bigfoot_gym.sim import core
-from bigfoot_gym.sim.stepper import TERMINAL_EVENTS, Stepper, lost_status
+from bigfoot_gym.sim import batch, core
+from bigfoot_gym.sim.stepper import Stepper
 
 _log = logging.getLogger(__name__)
 DEG = math.pi / 180.0
@@ -36,6 +39,50 @@ RATE_BOUND = 200.0
 #: Stance sign per contact state (a, b, c, d, double support).
 _STANCE = {core.MODE_A: 1.0, core.MODE_B: -1.0, core.MODE_C: 1.0, core.MODE_D: -1.0}
 _STANCE[core.MODE_DS] = 0.0
+#: Info entries read from the step results: (key, column of `bigfoot_gym.sim.batch` ``out``).
+INFO_COLUMNS = (
+    ("x", batch.OUT_X),
+    ("y", batch.OUT_Y),
+    ("heading", batch.OUT_HEADING),
+    ("distance", batch.OUT_X),  # from the start, at the origin
+    ("speed", batch.OUT_SPEED),
+    ("step_duration", batch.OUT_DT),
+    ("time", batch.OUT_T),
+)
+#: The entries of ``info["pulse"]`` and their columns in the step results.
+PULSE_COLUMNS = (
+    ("P_m", batch.OUT_P_M),
+    ("phi_m", batch.OUT_PHI_M),
+    ("psi_m", batch.OUT_PSI_M),
+    ("pulse_length", batch.OUT_PULSE_LENGTH),
+    ("psi_d", batch.OUT_PSI_D),
+)
+
+
+class Motion:
+    """The step results of n robots as column views (rows of `bigfoot_gym.sim.batch` ``out``).
+
+    Attributes (arrays (n,), SI): ``x``, ``y``, ``heading`` at the end of the step, ``dx``,
+    ``dy``, ``dt`` its displacement and duration, ``P_m`` and ``pulse_length`` its pulse.
+    After a reset, the position and heading are the initial ones and the rest is stale.
+    ``alive`` (bool): the robots whose step the physics did not end.
+    """
+
+    __slots__ = ("out",)
+
+    def __init__(self, out: np.ndarray):
+        """Column views of ``out`` (n, N_OUT), made when read."""
+        self.out = out
+
+    x = property(lambda self: self.out[:, batch.OUT_X])
+    y = property(lambda self: self.out[:, batch.OUT_Y])
+    heading = property(lambda self: self.out[:, batch.OUT_HEADING])
+    dx = property(lambda self: self.out[:, batch.OUT_DX])
+    dy = property(lambda self: self.out[:, batch.OUT_DY])
+    dt = property(lambda self: self.out[:, batch.OUT_DT])
+    P_m = property(lambda self: self.out[:, batch.OUT_P_M])
+    pulse_length = property(lambda self: self.out[:, batch.OUT_PULSE_LENGTH])
+    alive = property(lambda self: self.out[:, batch.OUT_TERM] == batch.TERM_NONE)
 
 
 class BigFootEnv(gym.Env):
@@ -140,6 +187,8 @@ class BigFootEnv(gym.Env):
     metadata = {"render_modes": ["human", "rgb_array", "rgb_array_list"], "render_fps": 30}
     #: Path tasks add a fifth action component, the steering angle ψ_d (see `PathEnv`).
     STEERING = False
+    #: The task's own termination reasons (codes after `bigfoot_gym.sim.batch.TERM_NAMES`).
+    TASK_TERMINATIONS: tuple[str, ...] = ()
 
     def __init__(
         self,
@@ -251,11 +300,17 @@ class BigFootEnv(gym.Env):
         self.action_space = spaces.Box(-1.0, 1.0, shape=(self._n_action,), dtype=np.float32)
         lo_b, hi_b = self._obs_bounds()
         self.observation_space = spaces.Box(lo_b, hi_b, dtype=np.float32)
-        self._obs_lo = [float(v) for v in lo_b]
-        self._obs_hi = [float(v) for v in hi_b]
+        self._obs_lo = lo_b.astype(np.float64)
+        self._obs_hi = hi_b.astype(np.float64)
+        #: termination code -> name (`bigfoot_gym.sim.batch.TERM_NAMES`, then the task's)
+        self.terminations = batch.TERM_NAMES + tuple(self.TASK_TERMINATIONS)
+        self._spec = self._make_spec()
         self._stepper: Stepper | None = None
         self.slope = 0.0
-        self.psi_d = 0.0
+        # this environment as a batch of one: per-robot state between steps, step results
+        self._carry = np.zeros((1, batch.N_CARRY))
+        self._out = np.zeros((1, batch.N_OUT))
+        self._ts = self._task_state(1)
 
     # ------------------------------------------------------------------ spaces and helpers
     def _obs_bounds(self):
@@ -294,165 +349,213 @@ class BigFootEnv(gym.Env):
         """+1 standing on A, −1 on B, 0 in double support."""
         return _STANCE[self._stepper.mode]
 
-    def _obs(self):
-        # plain Python floats throughout: a dozen numbers, no numpy scalar overhead
-        th1, th2, phi, psi, d1, d2, dphi, dpsi = self._stepper.y[:8].tolist()
-        s = self.stance
-        if s >= 0.0:
-            vals = [th1, th2, phi, psi, d1, d2, dphi, dpsi]
-        else:
-            vals = [th2, th1, -phi, -psi, d2, d1, -dphi, -dpsi]
-        vals.append(s)
-        vals.append(self.slope)
-        vals.append(0.0 if self.trigger == "heel_strike" else self._next_side)
-        vals += self._task_obs()
-        # clip into the documented bounds (a comparison is False for NaN)
-        lo_b, hi_b = self._obs_lo, self._obs_hi
-        clipped = not (all(map(operator.le, lo_b, vals)) and all(map(operator.le, vals, hi_b)))
-        if clipped:
-            for i, (v, lo, hi) in enumerate(zip(vals, lo_b, hi_b)):
-                if not lo <= v <= hi:
-                    vals[i] = 0.0 if v != v else (lo if v < lo else hi)
-        return np.array(vals, dtype=np.float32), clipped
+    @property
+    def psi_d(self) -> float:
+        """The steering angle ψ_d (rad) of the last step (0 without steering)."""
+        return float(self._carry[0, batch.CA_PSI_D])
 
     # ------------------------------------------------------------------ gym API
     def reset(self, *, seed=None, options=None):
         """Start an episode (``options``: "slope" in degrees fixes the slope)."""
         super().reset(seed=seed)
         options = dict(options or {})
+        ts = self._ts
+        p, self.slope, init = self._draw_episode(self.np_random, options, ts, 0)
+        st = self._stepper = Stepper(p, self.slope, **self.solver_opts)
+        st.reset(init)
+        self._carry[0] = self._carry_start()
+        self._steps = 0
+        self._trail = [(0.0, 0.0)]
+        self._task_reset(ts, options)
+        out = self._out
+        self._start_out(out[0], st.y, st.mode, self.slope)
+        obs = self._observe(ts, out)
+        self._scene = None
+        if self._frame_dt is not None:
+            self._frames_reset()
+        return obs[0], self._row_info(ts, out[0].tolist(), self.slope)
+
+    def step(self, action):
+        """Apply one pulse and integrate to the end of the step."""
+        a = np.ascontiguousarray(action, dtype=np.float64).reshape(-1)
+        if a.shape != (self._n_action,):
+            raise ValueError(f"action must have {self._n_action} components, got shape {a.shape}")
+        for v in a.tolist():
+            if not math.isfinite(v):
+                raise ValueError(f"action contains NaN or inf: {a.tolist()}")
+        st = self._stepper
+        if st is None:
+            raise RuntimeError("call reset() before step()")
+        out, ts = self._out, self._ts
+        st.pulse(self._spec, a, self._carry[0], out[0])
+        obs, reward, code, trunc, terms, clipped = self._finish_step(ts, out)
+        self._steps += 1
+        row = out[0].tolist()
+        self._trail.append((row[batch.OUT_X], row[batch.OUT_Y]))
+        info = self._row_info(ts, row, self.slope, code.item(0), terms, clipped.item(0))
+        terminated, truncated = code.item(0) != batch.TERM_NONE, trunc.item(0)
+        if self._frame_dt is not None:
+            self._frames_step(terminated or truncated)
+        return obs[0], reward.item(0), terminated, truncated, info
+
+    # ------------------------------------------------------------------ shared with the vector env
+    # Everything below works on n robots at once (rows of arrays); the environment calls it with
+    # n = 1, `bigfoot_gym.envs.vector.BigFootVectorEnv` with its N robots.
+    def _make_spec(self) -> np.ndarray:
+        """The constants of a step (`bigfoot_gym.sim.batch` ``spec``)."""
+        s = np.zeros(batch.N_SPEC)
+        s[batch.SP_HEEL] = 1.0 if self.trigger == "heel_strike" else 0.0
+        s[batch.SP_TIMEOUT] = self.step_timeout
+        s[batch.SP_T_OFF] = self.t_off
+        s[batch.SP_EPISODE_TIME] = math.inf if self.episode_time is None else self.episode_time
+        s[batch.SP_MAX_TIMEOUTS] = self.max_timeouts
+        s[batch.SP_STEERING] = 1.0 if self.STEERING else 0.0
+        for k, name in enumerate(ACTION_NAMES):
+            s[batch.SP_RANGES + 2 * k : batch.SP_RANGES + 2 * k + 2] = self.action_ranges[name]
+        return s
+
+    def _carry_start(self) -> tuple[float, float, float]:
+        """Per-robot step state at an episode start: next side A, no timeouts, ψ_d = 0."""
+        return (1.0, 0.0, 0.0)
+
+    def _start_out(self, out_row: np.ndarray, y: np.ndarray, mode: int, slope: float) -> None:
+        """A robot's results row at an episode start: its position, observation, no step."""
+        phase = 0.0 if self.trigger == "heel_strike" else 1.0
+        batch.observe(y, mode, 0.0, slope, phase, out_row)
+        out_row[batch.OUT_DT] = 0.0
+
+    def _draw_episode(self, rng: np.random.Generator, options: dict, ts: dict, i: int):
+        """Model parameters, slope (rad) and initial state (8,) of robot i's next episode.
+
+        The draws from ``rng`` come in a fixed order (domain randomization, slope, noise), so
+        that a seed gives the same episode in the single and the batched environment.
+        """
+        self._task_pre_reset(ts, i, options)
         p = self.params
         if self.domain_randomization:
             changes = {}
             for k, (a, b) in self.domain_randomization.items():
-                changes[k] = getattr(p, k) * float(self.np_random.uniform(a, b))
+                changes[k] = getattr(p, k) * float(rng.uniform(a, b))
             p = replace(p, **changes)
         if "slope" in options:
             sl = float(options["slope"])
             if not (math.isfinite(sl) and abs(sl) <= 30.0):
                 raise ValueError(f"options['slope'] = {sl!r} deg must be within [-30, 30]")
-            self.slope = sl * DEG
+            slope = sl * DEG
         else:
-            self.slope = float(self.np_random.uniform(*self.slope_range))
-        self._stepper = Stepper(p, self.slope, **self.solver_opts)
+            slope = float(rng.uniform(*self._slope_range_of(ts, i)))
         init = np.zeros(8)
         if self.reset_noise_scale > 0.0:
-            n = self.np_random.uniform(-self.reset_noise_scale, self.reset_noise_scale, 4)
+            n = rng.uniform(-self.reset_noise_scale, self.reset_noise_scale, 4)
             init[[0, 1, 4, 5]] = n
-        self._stepper.reset(init)
-        self._next_side = 1.0
-        self._timeouts = 0
-        self._steps = 0
-        self._x0 = 0.0
-        self.psi_d = 0.0
-        self._trail = [(0.0, 0.0)]
-        self._task_reset(options)
-        obs, _ = self._obs()
-        self._scene = None
-        if self._frame_dt is not None:
-            self._frames_reset()
-        return obs, self._info({}, "", 0.0, None)
+        return p, slope, init
 
-    def step(self, action):
-        """Apply one pulse and integrate to the end of the step."""
-        a = np.asarray(action, dtype=float).reshape(-1)
-        if a.shape != (self._n_action,):
-            raise ValueError(f"action must have {self._n_action} components, got shape {a.shape}")
-        act = a.tolist()
-        for v in act:
-            if not math.isfinite(v):
-                raise ValueError(f"action contains NaN or inf: {act}")
-        st = self._stepper
-        if st is None:
-            raise RuntimeError("call reset() before step()")
-        pulse = self._pulse(act)
-        if self.STEERING:
-            v = min(1.0, max(-1.0, act[4]))
-            self.psi_d = math.pi * v
-        x_before, y_before, t0 = st.x, st.lateral, st.t
-        if self.trigger == "heel_strike":
-            side = self.stance or self._next_side
-        else:
-            side = self._next_side
-        self._next_side = -side
-        fm, pm = side * pulse["phi_m"], side * pulse["psi_m"] + self.psi_d
-        P_m, t_on_end = pulse["P_m"], t0 + pulse["pulse_length"]
-        if self.trigger == "heel_strike":
-            t_end = t0 + max(self.step_timeout, pulse["pulse_length"])
-        else:
-            t_end = t_on_end + self.t_off
-        if self.episode_time is not None:
-            t_end = min(t_end, max(self.episode_time, t0 + 1e-6))
-        event, switched = "time", False
-        while st.t < t_end - 1e-12:
-            if st.t < t_on_end - 1e-12:
-                ev = st.advance(min(t_on_end, t_end), P_m, fm, pm)
-            else:
-                ev = st.advance(t_end)
-            if ev in TERMINAL_EVENTS:
-                event = ev
-                break
-            if ev == "impact":
-                switched = True
-                if self.trigger == "heel_strike":
-                    event = ev
-                    break
-        self._steps += 1
-        termination = None
-        if event in TERMINAL_EVENTS:
-            termination = lost_status(event)
-        if self.trigger == "heel_strike":
-            self._timeouts = 0 if switched else self._timeouts + 1
-            if termination is None and self._timeouts >= self.max_timeouts:
-                termination = "stalled"
-        t1, x1, y1 = st.t, st.x, st.lateral
-        dt = t1 - t0
-        dx, dy = x1 - x_before, y1 - y_before
-        self._trail.append((x1, y1))
-        terms = self._task_reward(dx, dy, dt, pulse)
-        if termination is None:
-            termination = self._task_termination()
-        if termination in ("fell", "lifted", "failed"):
-            terms["fall"] = -self.fall_penalty
-        reward = float(sum(terms.values()))
-        obs, clipped = self._obs()
-        info = self._info(terms, event, dt, termination)
-        info["obs_clipped"] = clipped
-        info["pulse"] = {
-            "P_m": P_m,
-            "phi_m": fm,
-            "psi_m": pm,
-            "pulse_length": pulse["pulse_length"],
-            "psi_d": self.psi_d,
-        }
-        truncated = (
-            termination is None
-            and self.episode_time is not None
-            and t1 >= self.episode_time - 1e-12
+    def _task_obs_array(self, ts: dict, m: Motion) -> np.ndarray:
+        task = self._task_obs(ts, m)
+        if task is None:
+            return np.empty((len(m.out), 0))
+        return np.ascontiguousarray(task, dtype=np.float64)
+
+    def _observe(self, ts: dict, out: np.ndarray) -> np.ndarray:
+        """Observations (n, d) float32, clipped into the bounds (at a reset)."""
+        obs = np.empty((len(out), len(self._obs_lo)), dtype=np.float32)
+        clipped = np.empty(len(out), dtype=bool)
+        task = self._task_obs_array(ts, Motion(out))
+        batch.clip_observations(out, task, self._obs_lo, self._obs_hi, obs, clipped)
+        return obs
+
+    def _finish_step(self, ts: dict, out: np.ndarray):
+        """Rewards, terminations, truncations and observations of steps just integrated.
+
+        Returns:
+            (obs (n, d) float32, reward (n,), termination codes (n,) int (index into
+            `terminations`; 0 for none), truncated (n,) bool, reward terms {name: (n,)},
+            obs clipped (n,) bool). The "fall" term is (values, mask): present where lost.
+        """
+        n = len(out)
+        m = Motion(out)
+        terms = self._task_reward(ts, m)
+        task_code = self._task_termination(ts, m)
+        task_code = np.zeros(n, np.int64) if task_code is None else task_code.astype(np.int64)
+        task_obs = self._task_obs_array(ts, m)
+        obs = np.empty((n, len(self._obs_lo)), dtype=np.float32)
+        reward, code = np.empty(n), np.empty(n, dtype=np.int64)
+        trunc, lost, clipped = np.empty((3, n), dtype=bool)
+        n_lost = batch.settle(
+            out,
+            tuple(terms.values()),
+            task_code,
+            task_obs,
+            self.fall_penalty,
+            self._obs_lo,
+            self._obs_hi,
+            obs,
+            reward,
+            code,
+            trunc,
+            lost,
+            clipped,
         )
-        if self._frame_dt is not None:
-            self._frames_step(termination is not None or truncated)
-        return obs, reward, termination is not None, truncated, info
+        if n_lost:
+            terms["fall"] = (np.full(n, -self.fall_penalty), lost)
+        self._task_after_step(ts, m, code, trunc)
+        return obs, reward, code, trunc, terms, clipped
 
-    def _info(self, terms, event, dt, termination):
-        st = self._stepper
-        t = st.t
-        x, y = st.y[8:10].tolist()
-        distance = -x - self._x0
-        info = {
-            "x": -x,
-            "y": -y,
-            "heading": st.heading,
-            "distance": distance,
-            "speed": distance / t if t > 0 else 0.0,
-            "step_duration": dt,
-            "time": t,
-            "event": event,
-            "termination": termination,
-            "slope": self.slope,
-        }
+    def _row_info(self, ts, row: list, slope, code=None, terms=None, clipped=None) -> dict:
+        """One robot's info dict (row 0 of the task state; ``row`` its results as a list).
+
+        Without ``code``, the info of a reset. `_info_columns` makes the same entries for n
+        robots at once.
+        """
+        info = {k: row[j] for k, j in INFO_COLUMNS}
+        if code is None:
+            info["event"] = ""
+            info["termination"] = None
+            info["slope"] = slope
+            info.update({k: v.item(0) for k, v in self._task_info(ts).items()})
+            return info
+        info["event"] = core.EV_NAMES[int(row[batch.OUT_EVENT])]
+        info["termination"] = self.terminations[code]
+        info["slope"] = slope
         for k, v in terms.items():
-            info[f"reward_{k}"] = float(v)
+            if type(v) is tuple:
+                if v[1].item(0):
+                    info[f"reward_{k}"] = v[0].item(0)
+            else:
+                info[f"reward_{k}"] = v.item(0)
+        info.update({k: v.item(0) for k, v in self._task_info(ts).items()})
+        info["obs_clipped"] = clipped
+        info["pulse"] = {k: row[j] for k, j in PULSE_COLUMNS}
         return info
+
+    def _info_columns(self, ts, out, slopes, code=None, terms=None, clipped=None) -> dict:
+        """The entries of `_row_info` for n robots as columns; without ``code``, at reset.
+
+        A column is an array (every robot has the entry), a pair (values, present mask) or a
+        dict of columns (``"pulse"``).
+        """
+        n = len(out)
+        cols = {k: out[:, j] for k, j in INFO_COLUMNS}
+        names = np.empty(n, dtype=object)
+        reasons = np.empty(n, dtype=object)
+        if code is None:
+            names[:] = ""
+            cols["event"] = names
+            cols["termination"] = reasons  # None
+            cols["slope"] = slopes
+            cols.update(self._task_info(ts))
+            return cols
+        names[:] = [core.EV_NAMES[e] for e in out[:, batch.OUT_EVENT].astype(np.int64).tolist()]
+        cols["event"] = names
+        reasons[:] = [self.terminations[c] for c in code.tolist()]
+        cols["termination"] = reasons
+        cols["slope"] = slopes
+        for k, v in terms.items():
+            cols[f"reward_{k}"] = v
+        cols.update(self._task_info(ts))
+        cols["obs_clipped"] = clipped
+        cols["pulse"] = {k: out[:, j] for k, j in PULSE_COLUMNS}
+        return cols
 
     # ------------------------------------------------------------------ rendering
     def _frames_reset(self) -> None:
@@ -564,6 +667,8 @@ class BigFootEnv(gym.Env):
         return state
 
     # ------------------------------------------------------------------ task hooks
+    # Vectorised over the rows of the task state ``ts`` (a dict of arrays, `_task_state`) and of
+    # the step results ``m`` (`Motion`), with no Python loop over robots where it matters.
     def _render_geometry(self):
         """(path (n, 2) or None, walls [(x0, y0, x1, y1)] or None) to draw, in m."""
         return None, None
@@ -571,14 +676,39 @@ class BigFootEnv(gym.Env):
     def _task_obs_bounds(self):
         return [], []
 
-    def _task_obs(self):
-        return []
-
-    def _task_reset(self, options: dict) -> None:
-        pass
-
-    def _task_reward(self, dx: float, dy: float, dt: float, pulse: dict) -> dict:
+    def _task_state(self, n: int) -> dict:
+        """The task's per-robot state: a dict of arrays of n rows."""
         return {}
 
-    def _task_termination(self) -> str | None:
+    def _task_pre_reset(self, ts: dict, i: int, options: dict) -> None:
+        """Before robot i's episode is drawn (its previous episode has ended)."""
+
+    def _slope_range_of(self, ts: dict, i: int) -> tuple[float, float]:
+        """Range (rad) robot i's slope is drawn from."""
+        return self.slope_range
+
+    def _task_reset(self, ts: dict, options: dict) -> None:
+        """Start the task of every row of ``ts`` (the robots are at the origin, heading +x)."""
+
+    def _task_obs(self, ts: dict, m: Motion) -> np.ndarray | None:
+        """Task observation entries (n, k), or None for none."""
         return None
+
+    def _task_reward(self, ts: dict, m: Motion) -> dict:
+        """Reward terms {name: (n,)} of the step just taken (in the order they are summed)."""
+        return {}
+
+    def _task_termination(self, ts: dict, m: Motion) -> np.ndarray | None:
+        """Termination codes (n,) of the task (0: none; `terminations` names them), or None.
+
+        Called after `_task_reward`, and used only where the physics ended nothing
+        (``m.alive``): the task may change the state of those robots only.
+        """
+        return None
+
+    def _task_after_step(self, ts: dict, m: Motion, code: np.ndarray, trunc: np.ndarray) -> None:
+        """After the step's termination codes and (episode-time) truncations are known."""
+
+    def _task_info(self, ts: dict) -> dict:
+        """The task's info entries {name: (n,)}."""
+        return {}

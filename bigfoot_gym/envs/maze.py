@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
 from bigfoot_gym.envs._doc import with_base_sections
 from bigfoot_gym.envs.tasks import _ProgressTask
@@ -75,6 +76,109 @@ def corridor_maze(legs=((0, 30), (-1, 20), (-2, 25)), width: int = 7, margin: in
 DEFAULT_MAZE = corridor_maze()
 
 
+@njit(cache=True)
+def _is_wall_cell(wall, iy, ix):
+    """Whether cell (iy, ix) is a wall (every cell off the grid is)."""
+    ny, nx = wall.shape
+    return not (0 <= iy < ny and 0 <= ix < nx) or wall[iy, ix]
+
+
+@njit(cache=True)
+def _cell_of(origin, x, y):
+    """(finite, iy, ix): the grid cell of a position (m) relative to the start."""
+    gx = x + origin[0]
+    gy = y + origin[1]
+    if not (math.isfinite(gx) and math.isfinite(gy)):
+        return False, -1, -1
+    return True, int(math.floor(gy / PITCH)), int(math.floor(gx / PITCH))
+
+
+@njit(cache=True)
+def _maze_distances(wall, exits, dist, origin, reach, x, y, out):
+    """Per position: the exit distance, the wall clearance and whether it is in an exit cell.
+
+    Rows of ``out`` (3, n): the shortest-path distance to the exit (m; inf in a wall cell),
+    the distance to the nearest wall cell within ``reach`` cells (m; inf if none), 1.0 in an
+    exit cell. A non-finite position is in a wall (inf, 0, 0).
+    """
+    for i in range(x.shape[0]):
+        ok, iy, ix = _cell_of(origin, x[i], y[i])
+        if not ok:
+            out[0, i], out[1, i], out[2, i] = math.inf, 0.0, 0.0
+            continue
+        inside_wall = _is_wall_cell(wall, iy, ix)
+        out[0, i] = math.inf if inside_wall else dist[iy, ix]
+        gx = x[i] + origin[0]
+        gy = y[i] + origin[1]
+        best = math.inf
+        for jy in range(iy - reach, iy + reach + 1):
+            for jx in range(ix - reach, ix + reach + 1):
+                if not _is_wall_cell(wall, jy, jx):
+                    continue
+                cx = gx
+                if jx * PITCH > cx:
+                    cx = jx * PITCH
+                if (jx + 1) * PITCH < cx:
+                    cx = (jx + 1) * PITCH
+                cy = gy
+                if jy * PITCH > cy:
+                    cy = jy * PITCH
+                if (jy + 1) * PITCH < cy:
+                    cy = (jy + 1) * PITCH
+                d = math.hypot(gx - cx, gy - cy)
+                if d < best:
+                    best = d
+        out[1, i] = best
+        out[2, i] = 1.0 if (not inside_wall and exits[iy, ix]) else 0.0
+
+
+@njit(cache=True)
+def _maze_obs(wall, dist, origin, ray_angles, ray_d, ray_range, nb, nb_len, x, y, heading, out):
+    """Per position: the wall distances along the rays, then sin, cos of the descent direction.
+
+    Row i of ``out`` (n, rays + 2): for each ray (at ``ray_angles`` from the heading) the first
+    of the sample distances ``ray_d`` whose point is in a wall (m; ``ray_range`` if none); the
+    direction in which the distance field falls fastest (its neighbours' gains per metre summed
+    as vectors; 0 in a wall cell or where nothing improves), relative to the heading.
+    """
+    n_rays = ray_angles.shape[0]
+    for i in range(x.shape[0]):
+        h = heading[i]
+        for k in range(n_rays):
+            angle = h + ray_angles[k]
+            c = math.cos(angle)
+            s = math.sin(angle)
+            r = ray_range
+            for d in ray_d:
+                ok, iy, ix = _cell_of(origin, x[i] + d * c, y[i] + d * s)
+                if not ok or _is_wall_cell(wall, iy, ix):
+                    r = d
+                    break
+            out[i, k] = r
+        direction = 0.0
+        ok, iy, ix = _cell_of(origin, x[i], y[i])
+        if ok and not _is_wall_cell(wall, iy, ix):
+            here = dist[iy, ix]
+            gx = 0.0
+            gy = 0.0
+            for j in range(nb.shape[0]):
+                dy, dx, n = nb[j, 0], nb[j, 1], nb_len[j]
+                if _is_wall_cell(wall, iy + dy, ix + dx):
+                    continue
+                if dy != 0 and dx != 0:
+                    if _is_wall_cell(wall, iy + dy, ix) or _is_wall_cell(wall, iy, ix + dx):
+                        continue
+                gain = (here - dist[iy + dy, ix + dx]) / (PITCH * n)
+                if gain > 0.0:
+                    gx += gain * dx / n
+                    gy += gain * dy / n
+            if gx != 0.0 or gy != 0.0:
+                direction = math.atan2(gy, gx)
+        rel = direction - h
+        out[i, n_rays] = math.sin(rel)
+        out[i, n_rays + 1] = math.cos(rel)
+
+
 def _grid(maze):
     rows = [str(r) for r in maze]
     if not rows or any(len(r) != len(rows[0]) for r in rows):
@@ -120,6 +224,7 @@ class MazeEnv(_ProgressTask):
     """
 
     STEERING = True
+    TASK_TERMINATIONS = ("completed", "hit_wall")
     N_RAYS = 8
     RAY_RANGE = 0.1
 
@@ -139,13 +244,23 @@ class MazeEnv(_ProgressTask):
         self.robot_radius = float(robot_radius)
         self.clearance_margin = float(clearance_margin)
         ny, nx = len(rows), len(rows[0])
-        self._wall = np.array([[c == "#" for c in r] for r in rows])[::-1]  # [iy, ix], y up
-        self._exit = np.array([[c == "E" for c in r] for r in rows])[::-1]
+        self._wall = np.array([[c == "#" for c in r] for r in rows[::-1]])  # [iy, ix], y up
+        self._exit = np.array([[c == "E" for c in r] for r in rows[::-1]])
         sy, sx = [(iy, r.index("S")) for iy, r in enumerate(rows[::-1]) if "S" in r][0]
         self._origin = np.array([(sx + 0.5) * PITCH, (sy + 0.5) * PITCH])
         self._dist = self._distance_field(nx, ny)
         if not np.isfinite(self._dist[sy, sx]):
             raise ValueError("no exit is reachable from the start")
+        # tables of the geometry kernels: the rays' directions and sample distances, the
+        # neighbours of a cell and their distances (cells)
+        self._reach = int(math.ceil(self.RAY_RANGE / PITCH))
+        self._ray_angles = np.array([k * 2 * math.pi / self.N_RAYS for k in range(self.N_RAYS)])
+        step = PITCH / 4
+        self._ray_d = np.array([k * step for k in range(1, int(self.RAY_RANGE / step) + 1)])
+        self._nb = np.array(self._NEIGHBOURS, dtype=np.int64)
+        self._nb_len = np.array([math.hypot(dy, dx) for dy, dx in self._NEIGHBOURS])
+        start = self._distances(np.zeros(1), np.zeros(1))
+        self._d_start, self._clear_start = float(start[0, 0]), float(start[1, 0])
         kwargs.setdefault("episode_time", None)
         kwargs.setdefault("lateral_weight", 0.05)
         super().__init__(**kwargs)
@@ -182,44 +297,24 @@ class MazeEnv(_ProgressTask):
                     heapq.heappush(heap, (nd, iy + dy, ix + dx))
         return d
 
-    def _cell(self, x, y):
-        """Grid cell (iy, ix) of a position in the env frame (start at the origin)."""
-        gx, gy = x + self._origin[0], y + self._origin[1]
-        return int(math.floor(gy / PITCH)), int(math.floor(gx / PITCH))
-
     def _is_wall(self, iy, ix):
         ny, nx = self._wall.shape
         return not (0 <= iy < ny and 0 <= ix < nx) or bool(self._wall[iy, ix])
 
     def exit_distance(self, x, y) -> float:
         """Shortest-path distance (m) from a position to the exit through free cells."""
-        iy, ix = self._cell(x, y)
-        if self._is_wall(iy, ix):
-            return math.inf
-        return float(self._dist[iy, ix])
+        return float(self._distances(np.array([x]), np.array([y]))[0, 0])
 
     def wall_clearance(self, x, y) -> float:
         """Distance (m) from a position to the nearest wall cell (0 inside one)."""
-        iy, ix = self._cell(x, y)
-        gx, gy = x + self._origin[0], y + self._origin[1]
-        best = math.inf
-        r = int(math.ceil(self.RAY_RANGE / PITCH))
-        for jy in range(iy - r, iy + r + 1):
-            for jx in range(ix - r, ix + r + 1):
-                if not self._is_wall(jy, jx):
-                    continue
-                cx = min(max(gx, jx * PITCH), (jx + 1) * PITCH)
-                cy = min(max(gy, jy * PITCH), (jy + 1) * PITCH)
-                best = min(best, math.hypot(gx - cx, gy - cy))
-        return best
+        return float(self._distances(np.array([x]), np.array([y]))[1, 0])
 
-    def _ray(self, x, y, angle) -> float:
-        step = PITCH / 4
-        for k in range(1, int(self.RAY_RANGE / step) + 1):
-            d = k * step
-            if self._is_wall(*self._cell(x + d * math.cos(angle), y + d * math.sin(angle))):
-                return d
-        return self.RAY_RANGE
+    def _distances(self, x, y) -> np.ndarray:
+        """(3, n): exit distance, wall clearance and in-exit flag of arrays of positions."""
+        x, y = (np.ascontiguousarray(v, dtype=np.float64) for v in (x, y))
+        out = np.empty((3, len(x)))
+        _maze_distances(self._wall, self._exit, self._dist, self._origin, self._reach, x, y, out)
+        return out
 
     # ------------------------------------------------------------------ task hooks
     def _render_geometry(self):
@@ -241,63 +336,50 @@ class MazeEnv(_ProgressTask):
     def _task_obs_bounds(self):
         return ([0.0] * self.N_RAYS + [-1.0, -1.0], [self.RAY_RANGE] * self.N_RAYS + [1.0, 1.0])
 
-    def _task_reset(self, options):
-        self._d = self.exit_distance(0.0, 0.0)
-        self._clear = self.wall_clearance(0.0, 0.0)
-        self._success = False
-
-    def _descent_direction(self, x, y):
-        """Direction (rad) in which the distance to the exit falls fastest.
-
-        The cell's neighbours' improvements per metre, summed as vectors.
-        """
-        iy, ix = self._cell(x, y)
-        if self._is_wall(iy, ix):
-            return 0.0
-        here = self._dist[iy, ix]
-        gx = gy = 0.0
-        for dy, dx in self._NEIGHBOURS:
-            if not self._passable(iy, ix, dy, dx):
-                continue
-            n = math.hypot(dy, dx)
-            gain = (here - self._dist[iy + dy, ix + dx]) / (PITCH * n)
-            if gain > 0.0:
-                gx += gain * dx / n
-                gy += gain * dy / n
-        return math.atan2(gy, gx) if (gx or gy) else 0.0
-
-    def _task_obs(self):
-        st = self._stepper
-        x, y, h = st.x, st.lateral, st.heading
-        rays = [self._ray(x, y, h + k * 2 * math.pi / self.N_RAYS) for k in range(self.N_RAYS)]
-        rel = self._descent_direction(x, y) - h
-        return rays + [math.sin(rel), math.cos(rel)]
-
-    def _task_reward(self, dx, dy, dt, pulse):
-        st = self._stepper
-        d_old = self._d
-        self._d = self.exit_distance(st.x, st.lateral)
-        self._clear = self.wall_clearance(st.x, st.lateral)
-        gain = d_old - self._d if math.isfinite(self._d) else 0.0
-        shortfall = max(0.0, self.clearance_margin - self._clear)
+    def _task_state(self, n):
         return {
-            "forward": self.forward_weight * 1e3 * gain,
-            "lateral": -self.lateral_weight * 1e3 * shortfall,
-            "effort": -self.effort_weight * pulse["P_m"] * 1e3 * pulse["pulse_length"],
+            "d": np.zeros(n),
+            "clear": np.zeros(n),
+            "at_exit": np.zeros(n, dtype=bool),
+            "success": np.zeros(n, dtype=bool),
         }
 
-    def _task_termination(self):
-        if self._clear < self.robot_radius:
-            return "hit_wall"
-        iy, ix = self._cell(self._stepper.x, self._stepper.lateral)
-        if not self._is_wall(iy, ix) and self._exit[iy, ix]:
-            self._success = True
-            return "completed"
-        return None
+    def _task_reset(self, ts, options):
+        ts["d"][:] = self._d_start
+        ts["clear"][:] = self._clear_start
+        ts["at_exit"][:] = False
+        ts["success"][:] = False
 
-    def _info(self, terms, event, dt, termination):
-        info = super()._info(terms, event, dt, termination)
-        info["success"] = bool(getattr(self, "_success", False))
-        info["exit_distance_mm"] = 1e3 * getattr(self, "_d", math.nan)
-        info["wall_clearance_mm"] = 1e3 * getattr(self, "_clear", math.nan)
-        return info
+    def _task_obs(self, ts, m):
+        x, y, h = (np.ascontiguousarray(v) for v in (m.x, m.y, m.heading))
+        out = np.empty((len(x), self.N_RAYS + 2))
+        rays = (self._ray_angles, self._ray_d, self.RAY_RANGE)
+        _maze_obs(self._wall, self._dist, self._origin, *rays, self._nb, self._nb_len, x, y, h, out)
+        return out
+
+    def _task_reward(self, ts, m):
+        d_old = ts["d"]
+        d, clear, at_exit = self._distances(m.x, m.y)
+        ts["d"], ts["clear"], ts["at_exit"] = d, clear, at_exit != 0.0
+        with np.errstate(invalid="ignore"):  # inf - inf: left a wall cell (masked)
+            gain = np.where(np.isfinite(d), d_old - d, 0.0)
+        shortfall = self.clearance_margin - clear
+        return {
+            "forward": self.forward_weight * 1e3 * gain,
+            "lateral": -self.lateral_weight * 1e3 * np.where(shortfall > 0.0, shortfall, 0.0),
+            "effort": self._progress_terms(m)[2],
+        }
+
+    def _task_termination(self, ts, m):
+        hit = ts["clear"] < self.robot_radius
+        done = ~hit & ts["at_exit"]
+        ts["success"] = ts["success"] | (m.alive & done)
+        codes = self.terminations
+        return np.where(hit, codes.index("hit_wall"), np.where(done, codes.index("completed"), 0))
+
+    def _task_info(self, ts):
+        return {
+            "success": ts["success"],
+            "exit_distance_mm": 1e3 * ts["d"],
+            "wall_clearance_mm": 1e3 * ts["clear"],
+        }

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
 from bigfoot_gym.envs._doc import with_base_sections
 from bigfoot_gym.envs.tasks import _ProgressTask
@@ -44,8 +45,55 @@ def figure8_path(circumference: float = 80 * NOMINAL_STEP, n: int = 160) -> np.n
 PATHS = {"square": square_path, "circle": circle_path, "figure8": figure8_path}
 
 
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2 * math.pi) - math.pi
+@njit(cache=True)
+def _project(path, dirs, seg_len, cum, headings, x, y, s_hint, window, out):
+    """Nearest point of each position on the segments within ``window`` of its hint.
+
+    Rows of ``out`` (3, n): arc length s, signed cross-track error e (left positive) and the
+    direction of the nearest segment (rad).
+    """
+    n_seg = seg_len.shape[0]
+    for i in range(x.shape[0]):
+        # lo: the last point with cum <= s - window; hi: the first with cum >= s + window
+        a, b = 0, n_seg + 1
+        v = s_hint[i] - window
+        while a < b:
+            mid = (a + b) // 2
+            if v < cum[mid]:
+                b = mid
+            else:
+                a = mid + 1
+        lo = a - 1
+        a, b = 0, n_seg + 1
+        v = s_hint[i] + window
+        while a < b:
+            mid = (a + b) // 2
+            if cum[mid] < v:
+                a = mid + 1
+            else:
+                b = mid
+        hi = a
+        hi = min(max(hi, lo + 1), n_seg)
+        lo = max(lo, 0)
+        hi = max(hi, lo + 1)  # (only when the hint is before the start)
+        best_d, best_s, best_e, best_k = 0.0, 0.0, 0.0, -1
+        for k in range(lo, hi):
+            rel0 = x[i] - path[k, 0]
+            rel1 = y[i] - path[k, 1]
+            d0, d1 = dirs[k, 0], dirs[k, 1]
+            u = rel0 * d0 + rel1 * d1
+            if 0.0 > u:
+                u = 0.0
+            if seg_len[k] < u:
+                u = seg_len[k]
+            e = d0 * rel1 - d1 * rel0
+            dist = math.hypot(x[i] - (path[k, 0] + u * d0), y[i] - (path[k, 1] + u * d1))
+            if best_k < 0 or dist < best_d:
+                best_d, best_s, best_k = dist, cum[k] + u, k
+                best_e = math.copysign(dist, e) if dist > 0.0 else 0.0
+        out[0, i] = best_s
+        out[1, i] = best_e
+        out[2, i] = headings[best_k]
 
 
 @with_base_sections
@@ -89,6 +137,7 @@ class PathEnv(_ProgressTask):
     """
 
     STEERING = True
+    TASK_TERMINATIONS = ("completed", "left_path")
 
     def __init__(self, path="square", max_cross_track: float = 0.02, **kwargs):
         """Build the task; keyword arguments as in the class docstring."""
@@ -116,6 +165,8 @@ class PathEnv(_ProgressTask):
         self._seg = seg
         self._seg_len = length
         self._cum = np.concatenate([[0.0], np.cumsum(length)])
+        self._dir = seg / length[:, None]  # unit tangent of each segment
+        self._seg_heading = np.array([math.atan2(d[1], d[0]) for d in self._dir.tolist()])
         self.path_length = float(self._cum[-1])
         self.max_cross_track = float(max_cross_track)
         kwargs.setdefault("episode_time", None)
@@ -127,28 +178,23 @@ class PathEnv(_ProgressTask):
         """Nearest point of the path near ``s_hint``: (arc length s, signed error e, tangent).
 
         Only segments within ``window`` (m) of arc length of ``s_hint`` are searched, so that
-        progress along a closed or self-crossing path does not jump.
+        progress along a closed or self-crossing path does not jump. (`project_many` for
+        arrays of positions.)
         """
-        lo = np.searchsorted(self._cum, s_hint - window, side="right") - 1
-        hi = np.searchsorted(self._cum, s_hint + window, side="left")
-        lo, hi = max(lo, 0), min(max(hi, lo + 1), len(self._seg))
-        best = None
-        for k in range(lo, hi):
-            p0 = self.path[k]
-            d = self._seg[k] / self._seg_len[k]
-            rel = np.array([x - p0[0], y - p0[1]])
-            u = min(max(float(rel @ d), 0.0), self._seg_len[k])
-            e = float(d[0] * rel[1] - d[1] * rel[0])
-            foot = p0 + u * d
-            dist = math.hypot(x - foot[0], y - foot[1])
-            if best is None or dist < best[0]:
-                best = (
-                    dist,
-                    self._cum[k] + u,
-                    math.copysign(dist, e) if dist > 0 else 0.0,
-                    math.atan2(d[1], d[0]),
-                )
-        return best[1], best[2], best[3]
+        s, e, tangent = self.project_many(np.array([x]), np.array([y]), np.array([s_hint]), window)
+        return float(s[0]), float(e[0]), float(tangent[0])
+
+    def project_many(self, x, y, s_hint, window: float = 0.05):
+        """`project` of arrays (n,) of positions and hints: arrays (s, e, tangent).
+
+        Of the segments in the window, the nearest one wins (the first on a tie); the signed
+        error is positive left of the path.
+        """
+        x, y, s_hint = (np.ascontiguousarray(v, dtype=np.float64) for v in (x, y, s_hint))
+        out = np.empty((3, len(x)))
+        geometry = (self.path, self._dir, self._seg_len, self._cum, self._seg_heading)
+        _project(*geometry, x, y, s_hint, float(window), out)
+        return out[0], out[1], out[2]
 
     # ------------------------------------------------------------------ task hooks
     def _render_geometry(self):
@@ -157,45 +203,49 @@ class PathEnv(_ProgressTask):
     def _task_obs_bounds(self):
         return [-0.5, -math.pi, -1.0, -1.0, 0.0], [0.5, math.pi, 1.0, 1.0, 1.0]
 
-    def _task_reset(self, options):
-        self._s = 0.0
-        self._e = 0.0
-        self._tangent = math.atan2(self._seg[0, 1], self._seg[0, 0])
-        self._errors = []
+    def _task_state(self, n):
+        names = ("s", "e", "tangent", "error_sum", "error_max", "error_n")
+        return {k: np.zeros(n) for k in names}
 
-    def _task_obs(self):
-        heading_err = _wrap(self._stepper.heading - self._tangent)
-        return [
-            self._e,
-            heading_err,
-            math.sin(self._tangent),
-            math.cos(self._tangent),
-            min(1.0, max(0.0, self._s / self.path_length)),
-        ]
+    def _task_reset(self, ts, options):
+        for k in ("s", "e", "error_sum", "error_max", "error_n"):
+            ts[k][:] = 0.0
+        ts["tangent"][:] = math.atan2(self._seg[0, 1], self._seg[0, 0])
 
-    def _task_reward(self, dx, dy, dt, pulse):
-        st = self._stepper
-        s_old = self._s
-        self._s, self._e, self._tangent = self.project(st.x, st.lateral, s_old)
-        self._errors.append(abs(self._e))
+    def _task_obs(self, ts, m):
+        tangent = ts["tangent"]
+        heading_err = (m.heading - tangent + math.pi) % (2 * math.pi) - math.pi
+        done = ts["s"] / self.path_length
+        done = np.where(done > 0.0, done, 0.0)
+        done = np.where(done < 1.0, done, 1.0)
+        return np.stack([ts["e"], heading_err, np.sin(tangent), np.cos(tangent), done], axis=1)
+
+    def _task_reward(self, ts, m):
+        s_old = ts["s"]
+        s, e, ts["tangent"] = self.project_many(m.x, m.y, s_old)
+        ts["s"], ts["e"] = s, e
+        err = np.abs(e)
+        ts["error_sum"] = ts["error_sum"] + err
+        ts["error_max"] = np.where(err > ts["error_max"], err, ts["error_max"])
+        ts["error_n"] = ts["error_n"] + 1.0
         return {
-            "forward": self.forward_weight * 1e3 * (self._s - s_old),
-            "lateral": -self.lateral_weight * 1e3 * abs(self._e),
-            "effort": -self.effort_weight * pulse["P_m"] * 1e3 * pulse["pulse_length"],
+            "forward": self.forward_weight * 1e3 * (s - s_old),
+            "lateral": -self.lateral_weight * 1e3 * err,
+            "effort": self._progress_terms(m)[2],
         }
 
-    def _task_termination(self):
-        if self._s >= self.path_length - 1e-3:
-            return "completed"
-        if abs(self._e) > self.max_cross_track:
-            return "left_path"
-        return None
+    def _task_termination(self, ts, m):
+        done = ts["s"] >= self.path_length - 1e-3
+        left = np.abs(ts["e"]) > self.max_cross_track
+        codes = self.terminations
+        return np.where(done, codes.index("completed"), np.where(left, codes.index("left_path"), 0))
 
-    def _info(self, terms, event, dt, termination):
-        info = super()._info(terms, event, dt, termination)
-        errs = self._errors if getattr(self, "_errors", None) else [0.0]
-        info["completion"] = min(1.0, getattr(self, "_s", 0.0) / self.path_length)
-        info["cross_track"] = getattr(self, "_e", 0.0)
-        info["mean_cross_track_mm"] = 1e3 * float(np.mean(errs))
-        info["max_cross_track_mm"] = 1e3 * float(np.max(errs))
-        return info
+    def _task_info(self, ts):
+        n = ts["error_n"]
+        done = ts["s"] / self.path_length
+        return {
+            "completion": np.where(done < 1.0, done, 1.0),
+            "cross_track": ts["e"],
+            "mean_cross_track_mm": 1e3 * np.where(n > 0, ts["error_sum"] / np.maximum(n, 1.0), 0.0),
+            "max_cross_track_mm": 1e3 * ts["error_max"],
+        }

@@ -4,8 +4,31 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+from numba import njit
+
 from bigfoot_gym.envs._doc import with_base_sections
 from bigfoot_gym.envs.base import DEG, BigFootEnv
+from bigfoot_gym.sim import batch
+
+
+@njit(cache=True)
+def _progress_terms(out, forward_weight, lateral_weight, effort_weight, terms):
+    """Rows of ``terms``: w_f · Δx, −w_l · |Δy| (mm) and −w_e · P_m · P_L (ms) of each step."""
+    for i in range(out.shape[0]):
+        terms[0, i] = forward_weight * 1e3 * out[i, batch.OUT_DX]
+        terms[1, i] = -lateral_weight * 1e3 * abs(out[i, batch.OUT_DY])
+        terms[2, i] = -effort_weight * out[i, batch.OUT_P_M] * 1e3 * out[i, batch.OUT_PULSE_LENGTH]
+
+
+@njit(cache=True)
+def _backward(out, x_max, tolerance, backward, code):
+    """Furthest x reached (updated where the physics ended nothing) and the backward code."""
+    for i in range(out.shape[0]):
+        x = out[i, batch.OUT_X]
+        if out[i, batch.OUT_TERM] == batch.TERM_NONE and x > x_max[i]:
+            x_max[i] = x
+        code[i] = backward if x < x_max[i] - tolerance else 0
 
 
 class _ProgressTask(BigFootEnv):
@@ -32,12 +55,15 @@ class _ProgressTask(BigFootEnv):
         self.effort_weight = float(effort_weight)
         super().__init__(**kwargs)
 
-    def _task_reward(self, dx, dy, dt, pulse):
-        return {
-            "forward": self.forward_weight * 1e3 * dx,
-            "lateral": -self.lateral_weight * 1e3 * abs(dy),
-            "effort": -self.effort_weight * pulse["P_m"] * 1e3 * pulse["pulse_length"],
-        }
+    def _progress_terms(self, m):
+        """(3, n): the forward, lateral and effort terms of straight walking (see Rewards)."""
+        terms = np.empty((3, len(m.out)))
+        _progress_terms(m.out, self.forward_weight, self.lateral_weight, self.effort_weight, terms)
+        return terms
+
+    def _task_reward(self, ts, m):
+        forward, lateral, effort = self._progress_terms(m)
+        return {"forward": forward, "lateral": lateral, "effort": effort}
 
 
 @with_base_sections
@@ -102,6 +128,8 @@ class UphillEnv(_ProgressTask):
     - v0: first release.
     """
 
+    TASK_TERMINATIONS = ("backward",)
+
     def __init__(
         self,
         backward_tolerance: float = 5e-3,
@@ -129,41 +157,50 @@ class UphillEnv(_ProgressTask):
         self.curriculum_progress = float(curriculum_progress)
         kwargs.setdefault("slope_range_deg", (0.0, 6.0))
         super().__init__(**kwargs)
-        self.curriculum_max = self.slope_range[0]
-        self._episode_ok = False
+        self._backward_code = self.terminations.index("backward")
 
-    def reset(self, *, seed=None, options=None):
-        """Start an episode; with the curriculum, the slope is drawn up to its current top."""
-        if self.curriculum and self._episode_ok:
-            self.curriculum_max = min(
-                self.slope_range[1], self.curriculum_max + self.curriculum_step
+    @property
+    def curriculum_max(self) -> float:
+        """Current top of the curriculum's slope range (rad)."""
+        return float(self._ts["curriculum_max"][0])
+
+    @curriculum_max.setter
+    def curriculum_max(self, value: float) -> None:
+        self._ts["curriculum_max"][0] = value
+
+    def _task_state(self, n):
+        return {
+            "x_max": np.zeros(n),
+            "curriculum_max": np.full(n, self.slope_range[0]),
+            "episode_ok": np.zeros(n, dtype=bool),
+        }
+
+    def _task_pre_reset(self, ts, i, options):
+        if self.curriculum and ts["episode_ok"][i]:
+            ts["curriculum_max"][i] = min(
+                self.slope_range[1], ts["curriculum_max"][i] + self.curriculum_step
             )
-        self._episode_ok = False
-        if self.curriculum and not (options and "slope" in options):
-            full = self.slope_range
-            self.slope_range = (full[0], self.curriculum_max)
-            try:
-                return super().reset(seed=seed, options=options)
-            finally:
-                self.slope_range = full
-        return super().reset(seed=seed, options=options)
+        ts["episode_ok"][i] = False
 
-    def step(self, action):
-        """As `BigFootEnv.step`; also tracks curriculum progress."""
-        obs, r, term, trunc, info = super().step(action)
-        if trunc and not term and info["distance"] >= self.curriculum_progress:
-            self._episode_ok = True
-        return obs, r, term, trunc, info
+    def _slope_range_of(self, ts, i):
+        if self.curriculum:
+            return (self.slope_range[0], float(ts["curriculum_max"][i]))
+        return self.slope_range
 
-    def _task_reset(self, options):
-        self._x_max = 0.0
+    def _task_reset(self, ts, options):
+        ts["x_max"][:] = 0.0
 
-    def _task_termination(self):
-        x = self._stepper.x
-        self._x_max = max(self._x_max, x)
-        if x < self._x_max - self.backward_tolerance:
-            return "backward"
-        return None
+    def _task_termination(self, ts, m):
+        code = np.empty(len(m.out), dtype=np.int64)
+        _backward(m.out, ts["x_max"], self.backward_tolerance, self._backward_code, code)
+        return code
+
+    def _task_after_step(self, ts, m, code, trunc):
+        if not self.curriculum:
+            return
+        # an episode that ran its time without termination and climbed far enough
+        ok = trunc & (code == 0) & (m.x >= self.curriculum_progress)
+        ts["episode_ok"] = ts["episode_ok"] | ok
 
 
 __all__ = ["SpeedEnv", "UphillEnv", "DEG"]

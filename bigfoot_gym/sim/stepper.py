@@ -13,7 +13,7 @@ import math
 import numpy as np
 
 from bigfoot_gym.model.params import BigFootParams
-from bigfoot_gym.sim import core
+from bigfoot_gym.sim import batch, core
 from bigfoot_gym.sim.simulate import initial_state
 
 TERMINAL_EVENTS = frozenset(
@@ -113,6 +113,43 @@ class Stepper:
                 if ev == core.EV_BUFFER:
                     continue
             return core.EV_NAMES[ev]
+
+    def pulse(
+        self, spec: np.ndarray, action: np.ndarray, carry: np.ndarray, out: np.ndarray
+    ) -> None:
+        """One environment step: `bigfoot_gym.sim.batch.pulse_step` on this robot.
+
+        ``spec``, ``action`` (float64), ``carry`` and ``out`` are as there; ``carry`` and
+        ``out`` are updated. Records are kept as in `advance` (one chunk per integrator call).
+        """
+        rec_t, rec_y, rec_m = self._rec
+        resume = False
+        while True:
+            status, self.mode, self.t, n = batch.pulse_step(
+                batch.advance_address(),
+                self.y,
+                self.mode,
+                self.t,
+                self._solver,
+                self.y_pre,
+                self._p,
+                self.slope,
+                self._opts,
+                self._mask,
+                spec,
+                action,
+                carry,
+                out,
+                rec_t,
+                rec_y,
+                rec_m,
+                resume,
+            )
+            if n:
+                self._chunks.append((rec_t[:n].copy(), rec_y[:n].copy(), rec_m[:n].copy()))
+            if status == batch.STEP_DONE:
+                return
+            resume = True
 
     def record(self, capacity: int = 8192) -> None:
         """Keep every accepted step and event point of the following `advance` calls.
