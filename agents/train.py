@@ -37,7 +37,7 @@ PROG = "train.py"
 #: The hyperparameter file read by default.
 DEFAULT_HYPERPARAMS = Path(__file__).resolve().parent / "hyperparams" / "ppo.yml"
 #: Vectorised environment classes; the default was the faster on two cores (docs/TRAINING.md).
-VEC_ENVS = ("dummy", "subproc")
+VEC_ENVS = ("dummy", "subproc", "batched")
 DEFAULT_VEC_ENV = "dummy"
 #: Keys of a hyperparameter block that are not PPO keywords (rl-baselines3-zoo's meaning).
 META_KEYS = ("n_envs", "n_timesteps", "normalize", "env_kwargs")
@@ -258,10 +258,26 @@ def make_vec(
     vec_env: str,
     monitor_dir: Path | None,
 ):
-    """A vectorised environment of ``n_envs`` copies, each wrapped in a Monitor."""
-    from stable_baselines3.common.env_util import make_vec_env
-    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+    """A vectorised environment of ``n_envs`` copies, each wrapped in a Monitor.
 
+    ``vec_env`` "batched" is the package's batched environment (`BigFootSB3VecEnv`: every robot
+    stepped in one numba call, parallel over the cores) under one `VecMonitor`.
+    """
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecMonitor
+
+    if vec_env == "batched":
+        from bigfoot_gym.envs.sb3_vec import BigFootSB3VecEnv
+
+        venv = BigFootSB3VecEnv(env_id, num_envs=n_envs, **env_kwargs)
+        venv.seed(seed)
+        if monitor_dir is not None:
+            monitor_dir.mkdir(parents=True, exist_ok=True)
+        return VecMonitor(
+            venv,
+            filename=None if monitor_dir is None else str(monitor_dir / "batched"),
+            info_keywords=MONITOR_KEYWORDS,
+        )
     cls = SubprocVecEnv if vec_env == "subproc" else DummyVecEnv
     return make_vec_env(
         functools.partial(make_env, env_id),
@@ -360,7 +376,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--hyperparams", nargs="*", metavar="KEY=VALUE", help="override hyperparameters")
     p.add_argument("--conf-file", default=str(DEFAULT_HYPERPARAMS), help="hyperparameter file")
     p.add_argument(
-        "--vec-env", choices=VEC_ENVS, default=DEFAULT_VEC_ENV, help="vectorised env class"
+        "--vec-env",
+        choices=VEC_ENVS,
+        default=DEFAULT_VEC_ENV,
+        help="vectorised env class: SB3's DummyVecEnv or SubprocVecEnv over single envs, or "
+        "the batched env (all robots in one numba call)",
+    )
+    p.add_argument(
+        "--vectorized",
+        action="store_const",
+        const="batched",
+        dest="vec_env",
+        help="train on the batched env (same as --vec-env batched)",
     )
     p.add_argument("--device", default="cpu", help="torch device (default cpu)")
     p.add_argument("--torch-threads", type=int, default=1, help="torch CPU threads (default 1)")
@@ -520,7 +547,10 @@ def train(cfg: dict[str, Any], command: str) -> dict[str, Any]:
 
     env_id, n_envs, seed = cfg["env_id"], cfg["n_envs"], cfg["seed"]
     venv = make_vec(env_id, n_envs, seed, cfg["env_kwargs"], cfg["vec_env"], run_dir / "monitor")
-    eval_venv = make_vec(env_id, 1, seed + EVAL_SEED_OFFSET, cfg["env_kwargs"], "dummy", None)
+    # the evaluation env is wrapped like the training env (EvalCallback syncs VecNormalize
+    # statistics through the wrapper chain)
+    eval_kind = "batched" if cfg["vec_env"] == "batched" else "dummy"
+    eval_venv = make_vec(env_id, 1, seed + EVAL_SEED_OFFSET, cfg["env_kwargs"], eval_kind, None)
     norm = cfg["normalize"]
     resume = cfg["resume"]
     try:

@@ -179,3 +179,20 @@ def test_rl_zoo3_trains_with_the_conf_file(tmp_path):
     models = list(tmp_path.glob("ppo/BigFoot-Uphill-v0_*/BigFoot-Uphill-v0.zip"))
     assert models, r.stdout[-2000:]
     assert (models[0].parent / "BigFoot-Uphill-v0" / "vecnormalize.pkl").is_file()
+
+
+def test_vectorized_run_trains_on_the_batched_env(tmp_path):
+    r = run_cli("--env", "BigFoot-Speed-v0", "--timesteps", "256", "--n-envs", "4",
+                "--vectorized", "--log-dir", str(tmp_path), *TINY)
+    assert r.returncode == 0, r.stderr[-2000:]
+    run = tmp_path / "BigFoot-Speed-v0" / "ppo_s0"
+    cfg = yaml.safe_load((run / "config.yml").read_text())
+    assert cfg["vec_env"] == "batched"
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["total_timesteps"] >= 256
+    from stable_baselines3 import PPO
+
+    model = PPO.load(run / "model.zip")
+    obs = gym.make("BigFoot-Speed-v0").reset(seed=0)[0]
+    action, _ = model.predict(obs, deterministic=True)
+    assert np.all(np.isfinite(action)) and action.shape == (4,)
