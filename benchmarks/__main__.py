@@ -2,7 +2,7 @@
 
 import dataclasses
 
-from benchmarks import core_speed, env_speed, sweep_speed, vector_speed
+from benchmarks import core_speed, env_speed, ppo_speed, sweep_speed, vector_speed
 from bigfoot_gym import BigFootParams
 
 
@@ -16,6 +16,7 @@ def main() -> None:
     print(env_speed.report(env_speed.run()))
     print(vector_speed.report(vector_speed.run(), vector_speed.compile_times()))
     print(sweep_speed.report(sweep_speed.run()))
+    print(ppo_speed.report(ppo_speed.run()))
 
 
 if __name__ == "__main__":
