@@ -2,7 +2,7 @@
 
 import dataclasses
 
-from benchmarks import core_speed, env_speed, ppo_speed, sweep_speed, vector_speed
+from benchmarks import cold_start, core_speed, env_speed, ppo_speed, sweep_speed, vector_speed
 from bigfoot_gym import BigFootParams
 
 
@@ -17,6 +17,7 @@ def main() -> None:
     print(vector_speed.report(vector_speed.run(), vector_speed.compile_times()))
     print(sweep_speed.report(sweep_speed.run()))
     print(ppo_speed.report(ppo_speed.run()))
+    print(cold_start.report(cold_start.run()))
 
 
 if __name__ == "__main__":
