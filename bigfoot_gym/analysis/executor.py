@@ -23,7 +23,27 @@ from typing import Any
 EXECUTORS = ("local", "ray")
 
 
-class LocalExecutor:
+class _Executor:
+    """What both executors share: `map` on top of their ``imap_unordered``."""
+
+    jobs: int
+
+    def imap_unordered(
+        self, fn: Callable[[Any], Any], items: Iterable[Any]
+    ) -> Iterator[tuple[int, Any]]:  # pragma: no cover - overridden
+        """Yield (index, fn(item)) as results finish."""
+        raise NotImplementedError
+
+    def map(self, fn: Callable[[Any], Any], items: Iterable[Any]) -> list:
+        """Apply fn to every item; the results in the items' order."""
+        items = list(items)
+        out: list = [None] * len(items)
+        for i, r in self.imap_unordered(fn, items):
+            out[i] = r
+        return out
+
+
+class LocalExecutor(_Executor):
     """Worker processes on this machine (or inline for ``jobs == 1``)."""
 
     def __init__(self, jobs: int | None = None):
@@ -47,20 +67,12 @@ class LocalExecutor:
             for fut in as_completed(futures):
                 yield futures[fut], fut.result()
 
-    def map(self, fn: Callable[[Any], Any], items: Iterable[Any]) -> list:
-        """Fn over items, results in order."""
-        items = list(items)
-        out: list = [None] * len(items)
-        for i, r in self.imap_unordered(fn, items):
-            out[i] = r
-        return out
-
     def describe(self) -> str:
         """One line for logs and reports."""
         return f"local, {self.jobs} process(es)"
 
 
-class RayExecutor:
+class RayExecutor(_Executor):
     """Ray tasks on a cluster (``address``) or on a local Ray instance."""
 
     def __init__(self, address: str | None = None, jobs: int | None = None):
@@ -101,14 +113,6 @@ class RayExecutor:
             done, pending = ray.wait(pending, num_returns=1)
             for ref in done:
                 yield refs[ref], ray.get(ref)
-
-    def map(self, fn: Callable[[Any], Any], items: Iterable[Any]) -> list:
-        """Fn over items, results in order."""
-        items = list(items)
-        out: list = [None] * len(items)
-        for i, r in self.imap_unordered(fn, items):
-            out[i] = r
-        return out
 
     def describe(self) -> str:
         """One line for logs and reports."""

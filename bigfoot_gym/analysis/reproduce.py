@@ -43,7 +43,7 @@ from bigfoot_gym.analysis.executor import LocalExecutor, RayExecutor, from_args
 from bigfoot_gym.analysis.metrics import gait_metrics
 from bigfoot_gym.analysis.progress import progress_bar
 from bigfoot_gym.analysis.sweep import slope_ladder
-from bigfoot_gym.analysis.sweep_cli import ladder_task
+from bigfoot_gym.analysis.sweep_cli import ladder_task, task_initial
 from bigfoot_gym.analysis.walk import after_last_switch, make_scheme, section_returns, warmup_state
 from bigfoot_gym.model.params import BigFootParams
 from bigfoot_gym.sim.simulate import simulate
@@ -251,16 +251,7 @@ def run_return_map(params: BigFootParams, grid: list[dict], cfg: StudyConfig) ->
         return {"found": False, "why": "no walking rung other than period-1 or transient"}
     row, pt = pick
     deg = math.radians
-    initial = None
-    if row["warmup_pulse_length_ms"] is not None:
-        initial = warmup_state(
-            params,
-            deg(row["phi_m_deg"]),
-            deg(row["psi_m_deg"]),
-            row["warmup_pulse_length_ms"] * 1e-3,
-            row["pulse_area_ms"] * 1e-3,
-            duration=row["warmup_duration_s"],
-        )
+    initial = task_initial(row, params)
     args = (
         params,
         row["scheme"],

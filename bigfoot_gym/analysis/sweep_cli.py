@@ -24,20 +24,26 @@ PAPER_PULSE_LENGTHS_MS = (5.0, 22.5, 40.0)
 PAPER_PULSE_AREAS_MS = (2.0, 4.0, 6.0, 8.0, 10.0)
 
 
+def task_initial(task: dict, params: BigFootParams):
+    """The start state of a grid task: its warm-up gait's state, or None (from rest)."""
+    if task["warmup_pulse_length_ms"] is None:
+        return None
+    deg = math.radians
+    return warmup_state(
+        params,
+        deg(task["phi_m_deg"]),
+        deg(task["psi_m_deg"]),
+        task["warmup_pulse_length_ms"] * 1e-3,
+        task["pulse_area_ms"] * 1e-3,
+        duration=task["warmup_duration_s"],
+    )
+
+
 def ladder_task(task: dict) -> dict:
     """One grid setting (paper units in and out); runs in a worker process."""
     params = BigFootParams()
     deg = math.radians
-    initial = None
-    if task["warmup_pulse_length_ms"] is not None:
-        initial = warmup_state(
-            params,
-            deg(task["phi_m_deg"]),
-            deg(task["psi_m_deg"]),
-            task["warmup_pulse_length_ms"] * 1e-3,
-            task["pulse_area_ms"] * 1e-3,
-            duration=task["warmup_duration_s"],
-        )
+    initial = task_initial(task, params)
     lad = slope_ladder(
         params,
         task["scheme"],
