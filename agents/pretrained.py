@@ -74,11 +74,7 @@ def record(summary: dict, command: str) -> str:
         lines.append(
             f"| final deterministic evaluation ({fe.get('episodes')} episodes) | return "
             f"{fe.get('mean_reward', float('nan')):.1f} ± {fe.get('std_reward', 0.0):.1f}"
-            + (
-                f", speed {fe['mean_speed_mm_s']:.1f} mm/s"
-                if fe.get("mean_speed_mm_s") is not None
-                else ""
-            )
+            + _headline(fe)
             + " |"
         )
     lines += [
@@ -91,6 +87,15 @@ def record(summary: dict, command: str) -> str:
         "",
     ]
     return "\n".join(lines)
+
+
+def _headline(fe: dict) -> str:
+    """The task's own measure in the final evaluation: completion, or speed."""
+    if fe.get("mean_completion") is not None:
+        return f", completion {fe['mean_completion']:.2f}"
+    if fe.get("mean_speed_mm_s") is not None:
+        return f", speed {fe['mean_speed_mm_s']:.1f} mm/s"
+    return ""
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -174,7 +174,11 @@ def test_all_writes_the_table_and_the_plots(tmp_path, monkeypatch, capsys):
     capsys.readouterr()
 
 
-@pytest.mark.parametrize("env_id", ["BigFoot-Speed-v0", "BigFoot-Uphill-v0"])
+@pytest.mark.parametrize(
+    "env_id",
+    ["BigFoot-Speed-v0", "BigFoot-Uphill-v0", "BigFoot-Square-v0", "BigFoot-Circle-v0",
+     "BigFoot-Figure8-v0", "BigFoot-Maze-v0"],
+)
 def test_pretrained_agent_exports_and_evaluates(env_id, tmp_path):
     import json
     import subprocess
