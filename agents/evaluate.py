@@ -344,7 +344,7 @@ def evaluate(
             "pulses_per_rung": LADDER_PULSES,
             "max_deg": ladder_max_deg,
         }
-        # how well it climbs on its steepest rung (the ladder counts any net progress)
+        # how well it climbs on its steepest rung (the ladder counts from 1 mm/s)
         top = None
         if out["max_slope_deg"] is not None:
             rung = ladder_rung(policy, out["max_slope_deg"], seed)
@@ -518,8 +518,8 @@ def results_markdown(store: dict, figures: list[str]) -> str:
         + (f", at most {s['max_steps']} steps each" if s.get("max_steps") else "")
         + ". Metrics (paper units): Speed, mean speed over the 10 s episode; Uphill, the "
         "steepest rung of the 0.5° slope ladder walked uphill (40 pulses a rung, from rest; "
-        "any net progress passes a rung, so the per-task table adds the climbing speed on that "
-        "rung); "
+        "a rung counts when the robot climbs at 1 mm/s or more without a fall; the per-task "
+        "table adds the climbing speed on the top rung); "
         "paths, completion of the path; Maze, success rate. The metrics are defined in "
         "`agents/evaluate.py`, the policies in `agents/baselines.py`.",
         "",
@@ -532,7 +532,7 @@ def results_markdown(store: dict, figures: list[str]) -> str:
             r = next((r for r in tasks[env_id] if r["policy"] == n), None)
             cells.append("–" if r is None else _cell(r))
         out.append(f"| `{n}` | " + " | ".join(cells) + " |")
-    out += ["", "## Per task", ""]
+    out += ["", *_targets_markdown(tasks, ids), "## Per task", ""]
     for env_id in ids:
         out += [f"### {env_id}", ""]
         kind = task_kind(env_id)
@@ -570,6 +570,55 @@ def results_markdown(store: dict, figures: list[str]) -> str:
     if figures:
         out += ["## Figures", ""] + [f"![{f}](results/{f})" for f in figures] + [""]
     return "\n".join(out)
+
+
+def _targets_markdown(tasks: dict, ids: list[str]) -> list[str]:
+    """The pretrained agents against the targets, and against the best constant pulse."""
+
+    def row(env_id, name):
+        r = next((r for r in tasks[env_id] if r["policy"] == name), None)
+        return None if r is None or "missing" in r or r.get("metric") is None else r
+
+    out = [
+        "## The pretrained agents against the targets",
+        "",
+        "Targets: Uphill at least 1° steeper than the best of the paper's schemes; Speed at least "
+        "20 % faster than the best of them; each path completed with a mean cross-track error "
+        "at most half the scripted maneuver's; the Maze solved in at least 90 % of the episodes. "
+        "The last column compares with the best constant pulse (`best-constant`).",
+        "",
+        "| task | ppo | target | met | best-constant |",
+        "|---|---|---|---|---|",
+    ]
+    for env_id in ids:
+        kind = task_kind(env_id)
+        ppo, best = row(env_id, "ppo"), row(env_id, "best-constant")
+        paper = [row(env_id, n) for n in ("heel-strike", "constant-pulse-wave")]
+        paper = [r["metric"] for r in paper if r is not None]
+        scripted = row(env_id, "scripted")
+        if kind == "speed" and paper:
+            target, goal = f"≥ {1.2 * max(paper):.1f} mm/s", 1.2 * max(paper)
+        elif kind == "uphill" and paper:
+            target, goal = f"≥ {max(paper) + 1.0:.1f}°", max(paper) + 1.0
+        elif kind == "path" and scripted is not None:
+            goal = 0.5 * scripted["mean_cross_track_mm"]
+            target = f"completed, mean cross-track ≤ {goal:.1f} mm"
+        elif kind == "maze":
+            target, goal = "success ≥ 90 %", 0.9
+        else:
+            target, goal = "–", None
+        if ppo is None:
+            met = "no agent yet"
+        elif kind in ("speed", "uphill", "maze"):
+            met = "yes" if goal is not None and ppo["metric"] >= goal else "no"
+        else:
+            ok = ppo["completion"] >= 1.0 and goal is not None
+            met = "yes" if ok and ppo["mean_cross_track_mm"] <= goal else "no"
+        out.append(
+            f"| {_short(env_id)} | {'–' if ppo is None else _cell(ppo)} | {target} | {met} | "
+            f"{'–' if best is None else _cell(best)} |"
+        )
+    return out + [""]
 
 
 def _num(v, fmt: str = ".1f") -> str:
