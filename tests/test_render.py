@@ -272,7 +272,8 @@ def _reference(actions, trigger, t_off=0.06, timeout=0.5, episode_time=10.0):
         k = -1.0 if s < 0 else 1.0
         i, j = (0, 1) if s >= 0 else (1, 0)
         phase = 0.0 if trigger == "heel_strike" else next_side
-        obs = [y[i], y[j], k * y[2], k * y[3], y[4 + i], y[4 + j], k * y[6], k * y[7], s, 0.0]
+        yaw = (k * y[3] + math.pi) % (2 * math.pi) - math.pi  # wrapped into [-pi, pi)
+        obs = [y[i], y[j], k * y[2], yaw, y[4 + i], y[4 + j], k * y[6], k * y[7], s, 0.0]
         obs.append(phase)
         bound = [math.pi] * 4 + [200.0] * 4 + [1.0, math.pi / 2, 1.0]  # the documented bounds
         obs = np.clip(np.array(obs), -np.array(bound), bound)

@@ -477,3 +477,19 @@ def test_ppo_learns_on_the_sb3_adapter_and_sb3_wrappers_accept_it():
     model.learn(64)
     assert model.num_timesteps == 64
     wrapped.close()
+
+
+@pytest.mark.parametrize("psi", [0.3, 3.0, 3.5, -3.5, 7.0, -20.0])
+def test_yaw_observation_is_wrapped_not_clipped(psi):
+    from bigfoot_gym.sim import batch, core
+
+    for mode, s in ((core.MODE_A, 1.0), (core.MODE_B, -1.0)):
+        y = np.zeros(core.N_Y)
+        y[core.I_PSI] = psi
+        out = np.zeros(batch.N_OUT)
+        batch.observe(y, mode, 0.1, 0.0, 0.0, out)
+        yaw = out[batch.OUT_OBS + 3]
+        assert -math.pi <= yaw < math.pi
+        assert math.cos(yaw) == pytest.approx(math.cos(s * psi), abs=1e-12)
+        assert math.sin(yaw) == pytest.approx(math.sin(s * psi), abs=1e-12)
+        assert out[batch.OUT_HEADING] == psi  # the heading in info stays cumulative

@@ -124,7 +124,7 @@ class BigFootEnv(gym.Env):
     | 0 | θ of the stance leg | rad | ±π |
     | 1 | θ of the swing leg | rad | ±π |
     | 2 | s·φ (roll) | rad | ±π |
-    | 3 | s·ψ (yaw) | rad | ±π |
+    | 3 | s·ψ (yaw), wrapped into [−π, π) | rad | ±π |
     | 4 – 7 | the four rates | rad/s | ±200 |
     | 8 | s (stance: +1 A, −1 B; 0 in double support) | – | ±1 |
     | 9 | slope β | rad | ±π/2 |
@@ -181,7 +181,8 @@ class BigFootEnv(gym.Env):
     Rendering does not change the motion, and with `render_mode=None` nothing is sampled.
 
     ## Version History
-    - v0: first release.
+    - v0: first release. (Before any release: the yaw entry is now wrapped into [−π, π); it
+      used to be clipped at ±π, which hid the heading once a path had turned the robot round.)
     """
 
     metadata = {"render_modes": ["human", "rgb_array", "rgb_array_list"], "render_fps": 30}

@@ -165,7 +165,8 @@ def observe(y, mode, t, beta, phase, out):
     """Position, heading, time and speed into ``out``, and the base observation at OUT_OBS.
 
     The Poincaré-section state mirrored into the stance frame (the stance leg first, roll and
-    yaw times s), then s, the slope β and the pulse phase (unclipped).
+    yaw times s; the yaw wrapped into [−π, π)), then s, the slope β and the pulse phase
+    (unclipped).
     """
     x = -y[core.I_X]
     out[OUT_X] = x
@@ -187,6 +188,8 @@ def observe(y, mode, t, beta, phase, out):
         out[k + 5] = y[core.I_DTH1]
         out[k + 6] = -y[core.I_DPHI]
         out[k + 7] = -y[core.I_DPSI]
+    # yaw accumulates as the robot turns; the observation takes it modulo 2π in [−π, π)
+    out[k + 3] = out[k + 3] - 2.0 * math.pi * math.floor((out[k + 3] + math.pi) / (2.0 * math.pi))
     out[k + 8] = s
     out[k + 9] = beta
     out[k + 10] = phase
