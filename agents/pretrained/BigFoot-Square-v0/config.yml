@@ -51,12 +51,12 @@ normalize:
   norm_reward: true
   gamma: 0.995
 resume: null
-log_dir: /tmp/runs3
+log_dir: /tmp/runs5
 name: ppo
 progress_bar: false
 verbose: 1
-run_dir: /tmp/runs3/BigFoot-Square-v0/ppo_s0
-created: '2026-12-13T05:08:12+00:00'
+run_dir: /tmp/runs5/BigFoot-Square-v0/ppo_s0
+created: '2026-12-13T05:31:52+00:00'
 versions:
   bigfoot_gym: 0.1.0
   stable_baselines3: 2.9.2
