@@ -14,11 +14,10 @@ import numpy as np
 import pytest
 
 import bigfoot_gym  # noqa: F401  (registers the environments)
-from bigfoot_gym.envs.base import DEFAULT_ACTION_RANGES
 from bigfoot_gym.envs.tasks import SpeedEnv
 from bigfoot_gym.model.params import BigFootParams
-from bigfoot_gym.sim import core
 from bigfoot_gym.sim.stepper import TERMINAL_EVENTS, Stepper
+from tests.step_ref import documented_step, stance_sign
 
 DEG = math.pi / 180
 
@@ -232,43 +231,16 @@ def _reference(actions, trigger, t_off=0.06, timeout=0.5, episode_time=10.0):
     """The step semantics of the env docstring on a bare Stepper: observations and rewards."""
     st = Stepper(BigFootParams(), 0.0)
     st.reset(None)
-    names = ("phi_m", "psi_m", "P_m", "pulse_length")
     next_side, timeouts, out = 1.0, 0, []
     for act in actions:
-        pulse = {}
-        for k, v in zip(names, act.tolist(), strict=True):
-            lo, hi = DEFAULT_ACTION_RANGES[k]
-            pulse[k] = lo + 0.5 * (min(1.0, max(-1.0, v)) + 1.0) * (hi - lo)
-        m = st.mode
-        stance = 1.0 if m in (core.MODE_A, core.MODE_C) else (-1.0 if m != core.MODE_DS else 0.0)
-        side = (stance or next_side) if trigger == "heel_strike" else next_side
-        next_side = -side
-        t0, x0, y0 = st.t, st.x, st.lateral
-        on_end = t0 + pulse["pulse_length"]
-        if trigger == "heel_strike":
-            end = t0 + max(timeout, pulse["pulse_length"])
-        else:
-            end = on_end + t_off
-        end = min(end, max(episode_time, t0 + 1e-6))
-        done, switched = False, False
-        while st.t < end - 1e-12:
-            if st.t < on_end - 1e-12:
-                ev = st.advance(
-                    min(on_end, end), pulse["P_m"], side * pulse["phi_m"], side * pulse["psi_m"]
-                )
-            else:
-                ev = st.advance(end)
-            if ev in TERMINAL_EVENTS:
-                done = True
-                break
-            if ev == "impact":
-                switched = True
-                if trigger == "heel_strike":
-                    break
+        x0, y0 = st.x, st.lateral
+        event, switched, _, next_side = documented_step(
+            st, act, trigger == "heel_strike", next_side, timeout, t_off, episode_time
+        )
+        done = event in TERMINAL_EVENTS
         timeouts = 0 if switched else timeouts + 1
         y = st.y
-        m = st.mode
-        s = 1.0 if m in (core.MODE_A, core.MODE_C) else (-1.0 if m != core.MODE_DS else 0.0)
+        s = stance_sign(st.mode)
         k = -1.0 if s < 0 else 1.0
         i, j = (0, 1) if s >= 0 else (1, 0)
         phase = 0.0 if trigger == "heel_strike" else next_side

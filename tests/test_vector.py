@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 
 import bigfoot_gym  # noqa: F401  (registers the environments)
-from bigfoot_gym.envs.base import DEFAULT_ACTION_RANGES
 from bigfoot_gym.envs.maze import PITCH, MazeEnv, corridor_maze
 from bigfoot_gym.envs.paths import PathEnv
 from bigfoot_gym.envs.tasks import SpeedEnv
@@ -17,6 +16,7 @@ from bigfoot_gym.envs.vector import BigFootVectorEnv
 from bigfoot_gym.model.params import BigFootParams
 from bigfoot_gym.sim import batch, core
 from bigfoot_gym.sim.stepper import TERMINAL_EVENTS, Stepper
+from tests.step_ref import documented_step
 
 IDS = [k for k in gym.registry if k.startswith("BigFoot-")]
 DEG = math.pi / 180
@@ -179,38 +179,6 @@ def test_results_do_not_depend_on_the_number_of_threads():
 
 
 # ----------------------------------------------------------------------------- the shared step
-def _documented_step(st, act, heel, next_side, timeout=0.5, t_off=0.06, episode_time=10.0):
-    """The step semantics of the env docstring, written out on `Stepper.advance`."""
-    pulse = {}
-    for k, v in zip(("phi_m", "psi_m", "P_m", "pulse_length"), act.tolist(), strict=True):
-        lo, hi = DEFAULT_ACTION_RANGES[k]
-        pulse[k] = lo + 0.5 * (min(1.0, max(-1.0, v)) + 1.0) * (hi - lo)
-    m = st.mode
-    stance = 1.0 if m in (core.MODE_A, core.MODE_C) else (-1.0 if m != core.MODE_DS else 0.0)
-    side = (stance or next_side) if heel else next_side
-    t0 = st.t
-    on_end = t0 + pulse["pulse_length"]
-    end = t0 + max(timeout, pulse["pulse_length"]) if heel else on_end + t_off
-    end = min(end, max(episode_time, t0 + 1e-6))
-    event, switched = "time", False
-    while st.t < end - 1e-12:
-        if st.t < on_end - 1e-12:
-            ev = st.advance(
-                min(on_end, end), pulse["P_m"], side * pulse["phi_m"], side * pulse["psi_m"]
-            )
-        else:
-            ev = st.advance(end)
-        if ev in TERMINAL_EVENTS:
-            event = ev
-            break
-        if ev == "impact":
-            switched = True
-            if heel:
-                event = ev
-                break
-    return event, switched, -side
-
-
 @pytest.mark.parametrize("trigger", ["heel_strike", "period"])
 def test_the_step_kernel_is_the_documented_loop_on_a_bare_stepper(trigger):
     """`Stepper.pulse` (the numba step both environments use) and the same loop written
@@ -226,7 +194,7 @@ def test_the_step_kernel_is_the_documented_loop_on_a_bare_stepper(trigger):
     next_side, switches = 1.0, 0
     acts = np.vstack([np.tile(PAPER, (12, 1)), _actions(18, 1, 4, seed=4)[:, 0]])
     for a in acts.astype(np.float64):
-        event, switched, next_side = _documented_step(ref, a, heel, next_side)
+        event, switched, _, next_side = documented_step(ref, a, heel, next_side)
         new.pulse(env._spec, a, carry, out)
         assert core.EV_NAMES[int(out[batch.OUT_EVENT])] == event
         assert bool(out[batch.OUT_SWITCHED]) == switched and carry[batch.CA_NEXT_SIDE] == next_side
