@@ -128,12 +128,28 @@ def _read_config(path: Path, env_id: str) -> dict:
     return dict(kw)
 
 
+#: Environment arguments of a run's config that set the training conditions, not the agent's
+#: interface: dropped when an agent is loaded, so that it is evaluated on the task as every
+#: other policy is (pass them back with ``env_kwargs`` / ``--env-kwargs`` to evaluate there).
+TRAINING_CONDITIONS = frozenset(
+    {
+        "slope_range_deg",
+        "curriculum",
+        "curriculum_step_deg",
+        "curriculum_progress",
+        "reset_noise_scale",
+        "domain_randomization",
+    }
+)
+
+
 def load_ppo(name: str, env_id: str) -> PPOPolicy:
     """``ppo`` (the pretrained agent of ``env_id``) or ``ppo:PATH`` (a model zip or run folder).
 
     A run folder holds ``model.zip`` and optionally ``vecnormalize.pkl`` and ``config.yml``
-    (whose ``env_kwargs`` are used to build the environment); a checkpoint or best-model zip
-    finds its statistics and config as ``agents.train.resume_files`` lays them out.
+    (whose ``env_kwargs``, less the `TRAINING_CONDITIONS`, build the environment); a checkpoint
+    or best-model zip finds its statistics and config as ``agents.train.resume_files`` lays
+    them out.
 
     Raises:
         PolicyUnavailable: no such model, SB3 missing, or a model that does not fit the task.
@@ -159,6 +175,7 @@ def load_ppo(name: str, env_id: str) -> PPOPolicy:
             f"--policy ppo needs stable-baselines3 (pip install -e '.[train]'): {err}"
         ) from None
     env_kwargs = {} if config is None else _read_config(config, env_id)
+    trained_in = {k: env_kwargs.pop(k) for k in list(env_kwargs) if k in TRAINING_CONDITIONS}
     import gymnasium as gym
 
     import bigfoot_gym  # noqa: F401
@@ -194,6 +211,7 @@ def load_ppo(name: str, env_id: str) -> PPOPolicy:
         "model": str(zip_path),
         "vecnormalize": None if vn_path is None else str(vn_path),
         "config": None if config is None else str(config),
+        "training_conditions": trained_in,
     }
     return PPOPolicy(name, env_id, model, vn, env_kwargs, info)
 
@@ -238,13 +256,15 @@ def run_episode(policy, env, seed: int | None, options: dict | None = None) -> E
             return Episode(total, n, dict(info), first, trail)
 
 
-def ladder_rung(policy, slope_deg: float, seed: int) -> dict:
+def ladder_rung(policy, slope_deg: float, seed: int, env_kwargs: dict | None = None) -> dict:
     """One rung of the slope ladder: ``LADDER_PULSES`` pulses from rest on a fixed slope.
+
+    ``env_kwargs`` are added to the policy's environment arguments.
 
     Returns:
         pulses (survived without termination), termination (or None), distance_mm, time_s.
     """
-    env = policy.make_env()
+    env = policy.make_env(**(env_kwargs or {}))
     obs, info = env.reset(seed=seed, options={"slope": slope_deg})
     n, term = 0, False
     for _ in range(LADDER_PULSES):
@@ -289,6 +309,8 @@ def evaluate(
     max_steps: int | None = None,
     ladder_max_deg: float = LADDER_MAX_DEG,
     keep_trails: bool = False,
+    env_kwargs: dict | None = None,
+    ladders: int = 1,
 ) -> dict:
     """Evaluate ``policy`` on ``env_id``; returns the result dict (JSON-able, no NaN).
 
@@ -300,9 +322,19 @@ def evaluate(
         max_steps: cap on the steps of an episode (the registration's limit otherwise).
         ladder_max_deg: top of the Uphill slope ladder (deg).
         keep_trails: add each episode's (x, y) trail (mm) under ``"trails"``.
+        env_kwargs: environment arguments added to the policy's (SI units), e.g. reset noise
+            or domain randomization for a robustness test; recorded under ``"env_kwargs"``.
+        ladders: Uphill: slope ladders, reset with seeds seed, seed + 1, ...; with more than
+            one, ``max_slope_deg`` is their mean (a ladder that fails at 0° counts as 0°) and
+            ``ladder["max_slopes_deg"]`` lists each.
     """
+    if env_kwargs is not None and not isinstance(env_kwargs, dict):
+        raise ValueError(f"env_kwargs must be a dict, not {type(env_kwargs).__name__}")
+    env_kwargs = dict(env_kwargs or {})
     if not (isinstance(episodes, int) and episodes >= 1):
         raise ValueError(f"episodes = {episodes!r} must be an integer >= 1")
+    if not (isinstance(ladders, int) and ladders >= 1):
+        raise ValueError(f"ladders = {ladders!r} must be an integer >= 1")
     if not (isinstance(seed, int) and seed >= 0):
         raise ValueError(f"seed = {seed!r} must be an integer >= 0")
     if max_steps is not None and not (isinstance(max_steps, int) and max_steps >= 1):
@@ -311,8 +343,13 @@ def evaluate(
         raise ValueError(f"ladder_max_deg = {ladder_max_deg!r} deg must be within [0, 30]")
     kind = task_kind(env_id)
     t0 = time.perf_counter()
-    extra = {} if max_steps is None else {"max_episode_steps": max_steps}
-    env = policy.make_env(**extra)
+    extra = dict(env_kwargs)
+    if max_steps is not None:
+        extra["max_episode_steps"] = max_steps
+    try:
+        env = policy.make_env(**extra)
+    except TypeError as err:  # an unknown keyword
+        raise ValueError(f"{env_id} rejects env_kwargs {env_kwargs}: {err}") from None
     eps = [run_episode(policy, env, seed + i) for i in range(episodes)]
     base = env.unwrapped
     out: dict[str, Any] = {"env": env_id, "policy": policy.name, "description": describe(policy)}
@@ -329,25 +366,34 @@ def evaluate(
             raise ValueError(
                 f"{policy.name} keeps a step count; the slope ladder needs a memoryless policy"
             )
-        out["max_slope_deg"] = _finite(
-            uphill_max_slope(
-                policy,
-                env_kwargs=policy.env_kwargs,
-                step_deg=LADDER_STEP_DEG,
-                max_deg=ladder_max_deg,
-                steps=LADDER_PULSES,
-                seed=seed,
+        tops = [
+            _finite(
+                uphill_max_slope(
+                    policy,
+                    env_kwargs={**policy.env_kwargs, **env_kwargs},
+                    step_deg=LADDER_STEP_DEG,
+                    max_deg=ladder_max_deg,
+                    steps=LADDER_PULSES,
+                    seed=seed + i,
+                )
             )
-        )
+            for i in range(ladders)
+        ]
+        if ladders == 1 or all(v is None for v in tops):
+            out["max_slope_deg"] = tops[0] if ladders == 1 else None
+        else:  # a ladder that fails at 0° counts as 0°
+            out["max_slope_deg"] = float(np.mean([v or 0.0 for v in tops]))
         out["ladder"] = {
             "step_deg": LADDER_STEP_DEG,
             "pulses_per_rung": LADDER_PULSES,
             "max_deg": ladder_max_deg,
+            "ladders": ladders,
+            "max_slopes_deg": tops,
         }
         # how well it climbs on its steepest rung (the ladder counts from 1 mm/s)
         top = None
         if out["max_slope_deg"] is not None:
-            rung = ladder_rung(policy, out["max_slope_deg"], seed)
+            rung = ladder_rung(policy, out["max_slope_deg"], seed, env_kwargs)
             top = rung["distance_mm"] / rung["time_s"] if rung["time_s"] > 0 else 0.0
         out["top_rung_speed_mm_s"] = top
         horizon = base.episode_time
@@ -375,6 +421,7 @@ def evaluate(
         episodes=episodes,
         seed=seed,
         max_steps=max_steps,
+        env_kwargs=env_kwargs,
         mean_return=float(rets.mean()),
         std_return=float(rets.std()),
         mean_length=float(np.mean([e.length for e in eps])),
@@ -424,6 +471,21 @@ def _text(result: dict) -> str:
 
 
 # ------------------------------------------------------------------------------ --all
+#: The perturbed conditions of the robustness table of ``--all``: reset noise of half-width
+#: 0.05 (rad, rad/s) on the leg angles and rates, and per episode the field constant k_m
+#: within ±5 % and the rolling friction and joint damping coefficients within ±10 %.
+ROBUSTNESS_KWARGS = {
+    "reset_noise_scale": 0.05,
+    "domain_randomization": {
+        "k_m": (0.95, 1.05),
+        "c_r1": (0.9, 1.1),
+        "c_r2": (0.9, 1.1),
+        "c_f1": (0.9, 1.1),
+    },
+}
+ROBUST_EPISODES = 10
+
+
 def evaluate_all(
     env_ids: list[str],
     *,
@@ -434,21 +496,28 @@ def evaluate_all(
     out_dir: Path = Path("docs"),
     plots: bool = True,
     progress=None,
+    robust_episodes: int = ROBUST_EPISODES,
 ) -> dict:
     """Every baseline (and ppo where present) on each task; writes the table and the plots.
+
+    Then, with ``robust_episodes`` > 0, every policy again over that many episodes under
+    `ROBUSTNESS_KWARGS` (on Uphill, as many slope ladders), for the robustness table.
 
     Results are merged into ``out_dir/results/results.json`` (one entry per task, replaced when
     the task is evaluated again), from which ``out_dir/RESULTS.md`` and the plots under
     ``out_dir/results/`` are regenerated.
     """
+    if not (isinstance(robust_episodes, int) and robust_episodes >= 0):
+        raise ValueError(f"robust_episodes = {robust_episodes!r} must be an integer >= 0")
     results_dir = out_dir / "results"
     results_dir.mkdir(parents=True, exist_ok=True)
     store_path = results_dir / "results.json"
     store = json.loads(store_path.read_text(encoding="utf-8")) if store_path.exists() else {}
     store.setdefault("tasks", {})
+    robust = store.setdefault("robustness", {"tasks": {}})
     for env_id in env_ids:
         kind = task_kind(env_id)
-        rows = []
+        rows, robust_rows = [], []
         for name in ALL_POLICIES:
             if name == "scripted" and kind not in ("path", "maze"):
                 continue
@@ -471,13 +540,36 @@ def evaluate_all(
             if "trails" in r:
                 r["trail_mm"] = r.pop("trails")[0]
             rows.append(r)
+            if robust_episodes:
+                if progress is not None:
+                    progress(f"{env_id}: {name}, perturbed")
+                try:
+                    rr = evaluate(
+                        policy,
+                        env_id,
+                        episodes=robust_episodes,
+                        seed=seed,
+                        max_steps=max_steps,
+                        ladder_max_deg=ladder_max_deg,
+                        env_kwargs=ROBUSTNESS_KWARGS,
+                        ladders=robust_episodes if kind == "uphill" else 1,
+                    )
+                except ValueError as err:
+                    rr = {"policy": name, "missing": str(err)}
+                robust_rows.append(rr)
         store["tasks"][env_id] = rows
+        if robust_episodes:
+            robust["tasks"][env_id] = robust_rows
+        else:
+            robust["tasks"].pop(env_id, None)
     store["settings"] = {
         "episodes": episodes,
         "seed": seed,
         "max_steps": max_steps,
         "ladder_max_deg": ladder_max_deg,
     }
+    if robust_episodes:
+        robust.update(episodes=robust_episodes, seed=seed, env_kwargs=ROBUSTNESS_KWARGS)
     store_path.write_text(json.dumps(store, indent=1) + "\n", encoding="utf-8")
     figures = write_plots(store, results_dir) if plots else []
     (out_dir / "RESULTS.md").write_text(results_markdown(store, figures), encoding="utf-8")
@@ -532,7 +624,7 @@ def results_markdown(store: dict, figures: list[str]) -> str:
             r = next((r for r in tasks[env_id] if r["policy"] == n), None)
             cells.append("–" if r is None else _cell(r))
         out.append(f"| `{n}` | " + " | ".join(cells) + " |")
-    out += ["", *_targets_markdown(tasks, ids), "## Per task", ""]
+    out += ["", *_targets_markdown(tasks, ids), *_robustness_markdown(store), "## Per task", ""]
     for env_id in ids:
         out += [f"### {env_id}", ""]
         kind = task_kind(env_id)
@@ -618,6 +710,58 @@ def _targets_markdown(tasks: dict, ids: list[str]) -> list[str]:
             f"| {_short(env_id)} | {'–' if ppo is None else _cell(ppo)} | {target} | {met} | "
             f"{'–' if best is None else _cell(best)} |"
         )
+    return out + [""]
+
+
+def _robust_cell(r: dict) -> str:
+    if "missing" in r:
+        return "missing"
+    v, name = r["metric"], r["metric_name"]
+    if name == "speed_mm_s":
+        return f"{v:.1f} mm/s"
+    if name == "max_slope_deg":
+        tops = [t or 0.0 for t in r["ladder"]["max_slopes_deg"]]
+        return "none" if v is None else f"{v:.1f}° ({min(tops):.1f}–{max(tops):.1f})"
+    if name == "completion":
+        return f"{100 * v:.0f}%, {r['mean_cross_track_mm']:.1f} mm"
+    return f"{100 * v:.0f}%"
+
+
+def _robustness_markdown(store: dict) -> list[str]:
+    """The table of every policy under the perturbed conditions (empty if none ran)."""
+    robust = store.get("robustness") or {}
+    tasks = robust.get("tasks") or {}
+    if not tasks:
+        return []
+    ids = sorted(tasks, key=_task_order)
+    names = []
+    for env_id in ids:
+        names += [r["policy"] for r in tasks[env_id] if r["policy"] not in names]
+    order = {n: i for i, n in enumerate(ALL_POLICIES)}
+    names.sort(key=lambda n: order.get(n, len(order)))
+    kw = robust.get("env_kwargs") or ROBUSTNESS_KWARGS
+    dr = ", ".join(f"{k} ×[{lo:g}, {hi:g}]" for k, (lo, hi) in kw["domain_randomization"].items())
+    out = [
+        "## Robustness",
+        "",
+        f"Every policy again over {robust.get('episodes')} episodes (reset seeds from "
+        f"{robust.get('seed')}; on Uphill, as many slope ladders), each starting with uniform "
+        f"noise of half-width {kw['reset_noise_scale']:g} rad (rad/s) on the leg angles and "
+        f"rates and with the model parameters rescaled per episode: {dr} (`ROBUSTNESS_KWARGS` "
+        "in `agents/evaluate.py`). The open-loop baselines act the same whatever happens; the "
+        "PPO agents see the state. Cells: Speed, mean speed; Uphill, mean of the ladders' top "
+        "rungs (lowest–highest); paths, mean completion and mean cross-track error; Maze, "
+        "success rate.",
+        "",
+        "| policy | " + " | ".join(_short(i) for i in ids) + " |",
+        "|---|" + "---|" * len(ids),
+    ]
+    for n in names:
+        cells = []
+        for env_id in ids:
+            r = next((r for r in tasks[env_id] if r["policy"] == n), None)
+            cells.append("–" if r is None else _robust_cell(r))
+        out.append(f"| `{n}` | " + " | ".join(cells) + " |")
     return out + [""]
 
 
@@ -765,6 +909,14 @@ def add_evaluate_parser(subparsers) -> argparse.ArgumentParser:
         metavar="DEG",
         help="top of the Uphill slope ladder in degrees (default: %(default)s)",
     )
+    p.add_argument(
+        "--env-kwargs",
+        nargs="*",
+        default=None,
+        metavar="KEY=VALUE",
+        help="environment arguments added to the policy's (SI units; Python literals), e.g. "
+        "reset_noise_scale=0.05 or \"domain_randomization={'k_m': (0.95, 1.05)}\"",
+    )
     p.add_argument("--json", action="store_true", help="print JSON instead of text")
     p.add_argument(
         "--all",
@@ -779,6 +931,14 @@ def add_evaluate_parser(subparsers) -> argparse.ArgumentParser:
         help="with --all: where RESULTS.md and results/ go (default: %(default)s)",
     )
     p.add_argument("--no-plots", action="store_true", help="with --all: skip the plots")
+    p.add_argument(
+        "--robust-episodes",
+        type=_seed,
+        default=ROBUST_EPISODES,
+        metavar="N",
+        help="with --all: episodes of each policy under reset noise and parameter "
+        "randomization, for the robustness table (0: skip; default: %(default)s)",
+    )
     p.set_defaults(handler=run)
     return p
 
@@ -786,8 +946,15 @@ def add_evaluate_parser(subparsers) -> argparse.ArgumentParser:
 def run(args: argparse.Namespace) -> int:
     """Carry out ``bigfoot evaluate``; usage errors raise ValueError (one line, exit 2)."""
     from agents.baselines import check_env_id, registered_ids
+    from agents.train import TrainError, parse_pairs
 
+    try:
+        env_kwargs = parse_pairs(getattr(args, "env_kwargs", None), "--env-kwargs")
+    except TrainError as err:
+        raise ValueError(str(err)) from None
     if args.all:
+        if env_kwargs:
+            raise ValueError("--all evaluates on the tasks as registered: leave out --env-kwargs")
         if args.policy is not None:
             raise ValueError("--all evaluates every policy: leave out --policy")
         if args.env is not None:
@@ -801,6 +968,7 @@ def run(args: argparse.Namespace) -> int:
             ladder_max_deg=args.max_slope,
             out_dir=Path(args.out_dir),
             plots=not args.no_plots,
+            robust_episodes=args.robust_episodes,
             progress=None if args.json else lambda m: print(m, file=sys.stderr, flush=True),
         )
         if args.json:
@@ -824,6 +992,7 @@ def run(args: argparse.Namespace) -> int:
         seed=args.seed,
         max_steps=args.max_steps,
         ladder_max_deg=args.max_slope,
+        env_kwargs=env_kwargs,
     )
     print(json.dumps(result, indent=2, allow_nan=False) if args.json else _text(result))
     return 0

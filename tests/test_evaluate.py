@@ -150,7 +150,7 @@ def test_ppo_run_folder_with_vecnormalize_and_config(tmp_path, monkeypatch, caps
 
 def test_all_writes_the_table_and_the_plots(tmp_path, monkeypatch, capsys):
     monkeypatch.setattr(ev, "PRETRAINED_DIR", tmp_path / "none")
-    for env_id in ("BigFoot-Speed-v0", "BigFoot-Maze-v0"):
+    for env_id, robust in (("BigFoot-Speed-v0", "0"), ("BigFoot-Maze-v0", "2")):
         argv = [
             "evaluate",
             "--all",
@@ -160,6 +160,8 @@ def test_all_writes_the_table_and_the_plots(tmp_path, monkeypatch, capsys):
             str(tmp_path),
             "--max-steps",
             "6",
+            "--robust-episodes",
+            robust,
         ]
         assert main(argv) == 0
     md = (tmp_path / "RESULTS.md").read_text()
@@ -171,7 +173,97 @@ def test_all_writes_the_table_and_the_plots(tmp_path, monkeypatch, capsys):
     assert set(store["tasks"]) == {"BigFoot-Speed-v0", "BigFoot-Maze-v0"}
     maze = {r["policy"]: r for r in store["tasks"]["BigFoot-Maze-v0"]}
     assert "scripted" in maze and len(maze["scripted"]["trail_mm"]) == 7
+    # the robustness table: only the task evaluated with perturbed episodes
+    robust = store["robustness"]
+    assert set(robust["tasks"]) == {"BigFoot-Maze-v0"} and robust["episodes"] == 2
+    perturbed = {r["policy"]: r for r in robust["tasks"]["BigFoot-Maze-v0"]}
+    assert set(perturbed) == {n for n, r in maze.items() if "missing" not in r}
+    assert perturbed["scripted"]["env_kwargs"] == json.loads(json.dumps(ev.ROBUSTNESS_KWARGS))
+    assert perturbed["scripted"]["episodes"] == 2
+    assert "## Robustness" in md and "k_m ×[0.95, 1.05]" in md
     capsys.readouterr()
+
+
+def test_env_kwargs_perturb_the_episodes_and_are_recorded(capsys):
+    policy = make_policy("heel-strike:22.5/10", "BigFoot-Square-v0")
+    plain = ev.evaluate(policy, "BigFoot-Square-v0", episodes=2, max_steps=12)
+    noisy = ev.evaluate(
+        policy,
+        "BigFoot-Square-v0",
+        episodes=2,
+        max_steps=12,
+        env_kwargs=ev.ROBUSTNESS_KWARGS,
+        keep_trails=True,
+    )
+    assert plain["env_kwargs"] == {} and noisy["env_kwargs"] == ev.ROBUSTNESS_KWARGS
+    assert plain["std_return"] == 0.0  # no noise: the same episode twice
+    a, b = noisy["trails"]
+    assert a != b  # seeded noise: two different episodes
+    again = ev.evaluate(
+        policy, "BigFoot-Square-v0", episodes=2, max_steps=12, env_kwargs=ev.ROBUSTNESS_KWARGS
+    )
+    assert again["mean_return"] == noisy["mean_return"]  # and reproducible
+    argv = ["evaluate", "--env", "BigFoot-Square-v0", "--policy", "heel-strike", *SMALL]
+    assert main([*argv, "--env-kwargs", "reset_noise_scale=0.05", "--episodes", "2"]) == 0
+    assert json.loads(capsys.readouterr().out)["env_kwargs"] == {"reset_noise_scale": 0.05}
+
+
+def test_uphill_ladders_under_noise():
+    policy = make_policy("heel-strike:22.5/10", "BigFoot-Uphill-v0")
+    r = ev.evaluate(
+        policy,
+        "BigFoot-Uphill-v0",
+        ladder_max_deg=2.0,
+        max_steps=4,
+        ladders=3,
+        env_kwargs={"reset_noise_scale": 0.05},
+    )
+    tops = r["ladder"]["max_slopes_deg"]
+    assert len(tops) == 3 and r["ladder"]["ladders"] == 3
+    assert r["max_slope_deg"] == pytest.approx(np.mean([t or 0.0 for t in tops]))
+    with pytest.raises(ValueError, match="ladders"):
+        ev.evaluate(policy, "BigFoot-Uphill-v0", ladders=0)
+
+
+@pytest.mark.parametrize(
+    ("extra", "needle"),
+    [
+        (["--env-kwargs", "no_such_argument=1"], "rejects env_kwargs"),
+        (["--env-kwargs", "reset_noise_scale=-1"], "reset_noise_scale"),
+        (["--env-kwargs", "oops"], "key=value"),
+    ],
+)
+def test_bad_env_kwargs_fail_with_one_line(extra, needle, capsys):
+    argv = ["evaluate", "--env", "BigFoot-Speed-v0", "--policy", "heel-strike", *extra]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert needle in err and err.count("\n") == 1 and "Traceback" not in err
+    assert main(["evaluate", "--all", "--env-kwargs", "reset_noise_scale=0.05"]) == 2
+    assert "leave out --env-kwargs" in capsys.readouterr().err
+
+
+def test_training_conditions_are_not_evaluation_conditions(tmp_path):
+    pytest.importorskip("stable_baselines3")
+    from stable_baselines3 import PPO
+
+    env_id = "BigFoot-Uphill-v0"
+    run = tmp_path / "run"
+    run.mkdir()
+    PPO("MlpPolicy", gym.make(env_id), n_steps=8, batch_size=8, device="cpu").save(
+        run / "model.zip"
+    )
+    (run / "config.yml").write_text(
+        "env_kwargs:\n  slope_range_deg: [0.0, 14.0]\n  reset_noise_scale: 0.02\n"
+        "  action_ranges: {P_m: [0.0, 1.0]}\n"
+    )
+    policy = ev.load_ppo(f"ppo:{run}", env_id)
+    assert policy.env_kwargs == {"action_ranges": {"P_m": [0.0, 1.0]}}
+    assert policy.info["training_conditions"] == {
+        "slope_range_deg": [0.0, 14.0],
+        "reset_noise_scale": 0.02,
+    }
+    lo, hi = policy.make_env().unwrapped.slope_range
+    assert (lo, hi) == pytest.approx((0.0, np.radians(6.0)))  # the task's own
 
 
 @pytest.mark.parametrize(
