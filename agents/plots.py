@@ -2,8 +2,9 @@
 
 ``python -m agents.plots RUN_DIR [-o curve.png]`` draws, against environment steps, the mean
 training return (``progress.csv``: SB3's ``rollout/ep_rew_mean`` over the last 100 episodes) with
-the deterministic evaluation return and its spread (``evaluations.csv``), and, where the task
-reports it, the mean forward speed in mm/s of training and evaluation episodes. The PNG is
+the deterministic evaluation return and its spread (``evaluations.csv``), and below it the
+task's own measure of training and evaluation episodes where it is logged: the success rate
+(Maze), the path completion (path tasks) or the mean forward speed in mm/s. The PNG is
 written to ``RUN_DIR/learning_curve.png`` unless ``-o`` says otherwise. Errors print one line
 ``plots: error: ...`` and exit with status 2.
 """
@@ -47,6 +48,14 @@ def _finite(xs: list[float], ys: list[float]) -> tuple[list[float], list[float]]
     return [p[0] for p in pairs], [p[1] for p in pairs]
 
 
+#: The second panel's measure, the first one logged: (name in the logs, axis label).
+MEASURES = (
+    ("success", "success rate"),
+    ("completion", "path completion"),
+    ("speed_mm_s", "mean speed (mm/s)"),
+)
+
+
 def learning_curve(run_dir: str | Path, out: str | Path | None = None) -> Path:
     """Draw the learning curve of ``run_dir`` to a PNG and return its path.
 
@@ -64,9 +73,12 @@ def learning_curve(run_dir: str | Path, out: str | Path | None = None) -> Path:
     evals = read_csv(eval_path) if eval_path.is_file() else {}
     if not progress and not evals:
         raise FileNotFoundError(f"{str(run_dir)!r} has no progress.csv or evaluations.csv")
-    has_speed = "rollout/ep_speed_mm_s_mean" in progress or "mean_speed_mm_s" in evals
+    measure = next(
+        (m for m in MEASURES if f"rollout/ep_{m[0]}_mean" in progress or f"mean_{m[0]}" in evals),
+        None,
+    )
     fig, axes = plt.subplots(
-        2 if has_speed else 1, 1, figsize=(7, 6 if has_speed else 3.5), sharex=True, squeeze=False
+        2 if measure else 1, 1, figsize=(7, 6 if measure else 3.5), sharex=True, squeeze=False
     )
     ax = axes[0, 0]
     steps = progress.get("time/total_timesteps", [])
@@ -84,13 +96,14 @@ def learning_curve(run_dir: str | Path, out: str | Path | None = None) -> Path:
     ax.set_ylabel("episode return")
     ax.legend(loc="lower right", fontsize=8)
     ax.grid(alpha=0.3)
-    if has_speed:
+    if measure:
+        key, label = measure
         ax = axes[1, 0]
-        if "rollout/ep_speed_mm_s_mean" in progress:
-            ax.plot(*_finite(steps, progress["rollout/ep_speed_mm_s_mean"]), label="training")
-        if "mean_speed_mm_s" in evals:
-            ax.plot(evals["timesteps"], evals["mean_speed_mm_s"], "o-", ms=3, label="evaluation")
-        ax.set_ylabel("mean speed (mm/s)")
+        if f"rollout/ep_{key}_mean" in progress:
+            ax.plot(*_finite(steps, progress[f"rollout/ep_{key}_mean"]), label="training")
+        if f"mean_{key}" in evals:
+            ax.plot(evals["timesteps"], evals[f"mean_{key}"], "o-", ms=3, label="evaluation")
+        ax.set_ylabel(label)
         ax.legend(loc="lower right", fontsize=8)
         ax.grid(alpha=0.3)
     axes[-1, 0].set_xlabel("environment steps (pulses)")

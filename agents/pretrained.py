@@ -15,6 +15,8 @@ import shutil
 import sys
 from pathlib import Path
 
+from agents.train import final_eval_headline
+
 PRETRAINED_DIR = Path(__file__).resolve().parent / "pretrained"
 #: Files copied from the run folder (the first three are required).
 FILES = (
@@ -74,28 +76,22 @@ def record(summary: dict, command: str) -> str:
         lines.append(
             f"| final deterministic evaluation ({fe.get('episodes')} episodes) | return "
             f"{fe.get('mean_reward', float('nan')):.1f} ± {fe.get('std_reward', 0.0):.1f}"
-            + _headline(fe)
+            + final_eval_headline(fe)
             + " |"
         )
     lines += [
         "",
         "`config.yml` holds the resolved hyperparameters and the environment arguments the agent "
         "acts through (its action ranges); `bigfoot evaluate --env "
-        f"{summary['env_id']} --policy ppo` loads it with `vecnormalize.pkl`.",
+        f"{summary['env_id']} --policy ppo` loads it with `vecnormalize.pkl`, leaving out the "
+        "arguments that only set the training conditions (`TRAINING_CONDITIONS` in "
+        "`agents/evaluate.py`: slope range, curriculum, reset noise, randomization), so that it "
+        "is evaluated on the task as registered, like every baseline.",
         "",
         "![learning curve](learning_curve.png)",
         "",
     ]
     return "\n".join(lines)
-
-
-def _headline(fe: dict) -> str:
-    """The task's own measure in the final evaluation: completion, or speed."""
-    if fe.get("mean_completion") is not None:
-        return f", completion {fe['mean_completion']:.2f}"
-    if fe.get("mean_speed_mm_s") is not None:
-        return f", speed {fe['mean_speed_mm_s']:.1f} mm/s"
-    return ""
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -79,6 +79,17 @@ class _Parser(argparse.ArgumentParser):
 
 
 # ---------------------------------------------------------------------------- parsing helpers
+def final_eval_headline(fe: dict) -> str:
+    """The task's own measure in a final evaluation: success, completion, or speed."""
+    if fe.get("mean_success") is not None:
+        return f", success {fe['mean_success']:.2f}"
+    if fe.get("mean_completion") is not None:
+        return f", completion {fe['mean_completion']:.2f}"
+    if fe.get("mean_speed_mm_s") is not None:
+        return f", speed {fe['mean_speed_mm_s']:.1f} mm/s"
+    return ""
+
+
 def parse_value(text: str) -> Any:
     """A command-line value, parsed as a Python literal where it is one.
 
@@ -684,8 +695,7 @@ def main(argv: list[str] | None = None) -> int:
         f"({summary['steps_per_s'] or 0:.0f} steps/s); final deterministic eval: "
         f"return {fe['mean_reward']:.1f} +/- {fe['std_reward']:.1f}"
     )
-    if "mean_speed_mm_s" in fe:
-        line += f", speed {fe['mean_speed_mm_s']:.1f} mm/s"
+    line += final_eval_headline(fe)
     print(f"{line}; run folder {summary['run_dir']}")
     return 130 if summary["interrupted"] else 0
 

@@ -1,0 +1,65 @@
+env_id: BigFoot-Maze-v0
+algo: ppo
+seed: 0
+n_envs: 64
+timesteps: 3000000
+vec_env: batched
+device: cpu
+torch_threads: 1
+eval_freq: 25000
+eval_episodes: 5
+final_eval_episodes: 10
+save_freq: 100000
+env_kwargs:
+  action_ranges:
+    P_m:
+    - 0.0
+    - 1.0
+    pulse_length:
+    - 0.005
+    - 0.045
+hyperparams:
+  policy: MlpPolicy
+  n_envs: 64
+  n_timesteps: 3000000
+  normalize: dict(norm_obs=True, norm_reward=True)
+  env_kwargs:
+    action_ranges:
+      P_m:
+      - 0.0
+      - 1.0
+      pulse_length:
+      - 0.005
+      - 0.045
+  n_steps: 64
+  batch_size: 1024
+  n_epochs: 10
+  gamma: 0.995
+  gae_lambda: 0.97
+  learning_rate: lin_3e-4
+  clip_range: 0.2
+  ent_coef: 0.0
+  vf_coef: 0.5
+  max_grad_norm: 0.5
+  policy_kwargs: dict(log_std_init=-1.6, net_arch=dict(pi=[64, 64], vf=[64, 64]))
+hyperparams_overrides:
+  n_steps: 64
+  batch_size: 1024
+conf_file: /work/main/agents/hyperparams/ppo.yml
+normalize:
+  norm_obs: true
+  norm_reward: true
+  gamma: 0.995
+resume: null
+log_dir: /tmp/runs_maze
+name: ppo
+progress_bar: false
+verbose: 1
+run_dir: /tmp/runs_maze/BigFoot-Maze-v0/ppo_s0
+created: '2026-12-13T06:28:44+00:00'
+versions:
+  bigfoot_gym: 0.1.0
+  stable_baselines3: 2.9.2
+  torch: 2.13.0+cpu
+  gymnasium: 1.4.0
+  python: 3.11.7
