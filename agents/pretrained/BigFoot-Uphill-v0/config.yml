@@ -1,9 +1,9 @@
 env_id: BigFoot-Uphill-v0
 algo: ppo
 seed: 0
-n_envs: 4
-timesteps: 800000
-vec_env: dummy
+n_envs: 64
+timesteps: 2500000
+vec_env: batched
 device: cpu
 torch_threads: 1
 eval_freq: 25000
@@ -18,10 +18,13 @@ env_kwargs:
     pulse_length:
     - 0.005
     - 0.045
+  slope_range_deg:
+  - 0.0
+  - 14.0
 hyperparams:
   policy: MlpPolicy
-  n_envs: 4
-  n_timesteps: 800000
+  n_envs: 64
+  n_timesteps: 2500000
   normalize: dict(norm_obs=True, norm_reward=True)
   env_kwargs:
     action_ranges:
@@ -31,8 +34,11 @@ hyperparams:
       pulse_length:
       - 0.005
       - 0.045
-  n_steps: 512
-  batch_size: 128
+    slope_range_deg:
+    - 0.0
+    - 14.0
+  n_steps: 64
+  batch_size: 1024
   n_epochs: 10
   gamma: 0.99
   gae_lambda: 0.95
@@ -42,19 +48,21 @@ hyperparams:
   vf_coef: 0.5
   max_grad_norm: 0.5
   policy_kwargs: dict(log_std_init=-1.6, net_arch=dict(pi=[64, 64], vf=[64, 64]))
-hyperparams_overrides: {}
+hyperparams_overrides:
+  n_steps: 64
+  batch_size: 1024
 conf_file: /work/main/agents/hyperparams/ppo.yml
 normalize:
   norm_obs: true
   norm_reward: true
   gamma: 0.99
 resume: null
-log_dir: /tmp/runs
+log_dir: /tmp/runs_up
 name: ppo
-progress_bar: true
+progress_bar: false
 verbose: 1
-run_dir: /tmp/runs/BigFoot-Uphill-v0/ppo_s0
-created: '2026-12-13T04:12:43+00:00'
+run_dir: /tmp/runs_up/BigFoot-Uphill-v0/ppo_s0
+created: '2026-12-13T06:46:33+00:00'
 versions:
   bigfoot_gym: 0.1.0
   stable_baselines3: 2.9.2
