@@ -7,7 +7,15 @@ import dataclasses
 import os
 import platform
 
-from benchmarks import cold_start, core_speed, env_speed, ppo_speed, sweep_speed, vector_speed
+from benchmarks import (
+    cold_start,
+    core_speed,
+    env_speed,
+    ppo_speed,
+    sweep_speed,
+    tolerance,
+    vector_speed,
+)
 from bigfoot_gym import BigFootParams
 
 
@@ -29,6 +37,8 @@ def main() -> None:
     print(sweep_speed.report(sweep))
     ppo = ppo_speed.run()
     print(ppo_speed.report(ppo))
+    tol = tolerance.run()
+    print(tolerance.report(tol))
     cold = cold_start.run()
     print(cold_start.report(cold))
 
@@ -66,6 +76,14 @@ def main() -> None:
                 f"env {100 * r['env_share']:.0f} % of wall time",
             )
         )
+    loose = tol[-2]  # rtol 1e-4
+    rows.append(
+        (
+            f"batched env, {loose['setting']}",
+            f"{loose['steps_per_s']:.0f} steps/s",
+            f"{loose['steps_per_s'] / tol[0]['steps_per_s']:.2f}x the default tolerance",
+        )
+    )
     rows.append(("cold start, numba cache", f"{cold['cached']['total_s']:.2f} s", ""))
     rows.append(("cold start, empty cache", f"{cold['empty_cache']['total_s']:.1f} s", ""))
     print()

@@ -6,6 +6,7 @@ of samples) with
 
 - SB3's ``DummyVecEnv`` over 4 single environments (train.py's default), and
 - the batched environment (`BigFootSB3VecEnv`, ``train.py --vectorized``) with 64 robots,
+- the same with a looser integrator tolerance (rtol 1e-4, `benchmarks.tolerance`),
 
 and prints steps/s and the share of wall time spent inside the environment (``step_wait`` and
 ``reset``, timed by a pass-through wrapper).
@@ -41,7 +42,7 @@ class EnvTimer(VecEnvWrapper):
         return out
 
 
-def _one(kind: str, n_envs: int, samples_per_rollout: int, rollouts: int) -> dict:
+def _one(kind: str, n_envs: int, samples_per_rollout: int, rollouts: int, solver_opts=None) -> dict:
     import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecNormalize
@@ -53,7 +54,10 @@ def _one(kind: str, n_envs: int, samples_per_rollout: int, rollouts: int) -> dic
     kw = ppo_kwargs(hp)
     kw["n_steps"] = samples_per_rollout // n_envs
     kw["batch_size"] = min(kw["batch_size"] * (n_envs // 4 or 1), samples_per_rollout)
-    venv = make_vec("BigFoot-Speed-v0", n_envs, 0, dict(hp.get("env_kwargs") or {}), kind, None)
+    env_kwargs = dict(hp.get("env_kwargs") or {})
+    if solver_opts:
+        env_kwargs["solver_opts"] = solver_opts
+    venv = make_vec("BigFoot-Speed-v0", n_envs, 0, env_kwargs, kind, None)
     timer = EnvTimer(venv)
     model = PPO(env=VecNormalize(timer), seed=0, device="cpu", verbose=0, **kw)
     steps = samples_per_rollout * rollouts
@@ -62,7 +66,7 @@ def _one(kind: str, n_envs: int, samples_per_rollout: int, rollouts: int) -> dic
     wall = time.perf_counter() - t0
     timer.close()
     return {
-        "vec_env": kind,
+        "vec_env": kind + (" (rtol 1e-4)" if solver_opts else ""),
         "n_envs": n_envs,
         "batch_size": kw["batch_size"],
         "steps": model.num_timesteps,
@@ -72,11 +76,16 @@ def _one(kind: str, n_envs: int, samples_per_rollout: int, rollouts: int) -> dic
     }
 
 
+#: The looser integrator tolerance of the third set-up (see `benchmarks.tolerance`).
+LOOSE = {"rtol": 1e-4, "atol": 1e-6, "hmax": 0.05}
+
+
 def run(samples_per_rollout: int = 4096, rollouts: int = 3) -> list[dict]:
-    """Both set-ups with the same number of samples per rollout."""
+    """The set-ups with the same number of samples per rollout."""
     return [
         _one("dummy", 4, samples_per_rollout, rollouts),
         _one("batched", 64, samples_per_rollout, rollouts),
+        _one("batched", 64, samples_per_rollout, rollouts, solver_opts=LOOSE),
     ]
 
 
@@ -86,7 +95,7 @@ def report(rows: list[dict]) -> str:
     lines = ["PPO training on BigFoot-Speed-v0 (env share = time inside the environment / wall)"]
     for r in rows:
         lines.append(
-            f"  {r['vec_env']:8s} {r['n_envs']:3d} envs, batch {r['batch_size']:4d}: "
+            f"  {r['vec_env']:19s} {r['n_envs']:3d} envs, batch {r['batch_size']:4d}: "
             f"{r['steps_per_s']:7.0f} steps/s, env share {100 * r['env_share']:4.1f} % "
             f"({r['steps_per_s'] / ref:.2f}x)"
         )

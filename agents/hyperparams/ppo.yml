@@ -12,9 +12,11 @@
 # One step is one magnetic pulse (a semi-MDP step of variable simulated duration); `gamma`
 # discounts per pulse. Episodes: Speed/Uphill last 10 simulated s (about 76 pulses of the
 # heel-strike gait, at most 400), the path and maze tasks up to 1000 pulses.
-# `n_timesteps` (2M) takes about 35 minutes at the ~1000 steps/s measured on two CPU cores; the
-# Speed and Uphill runs of docs/TRAINING.md reached 116 mm/s within 700-800k steps. The path and
-# maze blocks are a starting point: their learning has not been verified.
+# The Uphill, path and maze blocks are the recipe of the committed agents (docs/TRAINING.md): 64
+# robots, 64 pulses each per rollout, for `python train.py --env ID --vectorized` (the batched
+# env, about 3500 steps/s on two CPU cores: 2.5-3M steps in 12-15 minutes; with SB3's
+# DummyVecEnv the same blocks run at about 1000 steps/s). The Speed block is the DummyVecEnv
+# set-up of the first runs (700k steps reach 116 mm/s in about 12 minutes).
 #
 # Exploration is the crux (docs/TRAINING.md). env_kwargs.action_ranges narrows the pulse height
 # and length (SI: P_m in [0, 1], P_L in [5, 45] ms; the field angles keep their full ranges)
@@ -50,19 +52,32 @@ BigFoot-Speed-v0:
 
 BigFoot-Uphill-v0:
   <<: *default
+  n_envs: 64
+  n_timesteps: 2500000
+  n_steps: 64
+  batch_size: 1024
+  # training slopes up to 14 deg (the task's own draw is 0-6 deg): the agent learns the steep
+  # slopes the ladder metric asks for; evaluation leaves the range out (TRAINING_CONDITIONS)
+  env_kwargs:
+    action_ranges: {P_m: [0.0, 1.0], pulse_length: [0.005, 0.045]}
+    slope_range_deg: [0.0, 14.0]
 
 BigFoot-Square-v0: &paths
   <<: *default
-  n_steps: 1024
-  batch_size: 256
+  n_envs: 64
+  n_timesteps: 3000000
+  n_steps: 64
+  batch_size: 1024
   gamma: 0.995
   gae_lambda: 0.97
 
 BigFoot-Circle-v0:
   <<: *paths
+  n_timesteps: 2500000
 
 BigFoot-Figure8-v0:
   <<: *paths
+  n_timesteps: 2500000
 
 BigFoot-Maze-v0:
   <<: *paths
