@@ -1,9 +1,9 @@
 env_id: BigFoot-Speed-v0
 algo: ppo
 seed: 0
-n_envs: 4
-timesteps: 700000
-vec_env: dummy
+n_envs: 64
+timesteps: 3000000
+vec_env: batched
 device: cpu
 torch_threads: 1
 eval_freq: 25000
@@ -20,8 +20,8 @@ env_kwargs:
     - 0.02
 hyperparams:
   policy: MlpPolicy
-  n_envs: 4
-  n_timesteps: 700000
+  n_envs: 64
+  n_timesteps: 3000000
   normalize: dict(norm_obs=True, norm_reward=True)
   env_kwargs:
     action_ranges:
@@ -31,8 +31,8 @@ hyperparams:
       pulse_length:
       - 0.002
       - 0.02
-  n_steps: 512
-  batch_size: 128
+  n_steps: 64
+  batch_size: 1024
   n_epochs: 10
   gamma: 0.99
   gae_lambda: 0.95
@@ -42,19 +42,21 @@ hyperparams:
   vf_coef: 0.5
   max_grad_norm: 0.5
   policy_kwargs: dict(log_std_init=-1.6, net_arch=dict(pi=[64, 64], vf=[64, 64]))
-hyperparams_overrides: {}
+hyperparams_overrides:
+  n_steps: 64
+  batch_size: 1024
 conf_file: /work/main/agents/hyperparams/ppo.yml
 normalize:
   norm_obs: true
   norm_reward: true
   gamma: 0.99
 resume: null
-log_dir: /tmp/runs2
-name: wide
+log_dir: /tmp/runs_speed
+name: ppo
 progress_bar: false
 verbose: 1
-run_dir: /tmp/runs2/BigFoot-Speed-v0/wide_s0
-created: '2026-12-13T04:33:57+00:00'
+run_dir: /tmp/runs_speed/BigFoot-Speed-v0/ppo_s0
+created: '2026-12-13T07:14:27+00:00'
 versions:
   bigfoot_gym: 0.1.0
   stable_baselines3: 2.9.2
