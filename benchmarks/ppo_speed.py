@@ -1,8 +1,8 @@
 """PPO training throughput and the environment's share of it.
 
-Trains SB3's PPO for a fixed number of steps on BigFoot-Speed-v0 (the hyperparameters of
+Trains SB3's PPO for a fixed number of steps on BigFoot-Speed-v0 (the ``default:`` block of
 `agents/hyperparams/ppo.yml`, with ``n_steps`` scaled so that one rollout holds the same number
-of samples) with
+of samples, and the batch with the number of envs) with
 
 - SB3's ``DummyVecEnv`` over 4 single environments (train.py's default), and
 - the batched environment (`BigFootSB3VecEnv`, ``train.py --vectorized``) with 64 robots,
@@ -50,7 +50,7 @@ def _one(kind: str, n_envs: int, samples_per_rollout: int, rollouts: int, solver
     from agents.train import load_hyperparams, make_vec, ppo_kwargs
 
     torch.set_num_threads(1)
-    hp = load_hyperparams("BigFoot-Speed-v0")
+    hp = load_hyperparams("default")  # fixed settings: the benchmark does not follow a task's block
     kw = ppo_kwargs(hp)
     kw["n_steps"] = samples_per_rollout // n_envs
     kw["batch_size"] = min(kw["batch_size"] * (n_envs // 4 or 1), samples_per_rollout)

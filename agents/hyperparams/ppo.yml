@@ -12,11 +12,11 @@
 # One step is one magnetic pulse (a semi-MDP step of variable simulated duration); `gamma`
 # discounts per pulse. Episodes: Speed/Uphill last 10 simulated s (about 76 pulses of the
 # heel-strike gait, at most 400), the path and maze tasks up to 1000 pulses.
-# The Uphill, path and maze blocks are the recipe of the committed agents (docs/TRAINING.md): 64
-# robots, 64 pulses each per rollout, for `python train.py --env ID --vectorized` (the batched
-# env, about 3500 steps/s on two CPU cores: 2.5-3M steps in 12-15 minutes; with SB3's
-# DummyVecEnv the same blocks run at about 1000 steps/s). The Speed block is the DummyVecEnv
-# set-up of the first runs (700k steps reach 116 mm/s in about 12 minutes).
+# The task blocks are the recipe of the committed agents (docs/TRAINING.md): 64 robots, 64
+# pulses each per rollout, for `python train.py --env ID --vectorized` (the batched env, about
+# 3500-4200 steps/s on two CPU cores: 2.5-3M steps in 12-15 minutes; with SB3's DummyVecEnv the
+# same blocks run at about 1000 steps/s). The `default:` block is the DummyVecEnv set-up of the
+# first runs (4 envs; 700k steps reach 116 mm/s on Speed in about 12 minutes).
 #
 # Exploration is the crux (docs/TRAINING.md). env_kwargs.action_ranges narrows the pulse height
 # and length (SI: P_m in [0, 1], P_L in [5, 45] ms; the field angles keep their full ranges)
@@ -49,6 +49,15 @@ default: &default
 
 BigFoot-Speed-v0:
   <<: *default
+  n_envs: 64
+  n_timesteps: 3000000
+  n_steps: 64
+  batch_size: 1024
+  # wide pulse ranges: the fastest gaits use short, strong pulses (the best constant pulse has
+  # P_m 2.8, P_L 4.6 ms), outside the default ranges; the initial mean pulse (P_m 1.5, P_L 11 ms)
+  # still walks
+  env_kwargs:
+    action_ranges: {P_m: [0.0, 3.0], pulse_length: [0.002, 0.02]}
 
 BigFoot-Uphill-v0:
   <<: *default
