@@ -60,19 +60,21 @@ def _throughput(opts: dict, n: int = 64, steps: int = 60, seed: int = 0) -> dict
     for a in acts[:5]:  # warm-up: kernels loaded
         venv.step(a)
     venv.reset(seed=seed)
-    rhs0 = _rhs(venv)
+    counters = venv.unwrapped._S  # per robot: the solver counters, zeroed when a robot resets
     t0 = time.perf_counter()
     for a in acts[5:]:
         venv.step(a)
     wall = time.perf_counter() - t0
-    rhs = _rhs(venv) - rhs0
+    # the right-hand sides again, untimed, summed step by step across the resets
+    venv.reset(seed=seed)
+    rhs = 0.0
+    for a in acts[5:]:
+        before = counters[:, 3].copy()
+        venv.step(a)
+        after = counters[:, 3]
+        rhs += float(np.sum(np.where(after >= before, after - before, after)))
     venv.close()
     return {"steps_per_s": n * steps / wall, "rhs_per_step": rhs / (n * steps)}
-
-
-def _rhs(venv) -> float:
-    """Right-hand-side evaluations so far, summed over the robots (the solver counters)."""
-    return float(np.sum(venv.unwrapped._S[:, 3]))
 
 
 def _gait_speed(opts: dict, pulse_length: float, area: float) -> float:
