@@ -590,17 +590,28 @@ def _cell(r: dict) -> str:
     return f"{100 * v:.0f}% ({100 * r['progress']:.0f}% progress)"
 
 
+def _policy_table(tasks: dict, cell) -> list[str]:
+    """A Markdown table: a row per policy (in `ALL_POLICIES` order), a column per task."""
+    ids = sorted(tasks, key=_task_order)
+    names = []
+    for env_id in ids:
+        names += [r["policy"] for r in tasks[env_id] if r["policy"] not in names]
+    order = {n: i for i, n in enumerate(ALL_POLICIES)}
+    names.sort(key=lambda n: order.get(n, len(order)))
+    out = ["| policy | " + " | ".join(_short(i) for i in ids) + " |", "|---|" + "---|" * len(ids)]
+    for n in names:
+        cells = []
+        for env_id in ids:
+            r = next((r for r in tasks[env_id] if r["policy"] == n), None)
+            cells.append("–" if r is None else cell(r))
+        out.append(f"| `{n}` | " + " | ".join(cells) + " |")
+    return out
+
+
 def results_markdown(store: dict, figures: list[str]) -> str:
     """RESULTS.md from the stored results."""
     tasks = store["tasks"]
     ids = sorted(tasks, key=_task_order)
-    names = []
-    for env_id in ids:
-        for r in tasks[env_id]:
-            if r["policy"] not in names:
-                names.append(r["policy"])
-    order = {n: i for i, n in enumerate(ALL_POLICIES)}
-    names.sort(key=lambda n: order.get(n, len(order)))
     s = store.get("settings", {})
     out = [
         "# Results",
@@ -615,15 +626,8 @@ def results_markdown(store: dict, figures: list[str]) -> str:
         "paths, completion of the path; Maze, success rate. The metrics are defined in "
         "`agents/evaluate.py`, the policies in `agents/baselines.py`.",
         "",
-        "| policy | " + " | ".join(_short(i) for i in ids) + " |",
-        "|---|" + "---|" * len(ids),
+        *_policy_table(tasks, _cell),
     ]
-    for n in names:
-        cells = []
-        for env_id in ids:
-            r = next((r for r in tasks[env_id] if r["policy"] == n), None)
-            cells.append("–" if r is None else _cell(r))
-        out.append(f"| `{n}` | " + " | ".join(cells) + " |")
     out += ["", *_targets_markdown(tasks, ids), *_robustness_markdown(store), "## Per task", ""]
     for env_id in ids:
         out += [f"### {env_id}", ""]
@@ -733,15 +737,9 @@ def _robustness_markdown(store: dict) -> list[str]:
     tasks = robust.get("tasks") or {}
     if not tasks:
         return []
-    ids = sorted(tasks, key=_task_order)
-    names = []
-    for env_id in ids:
-        names += [r["policy"] for r in tasks[env_id] if r["policy"] not in names]
-    order = {n: i for i, n in enumerate(ALL_POLICIES)}
-    names.sort(key=lambda n: order.get(n, len(order)))
     kw = robust.get("env_kwargs") or ROBUSTNESS_KWARGS
     dr = ", ".join(f"{k} ×[{lo:g}, {hi:g}]" for k, (lo, hi) in kw["domain_randomization"].items())
-    out = [
+    return [
         "## Robustness",
         "",
         f"Every policy again over {robust.get('episodes')} episodes (reset seeds from "
@@ -753,16 +751,9 @@ def _robustness_markdown(store: dict) -> list[str]:
         "rungs (lowest–highest); paths, mean completion and mean cross-track error; Maze, "
         "success rate.",
         "",
-        "| policy | " + " | ".join(_short(i) for i in ids) + " |",
-        "|---|" + "---|" * len(ids),
+        *_policy_table(tasks, _robust_cell),
+        "",
     ]
-    for n in names:
-        cells = []
-        for env_id in ids:
-            r = next((r for r in tasks[env_id] if r["policy"] == n), None)
-            cells.append("–" if r is None else _robust_cell(r))
-        out.append(f"| `{n}` | " + " | ".join(cells) + " |")
-    return out + [""]
 
 
 def _num(v, fmt: str = ".1f") -> str:
