@@ -38,6 +38,7 @@ from typing import Any
 import numpy as np
 
 from agents.baselines import Unavailable, describe, make_policy, task_kind
+from bigfoot_gym.argtypes import integer, real
 
 #: Metric name of each task kind.
 METRIC_NAMES = {
@@ -833,36 +834,6 @@ def write_plots(store: dict, results_dir: Path) -> list[str]:
 
 
 # ------------------------------------------------------------------------------ command line
-def _positive_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"{v} must be >= 1")
-    return v
-
-
-def _seed(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"{v} must be >= 0")
-    return v
-
-
-def _degrees(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number (deg)") from None
-    if not (math.isfinite(v) and 0.0 <= v <= 30.0):
-        raise argparse.ArgumentTypeError(f"{text} deg must be within [0, 30]")
-    return v
-
-
 def add_evaluate_parser(subparsers) -> argparse.ArgumentParser:
     """Add the ``evaluate`` subcommand to the ``bigfoot`` command line."""
     p = subparsers.add_parser(
@@ -878,24 +849,24 @@ def add_evaluate_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--policy", metavar="NAME", help="policy name (see above)")
     p.add_argument(
         "--episodes",
-        type=_positive_int,
+        type=integer(1),
         default=1,
         metavar="N",
         help="episodes per evaluation (default: %(default)s)",
     )
     p.add_argument(
-        "--seed", type=_seed, default=0, metavar="S", help="first reset seed (default: 0)"
+        "--seed", type=integer(0), default=0, metavar="S", help="first reset seed (default: 0)"
     )
     p.add_argument(
         "--max-steps",
-        type=_positive_int,
+        type=integer(1),
         default=None,
         metavar="N",
         help="cap on the steps (pulses) of an episode (default: the registration's limit)",
     )
     p.add_argument(
         "--max-slope",
-        type=_degrees,
+        type=real("deg", low=0.0, high=30.0),
         default=LADDER_MAX_DEG,
         metavar="DEG",
         help="top of the Uphill slope ladder in degrees (default: %(default)s)",
@@ -924,7 +895,7 @@ def add_evaluate_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--no-plots", action="store_true", help="with --all: skip the plots")
     p.add_argument(
         "--robust-episodes",
-        type=_seed,
+        type=integer(0),
         default=ROBUST_EPISODES,
         metavar="N",
         help="with --all: episodes of each policy under reset noise and parameter "

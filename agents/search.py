@@ -65,6 +65,7 @@ from agents.baselines import (
     task_kind,
 )
 from agents.evaluate import LADDER_PULSES, LADDER_STEP_DEG, evaluate, ladder_rung
+from bigfoot_gym.argtypes import integer
 
 #: Search box in the search coordinates (see the module docstring).
 PHI_RANGE_DEG = (0.0, 90.0)
@@ -386,18 +387,18 @@ def main(argv=None) -> int:
     )
     p.add_argument("--env", required=True, metavar="ID", help="environment id, or 'all'")
     p.add_argument("--grid", action="store_true", help="the paper's scheme grid instead")
-    p.add_argument("--levels", type=int, default=DEFAULT_LEVELS, help="grid points per axis")
-    p.add_argument("--starts", type=int, default=DEFAULT_STARTS, help="Nelder-Mead starts")
-    p.add_argument("--maxfev", type=int, default=DEFAULT_MAXFEV, help="evaluations per start")
-    p.add_argument("--seed", type=int, default=0, help="reset seed of the episodes")
+    p.add_argument("--levels", type=integer(1), default=DEFAULT_LEVELS, help="grid points per axis")
+    p.add_argument("--starts", type=integer(1), default=DEFAULT_STARTS, help="Nelder-Mead starts")
+    p.add_argument(
+        "--maxfev", type=integer(1), default=DEFAULT_MAXFEV, help="evaluations per start"
+    )
+    p.add_argument("--seed", type=integer(0), default=0, help="reset seed of the episodes")
     p.add_argument("--dry-run", action="store_true", help="print the entry, store nothing")
     args = p.parse_args(argv)
     try:
         ids = registered_ids() if args.env == "all" else [args.env]
         for env_id in ids:
             check_env_id(env_id)
-        if args.seed < 0:
-            raise ValueError(f"--seed {args.seed} must be >= 0")
         for env_id in ids:
 
             def say(m):

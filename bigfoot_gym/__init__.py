@@ -8,9 +8,7 @@ that ``import bigfoot_gym`` stays cheap and does not compile anything.
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
-
+from bigfoot_gym._lazy import lazy_attributes
 from bigfoot_gym.model.params import BigFootParams
 
 __version__ = "0.1.0"
@@ -46,15 +44,4 @@ __all__ = ["BigFootParams", "Trajectory", "__version__", "simulate"]
 _LAZY = {"simulate": "bigfoot_gym.sim.simulate", "Trajectory": "bigfoot_gym.sim.simulate"}
 
 
-def __getattr__(name: str) -> Any:
-    """Import the simulator's public names on first access."""
-    if name in _LAZY:
-        value = getattr(importlib.import_module(_LAZY[name]), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    """List the module's names, including the lazily imported ones."""
-    return sorted(set(globals()) | set(_LAZY))
+__getattr__, __dir__ = lazy_attributes(globals(), _LAZY)

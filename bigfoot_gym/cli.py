@@ -9,12 +9,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 
 from bigfoot_gym import __version__
 from bigfoot_gym.analysis.executor import add_executor_options
+from bigfoot_gym.argtypes import integer, real
 from bigfoot_gym.model.params import BigFootParams
 
 PROG = "bigfoot"
@@ -32,38 +32,6 @@ class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # type: ignore[override]
         """Raise the parse error for :func:`main` to report on one line."""
         raise _UsageError(message)
-
-
-def _real(
-    unit: str, *, positive: bool = False, max_abs: float | None = None
-) -> Callable[[str], float]:
-    """Build an argparse ``type`` that parses a finite float and checks its range.
-
-    Args:
-        unit: Unit of the option, for messages.
-        positive: Require a value strictly greater than zero.
-        max_abs: Largest allowed absolute value, if any.
-
-    Returns:
-        A function from the option's text to its value.
-    """
-
-    def parse(text: str) -> float:
-        try:
-            value = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not a number ({unit})") from None
-        if not math.isfinite(value):
-            raise argparse.ArgumentTypeError(f"{text!r} is not a finite number ({unit})")
-        if positive and not value > 0.0:
-            raise argparse.ArgumentTypeError(f"{value:g} {unit} must be > 0")
-        if max_abs is not None and abs(value) > max_abs:
-            raise argparse.ArgumentTypeError(
-                f"{value:g} {unit} is outside [{-max_abs:g}, {max_abs:g}] {unit}"
-            )
-        return value
-
-    return parse
 
 
 def _cmd_params(args: argparse.Namespace) -> int:
@@ -139,35 +107,35 @@ def _add_pulse_options(p: argparse.ArgumentParser, *, pulse_length, pulse_area) 
     )
     p.add_argument(
         "--phi-m",
-        type=_real("deg", max_abs=90.0),
+        type=real("deg", max_abs=90.0),
         default=60.0,
         metavar="DEG",
         help="field elevation phi_m in degrees, |phi_m| <= 90 (default: %(default)s)",
     )
     p.add_argument(
         "--psi-m",
-        type=_real("deg", max_abs=180.0),
+        type=real("deg", max_abs=180.0),
         default=20.0,
         metavar="DEG",
         help="field azimuth psi_m in degrees, |psi_m| <= 180 (default: %(default)s)",
     )
     p.add_argument(
         "--pulse-length",
-        type=_real("ms", positive=True),
+        type=real("ms", positive=True),
         default=pulse_length,
         metavar="MS",
         help="pulse length P_L in ms, > 0" + grid,
     )
     p.add_argument(
         "--pulse-area",
-        type=_real("ms", positive=True),
+        type=real("ms", positive=True),
         default=pulse_area,
         metavar="MS",
         help="pulse area P_Area = P_L * P_m in ms, > 0" + grid,
     )
     p.add_argument(
         "--t-off",
-        type=_real("ms", max_abs=10000.0),
+        type=real("ms", max_abs=10000.0),
         default=60.0,
         metavar="MS",
         help="off time between pulses of the constant pulse wave in ms, >= 0 "
@@ -175,7 +143,7 @@ def _add_pulse_options(p: argparse.ArgumentParser, *, pulse_length, pulse_area) 
     )
     p.add_argument(
         "--warmup-pulse-length",
-        type=_real("ms", positive=True),
+        type=real("ms", positive=True),
         default=None,
         metavar="MS",
         help="start from a heel-strike gait with this pulse length (same area) walked from rest "
@@ -183,7 +151,7 @@ def _add_pulse_options(p: argparse.ArgumentParser, *, pulse_length, pulse_area) 
     )
     p.add_argument(
         "--warmup-duration",
-        type=_real("s", positive=True),
+        type=real("s", positive=True),
         default=5.0,
         metavar="S",
         help="duration of the warm-up walk in s (default: %(default)s)",
@@ -216,14 +184,14 @@ def _build_parser() -> _Parser:
     _add_pulse_options(simulate, pulse_length=22.5, pulse_area=10.0)
     simulate.add_argument(
         "--slope",
-        type=_real("deg", max_abs=30.0),
+        type=real("deg", max_abs=30.0),
         default=0.0,
         metavar="DEG",
         help="slope of the walking surface in degrees, |slope| <= 30 (default: %(default)s)",
     )
     simulate.add_argument(
         "--duration",
-        type=_real("s", positive=True),
+        type=real("s", positive=True),
         default=10.0,
         metavar="S",
         help="simulated time in s, > 0 (default: %(default)s)",
@@ -241,21 +209,21 @@ def _build_parser() -> _Parser:
     _add_pulse_options(sweep, pulse_length=None, pulse_area=None)
     sweep.add_argument(
         "--step",
-        type=_real("deg", positive=True, max_abs=10.0),
+        type=real("deg", positive=True, max_abs=10.0),
         default=0.5,
         metavar="DEG",
         help="slope increment in degrees (default: %(default)s)",
     )
     sweep.add_argument(
         "--max-slope",
-        type=_real("deg", positive=True, max_abs=45.0),
+        type=real("deg", positive=True, max_abs=45.0),
         default=30.0,
         metavar="DEG",
         help="stop at this slope at the latest (default: %(default)s)",
     )
     sweep.add_argument(
         "--duration",
-        type=_real("s", positive=True),
+        type=real("s", positive=True),
         default=10.0,
         metavar="S",
         help="simulated time per slope in s (default: %(default)s)",
@@ -283,19 +251,19 @@ def _build_parser() -> _Parser:
     )
     calibrate.add_argument(
         "--budget",
-        type=int,
+        type=integer(0),
         default=96,
         metavar="N",
         help="target evaluations of the search, about 1 s each (default: %(default)s)",
     )
     calibrate.add_argument(
         "--population",
-        type=int,
+        type=integer(1),
         default=8,
         metavar="N",
         help="candidates per generation (default: %(default)s)",
     )
-    calibrate.add_argument("--seed", type=int, default=0, help="search seed (default: 0)")
+    calibrate.add_argument("--seed", type=integer(0), default=0, help="search seed (default: 0)")
     add_executor_options(calibrate)
     calibrate.add_argument(
         "--out",

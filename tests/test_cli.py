@@ -79,6 +79,10 @@ def test_params_json_subprocess():
         ["simulate", "--phi-m", "abc"],
         ["simulate", "--scheme", "constant"],
         ["simulate", "--no-such-option"],
+        ["calibrate", "--population", "0"],
+        ["calibrate", "--budget", "-1"],
+        ["calibrate", "--seed", "1.5"],
+        ["evaluate", "--env", "BigFoot-Speed-v0", "--policy", "ppo", "--max-slope", "31"],
         ["no-such-command"],
         [],
     ],
@@ -91,6 +95,25 @@ def test_usage_errors_are_one_line(argv, capsys, no_simulator):
     assert len(lines) == 1, captured.err
     assert lines[0].startswith("bigfoot: error: ")
     assert "Traceback" not in captured.err
+
+
+def test_argument_types_check_their_ranges():
+    import argparse
+    import re
+
+    from bigfoot_gym.argtypes import integer, real
+
+    assert integer(1)("3") == 3 and real("deg", low=0.0, high=30.0)("30") == 30.0
+    for parse, text, needle in [
+        (integer(1), "0", "0 must be >= 1"),
+        (integer(0), "x", "'x' is not an integer"),
+        (real("ms", positive=True), "0", "0 ms must be > 0"),
+        (real("deg", max_abs=90.0), "-91", "-91 deg is outside [-90, 90] deg"),
+        (real("deg", low=0.0, high=30.0), "-0.5", "-0.5 deg must be within [0, 30]"),
+        (real("s"), "inf", "'inf' is not a finite number (s)"),
+    ]:
+        with pytest.raises(argparse.ArgumentTypeError, match=re.escape(needle)):
+            parse(text)
 
 
 def test_pulse_length_error_names_option(capsys, no_simulator):

@@ -1,71 +1,10 @@
-"""Model description: the parameter set and its flat-array layout for compiled code."""
+"""Model description: the parameter set and its flat-array layout for compiled code.
 
-from bigfoot_gym.model.params import (
-    FIELD_FRAME_CODES,
-    LEG_DAMPING_CODES,
-    N_PARAMS,
-    P_FIELD_FRAME,
-    P_H_B,
-    P_H_G,
-    P_L,
-    P_L_G,
-    P_LEG_DAMPING,
-    PARAM_NAMES,
-    PROVENANCES,
-    BigFootParams,
-    P_c_f1,
-    P_c_r1,
-    P_c_r2,
-    P_friction_eps,
-    P_g,
-    P_I_A_xx,
-    P_I_A_yy,
-    P_I_A_zz,
-    P_I_B_xx,
-    P_I_B_yy,
-    P_I_B_zz,
-    P_I_C_xx,
-    P_I_C_yy,
-    P_I_C_zz,
-    P_k_m,
-    P_m_A,
-    P_m_B,
-    P_m_C,
-    P_pitch_limit,
-    P_roll_limit,
-)
+Everything public lives in `bigfoot_gym.model.params` and is re-exported here under the same
+names (its ``__all__``).
+"""
 
-__all__ = [
-    "BigFootParams",
-    "FIELD_FRAME_CODES",
-    "LEG_DAMPING_CODES",
-    "N_PARAMS",
-    "PARAM_NAMES",
-    "PROVENANCES",
-    "P_FIELD_FRAME",
-    "P_LEG_DAMPING",
-    "P_m_A",
-    "P_m_B",
-    "P_m_C",
-    "P_L",
-    "P_H_B",
-    "P_L_G",
-    "P_H_G",
-    "P_I_A_xx",
-    "P_I_A_yy",
-    "P_I_A_zz",
-    "P_I_B_xx",
-    "P_I_B_yy",
-    "P_I_B_zz",
-    "P_I_C_xx",
-    "P_I_C_yy",
-    "P_I_C_zz",
-    "P_g",
-    "P_k_m",
-    "P_c_r1",
-    "P_c_r2",
-    "P_c_f1",
-    "P_friction_eps",
-    "P_roll_limit",
-    "P_pitch_limit",
-]
+from bigfoot_gym.model import params as _params
+from bigfoot_gym.model.params import *  # noqa: F403  (the names of params.__all__)
+
+__all__ = list(_params.__all__)
