@@ -45,6 +45,7 @@ class EnvTimer(VecEnvWrapper):
 def _one(kind: str, n_envs: int, samples_per_rollout: int, rollouts: int, solver_opts=None) -> dict:
     import torch
     from stable_baselines3 import PPO
+    from stable_baselines3.common.logger import Logger
     from stable_baselines3.common.vec_env import VecNormalize
 
     from agents.train import load_hyperparams, make_vec, ppo_kwargs
@@ -60,6 +61,7 @@ def _one(kind: str, n_envs: int, samples_per_rollout: int, rollouts: int, solver
     venv = make_vec("BigFoot-Speed-v0", n_envs, 0, env_kwargs, kind, None)
     timer = EnvTimer(venv)
     model = PPO(env=VecNormalize(timer), seed=0, device="cpu", verbose=0, **kw)
+    model.set_logger(Logger(folder=None, output_formats=[]))  # no log folder
     steps = samples_per_rollout * rollouts
     t0 = time.perf_counter()
     model.learn(steps)
