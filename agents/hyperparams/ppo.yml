@@ -14,7 +14,7 @@
 # heel-strike gait, at most 400), the path and maze tasks up to 1000 pulses.
 # The task blocks are the recipe of the committed agents (docs/TRAINING.md): 64 robots, 64
 # pulses each per rollout, for `python train.py --env ID --vectorized` (the batched env, about
-# 3500-4200 steps/s on two CPU cores: 2.5-3M steps in 12-15 minutes; with SB3's DummyVecEnv the
+# 3500-4200 steps/s on two CPU cores: 2.5-4M steps in 12-19 minutes; with SB3's DummyVecEnv the
 # same blocks run at about 1000 steps/s). The `default:` block is the DummyVecEnv set-up of the
 # first runs (4 envs; 700k steps reach 116 mm/s on Speed in about 12 minutes).
 #
@@ -62,7 +62,7 @@ BigFoot-Speed-v0:
 BigFoot-Uphill-v0:
   <<: *default
   n_envs: 64
-  n_timesteps: 2500000
+  n_timesteps: 4000000
   n_steps: 64
   batch_size: 1024
   # training slopes up to 14 deg (the task's own draw is 0-6 deg): the agent learns the steep

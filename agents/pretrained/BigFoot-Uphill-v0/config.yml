@@ -2,7 +2,7 @@ env_id: BigFoot-Uphill-v0
 algo: ppo
 seed: 0
 n_envs: 64
-timesteps: 2500000
+timesteps: 4000000
 vec_env: batched
 device: cpu
 torch_threads: 1
@@ -24,7 +24,7 @@ env_kwargs:
 hyperparams:
   policy: MlpPolicy
   n_envs: 64
-  n_timesteps: 2500000
+  n_timesteps: 4000000
   normalize: dict(norm_obs=True, norm_reward=True)
   env_kwargs:
     action_ranges:
@@ -48,21 +48,19 @@ hyperparams:
   vf_coef: 0.5
   max_grad_norm: 0.5
   policy_kwargs: dict(log_std_init=-1.6, net_arch=dict(pi=[64, 64], vf=[64, 64]))
-hyperparams_overrides:
-  n_steps: 64
-  batch_size: 1024
+hyperparams_overrides: {}
 conf_file: /work/main/agents/hyperparams/ppo.yml
 normalize:
   norm_obs: true
   norm_reward: true
   gamma: 0.99
 resume: null
-log_dir: /tmp/runs_up
+log_dir: /tmp/runs_up4
 name: ppo
 progress_bar: false
 verbose: 1
-run_dir: /tmp/runs_up/BigFoot-Uphill-v0/ppo_s0
-created: '2026-12-13T06:46:33+00:00'
+run_dir: /tmp/runs_up4/BigFoot-Uphill-v0/ppo_s0
+created: '2026-12-13T08:02:02+00:00'
 versions:
   bigfoot_gym: 0.1.0
   stable_baselines3: 2.9.2
