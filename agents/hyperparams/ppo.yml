@@ -65,11 +65,15 @@ BigFoot-Uphill-v0:
   n_timesteps: 4000000
   n_steps: 64
   batch_size: 1024
-  # training slopes up to 14 deg (the task's own draw is 0-6 deg): the agent learns the steep
-  # slopes the ladder metric asks for; evaluation leaves the range out (TRAINING_CONDITIONS)
+  # training conditions (evaluation leaves them out: TRAINING_CONDITIONS): slopes up to 14 deg
+  # (the task's own draw is 0-6 deg), so that the agent learns the steep slopes the ladder
+  # metric asks for; and, per episode, reset noise and the magnet constant, rolling friction and
+  # joint damping rescaled, a little wider than the robustness test of `bigfoot evaluate --all`
   env_kwargs:
     action_ranges: {P_m: [0.0, 1.0], pulse_length: [0.005, 0.045]}
     slope_range_deg: [0.0, 14.0]
+    reset_noise_scale: 0.05
+    domain_randomization: {k_m: [0.93, 1.07], c_r1: [0.88, 1.12], c_r2: [0.88, 1.12], c_f1: [0.88, 1.12]}
 
 BigFoot-Square-v0: &paths
   <<: *default

@@ -21,6 +21,20 @@ env_kwargs:
   slope_range_deg:
   - 0.0
   - 14.0
+  domain_randomization:
+    k_m:
+    - 0.93
+    - 1.07
+    c_r1:
+    - 0.88
+    - 1.12
+    c_r2:
+    - 0.88
+    - 1.12
+    c_f1:
+    - 0.88
+    - 1.12
+  reset_noise_scale: 0.05
 hyperparams:
   policy: MlpPolicy
   n_envs: 64
@@ -37,6 +51,20 @@ hyperparams:
     slope_range_deg:
     - 0.0
     - 14.0
+    domain_randomization:
+      k_m:
+      - 0.93
+      - 1.07
+      c_r1:
+      - 0.88
+      - 1.12
+      c_r2:
+      - 0.88
+      - 1.12
+      c_f1:
+      - 0.88
+      - 1.12
+    reset_noise_scale: 0.05
   n_steps: 64
   batch_size: 1024
   n_epochs: 10
@@ -55,12 +83,12 @@ normalize:
   norm_reward: true
   gamma: 0.99
 resume: null
-log_dir: /tmp/runs_up4
-name: ppo
+log_dir: /tmp/runs_updr
+name: dr
 progress_bar: false
 verbose: 1
-run_dir: /tmp/runs_up4/BigFoot-Uphill-v0/ppo_s0
-created: '2026-12-13T08:02:02+00:00'
+run_dir: /tmp/runs_updr/BigFoot-Uphill-v0/dr_s0
+created: '2026-12-13T08:24:07+00:00'
 versions:
   bigfoot_gym: 0.1.0
   stable_baselines3: 2.9.2
