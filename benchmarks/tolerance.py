@@ -25,9 +25,12 @@ import gymnasium as gym
 import numpy as np
 
 import bigfoot_gym  # noqa: F401  (registers the environments)
+from bigfoot_gym.analysis.metrics import gait_metrics
+from bigfoot_gym.analysis.walk import make_scheme
 from bigfoot_gym.envs.tasks import SpeedEnv
 from bigfoot_gym.model.params import BigFootParams
 from bigfoot_gym.sim import batch, core
+from bigfoot_gym.sim.simulate import simulate
 from bigfoot_gym.sim.stepper import TERMINAL_EVENTS, Stepper
 
 SETTINGS = (
@@ -60,33 +63,23 @@ def _throughput(opts: dict, n: int = 64, steps: int = 60, seed: int = 0) -> dict
     for a in acts[:5]:  # warm-up: kernels loaded
         venv.step(a)
     venv.reset(seed=seed)
-    counters = venv.unwrapped._S  # per robot: the solver counters, zeroed when a robot resets
-    t0 = time.perf_counter()
+    counters = venv.unwrapped._S[:, 3]  # per robot: rhs evaluations, zeroed when it resets
+    rhs, wall = 0.0, 0.0
     for a in acts[5:]:
+        before = counters.copy()
+        t0 = time.perf_counter()
         venv.step(a)
-    wall = time.perf_counter() - t0
-    # the right-hand sides again, untimed, summed step by step across the resets
-    venv.reset(seed=seed)
-    rhs = 0.0
-    for a in acts[5:]:
-        before = counters[:, 3].copy()
-        venv.step(a)
-        after = counters[:, 3]
-        rhs += float(np.sum(np.where(after >= before, after - before, after)))
+        wall += time.perf_counter() - t0
+        rhs += float(np.sum(np.where(counters >= before, counters - before, counters)))
     venv.close()
     return {"steps_per_s": n * steps / wall, "rhs_per_step": rhs / (n * steps)}
 
 
 def _gait_speed(opts: dict, pulse_length: float, area: float) -> float:
-    env = SpeedEnv(solver_opts=opts)
-    a = env.pulse_to_action(math.radians(60), math.radians(20), area / pulse_length, pulse_length)
-    env.reset(seed=0)
-    x0 = env._stepper.x
-    while True:
-        *_, term, trunc, info = env.step(a)
-        if term or trunc:
-            break
-    return 1e3 * (env._stepper.x - x0) / env._stepper.t
+    """Mean speed (mm/s) of the paper's heel-strike gait over 10 s from rest, at ``opts``."""
+    scheme = make_scheme("heel-strike", math.radians(60), math.radians(20), pulse_length, area)
+    tr = simulate(BigFootParams(), scheme, t_end=10.0, **opts)
+    return 1e3 * gait_metrics(tr, 10.0).velocity
 
 
 def _one_step_errors(opts: dict, n: int = 64, steps: int = 20, seed: int = 1) -> dict:
