@@ -326,8 +326,9 @@ def evaluate(
         env_kwargs: environment arguments added to the policy's (SI units), e.g. reset noise
             or domain randomization for a robustness test; recorded under ``"env_kwargs"``.
         ladders: Uphill: slope ladders, reset with seeds seed, seed + 1, ...; with more than
-            one, ``max_slope_deg`` is their mean (a ladder that fails at 0° counts as 0°) and
-            ``ladder["max_slopes_deg"]`` lists each.
+            one, ``max_slope_deg`` is their mean (a ladder that fails at 0° counts as 0°),
+            ``ladder["max_slopes_deg"]`` lists each and ``top_rung_speed_mm_s`` is the first
+            ladder's.
     """
     if env_kwargs is not None and not isinstance(env_kwargs, dict):
         raise ValueError(f"env_kwargs must be a dict, not {type(env_kwargs).__name__}")
@@ -391,10 +392,11 @@ def evaluate(
             "ladders": ladders,
             "max_slopes_deg": tops,
         }
-        # how well it climbs on its steepest rung (the ladder counts from 1 mm/s)
+        # how well it climbs on its steepest rung (the ladder counts from 1 mm/s); with several
+        # ladders, on the first one's (their mean need not be a rung)
         top = None
-        if out["max_slope_deg"] is not None:
-            rung = ladder_rung(policy, out["max_slope_deg"], seed, env_kwargs)
+        if tops[0] is not None:
+            rung = ladder_rung(policy, tops[0], seed, env_kwargs)
             top = rung["distance_mm"] / rung["time_s"] if rung["time_s"] > 0 else 0.0
         out["top_rung_speed_mm_s"] = top
         horizon = base.episode_time

@@ -221,6 +221,9 @@ def test_uphill_ladders_under_noise():
     tops = r["ladder"]["max_slopes_deg"]
     assert len(tops) == 3 and r["ladder"]["ladders"] == 3
     assert r["max_slope_deg"] == pytest.approx(np.mean([t or 0.0 for t in tops]))
+    if tops[0] is not None:  # the climbing speed is that of a rung walked, the first ladder's
+        rung = ev.ladder_rung(policy, tops[0], 0, {"reset_noise_scale": 0.05})
+        assert r["top_rung_speed_mm_s"] == pytest.approx(rung["distance_mm"] / rung["time_s"])
     with pytest.raises(ValueError, match="ladders"):
         ev.evaluate(policy, "BigFoot-Uphill-v0", ladders=0)
 
