@@ -721,17 +721,16 @@ def _targets_markdown(tasks: dict, ids: list[str]) -> list[str]:
 
 
 def _robust_cell(r: dict) -> str:
-    if "missing" in r:
-        return "missing"
-    v, name = r["metric"], r["metric_name"]
-    if name == "speed_mm_s":
-        return f"{v:.1f} mm/s"
-    if name == "max_slope_deg":
+    """`_cell`, with the spread of the ladders, the cross-track error, no maze progress."""
+    name = r.get("metric_name")
+    if name == "max_slope_deg" and r["metric"] is not None:
         tops = [t or 0.0 for t in r["ladder"]["max_slopes_deg"]]
-        return "none" if v is None else f"{v:.1f}° ({min(tops):.1f}–{max(tops):.1f})"
+        return f"{_cell(r)} ({min(tops):.1f}–{max(tops):.1f})"
     if name == "completion":
-        return f"{100 * v:.0f}%, {r['mean_cross_track_mm']:.1f} mm"
-    return f"{100 * v:.0f}%"
+        return f"{_cell(r)}, {r['mean_cross_track_mm']:.1f} mm"
+    if name == "success_rate":
+        return f"{100 * r['metric']:.0f}%"
+    return _cell(r)
 
 
 def _robustness_markdown(store: dict) -> list[str]:
