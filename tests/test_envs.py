@@ -120,6 +120,9 @@ def test_bad_actions_and_arguments(env_id):
     ):
         with pytest.raises(ValueError):
             gym.make(env_id, **kwargs)
+    for opts in ({"rtl": 1e-6}, {"rtol": -1.0}, {"hmax": float("nan")}, {"hmin": 1.0}):
+        with pytest.raises(ValueError, match="solver_opts"):  # at construction, not at reset
+            gym.make(env_id, solver_opts=opts)
 
 
 def test_action_pulse_mapping_round_trip():

@@ -474,6 +474,16 @@ def test_bad_input_raises_clear_errors():
         simulate(P0, None, t_end=0.1, backend="fortran")
     with pytest.raises(ValueError, match="pulse_length"):
         HeelStrikePulse(1.0, 0.3, 0.5, -1.0)
+    for opts, name in (
+        ({"rtol": 0.0}, "rtol"),
+        ({"atol": -1e-8}, "atol"),
+        ({"hmax": math.inf}, "hmax"),
+        ({"max_steps": 0}, "max_steps"),
+        ({"fixed_step": -1e-4}, "fixed_step"),
+        ({"hmin": 1e-2, "hmax": 1e-3}, "hmin"),
+    ):
+        with pytest.raises(ValueError, match=name):
+            simulate(P0, None, t_end=0.1, **opts)
 
 
 def test_fall_is_detected():

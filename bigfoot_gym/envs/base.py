@@ -281,6 +281,10 @@ class BigFootEnv(gym.Env):
         self.reset_noise_scale = float(reset_noise_scale)
         self.domain_randomization = dict(domain_randomization or {})
         self.solver_opts = dict(solver_opts or {})
+        try:  # checked now, not at the first reset
+            core.make_opts(**self.solver_opts)
+        except (TypeError, ValueError) as err:  # an unknown option, or one out of range
+            raise ValueError(f"solver_opts: {err}") from None
         self.episode_time = None if episode_time is None else float(episode_time)
         self.render_mode = render_mode
         self.render_slowdown = float(render_slowdown)

@@ -107,10 +107,7 @@ class BigFootVectorEnv(VectorEnv):
                 f"{kwargs['render_mode']!r}); use vectorization_mode='sync' to render"
             )
         self.env = env = self.ENV(**kwargs)
-        try:
-            self._opts = core.make_opts(**env.solver_opts)
-        except TypeError as e:
-            raise ValueError(f"solver_opts: {e}") from None
+        self._opts = core.make_opts(**env.solver_opts)  # checked by the task environment
         n = self.num_envs = num_envs
         self.max_episode_steps = max_episode_steps
         self.render_mode = None

@@ -112,7 +112,29 @@ def make_opts(
         fixed_step: > 0 uses this fixed step (s) without error control.
         max_events: most events (contact switches, impacts, friction) in one call of
             `advance`; more ends the run with "too many events".
+
+    Raises:
+        ValueError: an option that is not a finite number in its range.
     """
+    for name, v, low, strict in (
+        ("rtol", rtol, 0.0, True),
+        ("atol", atol, 0.0, True),
+        ("h0", h0, 0.0, True),
+        ("hmax", hmax, 0.0, True),
+        ("hmin", hmin, 0.0, True),
+        ("max_steps", max_steps, 1.0, False),
+        ("ds_speed", ds_speed, 0.0, False),
+        ("ds_interval", ds_interval, 0.0, False),
+        ("fixed_step", fixed_step, 0.0, False),
+        ("max_events", max_events, 1.0, False),
+    ):
+        ok = isinstance(v, (int, float, np.number)) and not isinstance(v, bool) and math.isfinite(v)
+        if not (ok and (v > low if strict else v >= low)):
+            raise ValueError(
+                f"{name} = {v!r} must be a finite number {'>' if strict else '>='} {low:g}"
+            )
+    if hmin > hmax:
+        raise ValueError(f"hmin = {hmin!r} s must not exceed hmax = {hmax!r} s")
     o = np.empty(N_OPTS)
     o[O_RTOL] = rtol
     o[O_ATOL] = atol
