@@ -30,7 +30,7 @@ def main() -> None:
     )
     print(core_speed.report(core2))
     env = env_speed.run()
-    print(env_speed.report(env))
+    print(env_speed.report(env, env_speed.random_pulses()))
     vec = vector_speed.run()
     print(vector_speed.report(vec, vector_speed.compile_times()))
     sweep = sweep_speed.run()

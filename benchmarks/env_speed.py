@@ -6,7 +6,8 @@ prints the median step cost, steps per second and simulated seconds per wall sec
 reference in the same process is the integrator itself: a second pass times the
 `Stepper.pulse` call of each step (the numba step: pulse, off segment, events), which splits
 the median step into the core and the Python shell around it. Last, the cost of a frame with
-``render_mode="rgb_array_list"``.
+``render_mode="rgb_array_list"``. Last, `random_pulses`: the cost of steps under random actions
+(early training) and the share of it in long steps, most of which end in double support.
 """
 
 from __future__ import annotations
@@ -16,7 +17,10 @@ import math
 import statistics
 import time
 
+import numpy as np
+
 from bigfoot_gym.envs.tasks import SpeedEnv
+from bigfoot_gym.sim import core
 
 
 def _episodes(env, action, episodes: int, seed0: int = 0) -> tuple[list[float], float]:
@@ -92,7 +96,45 @@ def run(episodes: int = 5, render_steps: int = 10) -> dict:
     return out
 
 
-def report(r: dict) -> str:
+def random_pulses(episodes: int = 40, seed: int = 0, long_steps: int = 300) -> dict:
+    """Where random pulses (early training) spend their time, on one environment.
+
+    Seeded random actions around the middle of the training ranges of
+    `agents/hyperparams/ppo.yml`. Returns the right-hand sides per step and their cost (µs),
+    the share of the steps (and of their time) that take more than ``long_steps`` integrator
+    steps, and the fraction of those that end in double support.
+    """
+    env = SpeedEnv(action_ranges={"P_m": (0.0, 1.0), "pulse_length": (0.005, 0.045)})
+    rng = np.random.default_rng(seed)
+    cost, rhs, steps, ds = [], [], [], []
+    for ep in range(episodes):
+        env.reset(seed=ep)
+        st = env._stepper
+        while True:
+            a = np.clip(rng.normal(0.0, 0.5, 4), -1.0, 1.0).astype(np.float32)
+            s0 = st.stats
+            t0 = time.perf_counter()
+            *_, term, trunc, _ = env.step(a)
+            cost.append(time.perf_counter() - t0)
+            s1 = st.stats
+            rhs.append(s1["rhs_evaluations"] - s0["rhs_evaluations"])
+            steps.append(s1["steps"] - s0["steps"])
+            ds.append(st.mode == core.MODE_DS)
+            if term or trunc:
+                break
+    cost, rhs, steps, ds = map(np.array, (cost, rhs, steps, ds))
+    long = steps > long_steps
+    return {
+        "steps": len(cost),
+        "rhs_per_step": float(rhs.mean()),
+        "us_per_rhs": 1e6 * float(cost.sum() / rhs.sum()),
+        "long_step_fraction": float(long.mean()),
+        "long_step_time_share": float(cost[long].sum() / cost.sum()),
+        "long_steps_in_double_support": float(ds[long].mean()) if long.any() else math.nan,
+    }
+
+
+def report(r: dict, rand: dict | None = None) -> str:
     """One line per measurement."""
     lines = [
         f"env step: BigFoot-Speed-v0, heel-strike pulse: median {r['median_step_us']:.0f} us"
@@ -105,6 +147,14 @@ def report(r: dict) -> str:
             f"env render: rgb_array_list, {r['render_frames_per_step']:.1f} frames per step, "
             f"{r['render_ms_per_frame']:.1f} ms per frame ({r['render_frames']} frames)"
         )
+    if rand is not None:
+        lines.append(
+            f"env step under random pulses: {rand['rhs_per_step']:.0f} right-hand sides per "
+            f"step, {rand['us_per_rhs']:.2f} us each; {100 * rand['long_step_fraction']:.0f} % "
+            f"of the steps take over 300 integrator steps and "
+            f"{100 * rand['long_step_time_share']:.0f} % of the time "
+            f"({100 * rand['long_steps_in_double_support']:.0f} % of them end in double support)"
+        )
     return "\n".join(lines)
 
 
@@ -113,4 +163,4 @@ if __name__ == "__main__":
     ap.add_argument("--episodes", type=int, default=5, help="timed episodes (10 s each)")
     ap.add_argument("--render-steps", type=int, default=10, help="steps rendered (0: none)")
     args = ap.parse_args()
-    print(report(run(args.episodes, args.render_steps)))
+    print(report(run(args.episodes, args.render_steps), random_pulses()))
