@@ -6,20 +6,21 @@ deterministic=True) -> (action, state)``), so that one evaluator serves baseline
 agents alike. A policy also carries the environment keyword arguments it needs (the trigger, the
 off time of the constant pulse wave), and ``Policy.make_env`` builds the environment with them.
 
-Names (``make_policy``; pulse settings in the paper's units, ms):
+Each is registered by name (`bigfoot_agents.policies.register_policy`) for
+`bigfoot_agents.policies.make_policy`; pulse settings in the paper's units, ms:
 
 - ``heel-strike:PL/PA``: the paper's heel-strike scheme, ``trigger="heel_strike"`` with the
   constant pulse φ_m = 60°, ψ_m = 20°, P_L = PL ms, P_m = PA / PL (P_Area = PA ms).
 - ``heel-strike``: the setting of the paper's grid (P_L ∈ {5, 22.5, 40} ms × P_Area ∈
   {2, 4, 6, 8, 10} ms) that scores best on the task, as stored in
-  ``agents/data/scheme_grid.json`` (``python -m agents.search --grid --env ID``).
+  ``agents/data/scheme_grid.json`` (``python -m bigfoot_agents.search --grid --env ID``).
 - ``constant-pulse-wave[:PL/PA]``: the same with ``trigger="period"`` and t_off = 60 ms.
 - ``scripted[:PL/PA]``: path and maze tasks only: the paper's open-loop maneuver
-  (`agents.maneuvers`) with heel-strike pulses of that setting; by default 22.5/10, the gait
-  the default paths are sized for.
-- ``best-constant``: the best constant pulse of a documented search (`agents.search`), stored
-  in ``agents/data/best_constant.json``; on path and maze tasks that pulse plus the scripted
-  turns.
+  (`bigfoot_agents.maneuvers`) with heel-strike pulses of that setting; by default 22.5/10,
+  the gait the default paths are sized for.
+- ``best-constant``: the best constant pulse of a documented search
+  (`bigfoot_agents.search`), stored in ``agents/data/best_constant.json``; on path and maze
+  tasks that pulse plus the scripted turns.
 
 On the path and maze tasks the fixed schemes keep the steering angle ψ_d at 0: they walk
 straight, as the paper's schemes do; the scripted maneuvers add the turns.
@@ -32,9 +33,11 @@ import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
+
+from bigfoot_agents.envs import STEERING_KINDS, check_env_id, make_env, task_kind
+from bigfoot_agents.policies import Policy, Unavailable, register_policy
 
 DEG = math.pi / 180.0
 #: The paper's field direction for its schemes (rad).
@@ -55,11 +58,6 @@ SCHEMES = {
 DATA_DIR = Path(__file__).resolve().parent / "data"
 SCHEME_GRID_FILE = DATA_DIR / "scheme_grid.json"
 BEST_CONSTANT_FILE = DATA_DIR / "best_constant.json"
-BASELINE_NAMES = ("heel-strike", "constant-pulse-wave", "scripted", "best-constant")
-
-
-class Unavailable(ValueError):
-    """A policy that cannot be built yet: its stored data or its trained model is missing."""
 
 
 @dataclass(frozen=True)
@@ -136,85 +134,6 @@ class Pulse:
         return base.pulse_to_action(self.phi_m, self.psi_m, self.P_m, self.pulse_length)
 
 
-class Policy:
-    """A policy bound to one environment id, with the environment keyword arguments it needs.
-
-    Subclasses implement `_act`. `predict` accepts one observation (1-D) or a batch (2-D), like
-    Stable-Baselines3; the recurrent ``state`` is the per-environment step counter of scripted
-    policies (None for memoryless ones).
-
-    Attributes:
-        name: the policy's full name (e.g. ``heel-strike:22.5/10``).
-        env_id: registered environment id.
-        env_kwargs: keyword arguments for ``gym.make(env_id, ...)``.
-        info: a JSON-able description (pulse in paper units, trigger, data source, ...).
-    """
-
-    stateful = False
-
-    def __init__(self, name: str, env_id: str, env_kwargs: dict, info: dict | None = None):
-        """Store the policy's identity; see the class docstring."""
-        self.name = name
-        self.env_id = env_id
-        self.env_kwargs = dict(env_kwargs)
-        self.info = dict(info or {})
-
-    def make_env(self, **extra):
-        """``gym.make(env_id)`` with the policy's keyword arguments (``extra`` added)."""
-        import gymnasium as gym
-
-        import bigfoot_gym  # noqa: F401  (registers the environments)
-
-        return gym.make(self.env_id, **{**self.env_kwargs, **extra})
-
-    def predict(
-        self,
-        observation,
-        state: np.ndarray | None = None,
-        episode_start: np.ndarray | None = None,
-        deterministic: bool = True,
-    ) -> tuple[np.ndarray, np.ndarray | None]:
-        """Action(s) for an observation or a batch of them (SB3's signature).
-
-        Args:
-            observation: one observation (1-D) or a batch (2-D).
-            state: the previous call's returned state (step counters), or None at the start.
-            episode_start: per environment, True where an episode starts (resets the counter).
-            deterministic: accepted for compatibility; every baseline is deterministic.
-
-        Returns:
-            (action, state): the action (batch) as float32 and the next state.
-        """
-        obs = np.asarray(observation)
-        single = obs.ndim == 1
-        n = 1 if single else obs.shape[0]
-        if self.stateful:
-            k = np.zeros(n, dtype=np.int64) if state is None else np.array(state, dtype=np.int64)
-            if k.shape != (n,):
-                raise ValueError(f"state must hold one step counter per observation, got {k.shape}")
-            if episode_start is not None:
-                k = np.where(np.asarray(episode_start, dtype=bool).reshape(n), 0, k)
-            actions = np.stack([self._act(int(i)) for i in k])
-            new_state = k + 1
-        else:
-            actions = np.stack([self._act(0)] * n)
-            new_state = None
-        return (actions[0] if single else actions), new_state
-
-    def _act(self, step: int) -> np.ndarray:
-        raise NotImplementedError
-
-    def __call__(self, observation) -> np.ndarray:
-        """Memoryless use (``policy(obs) -> action``), for memoryless policies only."""
-        if self.stateful:
-            raise TypeError(f"{self.name} keeps a step count; call predict with its state")
-        return self.predict(observation)[0]
-
-    def __repr__(self) -> str:
-        """Name, environment and keyword arguments."""
-        return f"{type(self).__name__}({self.name!r}, {self.env_id!r}, {self.env_kwargs!r})"
-
-
 class ConstantPolicy(Policy):
     """The same action at every step (the paper's fixed schemes)."""
 
@@ -228,36 +147,6 @@ class ConstantPolicy(Policy):
 
 
 # ---------------------------------------------------------------------------------- helpers
-def registered_ids() -> list[str]:
-    """The registered BigFoot environment ids."""
-    import gymnasium as gym
-
-    import bigfoot_gym  # noqa: F401
-
-    return sorted(k for k in gym.registry if k.startswith("BigFoot-"))
-
-
-def check_env_id(env_id: str) -> None:
-    """Raise ValueError naming the known ids when ``env_id`` is not a registered BigFoot id."""
-    ids = registered_ids()
-    if env_id not in ids:
-        raise ValueError(f"--env {env_id!r} is not a registered environment; one of {ids}")
-
-
-def task_kind(env_id: str) -> str:
-    """The kind of task of an environment id: "speed", "uphill", "path" or "maze"."""
-    import gymnasium as gym
-
-    check_env_id(env_id)
-    entry = str(gym.spec(env_id).entry_point)
-    for key, kind in (("SpeedEnv", "speed"), ("UphillEnv", "uphill"), ("PathEnv", "path")):
-        if entry.endswith(key):
-            return kind
-    if entry.endswith("MazeEnv"):
-        return "maze"
-    raise ValueError(f"{env_id!r} is not one of the known task kinds")
-
-
 def parse_setting(name: str, text: str) -> tuple[float, float]:
     """``"22.5/10"`` -> (22.5, 10.0): P_L and P_Area in ms."""
     parts = text.split("/")
@@ -317,8 +206,8 @@ def pulse_policy(
         scheme_kwargs: the scheme's environment keyword arguments (trigger, t_off); they take
             precedence over ``env_kwargs``.
         name: the policy's name.
-        steer: on path and maze tasks, add the task's scripted maneuver (`agents.maneuvers`);
-            without it the steering angle stays 0.
+        steer: on path and maze tasks, add the task's scripted maneuver
+            (`bigfoot_agents.maneuvers`); without it the steering angle stays 0.
         env_kwargs: further environment keyword arguments (e.g. ``params``).
         info: extra description entries.
     """
@@ -327,11 +216,11 @@ def pulse_policy(
     if "t_off" in desc:
         desc["t_off_ms"] = 1e3 * desc.pop("t_off")
     if steer:
-        from agents.maneuvers import scripted_policy
+        from bigfoot_agents.maneuvers import scripted_policy
 
         return scripted_policy(env_id, pulse, kwargs, name=name, info=desc)
     check_env_id(env_id)
-    env = _make(env_id, kwargs)
+    env = make_env(env_id, **kwargs)
     try:
         action = pulse.action(env)
         if _steering(env):
@@ -341,92 +230,79 @@ def pulse_policy(
     return ConstantPolicy(name, env_id, kwargs, action, desc)
 
 
-def _make(env_id: str, kwargs: dict):
-    import gymnasium as gym
-
-    import bigfoot_gym  # noqa: F401
-
-    return gym.make(env_id, **kwargs)
-
-
 # ---------------------------------------------------------------------------------- by name
-def make_policy(name: str, env_id: str, env_kwargs: dict | None = None) -> Policy:
-    """The baseline called ``name`` for ``env_id`` (see the module docstring for the names).
+def scheme_policy(name: str, env_id: str, setting: str, env_kwargs: dict) -> Policy:
+    """``heel-strike[:PL/PA]`` or ``constant-pulse-wave[:PL/PA]`` (the registered factory)."""
+    scheme = name.partition(":")[0]
+    if setting:
+        pulse_ms = parse_setting(name, setting)
+        info = {"source": "name"}
+    else:
+        pulse_ms, stale = stored_scheme_choice(scheme, env_id)
+        info = {"source": "agents/data/scheme_grid.json", "stale_data": stale}
+    info = {"setting": f"{scheme}:{format_setting(*pulse_ms)}", **info}
+    return pulse_policy(
+        env_id,
+        Pulse.paper(*pulse_ms),
+        SCHEMES[scheme],
+        name=name,
+        steer=False,
+        env_kwargs=env_kwargs,
+        info=info,
+    )
 
-    Args:
-        name: e.g. ``heel-strike``, ``heel-strike:22.5/10``, ``constant-pulse-wave:5/10``,
-            ``scripted``, ``best-constant``.
-        env_id: registered environment id.
-        env_kwargs: further environment keyword arguments (e.g. ``params``); the baseline's
-            own (trigger, t_off) take precedence.
 
-    Raises:
-        ValueError: unknown name, a malformed setting, a baseline that does not apply to the
-            task, or stored data missing for this task.
-    """
-    check_env_id(env_id)
-    if not isinstance(name, str) or not name:
-        raise ValueError("policy name must be a non-empty string")
-    base, _, arg = name.partition(":")
-    kind = task_kind(env_id)
-    if base in SCHEMES:
-        if arg:
-            setting = parse_setting(name, arg)
-            info = {"source": "name"}
-        else:
-            setting, stale = stored_scheme_choice(base, env_id)
-            info = {"source": "agents/data/scheme_grid.json", "stale_data": stale}
-        info = {"setting": f"{base}:{format_setting(*setting)}", **info}
-        return pulse_policy(
-            env_id,
-            Pulse.paper(*setting),
-            SCHEMES[base],
-            name=name,
-            steer=False,
-            env_kwargs=env_kwargs,
-            info=info,
+#: How the names that take a pulse setting read in the usage text.
+SETTING_USAGE = {"setting": "P_L/P_Area", "note": "P_L and P_Area in ms"}
+register_policy(
+    "heel-strike",
+    **SETTING_USAGE,
+    report=("heel-strike", f"heel-strike:{format_setting(*MANEUVER_SETTING_MS)}"),
+)(scheme_policy)
+register_policy("constant-pulse-wave", **SETTING_USAGE)(scheme_policy)
+
+
+@register_policy("scripted", **SETTING_USAGE, kinds=STEERING_KINDS)
+def scripted(name: str, env_id: str, setting: str, env_kwargs: dict) -> Policy:
+    """``scripted[:PL/PA]``: the task's open-loop maneuver with heel-strike pulses."""
+    pulse_ms = parse_setting(name, setting) if setting else MANEUVER_SETTING_MS
+    return pulse_policy(
+        env_id,
+        Pulse.paper(*pulse_ms),
+        SCHEMES["heel-strike"],
+        name=name,
+        steer=True,
+        env_kwargs=env_kwargs,
+        info={"setting": f"heel-strike:{format_setting(*pulse_ms)}"},
+    )
+
+
+@register_policy("best-constant")
+def best_constant(name: str, env_id: str, setting: str, env_kwargs: dict) -> Policy:
+    """``best-constant``: the stored best constant pulse (plus the scripted turns where steered)."""
+    if setting:
+        raise ValueError("policy 'best-constant' takes no setting")
+    entry = load_data(BEST_CONSTANT_FILE).get("tasks", {}).get(env_id)
+    if entry is None:
+        raise Unavailable(
+            f"no best-constant result stored for {env_id} in {BEST_CONSTANT_FILE.name}; "
+            f"run: python -m bigfoot_agents.search --env {env_id}"
         )
-    if base == "scripted":
-        if kind not in ("path", "maze"):
-            raise ValueError(f"policy 'scripted' needs a path or maze task, not {env_id}")
-        setting = parse_setting(name, arg) if arg else MANEUVER_SETTING_MS
-        return pulse_policy(
-            env_id,
-            Pulse.paper(*setting),
-            SCHEMES["heel-strike"],
-            name=name,
-            steer=True,
-            env_kwargs=env_kwargs,
-            info={"setting": f"heel-strike:{format_setting(*setting)}"},
-        )
-    if base == "best-constant":
-        if arg:
-            raise ValueError("policy 'best-constant' takes no setting")
-        entry = load_data(BEST_CONSTANT_FILE).get("tasks", {}).get(env_id)
-        if entry is None:
-            raise Unavailable(
-                f"no best-constant result stored for {env_id} in {BEST_CONSTANT_FILE.name}; "
-                f"run: python -m agents.search --env {env_id}"
-            )
-        scheme_kwargs = {"trigger": entry["trigger"]}
-        if entry["trigger"] == "period":
-            scheme_kwargs["t_off"] = float(entry["t_off_ms"]) * 1e-3
-        return pulse_policy(
-            env_id,
-            Pulse.from_paper_units(entry["pulse"]),
-            scheme_kwargs,
-            name=name,
-            steer=kind in ("path", "maze"),
-            env_kwargs=env_kwargs,
-            info={
-                "source": "agents/data/best_constant.json",
-                "search_score": entry["score"],
-                "stale_data": entry.get("params_fingerprint") != params_fingerprint(),
-            },
-        )
-    raise ValueError(
-        f"unknown policy {name!r}; one of {', '.join(BASELINE_NAMES)} "
-        "(heel-strike and constant-pulse-wave take :P_L/P_Area in ms), ppo or ppo:PATH"
+    scheme_kwargs = {"trigger": entry["trigger"]}
+    if entry["trigger"] == "period":
+        scheme_kwargs["t_off"] = float(entry["t_off_ms"]) * 1e-3
+    return pulse_policy(
+        env_id,
+        Pulse.from_paper_units(entry["pulse"]),
+        scheme_kwargs,
+        name=name,
+        steer=task_kind(env_id) in STEERING_KINDS,
+        env_kwargs=env_kwargs,
+        info={
+            "source": "agents/data/best_constant.json",
+            "search_score": entry["score"],
+            "stale_data": entry.get("params_fingerprint") != params_fingerprint(),
+        },
     )
 
 
@@ -442,41 +318,26 @@ def stored_scheme_choice(scheme: str, env_id: str) -> tuple[tuple[float, float],
     if entry is None:
         raise Unavailable(
             f"no stored grid choice of {scheme} for {env_id} in {SCHEME_GRID_FILE.name}; "
-            f"name a setting ({scheme}:22.5/10) or run: python -m agents.search --grid --env "
-            f"{env_id}"
+            f"name a setting ({scheme}:22.5/10) or run: python -m bigfoot_agents.search --grid "
+            f"--env {env_id}"
         )
     setting = float(entry["best"]["pulse_length_ms"]), float(entry["best"]["pulse_area_ms"])
     return setting, task.get("params_fingerprint") != params_fingerprint()
 
 
-def describe(policy: Any) -> dict:
-    """The JSON-able description of a policy (its ``info`` and keyword arguments)."""
-    kw = {k: v for k, v in getattr(policy, "env_kwargs", {}).items() if _jsonable(v)}
-    return {"name": policy.name, "env_kwargs": kw, **getattr(policy, "info", {})}
-
-
-def _jsonable(v) -> bool:
-    try:
-        json.dumps(v)
-    except (TypeError, ValueError):
-        return False
-    return True
-
-
 __all__ = [
-    "BASELINE_NAMES",
     "ConstantPolicy",
+    "MANEUVER_SETTING_MS",
     "PAPER_PHI_M",
     "PAPER_PSI_M",
     "PAPER_PULSE_AREAS_MS",
     "PAPER_PULSE_LENGTHS_MS",
     "PAPER_T_OFF",
-    "Policy",
     "Pulse",
     "SCHEMES",
-    "Unavailable",
-    "describe",
-    "make_policy",
+    "best_constant",
     "pulse_policy",
-    "task_kind",
+    "scheme_policy",
+    "scripted",
+    "stored_scheme_choice",
 ]

@@ -27,7 +27,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from agents.baselines import Policy, Pulse, check_env_id, task_kind
+from bigfoot_agents.baselines import Pulse
+from bigfoot_agents.envs import STEERING_KINDS, check_env_id, make_env, task_kind
+from bigfoot_agents.policies import Policy
 
 #: The paper's square: steps per side and turn (deg).
 SQUARE_SIDE_STEPS = 36
@@ -377,11 +379,9 @@ def scripted_policy(
     """
     check_env_id(env_id)
     kind = task_kind(env_id)
-    if kind not in ("path", "maze"):
+    if kind not in STEERING_KINDS:
         raise ValueError(f"{env_id} has no steering: scripted maneuvers need a path or maze task")
-    import gymnasium as gym
-
-    env = gym.make(env_id, **env_kwargs)
+    env = make_env(env_id, **env_kwargs)
     try:
         a = pulse.action(env)
         desc = dict(info or {})

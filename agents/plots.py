@@ -1,6 +1,6 @@
-"""Learning-curve plots of a training run folder (written by `agents.train`).
+"""Learning-curve plots of a training run folder (written by `bigfoot_agents.train`).
 
-``python -m agents.plots RUN_DIR [-o curve.png]`` draws, against environment steps, the mean
+``python -m bigfoot_agents.plots RUN_DIR [-o curve.png]`` draws, against environment steps, the mean
 training return (``progress.csv``: SB3's ``rollout/ep_rew_mean`` over the last 100 episodes) with
 the deterministic evaluation return and its spread (``evaluations.csv``), and below it the
 task's own measure of training and evaluation episodes where it is logged: the success rate
@@ -116,7 +116,7 @@ def learning_curve(run_dir: str | Path, out: str | Path | None = None) -> Path:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Command line: ``python -m agents.plots RUN_DIR [-o OUT.png]``; returns the exit status."""
+    """Command line: ``python -m bigfoot_agents.plots RUN_DIR [-o OUT.png]``; the exit status."""
     p = _Parser(prog=PROG, description=__doc__.splitlines()[0])
     p.add_argument("run_dir", help="a run folder of train.py")
     p.add_argument("-o", "--out", help="PNG path (default RUN_DIR/learning_curve.png)")

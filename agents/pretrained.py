@@ -1,6 +1,6 @@
 """Export a training run folder as the committed pretrained agent of its task.
 
-``python -m agents.pretrained RUN_DIR`` copies what ``bigfoot evaluate --policy ppo`` loads
+``python -m bigfoot_agents.pretrained RUN_DIR`` copies what ``bigfoot evaluate --policy ppo`` loads
 (``model.zip``, ``vecnormalize.pkl``, ``config.yml``) into ``agents/pretrained/<env-id>/``, with
 the run's ``command.txt``, ``summary.json`` and evaluation history, draws its learning curve
 (``learning_curve.png``) and writes ``RECORD.md``: the command, seed, timesteps, wall time,
@@ -15,26 +15,33 @@ import shutil
 import sys
 from pathlib import Path
 
-from agents.train import final_eval_headline
+from bigfoot_agents.ppo import PRETRAINED_DIR
+from bigfoot_agents.runs import (
+    COMMAND_FILE,
+    CONFIG_FILE,
+    MODEL_FILE,
+    SUMMARY_FILE,
+    VECNORMALIZE_FILE,
+)
+from bigfoot_agents.train import final_eval_headline
 
-PRETRAINED_DIR = Path(__file__).resolve().parent / "pretrained"
 #: Files copied from the run folder (the first three are required).
 FILES = (
-    "model.zip",
-    "vecnormalize.pkl",
-    "config.yml",
-    "command.txt",
-    "summary.json",
+    MODEL_FILE,
+    VECNORMALIZE_FILE,
+    CONFIG_FILE,
+    COMMAND_FILE,
+    SUMMARY_FILE,
     "evaluations.csv",
 )
 
 
 def export(run_dir: str | Path, dest_root: str | Path = PRETRAINED_DIR) -> Path:
     """Copy a run folder's agent into ``dest_root/<env-id>/``; returns that folder."""
-    from agents.plots import learning_curve
+    from bigfoot_agents.plots import learning_curve
 
     run = Path(run_dir)
-    summary_path = run / "summary.json"
+    summary_path = run / SUMMARY_FILE
     if not summary_path.is_file():
         raise ValueError(f"{run} has no summary.json: not a finished run folder of train.py")
     for name in FILES[:3]:
@@ -48,7 +55,7 @@ def export(run_dir: str | Path, dest_root: str | Path = PRETRAINED_DIR) -> Path:
         if (run / name).is_file():
             shutil.copyfile(run / name, dest / name)
     learning_curve(run, dest / "learning_curve.png")
-    (dest / "RECORD.md").write_text(record(summary, (run / "command.txt").read_text().strip()))
+    (dest / "RECORD.md").write_text(record(summary, (run / COMMAND_FILE).read_text().strip()))
     return dest
 
 
@@ -85,7 +92,7 @@ def record(summary: dict, command: str) -> str:
         "acts through (its action ranges); `bigfoot evaluate --env "
         f"{summary['env_id']} --policy ppo` loads it with `vecnormalize.pkl`, leaving out the "
         "arguments that only set the training conditions (`TRAINING_CONDITIONS` in "
-        "`agents/evaluate.py`: slope range, curriculum, reset noise, randomization), so that it "
+        "`agents/ppo.py`: slope range, curriculum, reset noise, randomization), so that it "
         "is evaluated on the task as registered, like every baseline.",
         "",
         "![learning curve](learning_curve.png)",
@@ -95,15 +102,15 @@ def record(summary: dict, command: str) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Command line: ``python -m agents.pretrained RUN_DIR [--dest DIR]``."""
-    p = argparse.ArgumentParser(prog="python -m agents.pretrained", description=__doc__)
+    """Command line: ``python -m bigfoot_agents.pretrained RUN_DIR [--dest DIR]``."""
+    p = argparse.ArgumentParser(prog="python -m bigfoot_agents.pretrained", description=__doc__)
     p.add_argument("run_dir", help="a finished train.py run folder")
     p.add_argument("--dest", default=str(PRETRAINED_DIR), help="root of the pretrained agents")
     args = p.parse_args(argv)
     try:
         dest = export(args.run_dir, args.dest)
     except ValueError as err:
-        print(f"agents.pretrained: error: {err}", file=sys.stderr)
+        print(f"bigfoot_agents.pretrained: error: {err}", file=sys.stderr)
         return 2
     print(f"exported to {dest}")
     return 0

@@ -1,13 +1,13 @@
 """Searches behind the stored baselines: the scheme grid and the best constant pulse.
 
-``python -m agents.search --grid --env ID`` evaluates the paper's grid (P_L ∈ {5, 22.5, 40} ms ×
-P_Area ∈ {2, 4, 6, 8, 10} ms, φ_m = 60°, ψ_m = 20°) under both fixed schemes (heel strike;
-constant pulse wave with t_off = 60 ms) on one task and stores every score and the best setting
-per scheme in ``agents/data/scheme_grid.json``: that choice is what the plain names
+``python -m bigfoot_agents.search --grid --env ID`` evaluates the paper's grid (P_L ∈ {5, 22.5,
+40} ms × P_Area ∈ {2, 4, 6, 8, 10} ms, φ_m = 60°, ψ_m = 20°) under both fixed schemes (heel
+strike; constant pulse wave with t_off = 60 ms) on one task and stores every score and the best
+setting per scheme in ``agents/data/scheme_grid.json``: that choice is what the plain names
 ``heel-strike`` and ``constant-pulse-wave`` mean on the task.
 
-``python -m agents.search --env ID`` searches the best constant pulse for the task and stores it
-in ``agents/data/best_constant.json`` with the settings, seed, budget and score:
+``python -m bigfoot_agents.search --env ID`` searches the best constant pulse for the task and
+stores it in ``agents/data/best_constant.json`` with the settings, seed, budget and score:
 
 1. Search coordinates z ∈ [0, 1]^4 over the action box: φ_m = 90° z0, ψ_m = −90° + 180° z1,
    P_L log-uniform over [1, 300] ms, P_m log-uniform over [0.02, 4] (the box's lower ends of
@@ -21,9 +21,9 @@ in ``agents/data/best_constant.json`` with the settings, seed, budget and score:
 The score of a candidate is its evaluation score (`score`) on one episode from reset seed
 ``seed`` (the environments' default start has no noise, so one episode is the evaluation).
 On the path and maze tasks a constant pulse cannot steer: there a candidate is the constant
-pulse plus the task's scripted turns (`agents.maneuvers`; for the maze the legs' steps follow
-from that pulse's own measured stride), so best-constant is "the best forward pulse for the
-paper's maneuver".
+pulse plus the task's scripted turns (`bigfoot_agents.maneuvers`; for the maze the legs' steps
+follow from that pulse's own measured stride), so best-constant is "the best forward pulse for
+the paper's maneuver".
 
 Scores (larger is better): Speed, mean speed (mm/s); Uphill, the ladder's steepest rung (deg)
 plus 0.45° × the fraction of the next rung's 40 pulses survived (halved when it survived
@@ -47,7 +47,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from agents.baselines import (
+from bigfoot_agents.baselines import (
     BEST_CONSTANT_FILE,
     DEG,
     PAPER_PULSE_AREAS_MS,
@@ -56,15 +56,19 @@ from agents.baselines import (
     SCHEME_GRID_FILE,
     SCHEMES,
     Pulse,
-    check_env_id,
     format_setting,
     load_data,
     params_fingerprint,
     pulse_policy,
-    registered_ids,
-    task_kind,
 )
-from agents.evaluate import LADDER_PULSES, LADDER_STEP_DEG, evaluate, ladder_rung
+from bigfoot_agents.envs import check_env_id, registered_ids, task_kind
+from bigfoot_agents.rollouts import (
+    LADDER_PULSES,
+    LADDER_STEP_DEG,
+    METRIC_NAMES,
+    evaluate,
+    ladder_rung,
+)
 from bigfoot_gym.argtypes import integer
 
 #: Search box in the search coordinates (see the module docstring).
@@ -78,8 +82,8 @@ TRIGGERS = {"heel_strike": SCHEMES["heel-strike"], "period": SCHEMES["constant-p
 DEFAULT_LEVELS = 4
 DEFAULT_STARTS = 2
 DEFAULT_MAXFEV = 80
-COMMAND_GRID = "python -m agents.search --grid --env {env}"
-COMMAND_BEST = "python -m agents.search --env {env}"
+COMMAND_GRID = "python -m bigfoot_agents.search --grid --env {env}"
+COMMAND_BEST = "python -m bigfoot_agents.search --env {env}"
 
 
 def z_to_pulse(z) -> Pulse:
@@ -215,8 +219,6 @@ def scheme_grid(env_id: str, seed: int = 0, progress: Callable | None = None) ->
 
 
 def _metric_name(env_id):
-    from agents.evaluate import METRIC_NAMES
-
     return METRIC_NAMES[task_kind(env_id)]
 
 
@@ -360,13 +362,13 @@ def store(path, env_id: str, entry: dict, description: str, command: str) -> Non
 GRID_DESCRIPTION = (
     "The paper's grid (P_L in {5, 22.5, 40} ms x P_Area in {2, 4, 6, 8, 10} ms, phi_m = 60 deg, "
     "psi_m = 20 deg) under the heel-strike scheme and the constant pulse wave (t_off = 60 ms), "
-    "one episode from reset seed 'seed' per setting, scored by agents.search.score; 'best' is "
-    "the setting that the plain names heel-strike / constant-pulse-wave mean on the task."
+    "one episode from reset seed 'seed' per setting, scored by bigfoot_agents.search.score; 'best' "
+    "is the setting that the plain names heel-strike / constant-pulse-wave mean on the task."
 )
 BEST_DESCRIPTION = (
     "The best constant pulse per task (plus the scripted turns on the path and maze tasks), "
-    "found by agents.search.best_constant: a coarse grid over the action box, then Nelder-Mead; "
-    "scored by agents.search.score on one episode from reset seed 'seed'."
+    "found by bigfoot_agents.search.best_constant: a coarse grid over the action box, then "
+    "Nelder-Mead; scored by bigfoot_agents.search.score on one episode from reset seed 'seed'."
 )
 
 
@@ -379,9 +381,9 @@ class _Parser(argparse.ArgumentParser):
 
 
 def main(argv=None) -> int:
-    """``python -m agents.search``: see the module docstring."""
+    """``python -m bigfoot_agents.search``: see the module docstring."""
     p = _Parser(
-        prog="python -m agents.search",
+        prog="python -m bigfoot_agents.search",
         description="Search the best constant pulse of a task (default) or evaluate the paper's "
         "scheme grid on it (--grid); the result is merged into agents/data/.",
     )
@@ -423,7 +425,7 @@ def main(argv=None) -> int:
                 store(target, env_id, entry, desc, cmd)
                 print(f"{env_id}: stored in {target}", file=sys.stderr)
     except ValueError as err:
-        print(f"python -m agents.search: error: {err}", file=sys.stderr)
+        print(f"python -m bigfoot_agents.search: error: {err}", file=sys.stderr)
         return 2
     return 0
 

@@ -5,8 +5,8 @@
 a Monitor per environment, optional VecNormalize, TensorBoard and CSV logs, periodic
 deterministic evaluation on a separate environment (`InfoEvalCallback`) and checkpoints that
 carry the VecNormalize statistics, and keeps everything of a run in one folder
-``<log-dir>/<env id>/<name>_s<seed>/`` (see `docs/TRAINING.md`). Usage errors print one line
-``train.py: error: ...`` to stderr and exit with status 2.
+``<log-dir>/<env id>/<name>_s<seed>/`` (`bigfoot_agents.runs`; see `docs/TRAINING.md`).
+Usage errors print one line ``train.py: error: ...`` to stderr and exit with status 2.
 
 One environment step is one magnetic pulse, a step of variable simulated duration
 (``info["step_duration"]``, s): the environments' rewards are used as they are and ``gamma``
@@ -23,7 +23,6 @@ import functools
 import inspect
 import json
 import math
-import re
 import shlex
 import shutil
 import sys
@@ -32,6 +31,18 @@ from pathlib import Path
 from typing import Any
 
 import yaml
+
+from bigfoot_agents.envs import check_env_id, make_env
+from bigfoot_agents.runs import (
+    MODEL_FILE,
+    SUMMARY_FILE,
+    VECNORMALIZE_FILE,
+    RunFolderError,
+    model_files,
+    new_run_dir,
+    read_config,
+    write_run_files,
+)
 
 PROG = "train.py"
 #: The hyperparameter file read by default.
@@ -228,28 +239,6 @@ def _plain(value: Any) -> Any:
 
 
 # ---------------------------------------------------------------------------- environments
-def make_env(env_id: str, **kwargs: Any):
-    """``gym.make(env_id, **kwargs)`` after registering the Big Foot ids (for worker processes)."""
-    import gymnasium as gym
-
-    import bigfoot_gym  # noqa: F401  (registers the environment ids)
-
-    return gym.make(env_id, **kwargs)
-
-
-def check_env_id(env_id: str) -> None:
-    """Raise `TrainError` unless ``env_id`` is registered (naming the closest Big Foot ids)."""
-    import gymnasium as gym
-
-    import bigfoot_gym  # noqa: F401
-
-    if env_id not in gym.registry:
-        ours = sorted(k for k in gym.registry if k.startswith("BigFoot-"))
-        close = difflib.get_close_matches(env_id, ours, n=1)
-        hint = f"did you mean {close[0]!r}? " if close else ""
-        raise TrainError(f"unknown environment id {env_id!r} ({hint}known: {', '.join(ours)})")
-
-
 def check_env_kwargs(env_id: str, env_kwargs: dict[str, Any]) -> None:
     """Build the environment once with ``env_kwargs``; raise `TrainError` if it refuses them."""
     try:
@@ -299,49 +288,6 @@ def make_vec(
         monitor_kwargs={"info_keywords": MONITOR_KEYWORDS},
         vec_env_cls=cls,
     )
-
-
-# ---------------------------------------------------------------------------- run folders
-def new_run_dir(log_dir: str | Path, env_id: str, name: str, seed: int) -> Path:
-    """``<log_dir>/<env_id>/<name>_s<seed>``, or with ``_2``, ``_3``, ... if that exists."""
-    base = Path(log_dir) / env_id
-    path = base / f"{name}_s{seed}"
-    k = 2
-    while path.exists():
-        path = base / f"{name}_s{seed}_{k}"
-        k += 1
-    path.mkdir(parents=True)
-    return path
-
-
-def resume_files(path: str | Path) -> tuple[Path, Path | None, Path | None]:
-    """The model, VecNormalize statistics (or None) and config (or None) to resume from.
-
-    ``path`` is a run folder (``model.zip``, ``vecnormalize.pkl``), a checkpoint
-    (``checkpoints/ppo_<N>_steps.zip`` beside ``ppo_vecnormalize_<N>_steps.pkl``), a
-    ``best_model.zip`` (beside ``best_vecnormalize.pkl``) or any model zip (statistics
-    ``vecnormalize.pkl`` beside it). The config is the run folder's ``config.yml``.
-    """
-    p = Path(path)
-    if p.is_dir():
-        model, stats = p / "model.zip", p / "vecnormalize.pkl"
-    else:
-        model = p
-        m = re.fullmatch(r"(.*)_(\d+)_steps\.zip", p.name)
-        if m:
-            stats = p.with_name(f"{m.group(1)}_vecnormalize_{m.group(2)}_steps.pkl")
-        elif p.name == "best_model.zip":
-            stats = p.with_name("best_vecnormalize.pkl")
-        else:
-            stats = p.with_name("vecnormalize.pkl")
-    if not model.is_file():
-        raise TrainError(f"--resume: no model at {str(model)!r}")
-    config = None
-    for folder in (model.parent, model.parent.parent):
-        if (folder / "config.yml").is_file():
-            config = folder / "config.yml"
-            break
-    return model, (stats if stats.is_file() else None), config
 
 
 # ---------------------------------------------------------------------------- command line
@@ -438,16 +384,21 @@ def prepare(argv: list[str]) -> dict[str, Any]:
     resume = None
     old: dict[str, Any] = {}
     if args.resume:
-        model, stats, config = resume_files(args.resume)
+        try:
+            model, stats, config = model_files(args.resume)
+            old = {} if config is None else read_config(config)
+        except RunFolderError as err:
+            raise TrainError(f"--resume: {err}") from None
         resume = {"model": str(model), "vecnormalize": None if stats is None else str(stats)}
-        if config is not None:
-            old = yaml.safe_load(config.read_text()) or {}
     env_id = args.env or old.get("env_id")
     if not env_id:
         raise TrainError("--env is required (e.g. --env BigFoot-Uphill-v0)")
     if old.get("env_id") and old["env_id"] != env_id:
         raise TrainError(f"--resume: the run was trained on {old['env_id']}, not {env_id}")
-    check_env_id(env_id)
+    try:
+        check_env_id(env_id)
+    except ValueError as err:
+        raise TrainError(str(err)) from None
     if old:
         hp = dict(old.get("hyperparams") or {})
     else:
@@ -541,7 +492,7 @@ def train(cfg: dict[str, Any], command: str) -> dict[str, Any]:
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from agents.callbacks import EpisodeMetricsCallback, InfoEvalCallback, mean_metrics
+    from bigfoot_agents.callbacks import EpisodeMetricsCallback, InfoEvalCallback, mean_metrics
 
     torch.set_num_threads(cfg["torch_threads"])
     kwargs = ppo_kwargs(cfg["hyperparams"])
@@ -552,8 +503,7 @@ def train(cfg: dict[str, Any], command: str) -> dict[str, Any]:
         "created": datetime.datetime.now().astimezone().isoformat(timespec="seconds"),
         "versions": _versions(),
     }
-    (run_dir / "config.yml").write_text(yaml.safe_dump(config_out, sort_keys=False))
-    (run_dir / "command.txt").write_text(command + "\n")
+    write_run_files(run_dir, config_out, command)
     t_setup = time.perf_counter()
 
     env_id, n_envs, seed = cfg["env_id"], cfg["n_envs"], cfg["seed"]
@@ -624,9 +574,9 @@ def train(cfg: dict[str, Any], command: str) -> dict[str, Any]:
         interrupted = True
     wall = time.perf_counter() - t0
     steps = model.num_timesteps - steps_before
-    model.save(run_dir / "model.zip")
+    model.save(run_dir / MODEL_FILE)
     if model.get_vec_normalize_env() is not None:
-        model.get_vec_normalize_env().save(str(run_dir / "vecnormalize.pkl"))
+        model.get_vec_normalize_env().save(str(run_dir / VECNORMALIZE_FILE))
 
     t_eval = time.perf_counter()
     rewards, lengths, episodes = eval_cb.evaluate_now(cfg["final_eval_episodes"])
@@ -663,7 +613,7 @@ def train(cfg: dict[str, Any], command: str) -> dict[str, Any]:
         "best_eval": best,
         "final_eval": final_eval,
     }
-    (run_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    (run_dir / SUMMARY_FILE).write_text(json.dumps(summary, indent=2) + "\n")
     venv.close()
     eval_venv.close()
     return summary

@@ -48,7 +48,7 @@ def _one(kind: str, n_envs: int, samples_per_rollout: int, rollouts: int, solver
     from stable_baselines3.common.logger import Logger
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from agents.train import load_hyperparams, make_vec, ppo_kwargs
+    from bigfoot_agents.train import load_hyperparams, make_vec, ppo_kwargs
 
     torch.set_num_threads(1)
     hp = load_hyperparams("default")  # fixed settings: the benchmark does not follow a task's block

@@ -3,6 +3,9 @@
 The library works in SI units; the command line speaks the paper's units (pulse lengths and areas
 in ms, angles in degrees, durations in s). Usage errors print one line ``bigfoot: error: ...`` to
 stderr and exit with status 2.
+
+Other installed packages add sub-commands through the entry-point group `PLUGIN_GROUP`
+(``bigfoot evaluate`` comes from ``bigfoot_agents`` this way); see `_add_plugins`.
 """
 
 from __future__ import annotations
@@ -11,6 +14,7 @@ import argparse
 import json
 import sys
 from collections.abc import Sequence
+from importlib.metadata import entry_points
 
 from bigfoot_gym import __version__
 from bigfoot_gym.analysis.executor import add_executor_options
@@ -20,10 +24,17 @@ from bigfoot_gym.model.params import BigFootParams
 PROG = "bigfoot"
 EXIT_USAGE = 2
 EXIT_UNAVAILABLE = 1
+#: Entry-point group of the plug-in sub-commands: ``NAME = "module:function"``, where
+#: ``function(subparsers)`` adds the sub-command NAME to the command line's sub-parsers.
+PLUGIN_GROUP = "bigfoot_gym.commands"
 
 
 class _UsageError(Exception):
     """A command-line argument is missing or invalid."""
+
+
+class _PluginError(Exception):
+    """A plug-in sub-command that was asked for could not be loaded."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -159,8 +170,57 @@ def _add_pulse_options(p: argparse.ArgumentParser, *, pulse_length, pulse_area) 
     p.add_argument("--json", action="store_true", help="print JSON instead of text")
 
 
-def _build_parser() -> _Parser:
-    """Build the argument parser with its subcommands."""
+# --------------------------------------------------------------------------------------------
+# Plug-in hook: sub-commands of other packages, found through the entry points of PLUGIN_GROUP.
+# A plug-in is imported only when its command is asked for, or for the overview of --help; one
+# that fails to import is reported when its command is used and listed as unavailable in --help,
+# so that it never breaks the other commands.
+# --------------------------------------------------------------------------------------------
+def _requested_command(argv: Sequence[str]) -> str | None:
+    """The command named in ``argv``: its first argument that is not an option, if any.
+
+    The top-level parser takes no option with a value, so that argument names the command.
+    """
+    return next((a for a in argv if not a.startswith("-")), None)
+
+
+def _add_plugins(commands, requested: str | None) -> None:
+    """Add the sub-commands of the entry points of `PLUGIN_GROUP` (none replaces a built-in).
+
+    The plug-in of the ``requested`` command is loaded, and every one when no command is
+    requested (the overview of ``--help``); the others are added by name only.
+
+    Raises:
+        _PluginError: the requested plug-in could not be loaded.
+    """
+    plugins = {ep.name: ep for ep in entry_points(group=PLUGIN_GROUP)}
+    for name, ep in sorted(plugins.items()):
+        if name in commands.choices:
+            continue
+        if requested not in (None, name):
+            commands.add_parser(name)  # its name among the choices; it is not parsed
+            continue
+        try:
+            add_parser = ep.load()
+            add_parser(commands)
+        except Exception as err:  # whatever a plug-in raises stays with its own command
+            reason = f"{ep.value}: {type(err).__name__}: {err}"
+            if requested == name:
+                raise _PluginError(f"the {name} command could not be loaded ({reason})") from err
+            if name not in commands.choices:
+                commands.add_parser(name, help=f"unavailable ({reason})")
+
+
+def _build_parser(argv: Sequence[str] | None = None) -> _Parser:
+    """Build the argument parser with its subcommands, for the command line ``argv``.
+
+    Args:
+        argv: the arguments to be parsed, to load only the plug-in they ask for; None loads
+            every plug-in.
+
+    Raises:
+        _PluginError: the plug-in of the requested command could not be loaded.
+    """
     parser = _Parser(
         prog=PROG,
         description="Simulate the Big Foot magnetic biped. "
@@ -313,12 +373,7 @@ def _build_parser() -> _Parser:
     reproduce.add_argument("--quiet", action="store_true", help="no progress bar")
     reproduce.add_argument("--json", action="store_true", help="print a JSON summary")
     reproduce.set_defaults(handler=_cmd_reproduce)
-    try:  # lazy: the agents package (installed alongside) adds ``evaluate``
-        from agents.evaluate import add_evaluate_parser
-    except ModuleNotFoundError:
-        pass
-    else:
-        add_evaluate_parser(commands)
+    _add_plugins(commands, None if argv is None else _requested_command(argv))
     return parser
 
 
@@ -335,9 +390,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         argv: Arguments without the program name; ``sys.argv[1:]`` when omitted.
 
     Returns:
-        The exit status: 0 on success, 2 on a usage error or an invalid value.
+        The exit status: 0 on success, 1 when the command's simulator or plug-in cannot be
+        imported, 2 on a usage error or an invalid value.
     """
-    parser = _build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
+    try:
+        parser = _build_parser(argv)
+    except _PluginError as err:
+        print(f"{PROG}: error: {' '.join(str(err).split())}", file=sys.stderr)
+        return EXIT_UNAVAILABLE
     try:
         args = parser.parse_args(argv)
     except _UsageError as err:

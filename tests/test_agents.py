@@ -1,25 +1,31 @@
-"""Baselines, scripted maneuvers and the stored search data (agents/)."""
+"""Baselines, scripted maneuvers, the policy registry and the stored search data (agents/)."""
 
 from __future__ import annotations
 
+import ast
+import json
 import math
+import re
+import subprocess
+import sys
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 import pytest
 
 import bigfoot_gym  # noqa: F401  (registers the environments)
-from agents import maneuvers
-from agents.baselines import (
+from bigfoot_agents import maneuvers
+from bigfoot_agents.baselines import (
     BEST_CONSTANT_FILE,
     SCHEME_GRID_FILE,
     ConstantPolicy,
     Pulse,
     load_data,
-    make_policy,
     params_fingerprint,
-    task_kind,
 )
+from bigfoot_agents.envs import task_kind
+from bigfoot_agents.policies import make_policy
 from bigfoot_gym.envs.maze import DEFAULT_MAZE, PITCH, corridor_maze
 
 IDS = sorted(k for k in gym.registry if k.startswith("BigFoot-"))
@@ -93,12 +99,12 @@ def test_plain_scheme_name_is_the_stored_grid_best():
             assert p.info["setting"] == f"{scheme}:{best['pulse_length_ms']:g}/" + (
                 f"{best['pulse_area_ms']:g}"
             )
-        assert grid[env_id]["command"] == f"python -m agents.search --grid --env {env_id}"
+        assert grid[env_id]["command"] == f"python -m bigfoot_agents.search --grid --env {env_id}"
 
 
 def test_best_constant_data_documents_its_search_and_beats_the_grid():
     data = load_data(BEST_CONSTANT_FILE)
-    assert "python -m agents.search" in data["command"]
+    assert "python -m bigfoot_agents.search" in data["command"]
     grid = load_data(SCHEME_GRID_FILE)["tasks"]
     assert data["tasks"], "no best-constant entry stored"
     for env_id, e in data["tasks"].items():
@@ -115,7 +121,7 @@ def test_best_constant_speed_reproduces_its_stored_metric():
     entry = load_data(BEST_CONSTANT_FILE).get("tasks", {}).get("BigFoot-Speed-v0")
     if entry is None or entry["params_fingerprint"] != params_fingerprint():
         pytest.skip("no best-constant Speed entry for the current default parameters")
-    from agents.evaluate import evaluate
+    from bigfoot_agents.rollouts import evaluate
 
     r = evaluate(make_policy("best-constant", "BigFoot-Speed-v0"), "BigFoot-Speed-v0")
     assert r["speed_mm_s"] == pytest.approx(entry["metric"], rel=1e-6)
@@ -233,7 +239,7 @@ def test_maze_plan_uses_the_measured_stride():
 
 # ---------------------------------------------------------------------- the search
 def test_search_coordinates_round_trip_and_cover_the_box():
-    from agents import search
+    from bigfoot_agents import search
 
     p = Pulse.paper(22.5, 10.0)
     back = search.z_to_pulse(search.pulse_to_z(p))
@@ -248,7 +254,7 @@ def test_search_coordinates_round_trip_and_cover_the_box():
 def test_search_smoke_dry_run(capsys):
     import json
 
-    from agents import search
+    from bigfoot_agents import search
 
     argv = ["--env", "BigFoot-Speed-v0", "--levels", "1", "--starts", "1", "--maxfev", "4"]
     assert search.main([*argv, "--dry-run"]) == 0
@@ -260,3 +266,146 @@ def test_search_smoke_dry_run(capsys):
     assert paper > 20.0 and entry["score"] >= paper - 1e-3
     assert search.main(["--env", "BigFoot-Nope-v0"]) == 2
     assert capsys.readouterr().err.count("\n") == 1
+
+
+# ---------------------------------------------------------------------- registry and task kinds
+def test_the_registry_names_the_policies_in_order():
+    from bigfoot_agents import policies
+
+    assert list(policies.registry()) == [
+        "heel-strike",
+        "constant-pulse-wave",
+        "scripted",
+        "best-constant",
+        "ppo",
+    ]
+    assert policies.report_policies() == [
+        "heel-strike",
+        "heel-strike:22.5/10",
+        "constant-pulse-wave",
+        "scripted",
+        "best-constant",
+        "ppo",
+    ]
+    usage = policies.policy_usage()
+    assert "scripted[:P_L/P_Area] (P_L and P_Area in ms; path and maze tasks)" in usage
+    assert "ppo[:PATH]" in usage and "best-constant" in usage
+    assert policies.applies("scripted", "maze") and not policies.applies("scripted", "speed")
+    assert policies.applies("heel-strike:5/10", "speed") and not policies.applies("nope", "speed")
+
+
+def test_a_registered_policy_is_known_by_name(monkeypatch):
+    from bigfoot_agents import policies
+    from bigfoot_agents.envs import make_env
+
+    policies.registry()  # the built-in policies, before the registry is swapped for a copy
+    monkeypatch.setattr(policies, "_REGISTRY", dict(policies._REGISTRY))
+
+    @policies.register_policy("zero", setting="TAG", note="the zero action", kinds=("speed",))
+    def zero(name, env_id, setting, env_kwargs):
+        env = make_env(env_id, **env_kwargs)
+        action = np.zeros(env.action_space.shape, dtype=np.float32)
+        env.close()
+        return ConstantPolicy(name, env_id, env_kwargs, action, {"tag": setting})
+
+    policy = make_policy("zero:a", "BigFoot-Speed-v0")
+    assert isinstance(policy, ConstantPolicy) and policy.info == {"tag": "a"}
+    assert policy(np.zeros(11)).tolist() == [0.0] * 4
+    assert "zero[:TAG] (the zero action; speed tasks)" in policies.policy_usage()
+    assert policies.report_policies()[-1] == "zero"
+    with pytest.raises(ValueError, match="'zero' needs a speed task"):
+        make_policy("zero", "BigFoot-Maze-v0")
+    with pytest.raises(ValueError, match="registered already"):
+        policies.register_policy("heel-strike")(zero)
+    with pytest.raises(ValueError, match="without a colon"):
+        policies.register_policy("a:b")
+
+
+def test_the_task_kind_is_declared_by_the_env_class(monkeypatch):
+    from gymnasium.envs.registration import EnvSpec, load_env_creator
+
+    from bigfoot_agents.envs import TASK_KINDS
+    from bigfoot_gym.envs.base import BigFootEnv
+    from bigfoot_gym.envs.tasks import SpeedEnv
+
+    for env_id in IDS:
+        assert task_kind(env_id) == load_env_creator(gym.spec(env_id).entry_point).TASK_KIND
+    assert {task_kind(env_id) for env_id in IDS} == set(TASK_KINDS)
+
+    class RenamedSpeed(SpeedEnv):
+        pass
+
+    renamed = EnvSpec("BigFoot-Renamed-v0", RenamedSpeed)
+    monkeypatch.setitem(gym.registry, renamed.id, renamed)
+    assert task_kind("BigFoot-Renamed-v0") == "speed"
+    spec = EnvSpec("BigFoot-NoKind-v0", "bigfoot_gym.envs.base:BigFootEnv")
+    monkeypatch.setitem(gym.registry, spec.id, spec)
+    assert not hasattr(BigFootEnv, "TASK_KIND")
+    with pytest.raises(ValueError, match="declares no known task kind"):
+        task_kind(spec.id)
+
+
+# ---------------------------------------------------------------------- packaging
+REPO = Path(__file__).resolve().parents[1]
+
+
+def _imported(path: Path) -> set[str]:
+    """The top-level names of the modules a Python file imports."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    names = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            names |= {a.name.split(".")[0] for a in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            names.add(node.module.split(".")[0])
+    return names
+
+
+def _sources():
+    folders = ("agents", "bigfoot_gym", "tests", "benchmarks")
+    yield from (p for f in folders for p in sorted((REPO / f).rglob("*.py")))
+    yield REPO / "train.py"
+
+
+def test_nothing_imports_the_folder_name_and_the_simulator_no_agents():
+    for path in _sources():
+        names = _imported(path)
+        assert "agents" not in names, path
+        if path.is_relative_to(REPO / "bigfoot_gym"):
+            assert "bigfoot_agents" not in names, path
+    for nb in sorted((REPO / "notebooks").glob("*.ipynb")):
+        for cell in json.loads(nb.read_text(encoding="utf-8"))["cells"]:
+            if cell["cell_type"] == "code":
+                src = "".join(cell["source"])
+                assert not re.search(r"^\s*(from|import)\s+agents\b", src, re.M), nb
+
+
+def test_pyproject_lists_every_package():
+    tomllib = pytest.importorskip("tomllib")
+    setup = tomllib.loads((REPO / "pyproject.toml").read_text())["tool"]["setuptools"]
+    found = {
+        ".".join(p.parent.relative_to(REPO).parts)
+        for p in (REPO / "bigfoot_gym").rglob("__init__.py")
+    }
+    found |= {
+        ".".join(("bigfoot_agents", *p.parent.relative_to(REPO / "agents").parts))
+        for p in (REPO / "agents").rglob("__init__.py")
+    }
+    assert set(setup["packages"]) == found
+    assert setup["package-dir"] == {"bigfoot_agents": "agents"}
+
+
+def test_the_agents_are_imported_by_their_installed_name(tmp_path):
+    code = (
+        "import importlib.util, json, bigfoot_agents.evaluate as e, bigfoot_agents.baselines as b, "
+        "bigfoot_agents.train as t; spec = importlib.util.find_spec('agents'); "
+        "print(json.dumps([e.__name__, b.BEST_CONSTANT_FILE.is_file(), "
+        "t.DEFAULT_HYPERPARAMS.is_file(), None if spec is None else spec.origin]))"
+    )
+    r = subprocess.run(
+        [sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=120
+    )
+    assert r.returncode == 0, r.stderr
+    name, data, hyperparams, folder = json.loads(r.stdout)
+    assert name == "bigfoot_agents.evaluate" and data and hyperparams
+    assert folder is None or not Path(folder).is_relative_to(REPO)

@@ -169,3 +169,84 @@ def test_help_and_version(capsys):
     assert "ms" in capsys.readouterr().out
     assert main(["--version"]) == 0
     assert "0.1.0" in capsys.readouterr().out
+
+
+# ---------------------------------------------------------------------- plug-in sub-commands
+PROBE_MODULE = "bigfoot_probe_plugin"
+PROBE_SOURCE = '''
+def add(subparsers):
+    p = subparsers.add_parser("probe", help="a probe plug-in")
+    p.add_argument("--value", type=int, default=0)
+    p.set_defaults(handler=lambda args: args.value)
+'''
+MISSING_MODULE = "bigfoot_plugin_that_needs_a_missing_module"
+
+
+@pytest.fixture
+def plugins(tmp_path, monkeypatch):
+    """The installed plug-ins plus ``probe`` (a module on disk) and ``broken`` (fails to import)."""
+    from importlib.metadata import EntryPoint
+
+    from bigfoot_gym import cli
+
+    (tmp_path / f"{PROBE_MODULE}.py").write_text(PROBE_SOURCE)
+    (tmp_path / f"{MISSING_MODULE}.py").write_text("import torch_is_not_installed_here\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    for name in (PROBE_MODULE, MISSING_MODULE):
+        monkeypatch.delitem(sys.modules, name, raising=False)
+    installed = cli.entry_points
+    extra = [
+        EntryPoint("probe", f"{PROBE_MODULE}:add", cli.PLUGIN_GROUP),
+        EntryPoint("broken", f"{MISSING_MODULE}:add", cli.PLUGIN_GROUP),
+    ]
+    monkeypatch.setattr(
+        cli, "entry_points", lambda group: [*installed(group=group), *extra]
+    )
+
+
+def test_evaluate_is_the_agents_plugin():
+    from importlib.metadata import entry_points
+
+    from bigfoot_gym.cli import PLUGIN_GROUP
+
+    eps = {ep.name: ep.value for ep in entry_points(group=PLUGIN_GROUP)}
+    assert eps["evaluate"] == "bigfoot_agents.evaluate:add_evaluate_parser"
+
+
+def test_a_plugin_is_imported_only_for_its_command(plugins, capsys):
+    assert main(["params", "--json"]) == 0
+    assert PROBE_MODULE not in sys.modules and MISSING_MODULE not in sys.modules
+    assert main(["probe", "--value", "7"]) == 7
+    assert PROBE_MODULE in sys.modules and MISSING_MODULE not in sys.modules
+
+
+def test_help_lists_the_plugins_and_the_unavailable_ones(plugins, capsys):
+    assert main(["--help"]) == 0
+    out = " ".join(capsys.readouterr().out.split())
+    assert "probe a probe plug-in" in out
+    assert "evaluate evaluate a baseline or a PPO agent" in out
+    assert "broken unavailable" in out and "torch_is_not_installed_here" in out
+
+
+def test_a_broken_plugin_fails_only_its_own_command(plugins, capsys):
+    assert main(["broken", "--env", "BigFoot-Speed-v0"]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert err.startswith("bigfoot: error: the broken command could not be loaded")
+    assert "ModuleNotFoundError" in err and "torch_is_not_installed_here" in err
+    assert main(["params", "--json"]) == 0
+    assert main(["evaluate", "--help"]) == 0
+    assert main(["no-such-command"]) == 2
+    assert "'broken'" in capsys.readouterr().err  # still among the choices
+
+
+def test_the_core_commands_do_not_import_the_agents():
+    code = (
+        "import sys; from bigfoot_gym.cli import main; main(['params', '--json']); "
+        "print(sorted(m for m in sys.modules if m.split('.')[0] in ('agents', 'bigfoot_agents')))"
+    )
+    r = subprocess.run(
+        [sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, timeout=120
+    )
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.splitlines()[-1] == "[]"

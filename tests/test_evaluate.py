@@ -9,8 +9,10 @@ import numpy as np
 import pytest
 
 import bigfoot_gym  # noqa: F401  (registers the environments)
-from agents import evaluate as ev
-from agents.baselines import BEST_CONSTANT_FILE, load_data, make_policy, task_kind
+from bigfoot_agents import ppo, report, rollouts
+from bigfoot_agents.baselines import BEST_CONSTANT_FILE, load_data
+from bigfoot_agents.envs import task_kind
+from bigfoot_agents.policies import make_policy
 from bigfoot_gym.cli import main
 
 IDS = sorted(k for k in gym.registry if k.startswith("BigFoot-"))
@@ -42,7 +44,7 @@ def test_cli_json_on_each_baseline(env_id, name, capsys):
     out = json.loads(capsys.readouterr().out)
     kind = task_kind(env_id)
     assert COMMON | TASK_KEYS[kind] <= set(out)
-    assert out["metric_name"] == ev.METRIC_NAMES[kind]
+    assert out["metric_name"] == rollouts.METRIC_NAMES[kind]
     assert out["metric"] == out[out["metric_name"]]
     assert out["policy"] == name and out["episodes"] == 1 and out["seed"] == 0
     assert out["mean_length"] <= 8
@@ -66,7 +68,7 @@ def test_text_output_and_episodes(capsys):
 
 def test_speed_metric_is_distance_over_the_episode_time():
     policy = make_policy("heel-strike:22.5/10", "BigFoot-Speed-v0")
-    r = ev.evaluate(policy, "BigFoot-Speed-v0")
+    r = rollouts.evaluate(policy, "BigFoot-Speed-v0")
     env = policy.make_env()
     obs, _ = env.reset(seed=0)
     while True:
@@ -80,11 +82,11 @@ def test_speed_metric_is_distance_over_the_episode_time():
 
 def test_uphill_ladder_and_top_rung_speed():
     policy = make_policy("heel-strike:22.5/10", "BigFoot-Uphill-v0")
-    r = ev.evaluate(policy, "BigFoot-Uphill-v0", ladder_max_deg=1.0, max_steps=4)
+    r = rollouts.evaluate(policy, "BigFoot-Uphill-v0", ladder_max_deg=1.0, max_steps=4)
     assert r["max_slope_deg"] == 1.0 and r["ladder"]["step_deg"] == 0.5
     assert r["top_rung_speed_mm_s"] > 5.0  # it walks up 1 deg, not creeps
-    rung = ev.ladder_rung(policy, 1.0, 0)
-    assert rung["pulses"] == ev.LADDER_PULSES and rung["termination"] is None
+    rung = rollouts.ladder_rung(policy, 1.0, 0)
+    assert rung["pulses"] == rollouts.LADDER_PULSES and rung["termination"] is None
     assert r["top_rung_speed_mm_s"] == pytest.approx(rung["distance_mm"] / rung["time_s"])
 
 
@@ -113,7 +115,7 @@ def test_error_lines(argv, needle, capsys):
 
 
 def test_ppo_without_a_pretrained_agent_fails_with_one_line(tmp_path, monkeypatch, capsys):
-    monkeypatch.setattr(ev, "PRETRAINED_DIR", tmp_path)
+    monkeypatch.setattr(ppo, "PRETRAINED_DIR", tmp_path)
     assert main(["evaluate", "--env", "BigFoot-Speed-v0", "--policy", "ppo"]) == 2
     err = capsys.readouterr().err
     assert "no pretrained PPO agent for BigFoot-Speed-v0" in err and err.count("\n") == 1
@@ -136,9 +138,9 @@ def test_ppo_run_folder_with_vecnormalize_and_config(tmp_path, monkeypatch, caps
     out = json.loads(capsys.readouterr().out)
     assert out["description"]["env_kwargs"] == {"trigger": "period"}
     assert out["description"]["vecnormalize"].endswith("vecnormalize.pkl")
-    policy = ev.load_ppo(f"ppo:{run / 'model.zip'}", env_id)
+    policy = ppo.load_ppo(f"ppo:{run / 'model.zip'}", env_id)
     assert np.allclose(policy.vecnormalize.obs_rms.mean, 0.5)
-    monkeypatch.setattr(ev, "PRETRAINED_DIR", tmp_path)  # the same folder as the pretrained one
+    monkeypatch.setattr(ppo, "PRETRAINED_DIR", tmp_path)  # the same folder as the pretrained one
     assert main(["evaluate", "--env", env_id, "--policy", "ppo", *SMALL]) == 0
     assert json.loads(capsys.readouterr().out)["policy"] == "ppo"
     bad = tmp_path / "wrong"
@@ -149,7 +151,7 @@ def test_ppo_run_folder_with_vecnormalize_and_config(tmp_path, monkeypatch, caps
 
 
 def test_all_writes_the_table_and_the_plots(tmp_path, monkeypatch, capsys):
-    monkeypatch.setattr(ev, "PRETRAINED_DIR", tmp_path / "none")
+    monkeypatch.setattr(ppo, "PRETRAINED_DIR", tmp_path / "none")
     for env_id, robust in (("BigFoot-Speed-v0", "0"), ("BigFoot-Maze-v0", "2")):
         argv = [
             "evaluate",
@@ -178,7 +180,7 @@ def test_all_writes_the_table_and_the_plots(tmp_path, monkeypatch, capsys):
     assert set(robust["tasks"]) == {"BigFoot-Maze-v0"} and robust["episodes"] == 2
     perturbed = {r["policy"]: r for r in robust["tasks"]["BigFoot-Maze-v0"]}
     assert set(perturbed) == {n for n, r in maze.items() if "missing" not in r}
-    assert perturbed["scripted"]["env_kwargs"] == json.loads(json.dumps(ev.ROBUSTNESS_KWARGS))
+    assert perturbed["scripted"]["env_kwargs"] == json.loads(json.dumps(report.ROBUSTNESS_KWARGS))
     assert perturbed["scripted"]["episodes"] == 2
     assert "## Robustness" in md and "k_m ×[0.95, 1.05]" in md
     capsys.readouterr()
@@ -186,21 +188,21 @@ def test_all_writes_the_table_and_the_plots(tmp_path, monkeypatch, capsys):
 
 def test_env_kwargs_perturb_the_episodes_and_are_recorded(capsys):
     policy = make_policy("heel-strike:22.5/10", "BigFoot-Square-v0")
-    plain = ev.evaluate(policy, "BigFoot-Square-v0", episodes=2, max_steps=12)
-    noisy = ev.evaluate(
+    plain = rollouts.evaluate(policy, "BigFoot-Square-v0", episodes=2, max_steps=12)
+    noisy = rollouts.evaluate(
         policy,
         "BigFoot-Square-v0",
         episodes=2,
         max_steps=12,
-        env_kwargs=ev.ROBUSTNESS_KWARGS,
+        env_kwargs=report.ROBUSTNESS_KWARGS,
         keep_trails=True,
     )
-    assert plain["env_kwargs"] == {} and noisy["env_kwargs"] == ev.ROBUSTNESS_KWARGS
+    assert plain["env_kwargs"] == {} and noisy["env_kwargs"] == report.ROBUSTNESS_KWARGS
     assert plain["std_return"] == 0.0  # no noise: the same episode twice
     a, b = noisy["trails"]
     assert a != b  # seeded noise: two different episodes
-    again = ev.evaluate(
-        policy, "BigFoot-Square-v0", episodes=2, max_steps=12, env_kwargs=ev.ROBUSTNESS_KWARGS
+    again = rollouts.evaluate(
+        policy, "BigFoot-Square-v0", episodes=2, max_steps=12, env_kwargs=report.ROBUSTNESS_KWARGS
     )
     assert again["mean_return"] == noisy["mean_return"]  # and reproducible
     argv = ["evaluate", "--env", "BigFoot-Square-v0", "--policy", "heel-strike", *SMALL]
@@ -210,7 +212,7 @@ def test_env_kwargs_perturb_the_episodes_and_are_recorded(capsys):
 
 def test_uphill_ladders_under_noise():
     policy = make_policy("heel-strike:22.5/10", "BigFoot-Uphill-v0")
-    r = ev.evaluate(
+    r = rollouts.evaluate(
         policy,
         "BigFoot-Uphill-v0",
         ladder_max_deg=2.0,
@@ -222,10 +224,10 @@ def test_uphill_ladders_under_noise():
     assert len(tops) == 3 and r["ladder"]["ladders"] == 3
     assert r["max_slope_deg"] == pytest.approx(np.mean([t or 0.0 for t in tops]))
     if tops[0] is not None:  # the climbing speed is that of a rung walked, the first ladder's
-        rung = ev.ladder_rung(policy, tops[0], 0, {"reset_noise_scale": 0.05})
+        rung = rollouts.ladder_rung(policy, tops[0], 0, {"reset_noise_scale": 0.05})
         assert r["top_rung_speed_mm_s"] == pytest.approx(rung["distance_mm"] / rung["time_s"])
     with pytest.raises(ValueError, match="ladders"):
-        ev.evaluate(policy, "BigFoot-Uphill-v0", ladders=0)
+        rollouts.evaluate(policy, "BigFoot-Uphill-v0", ladders=0)
 
 
 @pytest.mark.parametrize(
@@ -259,7 +261,7 @@ def test_training_conditions_are_not_evaluation_conditions(tmp_path):
         "env_kwargs:\n  slope_range_deg: [0.0, 14.0]\n  reset_noise_scale: 0.02\n"
         "  action_ranges: {P_m: [0.0, 1.0]}\n"
     )
-    policy = ev.load_ppo(f"ppo:{run}", env_id)
+    policy = ppo.load_ppo(f"ppo:{run}", env_id)
     assert policy.env_kwargs == {"action_ranges": {"P_m": [0.0, 1.0]}}
     assert policy.info["training_conditions"] == {
         "slope_range_deg": [0.0, 14.0],
@@ -279,9 +281,9 @@ def test_pretrained_agent_exports_and_evaluates(env_id, tmp_path):
     import subprocess
     import sys
 
-    from agents.pretrained import PRETRAINED_DIR, export
+    from bigfoot_agents.pretrained import export
 
-    src = PRETRAINED_DIR / env_id
+    src = ppo.PRETRAINED_DIR / env_id
     if not (src / "model.zip").exists():
         pytest.skip(f"no pretrained agent for {env_id}")
     dest = export(src, tmp_path)  # a committed folder is itself a valid run folder

@@ -1,4 +1,4 @@
-"""Tests of the PPO training plumbing (train.py, agents/train.py, agents/plots.py)."""
+"""Tests of the PPO training plumbing (train.py, bigfoot_agents.train, .runs and .plots)."""
 
 import importlib.util
 import json
@@ -13,7 +13,8 @@ import pytest
 import yaml
 
 import bigfoot_gym  # noqa: F401
-from agents import train as T
+from bigfoot_agents import runs
+from bigfoot_agents import train as T
 
 REPO = Path(__file__).resolve().parents[1]
 BIGFOOT_IDS = sorted(k for k in gym.registry if k.startswith("BigFoot-"))
@@ -102,15 +103,15 @@ def test_resume_keeps_the_step_counter_and_statistics(first_run):
 def test_resume_from_a_checkpoint_finds_its_statistics(first_run):
     _, run, _ = first_run
     ckpt = sorted((run / "checkpoints").glob("ppo_*_steps.zip"))[0]
-    model, stats, config = T.resume_files(ckpt)
+    model, stats, config = runs.model_files(ckpt)
     assert model == ckpt and stats is not None and stats.is_file()
     assert config == run / "config.yml"
-    with pytest.raises(T.TrainError, match="no model"):
-        T.resume_files(run / "missing.zip")
+    with pytest.raises(runs.RunFolderError, match="no model"):
+        runs.model_files(run / "missing.zip")
 
 
 def test_learning_curve_png(first_run, tmp_path):
-    from agents.plots import learning_curve
+    from bigfoot_agents.plots import learning_curve
 
     _, run, _ = first_run
     out = learning_curve(run, tmp_path / "curve.png")

@@ -223,6 +223,7 @@ class MazeEnv(_ProgressTask):
     - v0: first release.
     """
 
+    TASK_KIND = "maze"
     STEERING = True
     TASK_TERMINATIONS = ("completed", "hit_wall")
     N_RAYS = 8

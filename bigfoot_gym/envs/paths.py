@@ -136,6 +136,7 @@ class PathEnv(_ProgressTask):
     - v0: first release.
     """
 
+    TASK_KIND = "path"
     STEERING = True
     TASK_TERMINATIONS = ("completed", "left_path")
 

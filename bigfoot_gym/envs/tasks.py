@@ -90,6 +90,8 @@ class SpeedEnv(_ProgressTask):
     - v0: first release.
     """
 
+    TASK_KIND = "speed"
+
     def __init__(self, **kwargs):
         """Build the task; keyword arguments as in the class docstring."""
         kwargs.setdefault("slope_range_deg", (0.0, 0.0))
@@ -128,6 +130,7 @@ class UphillEnv(_ProgressTask):
     - v0: first release.
     """
 
+    TASK_KIND = "uphill"
     TASK_TERMINATIONS = ("backward",)
 
     def __init__(
