@@ -49,11 +49,10 @@ def test_ray_sweep_equals_local_sweep():
 
 
 def test_ray_missing_or_bad_address_is_one_line():
-    try:
-        import ray  # noqa: F401
-    except ImportError:
-        r = subprocess.run([sys.executable, "-m", "bigfoot_gym", "sweep", "--executor", "ray"],
-                           capture_output=True, text=True, timeout=120)
-        assert r.returncode == 2 and "pip install" in r.stderr
-    else:
-        pytest.skip("ray is installed")
+    # ray hidden from the command whether or not it is installed
+    hide_ray = ("import runpy, sys; sys.modules['ray'] = None; "
+                "runpy.run_module('bigfoot_gym', run_name='__main__')")
+    r = subprocess.run([sys.executable, "-c", hide_ray, "sweep", "--executor", "ray"],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and "pip install" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1, r.stderr

@@ -352,7 +352,9 @@ def test_record_video_writes_a_clip(tmp_path):
 
 
 # ----------------------------------------------------------------------------- human
-@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="display variables of Linux")
+@pytest.mark.platform_skip(
+    not sys.platform.startswith("linux"), reason="display variables of Linux"
+)
 def test_human_mode_without_a_display_warns_and_shows_nothing(monkeypatch, caplog):
     from bigfoot_gym.render.human import check_display
 
