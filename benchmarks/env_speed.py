@@ -4,8 +4,8 @@ Runs BigFoot-Speed-v0 (no wrappers, ``render_mode=None``) with the constant acti
 the paper's heel-strike scheme (60°, 20°, 22.5 ms, P_Area 10 ms), after a warm-up episode, and
 prints the median step cost, steps per second and simulated seconds per wall second. The
 reference in the same process is the integrator itself: a second pass times the
-`Stepper.pulse` call of each step (the numba step: pulse, off segment, events), which splits
-the median step into the core and the Python shell around it. Last, the cost of a frame with
+`BigFootEnv._step_robot` call of each step (the numba step: pulse, off segment, events), which
+splits the median step into the core and the Python shell around it. Last, the cost of a frame with
 ``render_mode="rgb_array_list"``. Last, `random_pulses`: the cost of steps under random actions
 (early training) and the share of it in long steps, most of which end in double support.
 """
@@ -54,20 +54,20 @@ def run(episodes: int = 5, render_steps: int = 10) -> dict:
     # the same steps again, with every integrator call timed
     core_time = [0.0]
 
-    def timed_stepper(st):
-        pulse = st.pulse
+    def timed_stepper(env):
+        pulse = env._step_robot
 
         def wrapper(*args):
             t0 = time.perf_counter()
             pulse(*args)
             core_time[0] += time.perf_counter() - t0
 
-        st.pulse = wrapper
+        env._step_robot = wrapper
 
     step_costs, core_costs = [], []
     for ep in range(episodes):
         env.reset(seed=1 + ep)
-        timed_stepper(env._stepper)
+        timed_stepper(env)
         while True:
             core_time[0] = 0.0
             t0 = time.perf_counter()

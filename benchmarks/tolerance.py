@@ -27,9 +27,10 @@ import numpy as np
 import bigfoot_gym  # noqa: F401  (registers the environments)
 from bigfoot_gym.analysis.metrics import gait_metrics
 from bigfoot_gym.analysis.walk import make_scheme
+from bigfoot_gym.envs import _kernels as kernels
 from bigfoot_gym.envs.tasks import SpeedEnv
 from bigfoot_gym.model.params import BigFootParams
-from bigfoot_gym.sim import batch, core
+from bigfoot_gym.sim import core
 from bigfoot_gym.sim.simulate import simulate
 from bigfoot_gym.sim.stepper import TERMINAL_EVENTS, Stepper
 
@@ -85,14 +86,15 @@ def _gait_speed(opts: dict, pulse_length: float, area: float) -> float:
 def _one_step_errors(opts: dict, n: int = 64, steps: int = 20, seed: int = 1) -> dict:
     """From the default run's states, one step at ``opts``: the largest differences.
 
-    Two bare steppers run the env's step kernel (`Stepper.pulse`); before each step the test
-    stepper takes the reference's state (the state vector, mode, time, solver memory and the
-    step's carry), so that the differences are those of one step, not of diverged runs.
+    Two bare steppers run the env's step kernel (`bigfoot_gym.envs._kernels.run_step`); before
+    each step the test stepper takes the reference's state (the state vector, mode, time, solver
+    memory and the step's carry), so that the differences are those of one step, not of diverged
+    runs.
     """
     spec = SpeedEnv(action_ranges=_RANGES)._spec
     ref, test = Stepper(BigFootParams()), Stepper(BigFootParams(), **opts)
     acts = _actions(steps, n, seed).astype(np.float64)
-    out_ref, out_test = np.zeros(batch.N_OUT), np.zeros(batch.N_OUT)
+    out_ref, out_test = np.zeros(kernels.N_OUT), np.zeros(kernels.N_OUT)
     d_ang, d_x, other_event = [], [], []
     for i in range(n):
         ref.reset(None)
@@ -100,14 +102,14 @@ def _one_step_errors(opts: dict, n: int = 64, steps: int = 20, seed: int = 1) ->
         for k in range(steps):
             test.y, test.y_pre = ref.y.copy(), ref.y_pre.copy()
             test.mode, test.t = ref.mode, ref.t
-            test._solver[:] = ref._solver
+            test.solver[:] = ref.solver
             carry_test = carry.copy()
-            ref.pulse(spec, acts[k, i], carry, out_ref)
-            test.pulse(spec, acts[k, i], carry_test, out_test)
+            kernels.run_step(ref, spec, acts[k, i], carry, out_ref)
+            kernels.run_step(test, spec, acts[k, i], carry_test, out_test)
             d_ang.append(float(np.max(np.abs(ref.y[:4] - test.y[:4]))))
             d_x.append(1e3 * abs(ref.x - test.x))
-            event = int(out_ref[batch.OUT_EVENT])
-            other_event.append(event != int(out_test[batch.OUT_EVENT]))
+            event = int(out_ref[kernels.OUT_EVENT])
+            other_event.append(event != int(out_test[kernels.OUT_EVENT]))
             if core.EV_NAMES[event] in TERMINAL_EVENTS:
                 break
     return {

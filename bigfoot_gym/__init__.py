@@ -8,8 +8,12 @@ that ``import bigfoot_gym`` stays cheap and does not compile anything.
 
 from __future__ import annotations
 
+from bigfoot_gym import _numba_cache
 from bigfoot_gym._lazy import lazy_attributes
-from bigfoot_gym.model.params import BigFootParams
+
+_numba_cache.check()  # before any kernel is loaded from the cache
+
+from bigfoot_gym.model.params import BigFootParams  # noqa: E402
 
 __version__ = "0.1.0"
 

@@ -296,9 +296,9 @@ def test_coulomb_dynamics_and_holding_forces_match_core(mode, p, slope, field):
     for combo in FRICTION_STATES:
         fs = np.array(combo)
         y = _with_friction_state(_random_state(rng, mode, p), mode, fs)
-        ok, *dy = core._deriv_coulomb(y, mode, pa, slope, b, w, fs)
+        ok, *dy = core.deriv(y, mode, pa, slope, b, w, fs)
         assert ok
-        lam = w[20:23].copy()
+        lam = w[core.W_HOLD[0] : core.W_HOLD[1]].copy()
         d_ref = model.derivative(y, mode, fs)
         _assert_close(d_ref, dy, RTOL_DYN)
         _assert_close(model.holding_forces(y, mode, fs), lam, RTOL_DYN)

@@ -9,12 +9,13 @@ import numpy as np
 import pytest
 
 import bigfoot_gym  # noqa: F401  (registers the environments)
+from bigfoot_gym.envs import _kernels as kernels
 from bigfoot_gym.envs.maze import PITCH, MazeEnv, corridor_maze
 from bigfoot_gym.envs.paths import PathEnv
 from bigfoot_gym.envs.tasks import SpeedEnv
 from bigfoot_gym.envs.vector import BigFootVectorEnv
 from bigfoot_gym.model.params import BigFootParams
-from bigfoot_gym.sim import batch, core
+from bigfoot_gym.sim import core
 from bigfoot_gym.sim.stepper import TERMINAL_EVENTS, Stepper
 from tests.step_ref import documented_step
 
@@ -181,7 +182,7 @@ def test_results_do_not_depend_on_the_number_of_threads():
 # ----------------------------------------------------------------------------- the shared step
 @pytest.mark.parametrize("trigger", ["heel_strike", "period"])
 def test_the_step_kernel_is_the_documented_loop_on_a_bare_stepper(trigger):
-    """`Stepper.pulse` (the numba step both environments use) and the same loop written
+    """`kernels.run_step` (the numba step both environments use) and the same loop written
     out on `Stepper.advance` give identical states, also when recording with a small buffer
     (every resumed integrator call), as the single environment did before the kernel."""
     env = SpeedEnv(trigger=trigger)
@@ -190,17 +191,18 @@ def test_the_step_kernel_is_the_documented_loop_on_a_bare_stepper(trigger):
     for st in (ref, new):
         st.reset(None)
         st.record(64)  # small: buffers fill inside a step
-    carry, out = np.array([1.0, 0.0, 0.0]), np.zeros(batch.N_OUT)
+    carry, out = np.array([1.0, 0.0, 0.0]), np.zeros(kernels.N_OUT)
     next_side, switches = 1.0, 0
     acts = np.vstack([np.tile(PAPER, (12, 1)), _actions(18, 1, 4, seed=4)[:, 0]])
     for a in acts.astype(np.float64):
         event, switched, _, next_side = documented_step(ref, a, heel, next_side)
-        new.pulse(env._spec, a, carry, out)
-        assert core.EV_NAMES[int(out[batch.OUT_EVENT])] == event
-        assert bool(out[batch.OUT_SWITCHED]) == switched and carry[batch.CA_NEXT_SIDE] == next_side
+        kernels.run_step(new, env._spec, a, carry, out)
+        assert core.EV_NAMES[int(out[kernels.OUT_EVENT])] == event
+        assert bool(out[kernels.OUT_SWITCHED]) == switched
+        assert carry[kernels.CA_NEXT_SIDE] == next_side
         np.testing.assert_array_equal(new.y, ref.y)
         assert (new.mode, new.t) == (ref.mode, ref.t)
-        np.testing.assert_array_equal(new._solver, ref._solver)
+        np.testing.assert_array_equal(new.solver, ref.solver)
         for x, y in zip(new.take_records(), ref.take_records(), strict=True):
             np.testing.assert_array_equal(x, y)
         switches += switched
@@ -215,7 +217,7 @@ def test_the_pulse_applied_is_action_to_pulse_mirrored_by_the_side(env_id):
     env.reset(seed=0)
     acts = _actions(12, 1, env.action_space.shape[0], seed=6)[:, 0]
     for a in acts:
-        side = env.stance or env._carry[0, batch.CA_NEXT_SIDE]
+        side = env.stance or env._carry[0, kernels.CA_NEXT_SIDE]
         *_, term, trunc, info = env.step(a)
         want = env.action_to_pulse(a)
         psi_d = math.pi * min(1.0, max(-1.0, float(a[4]))) if len(a) == 5 else 0.0
@@ -231,7 +233,7 @@ def test_the_pulse_applied_is_action_to_pulse_mirrored_by_the_side(env_id):
 
 
 def test_the_kernel_ends_episodes_on_the_steppers_terminal_events():
-    assert {core.EV_NAMES[e] for e in batch._TERMINAL_EVENTS} == set(TERMINAL_EVENTS)
+    assert {core.EV_NAMES[e] for e in core.TERMINAL_EVENTS} == set(TERMINAL_EVENTS)
 
 
 def test_numerical_failure_ends_the_episode_with_a_reason():
@@ -253,13 +255,13 @@ def test_numerical_failure_ends_the_episode_with_a_reason():
 
 
 def test_observations_are_clipped_and_nan_becomes_zero():
-    out = np.zeros((2, batch.N_OUT))
-    out[0, batch.OUT_OBS + 4] = 500.0  # a rate beyond its bound
-    out[1, batch.OUT_OBS + 2] = np.nan
+    out = np.zeros((2, kernels.N_OUT))
+    out[0, kernels.OUT_OBS + 4] = 500.0  # a rate beyond its bound
+    out[1, kernels.OUT_OBS + 2] = np.nan
     lo, hi = np.full(12, -1.0), np.full(12, 1.0)
     task = np.array([[0.5], [-3.0]])
     obs, clipped = np.empty((2, 12), np.float32), np.empty(2, bool)
-    batch.clip_observations(out, task, lo, hi, obs, clipped)
+    kernels.clip_observations(out, task, lo, hi, obs, clipped)
     assert clipped.tolist() == [True, True]
     assert obs[0, 4] == 1.0 and obs[0, 11] == 0.5 and obs[1, 2] == 0.0 and obs[1, 11] == -1.0
 
@@ -449,15 +451,16 @@ def test_ppo_learns_on_the_sb3_adapter_and_sb3_wrappers_accept_it():
 
 @pytest.mark.parametrize("psi", [0.3, 3.0, 3.5, -3.5, 7.0, -20.0])
 def test_yaw_observation_is_wrapped_not_clipped(psi):
-    from bigfoot_gym.sim import batch, core
+    from bigfoot_gym.envs import _kernels as kernels
+    from bigfoot_gym.sim import core
 
     for mode, s in ((core.MODE_A, 1.0), (core.MODE_B, -1.0)):
         y = np.zeros(core.N_Y)
         y[core.I_PSI] = psi
-        out = np.zeros(batch.N_OUT)
-        batch.observe(y, mode, 0.1, 0.0, 0.0, out)
-        yaw = out[batch.OUT_OBS + 3]
+        out = np.zeros(kernels.N_OUT)
+        kernels.observe(y, mode, 0.1, 0.0, 0.0, out)
+        yaw = out[kernels.OUT_OBS + 3]
         assert -math.pi <= yaw < math.pi
         assert math.cos(yaw) == pytest.approx(math.cos(s * psi), abs=1e-12)
         assert math.sin(yaw) == pytest.approx(math.sin(s * psi), abs=1e-12)
-        assert out[batch.OUT_HEADING] == psi  # the heading in info stays cumulative
+        assert out[kernels.OUT_HEADING] == psi  # the heading in info stays cumulative

@@ -1,16 +1,7 @@
 """Field commands over time: what `bigfoot_gym.simulate` applies to the shaft magnets.
 
-A schedule is any object with three methods (duck-typed, so users can write their own):
-
-``reset()``
-    Called once before a run.
-``command(t, y, mode) -> (P_m, phi_m, psi_m, t_until)``
-    The field to hold from time ``t`` (s): dimensionless power ``P_m`` and the field angles
-    ``phi_m``, ``psi_m`` (rad), until the absolute time ``t_until`` (s) or the next event,
-    whichever comes first.
-``notify(event, t, y, mode)``
-    Called after every stance switch (``event`` = "impact"), entry into and exit from
-    double support ("double_support_enter", "double_support_exit"), with the state after it.
+A schedule is any object with ``reset``, ``command`` and ``notify`` (the protocol is written
+out in `bigfoot_gym.sim.schedule`, where the drivers that consume it live).
 
 Angles are in radians and times in seconds here; the command line speaks ms and degrees.
 """
@@ -22,6 +13,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from bigfoot_gym.sim.layout import stance_of
+from bigfoot_gym.sim.schedule import NoField
+
+__all__ = ["ConstantField", "HeelStrikePulse", "NoField", "PiecewiseConstant"]
+
 _INF = math.inf
 
 
@@ -31,20 +27,6 @@ def _check(name: str, value: float, lo: float, hi: float, unit: str, *, open_lo=
         bound = f"({lo}, {hi}]" if open_lo else f"[{lo}, {hi}]"
         raise ValueError(f"{name} = {value!r} {unit} is outside {bound}")
     return v
-
-
-class NoField:
-    """No field at any time."""
-
-    def reset(self) -> None:
-        """Nothing to reset."""
-
-    def command(self, t, y, mode):
-        """Zero field until the end of the run."""
-        return 0.0, 0.0, 0.0, _INF
-
-    def notify(self, event, t, y, mode) -> None:
-        """Ignores events."""
 
 
 @dataclass
@@ -157,12 +139,9 @@ class HeelStrikePulse:
 
     def _start(self, t: float, mode: int) -> None:
         self._t_on = t
-        if mode in (0, 2):
-            self._sign = 1.0
-        elif mode in (1, 3):
-            self._sign = -1.0
-        else:  # double support: no stance to read, alternate
-            self._sign = -self._sign
+        s = stance_of(mode)
+        # double support: no stance to read, alternate
+        self._sign = float(s) if s != 0.0 else -self._sign
 
     def command(self, t, y, mode):
         """Pulse while it runs; otherwise off until the fallback time."""

@@ -26,7 +26,8 @@ import numpy as np
 
 from bigfoot_gym.model.params import BigFootParams
 from bigfoot_gym.sim import core
-from bigfoot_gym.sim.stepper import TERMINAL_EVENTS, Stepper, lost_status
+from bigfoot_gym.sim.drive import drive
+from bigfoot_gym.sim.stepper import Stepper
 
 SECTION_LABELS = ("theta1", "theta2", "psi", "dtheta1", "dtheta2", "dphi", "dpsi")
 _SECTION_IDX = (
@@ -53,6 +54,11 @@ def from_section(xi: np.ndarray) -> np.ndarray:
     y = np.zeros(core.N_Y)
     y[list(_SECTION_IDX)] = xi
     return y
+
+
+def _back_on_the_section(event: str, robot) -> bool:
+    """The stance switch onto B that closes a stride (φ = 0, rolling onto B)."""
+    return event == "impact" and robot.mode == core.MODE_B
 
 
 @dataclass
@@ -104,36 +110,16 @@ class PoincareMap:
             return Return(None, 0.0, 0.0, 0.0, 0, "failed")
         if not y0[core.I_DPHI] < 0.0:
             raise ValueError("on the section φ̇ must be < 0 (the robot rolls onto leg B)")
-        st.y[:] = y0
-        st.mode = core.MODE_B
-        st.t = 0.0
-        st._solver[:] = (0.0, -math.inf, 0.0, 0.0, 0.0)
+        st.set_state(y0, core.MODE_B, 0.0)
         sched = self.scheme
         sched.reset()
         sched.notify("impact", 0.0, st.y, st.mode)
-        steps = 0
-        while st.t < self.t_max:
-            P_m, phi_m, psi_m, t_until = sched.command(st.t, st.y, st.mode)
-            t_stop = min(self.t_max, t_until)
-            if not t_stop > st.t:
-                t_stop = st.t + 1e-9
-            ev = st.advance(t_stop, P_m, phi_m, psi_m)
-            if ev in TERMINAL_EVENTS:
-                return Return(None, st.t, 0.0, 0.0, steps, lost_status(ev))
-            if ev in ("impact", "double_support_enter", "double_support_exit"):
-                sched.notify(ev, st.t, st.y, st.mode)
-            if ev == "impact":
-                steps += 1
-                if st.mode == core.MODE_B:  # back on the section: onto B, rolling onto it
-                    return Return(
-                        to_section(st.y),
-                        st.t,
-                        -float(st.y[core.I_X]),
-                        -float(st.y[core.I_Y]),
-                        steps,
-                        "ok",
-                    )
-        return Return(None, st.t, 0.0, 0.0, steps, "no return")
+        log = drive(st, sched, self.t_max, until=_back_on_the_section)
+        if log.status == "stopped":
+            x, y = -float(st.y[core.I_X]), -float(st.y[core.I_Y])
+            return Return(to_section(st.y), st.t, x, y, log.steps, "ok")
+        status = "no return" if log.status == "ok" else log.status
+        return Return(None, st.t, 0.0, 0.0, log.steps, status)
 
     def iterate(self, xi: np.ndarray, n: int) -> list[Return]:
         """Apply the map n times from ξ (stops early when the gait is lost)."""
@@ -332,15 +318,10 @@ class StroboscopicMap:
         st.reset(s, t=self.scheme.t0)
         T = self.scheme.period
         t_end = self.scheme.t0 + T
-        steps = 0
-        while st.t < t_end:
-            P_m, phi_m, psi_m, t_until = self.scheme.command(st.t, st.y, st.mode)
-            ev = st.advance(min(t_end, t_until), P_m, phi_m, psi_m)
-            if ev in TERMINAL_EVENTS:
-                return Return(None, st.t - self.scheme.t0, 0.0, 0.0, steps, lost_status(ev))
-            if ev == "impact":
-                steps += 1
-        return Return(st.state, T, st.x, st.lateral, steps, "ok")
+        log = drive(st, self.scheme, t_end)
+        if log.status != "ok":
+            return Return(None, st.t - self.scheme.t0, 0.0, 0.0, log.steps, log.status)
+        return Return(st.state, T, st.x, st.lateral, log.steps, "ok")
 
     def jacobian(self, s: np.ndarray, delta: float = 1e-6) -> np.ndarray:
         """∂P/∂s by central differences (see `_central_jacobian`)."""

@@ -5,7 +5,7 @@ Task environments subclass `BigFootEnv` and override its task hooks (`_task_stat
 `tasks.py`, `paths.py`, `maze.py`). The hooks are vectorised: they work on arrays over n robots
 at once, the per-robot task state living in a dict of arrays. The environment is a batch of
 one; `bigfoot_gym.envs.vector` runs the very same hooks and the same physics
-(`bigfoot_gym.sim.batch.pulse_step`, here through `Stepper.pulse`) for N robots. This shell holds
+(`bigfoot_gym.envs._kernels.env_step`) for N robots. This shell holds
 the state and the RNG.
 """
 
@@ -19,8 +19,9 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from bigfoot_gym.envs import _kernels as kernels
 from bigfoot_gym.model.params import BigFootParams
-from bigfoot_gym.sim import batch, core
+from bigfoot_gym.sim import core
 from bigfoot_gym.sim.stepper import Stepper
 
 _log = logging.getLogger(__name__)
@@ -36,31 +37,28 @@ ACTION_NAMES = ("phi_m", "psi_m", "P_m", "pulse_length")
 #: Observation bounds: angles (rad) and rates (rad/s).
 ANGLE_BOUND = math.pi
 RATE_BOUND = 200.0
-#: Stance sign per contact state (a, b, c, d, double support).
-_STANCE = {core.MODE_A: 1.0, core.MODE_B: -1.0, core.MODE_C: 1.0, core.MODE_D: -1.0}
-_STANCE[core.MODE_DS] = 0.0
-#: Info entries read from the step results: (key, column of `bigfoot_gym.sim.batch` ``out``).
+#: Info entries read from the step results: (key, column of `bigfoot_gym.envs._kernels` ``out``).
 INFO_COLUMNS = (
-    ("x", batch.OUT_X),
-    ("y", batch.OUT_Y),
-    ("heading", batch.OUT_HEADING),
-    ("distance", batch.OUT_X),  # from the start, at the origin
-    ("speed", batch.OUT_SPEED),
-    ("step_duration", batch.OUT_DT),
-    ("time", batch.OUT_T),
+    ("x", kernels.OUT_X),
+    ("y", kernels.OUT_Y),
+    ("heading", kernels.OUT_HEADING),
+    ("distance", kernels.OUT_X),  # from the start, at the origin
+    ("speed", kernels.OUT_SPEED),
+    ("step_duration", kernels.OUT_DT),
+    ("time", kernels.OUT_T),
 )
 #: The entries of ``info["pulse"]`` and their columns in the step results.
 PULSE_COLUMNS = (
-    ("P_m", batch.OUT_P_M),
-    ("phi_m", batch.OUT_PHI_M),
-    ("psi_m", batch.OUT_PSI_M),
-    ("pulse_length", batch.OUT_PULSE_LENGTH),
-    ("psi_d", batch.OUT_PSI_D),
+    ("P_m", kernels.OUT_P_M),
+    ("phi_m", kernels.OUT_PHI_M),
+    ("psi_m", kernels.OUT_PSI_M),
+    ("pulse_length", kernels.OUT_PULSE_LENGTH),
+    ("psi_d", kernels.OUT_PSI_D),
 )
 
 
 class Motion:
-    """The step results of n robots as column views (rows of `bigfoot_gym.sim.batch` ``out``).
+    """The step results of n robots as column views (rows of `bigfoot_gym.envs._kernels` ``out``).
 
     Attributes (arrays (n,), SI): ``x``, ``y``, ``heading`` at the end of the step, ``dx``,
     ``dy``, ``dt`` its displacement and duration, ``P_m`` and ``pulse_length`` its pulse.
@@ -74,15 +72,15 @@ class Motion:
         """Column views of ``out`` (n, N_OUT), made when read."""
         self.out = out
 
-    x = property(lambda self: self.out[:, batch.OUT_X])
-    y = property(lambda self: self.out[:, batch.OUT_Y])
-    heading = property(lambda self: self.out[:, batch.OUT_HEADING])
-    dx = property(lambda self: self.out[:, batch.OUT_DX])
-    dy = property(lambda self: self.out[:, batch.OUT_DY])
-    dt = property(lambda self: self.out[:, batch.OUT_DT])
-    P_m = property(lambda self: self.out[:, batch.OUT_P_M])
-    pulse_length = property(lambda self: self.out[:, batch.OUT_PULSE_LENGTH])
-    alive = property(lambda self: self.out[:, batch.OUT_TERM] == batch.TERM_NONE)
+    x = property(lambda self: self.out[:, kernels.OUT_X])
+    y = property(lambda self: self.out[:, kernels.OUT_Y])
+    heading = property(lambda self: self.out[:, kernels.OUT_HEADING])
+    dx = property(lambda self: self.out[:, kernels.OUT_DX])
+    dy = property(lambda self: self.out[:, kernels.OUT_DY])
+    dt = property(lambda self: self.out[:, kernels.OUT_DT])
+    P_m = property(lambda self: self.out[:, kernels.OUT_P_M])
+    pulse_length = property(lambda self: self.out[:, kernels.OUT_PULSE_LENGTH])
+    alive = property(lambda self: self.out[:, kernels.OUT_TERM] == kernels.TERM_NONE)
 
 
 class BigFootEnv(gym.Env):
@@ -188,7 +186,7 @@ class BigFootEnv(gym.Env):
     metadata = {"render_modes": ["human", "rgb_array", "rgb_array_list"], "render_fps": 30}
     #: Path tasks add a fifth action component, the steering angle ψ_d (see `PathEnv`).
     STEERING = False
-    #: The task's own termination reasons (codes after `bigfoot_gym.sim.batch.TERM_NAMES`).
+    #: The task's own termination reasons (codes after `bigfoot_gym.sim.kernels.TERM_NAMES`).
     TASK_TERMINATIONS: tuple[str, ...] = ()
 
     def __init__(
@@ -307,14 +305,14 @@ class BigFootEnv(gym.Env):
         self.observation_space = spaces.Box(lo_b, hi_b, dtype=np.float32)
         self._obs_lo = lo_b.astype(np.float64)
         self._obs_hi = hi_b.astype(np.float64)
-        #: termination code -> name (`bigfoot_gym.sim.batch.TERM_NAMES`, then the task's)
-        self.terminations = batch.TERM_NAMES + tuple(self.TASK_TERMINATIONS)
+        #: termination code -> name (`bigfoot_gym.sim.kernels.TERM_NAMES`, then the task's)
+        self.terminations = kernels.TERM_NAMES + tuple(self.TASK_TERMINATIONS)
         self._spec = self._make_spec()
         self._stepper: Stepper | None = None
         self.slope = 0.0
         # this environment as a batch of one: per-robot state between steps, step results
-        self._carry = np.zeros((1, batch.N_CARRY))
-        self._out = np.zeros((1, batch.N_OUT))
+        self._carry = np.zeros((1, kernels.N_CARRY))
+        self._out = np.zeros((1, kernels.N_OUT))
         self._ts = self._task_state(1)
 
     # ------------------------------------------------------------------ spaces and helpers
@@ -325,18 +323,17 @@ class BigFootEnv(gym.Env):
         return (np.array(lo + tlo, dtype=np.float32), np.array(hi + thi, dtype=np.float32))
 
     def action_to_pulse(self, action) -> dict:
-        """Physical pulse (SI) of an action in [-1, 1]^4 (clipped)."""
-        return self._pulse([float(action[i]) for i in range(4)])
+        """Physical pulse (SI) of an action in [-1, 1]^4 (clipped; the step's own decoding).
 
-    def _pulse(self, vals: list) -> dict:
-        """`action_to_pulse` of a list of Python floats (the first four are used)."""
-        out = {}
-        ranges = self.action_ranges
-        for k, v in zip(ACTION_NAMES, vals):
-            v = -1.0 if v < -1.0 else (1.0 if v > 1.0 else v)
-            lo, hi = ranges[k]
-            out[k] = lo + 0.5 * (v + 1.0) * (hi - lo)
-        return out
+        Returns the keys of `ACTION_NAMES` (relative to the stance side; ψ_d is not included).
+        """
+        a = np.zeros(5)
+        a[:4] = [float(action[i]) for i in range(4)]
+        spec = self._spec.copy()
+        spec[kernels.SP_STEERING] = 0.0
+        pulse = np.empty(kernels.N_PULSE)
+        kernels.decode_action(spec, a, np.zeros(kernels.N_CARRY), pulse)
+        return {k: float(pulse[kernels.PULSE_INDEX[k]]) for k in ACTION_NAMES}
 
     def pulse_to_action(
         self, phi_m: float, psi_m: float, P_m: float, pulse_length: float
@@ -352,12 +349,12 @@ class BigFootEnv(gym.Env):
     @property
     def stance(self) -> float:
         """+1 standing on A, −1 on B, 0 in double support."""
-        return _STANCE[self._stepper.mode]
+        return core.stance_of(self._stepper.mode)
 
     @property
     def psi_d(self) -> float:
         """The steering angle ψ_d (rad) of the last step (0 without steering)."""
-        return float(self._carry[0, batch.CA_PSI_D])
+        return float(self._carry[0, kernels.CA_PSI_D])
 
     # ------------------------------------------------------------------ gym API
     def reset(self, *, seed=None, options=None):
@@ -392,13 +389,13 @@ class BigFootEnv(gym.Env):
         if st is None:
             raise RuntimeError("call reset() before step()")
         out, ts = self._out, self._ts
-        st.pulse(self._spec, a, self._carry[0], out[0])
+        self._step_robot(st, a, self._carry[0], out[0])
         obs, reward, code, trunc, terms, clipped = self._finish_step(ts, out)
         self._steps += 1
         row = out[0].tolist()
-        self._trail.append((row[batch.OUT_X], row[batch.OUT_Y]))
+        self._trail.append((row[kernels.OUT_X], row[kernels.OUT_Y]))
         info = self._row_info(ts, row, self.slope, code.item(0), terms, clipped.item(0))
-        terminated, truncated = code.item(0) != batch.TERM_NONE, trunc.item(0)
+        terminated, truncated = code.item(0) != kernels.TERM_NONE, trunc.item(0)
         if self._frame_dt is not None:
             self._frames_step(terminated or truncated)
         return obs[0], reward.item(0), terminated, truncated, info
@@ -407,27 +404,31 @@ class BigFootEnv(gym.Env):
     # Everything below works on n robots at once (rows of arrays); the environment calls it with
     # n = 1, `bigfoot_gym.envs.vector.BigFootVectorEnv` with its N robots.
     def _make_spec(self) -> np.ndarray:
-        """The constants of a step (`bigfoot_gym.sim.batch` ``spec``)."""
-        s = np.zeros(batch.N_SPEC)
-        s[batch.SP_HEEL] = 1.0 if self.trigger == "heel_strike" else 0.0
-        s[batch.SP_TIMEOUT] = self.step_timeout
-        s[batch.SP_T_OFF] = self.t_off
-        s[batch.SP_EPISODE_TIME] = math.inf if self.episode_time is None else self.episode_time
-        s[batch.SP_MAX_TIMEOUTS] = self.max_timeouts
-        s[batch.SP_STEERING] = 1.0 if self.STEERING else 0.0
+        """The constants of a step (`bigfoot_gym.envs._kernels` ``spec``)."""
+        s = np.zeros(kernels.N_SPEC)
+        s[kernels.SP_HEEL] = 1.0 if self.trigger == "heel_strike" else 0.0
+        s[kernels.SP_TIMEOUT] = self.step_timeout
+        s[kernels.SP_T_OFF] = self.t_off
+        s[kernels.SP_EPISODE_TIME] = math.inf if self.episode_time is None else self.episode_time
+        s[kernels.SP_MAX_TIMEOUTS] = self.max_timeouts
+        s[kernels.SP_STEERING] = 1.0 if self.STEERING else 0.0
         for k, name in enumerate(ACTION_NAMES):
-            s[batch.SP_RANGES + 2 * k : batch.SP_RANGES + 2 * k + 2] = self.action_ranges[name]
+            s[kernels.SP_RANGES + 2 * k : kernels.SP_RANGES + 2 * k + 2] = self.action_ranges[name]
         return s
 
     def _carry_start(self) -> tuple[float, float, float]:
         """Per-robot step state at an episode start: next side A, no timeouts, ψ_d = 0."""
         return (1.0, 0.0, 0.0)
 
+    def _step_robot(self, st: Stepper, action: np.ndarray, carry: np.ndarray, out_row: np.ndarray):
+        """One step of the robot of ``st`` (`bigfoot_gym.envs._kernels.run_step`)."""
+        kernels.run_step(st, self._spec, action, carry, out_row)
+
     def _start_out(self, out_row: np.ndarray, y: np.ndarray, mode: int, slope: float) -> None:
         """A robot's results row at an episode start: its position, observation, no step."""
         phase = 0.0 if self.trigger == "heel_strike" else 1.0
-        batch.observe(y, mode, 0.0, slope, phase, out_row)
-        out_row[batch.OUT_DT] = 0.0
+        kernels.observe(y, mode, 0.0, slope, phase, out_row)
+        out_row[kernels.OUT_DT] = 0.0
 
     def _draw_episode(self, rng: np.random.Generator, options: dict, ts: dict, i: int):
         """Model parameters, slope (rad) and initial state (8,) of robot i's next episode.
@@ -466,7 +467,7 @@ class BigFootEnv(gym.Env):
         obs = np.empty((len(out), len(self._obs_lo)), dtype=np.float32)
         clipped = np.empty(len(out), dtype=bool)
         task = self._task_obs_array(ts, Motion(out))
-        batch.clip_observations(out, task, self._obs_lo, self._obs_hi, obs, clipped)
+        kernels.clip_observations(out, task, self._obs_lo, self._obs_hi, obs, clipped)
         return obs
 
     def _finish_step(self, ts: dict, out: np.ndarray):
@@ -486,7 +487,7 @@ class BigFootEnv(gym.Env):
         obs = np.empty((n, len(self._obs_lo)), dtype=np.float32)
         reward, code = np.empty(n), np.empty(n, dtype=np.int64)
         trunc, lost, clipped = np.empty((3, n), dtype=bool)
-        n_lost = batch.settle(
+        n_lost = kernels.settle(
             out,
             tuple(terms.values()),
             task_code,
@@ -519,7 +520,7 @@ class BigFootEnv(gym.Env):
             info["slope"] = slope
             info.update({k: v.item(0) for k, v in self._task_info(ts).items()})
             return info
-        info["event"] = core.EV_NAMES[int(row[batch.OUT_EVENT])]
+        info["event"] = core.EV_NAMES[int(row[kernels.OUT_EVENT])]
         info["termination"] = self.terminations[code]
         info["slope"] = slope
         for k, v in terms.items():
@@ -550,7 +551,7 @@ class BigFootEnv(gym.Env):
             cols["slope"] = slopes
             cols.update(self._task_info(ts))
             return cols
-        names[:] = [core.EV_NAMES[e] for e in out[:, batch.OUT_EVENT].astype(np.int64).tolist()]
+        names[:] = [core.EV_NAMES[e] for e in out[:, kernels.OUT_EVENT].astype(np.int64).tolist()]
         cols["event"] = names
         reasons[:] = [self.terminations[c] for c in code.tolist()]
         cols["termination"] = reasons

@@ -7,26 +7,27 @@ import math
 import numpy as np
 from numba import njit
 
+from bigfoot_gym.envs import _kernels as kernels
 from bigfoot_gym.envs._doc import with_base_sections
 from bigfoot_gym.envs.base import DEG, BigFootEnv
-from bigfoot_gym.sim import batch
 
 
 @njit(cache=True)
 def _progress_terms(out, forward_weight, lateral_weight, effort_weight, terms):
     """Rows of ``terms``: w_f · Δx, −w_l · |Δy| (mm) and −w_e · P_m · P_L (ms) of each step."""
     for i in range(out.shape[0]):
-        terms[0, i] = forward_weight * 1e3 * out[i, batch.OUT_DX]
-        terms[1, i] = -lateral_weight * 1e3 * abs(out[i, batch.OUT_DY])
-        terms[2, i] = -effort_weight * out[i, batch.OUT_P_M] * 1e3 * out[i, batch.OUT_PULSE_LENGTH]
+        terms[0, i] = forward_weight * 1e3 * out[i, kernels.OUT_DX]
+        terms[1, i] = -lateral_weight * 1e3 * abs(out[i, kernels.OUT_DY])
+        pm, pl = out[i, kernels.OUT_P_M], out[i, kernels.OUT_PULSE_LENGTH]
+        terms[2, i] = -effort_weight * pm * 1e3 * pl
 
 
 @njit(cache=True)
 def _backward(out, x_max, tolerance, backward, code):
     """Furthest x reached (updated where the physics ended nothing) and the backward code."""
     for i in range(out.shape[0]):
-        x = out[i, batch.OUT_X]
-        if out[i, batch.OUT_TERM] == batch.TERM_NONE and x > x_max[i]:
+        x = out[i, kernels.OUT_X]
+        if out[i, kernels.OUT_TERM] == kernels.TERM_NONE and x > x_max[i]:
             x_max[i] = x
         code[i] = backward if x < x_max[i] - tolerance else 0
 

@@ -3,7 +3,7 @@
 ``gymnasium.make_vec("BigFoot-Speed-v0", num_envs=64, vectorization_mode="vector_entry_point")``
 (and the same for every BigFoot id, with the environment's keyword arguments passed through as
 to ``gymnasium.make``) builds one of these. A step integrates every robot's pulse in one call of
-`bigfoot_gym.sim.batch.pulse_step_batch`, parallel over the cores (``numba.prange``; the
+`bigfoot_gym.envs._kernels.env_step_batch`, parallel over the cores (``numba.prange``; the
 number of threads is numba's, ``NUMBA_NUM_THREADS``), then runs the task's vectorised hooks
 once for all robots. The physics and the task code are those of the single environment, so the
 results are the same as a `gymnasium.vector.SyncVectorEnv` of the single environments with the
@@ -19,7 +19,6 @@ these environments to Stable-Baselines3.
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
@@ -27,12 +26,13 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from bigfoot_gym.envs import _kernels as kernels
 from bigfoot_gym.envs.base import BigFootEnv
 from bigfoot_gym.envs.maze import MazeEnv
 from bigfoot_gym.envs.paths import PathEnv
 from bigfoot_gym.envs.tasks import SpeedEnv, UphillEnv
-from bigfoot_gym.sim import batch, core
-from bigfoot_gym.sim.simulate import initial_state
+from bigfoot_gym.sim import calls, core
+from bigfoot_gym.sim.stepper import initial_state
 
 
 def add_info_columns(infos: dict, cols: dict, rows: np.ndarray, n: int) -> dict:
@@ -118,14 +118,14 @@ class BigFootVectorEnv(VectorEnv):
         self._mask = core.STOP_DEFAULT
         self._Y = np.zeros((n, core.N_Y))
         self._Y_pre = np.zeros((n, core.N_Y))
-        self._S = np.zeros((n, 5))
+        self._S = np.zeros((n, core.N_SOLVER))
         self._modes = np.full(n, core.MODE_DS, dtype=np.int64)
         self._t = np.zeros(n)
         self._params = [env.params] * n
         self._P = np.tile(env.params.to_array(), (n, 1))
         self._betas = np.zeros(n)
-        self._C = np.zeros((n, batch.N_CARRY))
-        self._OUT = np.zeros((n, batch.N_OUT))
+        self._C = np.zeros((n, kernels.N_CARRY))
+        self._OUT = np.zeros((n, kernels.N_OUT))
         self._A = np.zeros((n, env.action_space.shape[0]))
         self._ts = env._task_state(n)
         self._rngs: list[np.random.Generator | None] = [None] * n
@@ -181,9 +181,9 @@ class BigFootVectorEnv(VectorEnv):
             bad = np.flatnonzero(active & ~np.isfinite(a).all(axis=1)).tolist()
             raise ValueError(f"actions contain NaN or inf (robots {bad})")
         self._A[:] = a
-        batch.pulse_step_batch(
-            batch.step_address(),
-            batch.advance_address(),
+        kernels.env_step_batch(
+            kernels.step_address(),
+            calls.advance_address(),
             self._Y,
             self._modes,
             self._t,
@@ -221,7 +221,7 @@ class BigFootVectorEnv(VectorEnv):
                 trunc = trunc | (self._elapsed[rows] >= self.max_episode_steps)
             obs[rows] = o
             rewards[rows] = r
-            terminated[rows] = code != batch.TERM_NONE
+            terminated[rows] = code != kernels.TERM_NONE
             truncated[rows] = trunc
         resets = np.flatnonzero(~active)
         if len(resets):
@@ -255,7 +255,7 @@ class BigFootVectorEnv(VectorEnv):
                 self._P[i] = p.to_array()
             self._Y[i] = y
             self._Y_pre[i] = 0.0
-            self._S[i] = (0.0, -math.inf, 0.0, 0.0, 0.0)
+            self._S[i] = core.new_solver_state()
             self._modes[i] = mode
             self._t[i] = 0.0
             self._betas[i] = slope

@@ -35,49 +35,36 @@ __all__ = [
     "CALIBRATION_FILE",
     "DIMENSION_INERTIAS",
     "FIELD_FRAME_CODES",
+    "FIELD_FRAME_PLATFORM",
+    "FIELD_FRAME_SPACE",
+    "FRICTION_COULOMB",
     "FRICTION_MODEL_CODES",
+    "FRICTION_TANH",
+    "LEG_DAMPING_ABSOLUTE",
     "LEG_DAMPING_CODES",
+    "LEG_DAMPING_RELATIVE",
     "N_PARAMS",
+    "OPTION_NAMES",
     "PARAM_NAMES",
     "PROVENANCES",
-    "P_FIELD_FRAME",
-    "P_FRICTION_MODEL",
-    "P_LEG_DAMPING",
-    "P_m_A",
-    "P_m_B",
-    "P_m_C",
-    "P_L",
-    "P_H_B",
-    "P_L_G",
-    "P_H_G",
-    "P_I_A_xx",
-    "P_I_A_yy",
-    "P_I_A_zz",
-    "P_I_B_xx",
-    "P_I_B_yy",
-    "P_I_B_zz",
-    "P_I_C_xx",
-    "P_I_C_yy",
-    "P_I_C_zz",
-    "P_g",
-    "P_k_m",
-    "P_c_r1",
-    "P_c_r2",
-    "P_c_f1",
-    "P_friction_eps",
-    "P_roll_limit",
-    "P_pitch_limit",
-]
+]  # and every index constant P_<name>, generated below from the dataclass
 
 #: Allowed values of the ``provenance`` metadata key.
 PROVENANCES: tuple[str, ...] = ("measured", "dimensions", "calibrated", "convention")
 
-#: Code of each ``field_frame`` option in :meth:`BigFootParams.to_array`.
-FIELD_FRAME_CODES: dict[str, float] = {"platform": 0.0, "space": 1.0}
-#: Code of each ``leg_damping`` option in :meth:`BigFootParams.to_array`.
-LEG_DAMPING_CODES: dict[str, float] = {"absolute": 0.0, "relative": 1.0}
-#: Code of each ``friction_model`` option in :meth:`BigFootParams.to_array`.
-FRICTION_MODEL_CODES: dict[str, float] = {"tanh": 0.0, "coulomb": 1.0}
+#: Integer code of each ``field_frame`` option in :meth:`BigFootParams.to_array` (compiled code
+#: compares ``int(p[P_FIELD_FRAME])`` with the named codes below, never a float threshold).
+FIELD_FRAME_CODES: dict[str, int] = {"platform": 0, "space": 1}
+#: Integer code of each ``leg_damping`` option in :meth:`BigFootParams.to_array`.
+LEG_DAMPING_CODES: dict[str, int] = {"absolute": 0, "relative": 1}
+#: Integer code of each ``friction_model`` option in :meth:`BigFootParams.to_array`.
+FRICTION_MODEL_CODES: dict[str, int] = {"tanh": 0, "coulomb": 1}
+FIELD_FRAME_PLATFORM = FIELD_FRAME_CODES["platform"]
+FIELD_FRAME_SPACE = FIELD_FRAME_CODES["space"]
+LEG_DAMPING_ABSOLUTE = LEG_DAMPING_CODES["absolute"]
+LEG_DAMPING_RELATIVE = LEG_DAMPING_CODES["relative"]
+FRICTION_TANH = FRICTION_MODEL_CODES["tanh"]
+FRICTION_COULOMB = FRICTION_MODEL_CODES["coulomb"]
 
 #: The calibration that supplies the defaults of every "calibrated" field (`bigfoot calibrate`).
 CALIBRATION_FILE = Path(__file__).with_name("calibration.json")
@@ -362,9 +349,7 @@ class BigFootParams:
             :data:`FRICTION_MODEL_CODES`).
         """
         values = [getattr(self, name) for name in PARAM_NAMES]
-        values.append(FIELD_FRAME_CODES[self.field_frame])
-        values.append(LEG_DAMPING_CODES[self.leg_damping])
-        values.append(FRICTION_MODEL_CODES[self.friction_model])
+        values += [_OPTION_CODES[name][getattr(self, name)] for name in OPTION_NAMES]
         return np.array(values, dtype=np.float64)
 
     @classmethod
@@ -409,37 +394,35 @@ _STRICTLY_POSITIVE: tuple[str, ...] = ("m_A", "m_B", "m_C") + tuple(
     name for names in _INERTIAS.values() for name in names
 )
 
-# Indices into BigFootParams.to_array(); written out so that numba sees them as constants.
-# tests/test_params.py checks them against PARAM_NAMES.
-P_m_A = 0
-P_m_B = 1
-P_m_C = 2
-P_L = 3
-P_H_B = 4
-P_L_G = 5
-P_H_G = 6
-P_I_A_xx = 7
-P_I_A_yy = 8
-P_I_A_zz = 9
-P_I_B_xx = 10
-P_I_B_yy = 11
-P_I_B_zz = 12
-P_I_C_xx = 13
-P_I_C_yy = 14
-P_I_C_zz = 15
-P_g = 16
-P_k_m = 17
-P_c_r1 = 18
-P_c_r2 = 19
-P_c_f1 = 20
-P_friction_eps = 21
-P_roll_limit = 22
-P_pitch_limit = 23
-P_FIELD_FRAME = 24
-P_LEG_DAMPING = 25
-P_FRICTION_MODEL = 26
+#: Names of the option fields, in declaration order (their codes follow the numbers in
+#: ``to_array()``).
+OPTION_NAMES: tuple[str, ...] = tuple(
+    name for name, f in _FIELDS.items() if "allowed" in f.metadata
+)
+_OPTION_CODES = {
+    "field_frame": FIELD_FRAME_CODES,
+    "leg_damping": LEG_DAMPING_CODES,
+    "friction_model": FRICTION_MODEL_CODES,
+}
+
+
+def _index_table() -> dict[str, int]:
+    """The indices into ``BigFootParams.to_array()``, generated from the dataclass.
+
+    ``P_<name>`` for each numeric field, ``P_<NAME>`` (upper case) for each option's code.
+    They are module globals, so numba compiles them as constants.
+    """
+    table = {f"P_{name}": i for i, name in enumerate(PARAM_NAMES)}
+    for k, name in enumerate(OPTION_NAMES):
+        table[f"P_{name.upper()}"] = len(PARAM_NAMES) + k
+    return table
+
+
+_INDEX = _index_table()
+globals().update(_INDEX)
+__all__ += list(_INDEX)
 #: Length of ``BigFootParams.to_array()``.
-N_PARAMS = 27
+N_PARAMS = len(PARAM_NAMES) + len(OPTION_NAMES)
 
 
 def _unit(name: str) -> str:

@@ -55,9 +55,10 @@ from scipy.optimize import brentq
 
 from bigfoot_gym._generated import kernels as _gk
 from bigfoot_gym.sim import core
-from bigfoot_gym.sim import simulate as _sim
+from bigfoot_gym.sim.drive import drive
+from bigfoot_gym.sim.trajectory import build
 
-__all__ = ["DynamicsError", "ReferenceModel", "simulate"]
+__all__ = ["DynamicsError", "ReferenceModel", "ReferenceRobot", "simulate"]
 
 # Plain-Python versions of the generated kernels (never the compiled dispatchers).
 _MASS_MATRIX = _gk.mass_matrix.py_func
@@ -763,6 +764,43 @@ class _Integrator:
         return ev, mode
 
 
+class ReferenceRobot:
+    """One robot on the reference integrator, with the interface `drive` expects.
+
+    Args:
+        integ: the `_Integrator` (its model holds the parameters, the slope and the field).
+        y: internal initial state (10,).
+        mode: initial contact state.
+    """
+
+    def __init__(self, integ: _Integrator, y, mode: int):
+        """Start at t = 0 from (y, mode)."""
+        self.integ = integ
+        self.y = np.array(y, dtype=float)
+        self.mode = int(mode)
+        self.t = 0.0
+
+    @property
+    def y_pre(self) -> np.ndarray:
+        """State just before the last stance switch."""
+        return self.integ.y_pre
+
+    @property
+    def mode_pre(self) -> int:
+        """Contact state just before the last stance switch."""
+        return self.integ.mode_pre
+
+    def impact_detail(self) -> np.ndarray:
+        """The impulse Λ (N·s) of the new contact(s) at the last stance switch."""
+        return self.integ.impulse.copy()
+
+    def advance(self, t_stop: float, P_m: float, phi_m: float, psi_m: float) -> str:
+        """Integrate with the field held until ``t_stop`` or the first switch; the event name."""
+        self.integ.model.set_field(P_m, phi_m, psi_m)
+        ev, self.mode, self.t = self.integ.advance(self.y, self.mode, self.t, t_stop)
+        return core.EV_NAMES[ev]
+
+
 def simulate(
     params,
     schedule,
@@ -831,81 +869,25 @@ def simulate(
         record,
         opts["max_events"],
     )
-    y = np.array(y, dtype=float)
-    mode = int(mode)
-    t = 0.0
+    robot = ReferenceRobot(integ, y, mode)
     integ.record = True
-    integ._store(0.0, y, mode)
+    integ._store(0.0, robot.y, robot.mode)
     integ.record = record
-    imp_t, imp_pre, imp_post, imp_kind, imp_mb, imp_ma, impulses = [], [], [], [], [], [], []
-    events = []
-    status, reason = "ok", f"reached t_end = {t_end:g} s"
     schedule.reset()
-    t_last_switch = 0.0
-    while t < t_end:
-        P_m, phi_m, psi_m, t_until = schedule.command(t, y, mode)
-        model.set_field(P_m, phi_m, psi_m)
-        t_stop = min(t_end, t_until)
-        if not t_stop > t:
-            t_stop = min(t_end, t + 1e-9)
-        if mode == _DS and math.isfinite(stall_time):
-            t_stop = min(t_stop, t_last_switch + stall_time + 1e-12)
-        ev, mode, t = integ.advance(y, mode, t, t_stop)
-        if ev in _sim._STATUS:
-            status, reason = _sim._STATUS[ev]
-            reason = f"{reason} at t = {t:.6g} s"
-            events.append((t, core.EV_NAMES[ev]))
-            break
-        if ev in _sim._EVENT_NAMES:
-            name = _sim._EVENT_NAMES[ev]
-            events.append((t, name))
-            if ev in (core.EV_IMPACT, core.EV_DS_ENTER):
-                imp_t.append(t)
-                imp_pre.append(integ.y_pre[:8].copy())
-                imp_post.append(y[:8].copy())
-                imp_kind.append(name)
-                imp_mb.append(integ.mode_pre)
-                imp_ma.append(mode)
-                impulses.append(integ.impulse.copy())
-                t_last_switch = t
-            schedule.notify(name, t, y, mode)
-        if mode == _DS and t - t_last_switch >= stall_time and t < t_end:
-            status, reason = "stalled", f"in double support since t = {t_last_switch:.6g} s"
-            break
+    log = drive(robot, schedule, t_end, stall_time=stall_time)
     if not record:
         integ.record = True
-        integ._store(t, y, mode)
+        integ._store(robot.t, robot.y, robot.mode)
     T = np.array(integ.rec_t)
     Yall = np.array(integ.rec_y).reshape(-1, _N_Y)
     Mall = np.array(integ.rec_m, dtype=np.int64)
     energy = np.array([model.energy(Yall[i], int(Mall[i])) for i in range(len(T))])
-    impacts = _sim.Impacts(
-        t=np.array(imp_t),
-        pre=np.array(imp_pre).reshape(-1, 8),
-        post=np.array(imp_post).reshape(-1, 8),
-        kind=imp_kind,
-        mode_before=np.array(imp_mb, dtype=np.int64),
-        mode_after=np.array(imp_ma, dtype=np.int64),
-    )
-    return _sim.Trajectory(
-        t=T,
-        state=Yall[:, :8].copy(),
-        x=-Yall[:, core.I_X],
-        y=-Yall[:, core.I_Y],
-        mode=Mall,
-        energy=energy,
-        impacts=impacts,
-        events=events,
-        status=status,
-        reason=reason,
-        params=params,
-        slope=float(slope),
-        stats={
-            "steps": integ.steps,
-            "rhs_evaluations": model.evaluations,
-            "impulse": impulses,
-            "friction_events": integ.friction_events,
-            "backend": "scipy",
-            "method": method,
-        },
-    )
+    stats = {
+        "steps": integ.steps,
+        "rhs_evaluations": model.evaluations,
+        "impulse": [i[6] for i in log.impacts],
+        "friction_events": integ.friction_events,
+        "backend": "scipy",
+        "method": method,
+    }
+    return build(log, (T, Yall, Mall), params, float(slope), stats, energy)

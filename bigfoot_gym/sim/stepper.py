@@ -1,9 +1,11 @@
-"""`Stepper`: the allocation-light stepping interface that environments build on.
+"""`Stepper`: one robot on the compiled core, the allocation-light interface drivers build on.
 
 One `Stepper` holds the parameter array, the solver options and the carried solver state of
 one robot; `advance` integrates with a constant field until a given time or the first stop
 event and says which event ended it. Nothing is recorded and nothing is allocated per call
-except the small return tuple, unless `record` asks for the intermediate states (rendering).
+except the small return tuple, unless `record` asks for the intermediate states. It is the
+compiled backend of `bigfoot_gym.sim.drive.drive` (and so of `simulate`) and the robot the
+environments' step kernel runs on.
 """
 
 from __future__ import annotations
@@ -13,17 +15,47 @@ import math
 import numpy as np
 
 from bigfoot_gym.model.params import BigFootParams
-from bigfoot_gym.sim import batch, core
-from bigfoot_gym.sim.simulate import initial_state
-
-TERMINAL_EVENTS = frozenset(
-    {"fall", "lift_off", "non_finite", "step_underflow", "too_many_steps", "too_many_events"}
-)
+from bigfoot_gym.sim import core
 
 
-def lost_status(event: str) -> str:
-    """Run status of a terminal event: "fell", "lifted" or (numerical) "failed"."""
-    return {"fall": "fell", "lift_off": "lifted"}.get(event, "failed")
+def initial_state(initial, params: BigFootParams) -> tuple[np.ndarray, int]:
+    """Internal state y (10,) and contact state from a user's initial condition.
+
+    ``initial`` is None (upright at rest in double support), or 8 values (θ1, θ2, φ, ψ,
+    θ̇1, θ̇2, φ̇, ψ̇) or 10 (plus x, y in metres). The contact state follows from φ (and
+    from φ̇ at φ = 0: at rest or with φ̇ = 0 that is double support, whose yaw rate is then
+    set by its kinematics).
+    """
+    y = np.zeros(core.N_Y)
+    if initial is not None:
+        v = np.asarray(initial, dtype=float).reshape(-1)
+        if v.shape[0] not in (8, 10):
+            raise ValueError(f"initial must have 8 or 10 values, got {v.shape[0]}")
+        if not np.all(np.isfinite(v)):
+            raise ValueError("initial state must be finite")
+        y[:8] = v[:8]
+        if v.shape[0] == 10:
+            y[core.I_X] = -v[8]
+            y[core.I_Y] = -v[9]
+    phi = y[core.I_PHI]
+    if abs(phi) >= params.roll_limit:
+        raise ValueError(f"initial roll |phi| = {abs(phi):.4g} rad is beyond roll_limit")
+    if phi == 0.0:
+        if y[core.I_DPHI] > 0.0:
+            mode = core.MODE_A
+        elif y[core.I_DPHI] < 0.0:
+            mode = core.MODE_B
+        else:
+            mode = core.MODE_DS
+            H = params.H
+            y[core.I_DPSI] = H * (y[core.I_DTH1] - y[core.I_DTH2]) / (2.0 * params.L)
+    else:
+        mode = int(core.mode_from_phi(phi, params.to_array()))
+    return y, mode
+
+
+#: Names of the events after which a run cannot go on (`core.TERMINAL_EVENTS`).
+TERMINAL_EVENTS = frozenset(core.EV_NAMES[e] for e in core.TERMINAL_EVENTS)
 
 
 class Stepper:
@@ -40,6 +72,10 @@ class Stepper:
         mode: contact state (0..4 = a, b, c, d, double support).
         t: time (s).
         y_pre: state just before the last stance switch.
+        solver: the carried solver state (`core.new_solver_state`; counters and step size).
+        p: the parameter array (`BigFootParams.to_array`).
+        opts: the solver options array (`core.make_opts`).
+        mask: the `core.STOP_*` bits of the events that end an `advance` call.
     """
 
     def __init__(
@@ -55,16 +91,18 @@ class Stepper:
         if not (math.isfinite(slope) and abs(slope) < math.pi / 2):
             raise ValueError(f"slope = {slope!r} rad must be finite and within (-pi/2, pi/2)")
         self.slope = slope
-        self._p = self.params.to_array()
-        self._opts = core.make_opts(**solver_opts)
-        self._mask = core.STOP_DEFAULT | (core.STOP_EDGE if stop_on_edge else 0)
-        self._solver = np.array([0.0, -math.inf, 0.0, 0.0, 0.0])
+        self.p = self.params.to_array()
+        self.opts = core.make_opts(**solver_opts)
+        self.mask = core.STOP_DEFAULT | (core.STOP_EDGE if stop_on_edge else 0)
+        self.solver = core.new_solver_state()
         self._field = np.zeros(3)
         self._none_t = np.empty(0)
         self._none_y = np.empty((0, core.N_Y))
         self._none_m = np.empty(0, dtype=np.int64)
         self._rec = (self._none_t, self._none_y, self._none_m)
         self._chunks: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+        self._cumulative = False
+        self._pending = 0  # records in the buffers not yet kept (cumulative recording)
         self.y = np.zeros(core.N_Y)
         self.y_pre = np.zeros(core.N_Y)
         self.mode = core.MODE_DS
@@ -72,10 +110,20 @@ class Stepper:
 
     def reset(self, initial=None, t: float = 0.0) -> None:
         """Start from ``initial`` (see `simulate.initial_state`; None = upright at rest)."""
-        self.y, self.mode = initial_state(initial, self.params)
+        y, mode = initial_state(initial, self.params)
+        self.set_state(y, mode, t)
+
+    def set_state(self, y: np.ndarray, mode: int, t: float = 0.0) -> None:
+        """Start from the internal state y (10,) in contact state ``mode`` at time t (s).
+
+        The solver memory and the records are cleared.
+        """
+        self.y = np.array(y, dtype=float)
+        self.mode = int(mode)
         self.t = float(t)
-        self._solver[:] = (0.0, -math.inf, 0.0, 0.0, 0.0)
+        self.solver[:] = core.new_solver_state()
         self._chunks.clear()
+        self._pending = 0
 
     def advance(
         self, t_stop: float, P_m: float = 0.0, phi_m: float = 0.0, psi_m: float = 0.0
@@ -89,7 +137,8 @@ class Stepper:
         """
         f = self._field
         f[0], f[1], f[2] = P_m, phi_m, psi_m
-        rec_t, rec_y, rec_m = self._rec
+        rec_t, rec_y, rec_m = self.buffers
+        cap = rec_t.shape[0]
         while True:
             ev, self.mode, self.t, n = core.advance(
                 self.y,
@@ -98,70 +147,57 @@ class Stepper:
                 float(t_stop),
                 f,
                 self.slope,
-                self._p,
-                self._opts,
-                self._solver,
+                self.p,
+                self.opts,
+                self.solver,
                 self.y_pre,
                 rec_t,
                 rec_y,
                 rec_m,
-                0,
-                self._mask,
+                self._pending,
+                self.mask,
             )
-            if n:  # recording: keep the records; resume a call that filled the buffer
-                self._chunks.append((rec_t[:n].copy(), rec_y[:n].copy(), rec_m[:n].copy()))
+            if self._cumulative:  # the buffers fill across calls; keep them when full
+                self._pending = n
+                if ev == core.EV_BUFFER or (cap > 0 and n >= cap):
+                    self.keep_records(n)
+                    self._pending = 0
+                    if ev == core.EV_BUFFER:
+                        continue
+            elif n:  # recording: keep the records; resume a call that filled the buffer
+                self.keep_records(n)
                 if ev == core.EV_BUFFER:
                     continue
             return core.EV_NAMES[ev]
 
-    def pulse(
-        self, spec: np.ndarray, action: np.ndarray, carry: np.ndarray, out: np.ndarray
-    ) -> None:
-        """One environment step: `bigfoot_gym.sim.batch.pulse_step` on this robot.
+    @property
+    def mode_pre(self) -> int:
+        """Contact state just before the last stance switch.
 
-        ``spec``, ``action`` (float64), ``carry`` and ``out`` are as there; ``carry`` and
-        ``out`` are updated. Records are kept as in `advance` (one chunk per integrator call).
+        A stance switch happens only from an inner edge: a when rolling down onto B (φ̇ < 0),
+        else b.
         """
-        rec_t, rec_y, rec_m = self._rec
-        resume = False
-        while True:
-            status, self.mode, self.t, n = batch.pulse_step(
-                batch.advance_address(),
-                self.y,
-                self.mode,
-                self.t,
-                self._solver,
-                self.y_pre,
-                self._p,
-                self.slope,
-                self._opts,
-                self._mask,
-                spec,
-                action,
-                carry,
-                out,
-                rec_t,
-                rec_y,
-                rec_m,
-                resume,
-            )
-            if n:
-                self._chunks.append((rec_t[:n].copy(), rec_y[:n].copy(), rec_m[:n].copy()))
-            if status == batch.STEP_DONE:
-                return
-            resume = True
+        return core.MODE_A if self.y_pre[core.I_DPHI] < 0.0 else core.MODE_B
 
-    def record(self, capacity: int = 8192) -> None:
+    def impact_detail(self) -> None:
+        """What this backend adds to a stance switch in a drive: nothing."""
+        return None
+
+    def record(self, capacity: int = 8192, cumulative: bool = False) -> None:
         """Keep every accepted step and event point of the following `advance` calls.
 
-        Recording does not change the integration, except that a call with more than
-        ``capacity`` records is resumed where its buffer filled, which restarts the step-size
-        controller (the trajectory can then differ in its last digits); choose ``capacity``
-        above the number of solver steps of one call. ``capacity = 0`` stops recording.
-        Read the records with `take_records`.
+        Recording does not change the integration, except that a call is resumed where its
+        buffer filled, which restarts the step-size controller (the trajectory can then differ
+        in its last digits). Per call (``cumulative=False``) the buffer fills when one call
+        makes more than ``capacity`` records: choose ``capacity`` above the number of solver
+        steps of one call. Cumulative, the buffer fills across calls and is kept when full
+        (what `simulate` does). ``capacity = 0`` stops recording. Read the records with
+        `take_records`.
         """
         if not (isinstance(capacity, int) and capacity >= 0):
             raise ValueError(f"capacity = {capacity!r} must be an integer >= 0")
+        self._flush()
+        self._cumulative = bool(cumulative) and capacity > 0
         if capacity == 0:
             self._rec = (self._none_t, self._none_y, self._none_m)
         else:
@@ -171,6 +207,25 @@ class Stepper:
                 np.empty(capacity, dtype=np.int64),
             )
 
+    @property
+    def buffers(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The recording buffers (t, y, mode) that kernels driving this robot write into.
+
+        They have zero length when not recording; `keep_records` keeps what a kernel wrote.
+        """
+        return self._rec
+
+    def keep_records(self, n: int) -> None:
+        """Keep the first ``n`` records of the buffers (a kernel call just wrote them)."""
+        rec_t, rec_y, rec_m = self._rec
+        self._chunks.append((rec_t[:n].copy(), rec_y[:n].copy(), rec_m[:n].copy()))
+
+    def _flush(self) -> None:
+        """Keep the records still pending in the buffers (cumulative recording)."""
+        if self._pending:
+            self.keep_records(self._pending)
+            self._pending = 0
+
     def take_records(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The records kept since the last call, and forget them.
 
@@ -178,6 +233,7 @@ class Stepper:
             (t (n,) in s, y (n, 10) internal states as `y`, mode (n,) contact states), in time
             order; an event appears twice at its time, before and after the switch.
         """
+        self._flush()
         ch = self._chunks
         if not ch:
             return np.empty(0), np.empty((0, core.N_Y)), np.empty(0, dtype=np.int64)
@@ -209,7 +265,7 @@ class Stepper:
     def stats(self) -> dict:
         """Solver counters since the last reset."""
         return {
-            "steps": int(self._solver[2]),
-            "rhs_evaluations": int(self._solver[3]),
-            "rejected_steps": int(self._solver[4]),
+            "steps": int(self.solver[2]),
+            "rhs_evaluations": int(self.solver[3]),
+            "rejected_steps": int(self.solver[4]),
         }

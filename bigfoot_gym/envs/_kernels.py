@@ -1,0 +1,417 @@
+"""The environments' step as numba kernels: action decoding, the pulse, termination, observation.
+
+`env_step` is one step of `bigfoot_gym.envs.base.BigFootEnv` for one robot: the action decoded
+into a pulse (once, here), the pulse and its step (`bigfoot_gym.actuation.pulse.pulse_step`),
+the termination code and stall counter, and the base observation. `env_step_batch` runs it for
+N robots in parallel (``numba.prange``), calling `env_step` at its compiled address
+(`step_address`) as `env_step` calls the integrator (see `bigfoot_gym.sim.calls`). The single
+environment and the batched one (`bigfoot_gym.envs.vector`) call the same function, so they
+step identically. `settle` closes n steps after the task's hooks (reward sum, fall penalty,
+truncation, clipped observations).
+
+Array layouts (all float64): ``spec`` (`N_SPEC`, the environment's constants, `SP_*`; the
+scheme record of `bigfoot_gym.actuation.pulse` at `SP_SCHEME`), ``carry`` (`N_CARRY` per robot,
+kept between steps, `CA_*`), ``out`` (`N_OUT` per robot: the pulse's results `OUT_*` shared with
+`bigfoot_gym.actuation.pulse` ``PO_*``, the environment's entries, then the 11 base observation
+entries from `OUT_OBS`).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+
+import numpy as np
+from numba import njit, prange, types
+
+from bigfoot_gym.actuation import pulse as ap
+from bigfoot_gym.sim import calls
+from bigfoot_gym.sim.layout import (
+    EV_FALL,
+    EV_LIFTOFF,
+    I_DPHI,
+    I_DPSI,
+    I_DTH1,
+    I_DTH2,
+    I_PHI,
+    I_PSI,
+    I_TH1,
+    I_TH2,
+    N_Y,
+    TERMINAL_EVENTS,
+    stance_of,
+)
+
+# ----------------------------------------------------------------------------- layouts
+#: ``spec``: the scheme record (`bigfoot_gym.actuation.pulse` ``SC_*``: trigger, step timeout,
+#: t_off, episode time), max_timeouts, steering (1 when the action has the ψ_d component), then
+#: the (low, high) range of φ_m, ψ_m, P_m and P_L at SP_RANGES + 2 k (rad, rad, -, s).
+SP_SCHEME = 0
+SP_HEEL = SP_SCHEME + ap.SC_HEEL
+SP_TIMEOUT = SP_SCHEME + ap.SC_TIMEOUT
+SP_T_OFF = SP_SCHEME + ap.SC_T_OFF
+SP_EPISODE_TIME = SP_SCHEME + ap.SC_T_END
+SP_MAX_TIMEOUTS = SP_SCHEME + ap.N_SCHEME
+SP_STEERING = SP_MAX_TIMEOUTS + 1
+SP_RANGES = SP_STEERING + 1
+N_SPEC = SP_RANGES + 8
+#: ``carry``: the side of the next pulse (±1; `bigfoot_gym.actuation.pulse` ``side``),
+#: consecutive steps without a stance switch, the steering angle ψ_d (rad).
+CA_NEXT_SIDE = ap.SIDE_NEXT
+CA_TIMEOUTS = ap.N_SIDE
+CA_PSI_D = ap.N_SIDE + 1
+N_CARRY = ap.N_SIDE + 2
+#: ``out``: the pulse's results (event, stance switch, step duration and displacement,
+#: position, heading and time at its end, the field applied), then the termination code
+#: (TERM_*), the mean speed since the episode start (m/s; 0 at t = 0), whether the episode
+#: time is up, the decoded pulse (`bigfoot_gym.actuation.pulse` ``PL_*``), then the base
+#: observation at OUT_OBS.
+OUT_EVENT = ap.PO_EVENT
+OUT_SWITCHED = ap.PO_SWITCHED
+OUT_DT = ap.PO_DT
+OUT_DX = ap.PO_DX
+OUT_DY = ap.PO_DY
+OUT_X = ap.PO_X
+OUT_Y = ap.PO_Y
+OUT_HEADING = ap.PO_HEADING
+OUT_T = ap.PO_T
+OUT_P_M = ap.PO_P_M
+OUT_PHI_M = ap.PO_PHI_M
+OUT_PSI_M = ap.PO_PSI_M
+OUT_PULSE_LENGTH = ap.PO_PULSE_LENGTH
+OUT_PSI_D = ap.PO_PSI_D
+OUT_TERM = ap.N_PULSE_OUT
+OUT_SPEED = OUT_TERM + 1
+OUT_TIME_UP = OUT_TERM + 2
+OUT_PULSE = OUT_TERM + 3
+OUT_OBS = OUT_PULSE + ap.N_PULSE
+N_OBS_BASE = 11
+N_OUT = OUT_OBS + N_OBS_BASE
+#: Termination codes: none, "fell", "lifted", "failed" (numerical), "stalled".
+TERM_NONE, TERM_FELL, TERM_LIFTED, TERM_FAILED, TERM_STALLED = range(5)
+TERM_NAMES = (None, "fell", "lifted", "failed", "stalled")
+STEP_DONE, STEP_RECORDS = ap.STEP_DONE, ap.STEP_RECORDS
+N_PULSE = ap.N_PULSE
+#: Index in a decoded pulse of each action component (`bigfoot_gym.envs.base.ACTION_NAMES`).
+PULSE_INDEX = {
+    "phi_m": ap.PL_PHI_M,
+    "psi_m": ap.PL_PSI_M,
+    "P_m": ap.PL_P_M,
+    "pulse_length": ap.PL_LENGTH,
+}
+
+# ----------------------------------------------------------------------------- calls by address
+#: The signature of `env_step`.
+STEP_SIGNATURE = calls.STEP_RESULT(
+    calls.INT,
+    calls.A1,
+    calls.INT,
+    calls.FLOAT,
+    calls.A1,
+    calls.A1,
+    calls.A1,
+    calls.FLOAT,
+    calls.A1,
+    calls.INT,
+    calls.A1,
+    calls.A1,
+    calls.A1,
+    calls.A1,
+    calls.A1,
+    calls.A2,
+    calls.I1,
+    types.boolean,
+)
+
+
+@functools.cache
+def step_address() -> int:
+    """Address of the compiled `env_step` (what `env_step_batch` calls)."""
+    return calls.address_of(env_step, STEP_SIGNATURE)
+
+
+_step_at = calls.function_at(STEP_SIGNATURE)
+
+
+# ----------------------------------------------------------------------------- the step
+@njit(cache=True)
+def decode_action(spec, act, carry, pulse):
+    """The pulse (`PL_*`, SI) of an action, into ``pulse``.
+
+    Each component is clipped to [-1, 1] and mapped onto its range; with steering, the fifth
+    component sets ψ_d = π·a₄, kept in ``carry`` for the following steps.
+    """
+    for k in range(4):
+        v = act[k]
+        v = -1.0 if v < -1.0 else (1.0 if v > 1.0 else v)
+        lo = spec[SP_RANGES + 2 * k]
+        pulse[k] = lo + 0.5 * (v + 1.0) * (spec[SP_RANGES + 2 * k + 1] - lo)
+    if spec[SP_STEERING] != 0.0:
+        v = act[4]
+        carry[CA_PSI_D] = math.pi * (-1.0 if v < -1.0 else (1.0 if v > 1.0 else v))
+    pulse[ap.PL_PSI_D] = carry[CA_PSI_D]
+
+
+@njit(cache=True)
+def observe(y, mode, t, beta, phase, out):
+    """The mean speed and the base observation at OUT_OBS into ``out`` (and the position).
+
+    The Poincaré-section state mirrored into the stance frame (the stance leg first, roll and
+    yaw times s; the yaw wrapped into [−π, π)), then s, the slope β and the pulse phase
+    (unclipped).
+    """
+    ap.position(y, t, out)
+    x = out[OUT_X]
+    out[OUT_SPEED] = x / t if t > 0.0 else 0.0  # the distance from the start at the origin
+    s = stance_of(mode)
+    k = OUT_OBS
+    if s >= 0.0:
+        for i in range(8):
+            out[k + i] = y[i]
+    else:
+        out[k] = y[I_TH2]
+        out[k + 1] = y[I_TH1]
+        out[k + 2] = -y[I_PHI]
+        out[k + 3] = -y[I_PSI]
+        out[k + 4] = y[I_DTH2]
+        out[k + 5] = y[I_DTH1]
+        out[k + 6] = -y[I_DPHI]
+        out[k + 7] = -y[I_DPSI]
+    # yaw accumulates as the robot turns; the observation takes it modulo 2π in [−π, π)
+    out[k + 3] = out[k + 3] - 2.0 * math.pi * math.floor((out[k + 3] + math.pi) / (2.0 * math.pi))
+    out[k + 8] = s
+    out[k + 9] = beta
+    out[k + 10] = phase
+
+
+@njit(cache=True)
+def env_step(
+    adv,
+    y,
+    mode,
+    t,
+    solver,
+    y_pre,
+    p,
+    beta,
+    opts,
+    mask,
+    spec,
+    act,
+    carry,
+    out,
+    rec_t,
+    rec_y,
+    rec_m,
+    resume,
+):
+    """One environment step of one robot: decode the action, apply its pulse, close the step.
+
+    Args:
+        adv: `bigfoot_gym.sim.calls.advance_address()`.
+        y: state (10,), updated in place.
+        mode: contact state at t.
+        t: time (s).
+        solver: carried solver state (see `advance`).
+        y_pre: (10,) pre-impact state of the last stance switch.
+        p: parameter array.
+        beta: slope (rad).
+        opts: solver options (`make_opts`).
+        mask: `STOP_*` bits; impacts and double-support switches must be among them.
+        spec: (N_SPEC,) the environment's constants.
+        act: the action (4 or 5 values, clipped to [-1, 1] here).
+        carry: (N_CARRY,) per-robot state kept between steps, updated.
+        out: (N_OUT,) the step's results.
+        rec_t: recording buffer of times (zero length: record nothing), as `advance`.
+        rec_y: recording buffer of states.
+        rec_m: recording buffer of contact states.
+        resume: False to start a step; True to continue one that returned STEP_RECORDS.
+
+    Returns:
+        (status, mode, t, nrec), as `bigfoot_gym.actuation.pulse.pulse_step`.
+    """
+    pulse = out[OUT_PULSE : OUT_PULSE + ap.N_PULSE]
+    if not resume:
+        decode_action(spec, act, carry, pulse)
+    status, mode, t, n = ap.pulse_step(
+        adv,
+        y,
+        mode,
+        t,
+        solver,
+        y_pre,
+        p,
+        beta,
+        opts,
+        mask,
+        spec[SP_SCHEME : SP_SCHEME + ap.N_SCHEME],
+        pulse,
+        carry[CA_NEXT_SIDE : CA_NEXT_SIDE + ap.N_SIDE],
+        out,
+        rec_t,
+        rec_y,
+        rec_m,
+        resume,
+    )
+    if status != STEP_DONE:
+        return status, mode, t, n
+    # termination, stall counter and observation
+    heel = spec[SP_HEEL] != 0.0
+    ev = int(out[OUT_EVENT])
+    term = TERM_NONE
+    if ev == EV_FALL:
+        term = TERM_FELL
+    elif ev == EV_LIFTOFF:
+        term = TERM_LIFTED
+    elif ev in TERMINAL_EVENTS:
+        term = TERM_FAILED
+    if heel:
+        carry[CA_TIMEOUTS] = 0.0 if out[OUT_SWITCHED] != 0.0 else carry[CA_TIMEOUTS] + 1.0
+        if term == TERM_NONE and carry[CA_TIMEOUTS] >= spec[SP_MAX_TIMEOUTS]:
+            term = TERM_STALLED
+    out[OUT_TERM] = term
+    observe(y, mode, t, beta, 0.0 if heel else carry[CA_NEXT_SIDE], out)
+    out[OUT_TIME_UP] = 1.0 if t >= spec[SP_EPISODE_TIME] - 1e-12 else 0.0
+    return STEP_DONE, mode, t, 0
+
+
+def run_step(stepper, spec, action, carry, out_row) -> None:
+    """`env_step` on the arrays of one robot's `bigfoot_gym.sim.stepper.Stepper`.
+
+    ``spec``, ``action`` (float64), ``carry`` and ``out_row`` are as in `env_step`; ``carry`` and
+    ``out_row`` are updated. Records (rendering) are kept in the stepper as `Stepper.advance`
+    keeps them, one chunk per integrator call.
+    """
+    st = stepper
+    rec_t, rec_y, rec_m = st.buffers
+    resume = False
+    while True:
+        status, st.mode, st.t, n = env_step(
+            calls.advance_address(),
+            st.y,
+            st.mode,
+            st.t,
+            st.solver,
+            st.y_pre,
+            st.p,
+            st.slope,
+            st.opts,
+            st.mask,
+            spec,
+            action,
+            carry,
+            out_row,
+            rec_t,
+            rec_y,
+            rec_m,
+            resume,
+        )
+        if n:
+            st.keep_records(n)
+        if status == STEP_DONE:
+            return
+        resume = True
+
+
+@njit(cache=True, parallel=True)
+def env_step_batch(
+    step, adv, Y, modes, ts, S, Y_pre, P, betas, opts, mask, spec, A, C, OUT, active
+):
+    """`env_step` for every robot i with ``active[i]``, in parallel (nothing is recorded).
+
+    ``step`` is `step_address()`, ``adv`` `advance_address()`. Row i of Y, S, Y_pre, P, A, C,
+    OUT and entry i of modes, ts, betas are robot i's arguments of `env_step`; ``modes`` and
+    ``ts`` are updated in place.
+    """
+    pulse = _step_at(step)
+    rec_t = np.empty(0)
+    rec_y = np.empty((0, N_Y))
+    rec_m = np.empty(0, dtype=np.int64)
+    for i in prange(Y.shape[0]):
+        if active[i]:
+            _, m, t, _ = pulse(
+                adv,
+                Y[i],
+                modes[i],
+                ts[i],
+                S[i],
+                Y_pre[i],
+                P[i],
+                betas[i],
+                opts,
+                mask,
+                spec,
+                A[i],
+                C[i],
+                OUT[i],
+                rec_t,
+                rec_y,
+                rec_m,
+                False,
+            )
+            modes[i] = m
+            ts[i] = t
+
+
+# ----------------------------------------------------------------------------- after the task
+@njit(cache=True)
+def clip_observations(out, task_obs, lo, hi, obs, clipped):
+    """Observations: the base entries of ``out`` then ``task_obs``, clipped into [lo, hi].
+
+    Writes ``obs`` (n, d) float32 and ``clipped`` (n,): whether a value was outside (NaN
+    becomes 0, others the nearer bound).
+    """
+    nb = N_OBS_BASE
+    for i in range(out.shape[0]):
+        cl = False
+        for j in range(obs.shape[1]):
+            v = out[i, OUT_OBS + j] if j < nb else task_obs[i, j - nb]
+            if not (lo[j] <= v and v <= hi[j]):
+                cl = True
+                v = 0.0 if v != v else (lo[j] if v < lo[j] else hi[j])
+            obs[i, j] = v
+        clipped[i] = cl
+
+
+@njit(cache=True)
+def settle(
+    out, terms, task_code, task_obs, fall_penalty, lo, hi, obs, reward, code, trunc, lost, clipped
+):
+    """Close n steps after the task's hooks: reward, termination, truncation, observation.
+
+    Args:
+        out: (n, N_OUT) step results.
+        terms: tuple of (n,) task reward terms, summed in order into ``reward``.
+        task_code: (n,) the task's termination codes (used where the physics ended nothing).
+        task_obs: (n, k) the task's observation entries.
+        fall_penalty: subtracted where the robot fell, lifted off or failed.
+        lo: (11 + k,) lower observation bounds.
+        hi: (11 + k,) upper observation bounds.
+        obs: (n, 11 + k) float32, receives the clipped observations.
+        reward: (n,) receives the rewards.
+        code: (n,) int, receives the termination codes.
+        trunc: (n,) bool, receives whether the episode time is up without termination.
+        lost: (n,) bool, receives whether the fall penalty was applied.
+        clipped: (n,) bool, receives whether an observation was clipped.
+
+    Returns:
+        The number of robots that lost (fell, lifted off or failed).
+    """
+    n = out.shape[0]
+    n_lost = 0
+    for i in range(n):
+        r = 0.0
+        for v in terms:
+            r = r + v[i]
+        c = int(out[i, OUT_TERM])
+        if c == TERM_NONE:
+            c = task_code[i]
+        code[i] = c
+        lost[i] = c == TERM_FELL or c == TERM_LIFTED or c == TERM_FAILED
+        if lost[i]:
+            r = r + -fall_penalty
+            n_lost += 1
+        reward[i] = r
+        trunc[i] = c == TERM_NONE and out[i, OUT_TIME_UP] != 0.0
+    clip_observations(out, task_obs, lo, hi, obs, clipped)
+    return n_lost

@@ -1,0 +1,124 @@
+"""The drive loop: a field schedule commands a robot, the robot advances, the schedule hears.
+
+`drive` is the one loop of command → advance → notify that every run goes through: `simulate`
+with either backend, the Poincaré and stroboscopic maps. A *robot* is anything with the
+`bigfoot_gym.sim.stepper.Stepper` interface: the compiled core (`Stepper`) or the scipy
+reference (`bigfoot_gym.sim.reference.ReferenceRobot`):
+
+- ``y`` (10,), ``mode``, ``t``: the internal state, contact state and time;
+- ``advance(t_stop, P_m, phi_m, psi_m) -> str``: integrate with a constant field until
+  ``t_stop`` or the first stance switch or double-support switch, and name the event;
+- ``y_pre``, ``mode_pre``: the state and contact state just before the last stance switch;
+- ``impact_detail()``: anything the backend adds to a stance switch (or None).
+
+The schedule protocol is `bigfoot_gym.sim.schedule`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from bigfoot_gym.sim import core
+
+#: Run status and reason of each terminal event.
+STATUS = {
+    "fall": ("fell", "fall"),
+    "lift_off": (
+        "lifted",
+        "the stance foot's normal force reached zero (flight is not modelled)",
+    ),
+    "non_finite": ("failed", "non-finite state or singular dynamics"),
+    "step_underflow": ("failed", "step size underflow"),
+    "too_many_steps": ("failed", "too many steps"),
+    "too_many_events": ("failed", "too many events"),
+}
+#: The events a schedule is told of.
+SWITCH_EVENTS = ("impact", "double_support_enter", "double_support_exit")
+#: The events that are stance switches (recorded in `DriveLog.impacts`).
+STANCE_SWITCHES = ("impact", "double_support_enter")
+
+
+@dataclass
+class DriveLog:
+    """What happened in a drive.
+
+    Attributes:
+        status: "ok" (reached the end time), "fell", "lifted", "failed", "stalled", or
+            "stopped" (``until`` ended it).
+        reason: human-readable detail of the status.
+        events: (t, name) of every event that ended an `advance` call and is not a plain
+            time-out: stance and double-support switches, and the terminal event.
+        impacts: per stance switch (t, pre (8,), post (8,), kind, mode before, mode after,
+            the backend's detail).
+        segments: (t_start, t_end, P_m, φ_m, ψ_m) of every constant-field segment.
+    """
+
+    status: str = "ok"
+    reason: str = ""
+    events: list = field(default_factory=list)
+    impacts: list = field(default_factory=list)
+    segments: list = field(default_factory=list)
+
+    @property
+    def steps(self) -> int:
+        """Number of single-to-single-support stance switches ("impact")."""
+        return sum(1 for i in self.impacts if i[3] == "impact")
+
+
+def drive(robot, schedule, t_end: float, *, stall_time: float = math.inf, until=None) -> DriveLog:
+    """Run ``robot`` under ``schedule`` from its current time to ``t_end`` (s).
+
+    Args:
+        robot: see the module docstring; its state is advanced in place.
+        schedule: ``command`` and ``notify`` (the caller resets it).
+        t_end: end time (s, absolute).
+        stall_time: end with status "stalled" after this long (s) in double support with no
+            stance switch.
+        until: ``until(event, robot) -> bool``, asked after every switch event (after the
+            schedule heard it); True ends the drive with status "stopped".
+
+    Returns:
+        The `DriveLog`.
+    """
+    log = DriveLog(reason=f"reached t_end = {t_end:g} s")
+    t_last_switch = robot.t
+    while robot.t < t_end:
+        t = robot.t
+        P_m, phi_m, psi_m, t_until = schedule.command(t, robot.y, robot.mode)
+        t_stop = min(t_end, t_until)
+        if not t_stop > t:
+            t_stop = min(t_end, t + 1e-9)
+        if robot.mode == core.MODE_DS and math.isfinite(stall_time):
+            t_stop = min(t_stop, t_last_switch + stall_time + 1e-12)
+        ev = robot.advance(t_stop, P_m, phi_m, psi_m)
+        log.segments.append((t, robot.t, P_m, phi_m, psi_m))
+        if ev in STATUS:
+            log.status, reason = STATUS[ev]
+            log.reason = f"{reason} at t = {robot.t:.6g} s"
+            log.events.append((robot.t, ev))
+            break
+        if ev in SWITCH_EVENTS:
+            log.events.append((robot.t, ev))
+            if ev in STANCE_SWITCHES:
+                log.impacts.append(
+                    (
+                        robot.t,
+                        robot.y_pre[:8].copy(),
+                        robot.y[:8].copy(),
+                        ev,
+                        robot.mode_pre,
+                        robot.mode,
+                        robot.impact_detail(),
+                    )
+                )
+                t_last_switch = robot.t
+            schedule.notify(ev, robot.t, robot.y, robot.mode)
+            if until is not None and until(ev, robot):
+                log.status, log.reason = "stopped", f"stopped after {ev} at t = {robot.t:.6g} s"
+                break
+        if robot.mode == core.MODE_DS and robot.t - t_last_switch >= stall_time and robot.t < t_end:
+            log.status = "stalled"
+            log.reason = f"in double support since t = {t_last_switch:.6g} s"
+            break
+    return log

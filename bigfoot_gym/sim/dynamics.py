@@ -1,0 +1,154 @@
+"""Dynamics of a contact state: the state derivative, the ground force and the energy.
+
+Every contact state is a set of no-slip constraints q̇ = B(q) u on the 7 floating-base
+coordinates q = (θ1, θ2, φ, ψ, X, Y, Z); the dynamics are the projection
+Bᵀ M B u̇ = Bᵀ (Q − h − M Ḃ u) with M, h, B, Ḃu from the generated kernels, evaluated by the
+friction law that ``p[P_FRICTION_MODEL]`` selects (`bigfoot_gym.sim.friction.deriv`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from bigfoot_gym._generated import kernels as gk
+from bigfoot_gym.model.params import (
+    P_g,
+    P_m_A,
+    P_m_B,
+    P_m_C,
+)
+from bigfoot_gym.sim.friction import deriv, friction_init
+from bigfoot_gym.sim.kinematics import fill_B, fill_q, fill_u
+from bigfoot_gym.sim.layout import (
+    N_Y,
+    W_BMAP,
+    W_COM_BIAS,
+    W_COM_J,
+    W_DY,
+    W_Q,
+    W_QD,
+    W_QD_PRE,
+    W_QDD,
+    W_SIZE,
+    W_U,
+    W_VMAP,
+)
+
+_QDD = W_QDD[0]
+
+
+@njit(cache=True)
+def rhs_row(y, mode, p, beta, b, w, K, row, fs):
+    """Write f(y) into K[row]; False on failure (singular system or non-finite result)."""
+    r = deriv(y, mode, p, beta, b, w, fs)
+    K[row, 0] = r[1]
+    K[row, 1] = r[2]
+    K[row, 2] = r[3]
+    K[row, 3] = r[4]
+    K[row, 4] = r[5]
+    K[row, 5] = r[6]
+    K[row, 6] = r[7]
+    K[row, 7] = r[8]
+    K[row, 8] = r[9]
+    K[row, 9] = r[10]
+    s = r[1] + r[2] + r[3] + r[4] + r[5] + r[6] + r[7] + r[8] + r[9] + r[10]
+    return r[0] and math.isfinite(s)
+
+
+@njit(cache=True)
+def rhs(y, mode, p, beta, b, w, dy):
+    """State derivative dy = f(y) in the given contact state. Returns False on failure.
+
+    ``w`` is a work array of size W_SIZE; on return W_QDD holds q̈ and W_QD q̇.
+    The reduced dynamics Bᵀ M B u̇ = Bᵀ (Q − h − M Ḃu) are the generated `dyn` kernels.
+    With ``friction_model = coulomb`` the friction state is taken from the velocities
+    (`friction_init`).
+    """
+    fs = np.empty(3)
+    friction_init(y, mode, p, beta, b, w, fs)
+    r = deriv(y, mode, p, beta, b, w, fs)
+    dy[0] = r[1]
+    dy[1] = r[2]
+    dy[2] = r[3]
+    dy[3] = r[4]
+    dy[4] = r[5]
+    dy[5] = r[6]
+    dy[6] = r[7]
+    dy[7] = r[8]
+    dy[8] = r[9]
+    dy[9] = r[10]
+    if not r[0]:
+        return False
+    for i in range(N_Y):
+        if not math.isfinite(dy[i]):
+            return False
+    return True
+
+
+@njit(cache=True)
+def force_from_rates(p, beta, w, F):
+    """Ground reaction F from the q̈, q̇ that the last derivative evaluation left in ``w``.
+
+    Reads W_QDD, W_QD and the angles of W_Q (the centre-of-mass kinematics do not depend on
+    the position X, Y, Z).
+    """
+    q = w[W_Q[0] : W_Q[1]]
+    J = w[W_COM_J[0] : W_COM_J[1]].reshape((3, 7))
+    cb = w[W_COM_BIAS[0] : W_COM_BIAS[1]]
+    gk.com_jacobian(q, p, J)
+    gk.com_bias(q, w[W_QD[0] : W_QD[1]], p, cb)
+    m = p[P_m_A] + p[P_m_B] + p[P_m_C]
+    for k in range(3):
+        s = cb[k]
+        for j in range(7):
+            s += J[k, j] * w[_QDD + j]
+        F[k] = m * s
+    F[0] -= m * p[P_g] * math.sin(beta)
+    F[2] += m * p[P_g] * math.cos(beta)
+
+
+@njit(cache=True)
+def contact_force(y, mode, p, beta, b, w, F):
+    """Total ground reaction force F (3, platform frame, N) from Newton's law for the whole robot.
+
+    Magnetic and friction loads are pure torques, so the ground force is
+    m (a_G − g_vec) with a_G = J_G q̈ + J̇_G q̇. Returns False if the dynamics failed.
+    """
+    dy = w[W_DY[0] : W_DY[1]]
+    if not rhs(y, mode, p, beta, b, w, dy):
+        return False
+    force_from_rates(p, beta, w, F)
+    return True
+
+
+@njit(cache=True)
+def energy(y, mode, p, beta):
+    """Total mechanical energy T + V (J) of the state in the given contact state."""
+    w = np.empty(W_SIZE)
+    q = w[W_Q[0] : W_Q[1]]
+    qd = w[W_QD_PRE[0] : W_QD_PRE[1]]
+    u = w[W_U[0] : W_U[1]]
+    B = w[W_BMAP[0] : W_BMAP[1]].reshape((7, 4))
+    Vs = w[W_VMAP[0] : W_VMAP[1]].reshape((7, 4))
+    fill_q(y, mode, p, q)
+    n = fill_B(mode, q, p, B, Vs)
+    fill_u(y, mode, u)
+    for i in range(7):
+        s = 0.0
+        for j in range(n):
+            s += B[i, j] * u[j]
+        qd[i] = s
+    return gk.kinetic_energy(q, qd, p) + gk.potential_energy(q, p, beta)
+
+
+@njit(cache=True)
+def energies(Y, modes, p, beta):
+    """Total mechanical energy (J) of each row of Y in its contact state."""
+    n = Y.shape[0]
+    out = np.empty(n)
+    for k in range(n):
+        out[k] = energy(Y[k], modes[k], p, beta)
+    return out

@@ -1,0 +1,353 @@
+"""The hybrid step: integrate a contact state until its first event, then switch.
+
+`advance` reads as a loop over named pieces: a Dormand–Prince step (`integrator`), the guards
+at its end (`guards`), the location of the earliest crossing on the dense output, and the
+`transition` table, which applies the event's reset and names the next contact state.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from bigfoot_gym.sim.dynamics import rhs_row
+from bigfoot_gym.sim.field import field_vector
+from bigfoot_gym.sim.friction import deriv_coulomb, friction_init, friction_release, slot_index
+from bigfoot_gym.sim.guards import guards
+from bigfoot_gym.sim.impact import impact_project
+from bigfoot_gym.sim.integrator import dense, dp_step, error_norm, locate
+from bigfoot_gym.sim.kinematics import alpha_of
+from bigfoot_gym.sim.layout import (
+    EV_BUFFER,
+    EV_DS_ENTER,
+    EV_DS_EXIT,
+    EV_EDGE,
+    EV_FAIL_EVENTS,
+    EV_FAIL_NONFINITE,
+    EV_FAIL_STEP,
+    EV_FAIL_STEPS,
+    EV_FALL,
+    EV_FRICTION,
+    EV_IMPACT,
+    EV_LIFTOFF,
+    EV_TIME,
+    I_DPHI,
+    I_PHI,
+    MODE_A,
+    MODE_B,
+    MODE_C,
+    MODE_D,
+    MODE_DS,
+    N_GUARDS,
+    N_Y,
+    O_ATOL,
+    O_DS_INTERVAL,
+    O_DS_SPEED,
+    O_FIXED,
+    O_H0,
+    O_HMAX,
+    O_HMIN,
+    O_MAXEVENTS,
+    O_MAXSTEPS,
+    O_RTOL,
+    S_H,
+    S_REJECTED,
+    S_RHS,
+    S_STEPS,
+    S_T_IMPACT,
+    STOP_DS,
+    STOP_EDGE,
+    STOP_FRICTION,
+    STOP_IMPACT,
+    W_HOLD,
+    W_SIZE,
+)
+
+_HOLD = W_HOLD[0]
+
+
+@njit(cache=True)
+def enter_mode(y, mode, p):
+    """Snap the state onto the guard surface it was switched at (removes roundoff drift)."""
+    if mode == MODE_DS:
+        y[I_PHI] = 0.0
+        y[I_DPHI] = 0.0
+
+
+@njit(cache=True)
+def transition(y, mode, kev, t, p, beta, b, opts, state, w, fs, y_pre):
+    """The transition table: what guard ``kev`` of contact state ``mode`` means at y.
+
+    Applies the event's reset to y in place: a friction slot sticks or slips (``fs``), an
+    edge switch snaps φ onto ±α, a stance switch at φ = 0 runs the plastic impact map (the
+    pre-impact state into ``y_pre``) onto the other foot, or onto double support when the
+    rocking has died out (Zeno: a slow or too early impact; ``state[S_T_IMPACT]`` keeps the
+    last impact time).
+
+    Returns:
+        (event, new contact state): EV_FRICTION, EV_DS_EXIT, EV_EDGE, EV_IMPACT, EV_DS_ENTER,
+        or the terminal EV_FALL, EV_LIFTOFF, EV_FAIL_NONFINITE (the impact map failed; y is
+        then not usable).
+    """
+    ev = -1
+    new_mode = mode
+    if kev >= 4:
+        # Coulomb friction: a slipping coordinate reached zero velocity, or a stuck one
+        # can no longer be held
+        kf = kev - 4
+        if fs[kf] != 0.0:
+            y[4 + slot_index(mode, kf)] = 0.0
+            fs[kf] = 0.0
+        else:
+            deriv_coulomb(y, mode, p, beta, b, w, fs)
+            fs[kf] = -1.0 if w[_HOLD + kf] > 0.0 else 1.0
+        friction_release(y, mode, p, beta, b, w, fs)
+        ev = EV_FRICTION
+    elif mode == MODE_DS:
+        if kev == 0:
+            new_mode = MODE_A
+            ev = EV_DS_EXIT
+        elif kev == 1:
+            new_mode = MODE_B
+            ev = EV_DS_EXIT
+        else:
+            ev = EV_FALL
+    elif kev == 3:
+        ev = EV_LIFTOFF
+    elif kev == 2:
+        ev = EV_FALL
+    elif kev == 1:
+        if mode == MODE_A or mode == MODE_B:
+            ev = EV_EDGE
+            new_mode = MODE_C if mode == MODE_A else MODE_D
+            y[I_PHI] = alpha_of(p) if mode == MODE_A else -alpha_of(p)
+        else:
+            ev = EV_FALL
+    else:  # kev == 0
+        if mode == MODE_C or mode == MODE_D:
+            ev = EV_EDGE
+            new_mode = MODE_A if mode == MODE_C else MODE_B
+            y[I_PHI] = alpha_of(p) if mode == MODE_C else -alpha_of(p)
+        else:
+            # stance switch at φ = 0: plastic impact
+            y[I_PHI] = 0.0
+            for i in range(N_Y):
+                y_pre[i] = y[i]
+            target = MODE_B if mode == MODE_A else MODE_A
+            if not impact_project(y_pre, mode, target, p, w, y):
+                return EV_FAIL_NONFINITE, mode
+            moving_in = y[I_DPHI] < 0.0 if target == MODE_B else y[I_DPHI] > 0.0
+            zeno = (abs(y[I_DPHI]) < opts[O_DS_SPEED]) or (
+                t - state[S_T_IMPACT] < opts[O_DS_INTERVAL]
+            )
+            state[S_T_IMPACT] = t
+            if moving_in and not zeno:
+                new_mode = target
+                ev = EV_IMPACT
+            else:
+                if not impact_project(y_pre, mode, MODE_DS, p, w, y):
+                    return EV_FAIL_NONFINITE, mode
+                new_mode = MODE_DS
+                ev = EV_DS_ENTER
+    return ev, new_mode
+
+
+@njit(cache=True)
+def advance(
+    y, mode, t, t_stop, field, beta, p, opts, state, y_pre, rec_t, rec_y, rec_m, nrec, stop_mask
+):
+    """Advance the hybrid system with a constant field until t_stop or the first stop event.
+
+    Args:
+        y: state (10,), updated in place.
+        mode: contact state at t.
+        t: start time (s).
+        t_stop: end time (s).
+        field: (P_m, φ_m, ψ_m): dimensionless power and field angles (rad), held constant.
+        beta: slope (rad).
+        p: parameter array (`BigFootParams.to_array`).
+        opts: solver options (see `make_opts`).
+        state: (5,) carried solver state between calls: [h, time of last impact,
+            number of accepted steps, number of rhs evaluations, rejected steps].
+        y_pre: (10,) receives the pre-impact state when the call ends on an impact.
+        rec_t: recording buffer of times (accepted step ends and event points); pass
+            zero-length buffers to record nothing.
+        rec_y: recording buffer of states (n, 10).
+        rec_m: recording buffer of contact states.
+        nrec: number of records already in the buffers.
+        stop_mask: STOP_* bits: which non-terminal events end the call.
+
+    Returns:
+        (event, mode, t, nrec): the event code (EV_*), the contact state, time and record count.
+    """
+    cap = rec_t.shape[0]
+    w = np.empty(W_SIZE)
+    K = np.empty((7, N_Y))
+    ynew = np.empty(N_Y)
+    ytmp = np.empty(N_Y)
+    ye = np.empty(N_Y)
+    g0 = np.empty(N_GUARDS)
+    g1 = np.empty(N_GUARDS)
+    gt = np.empty(N_GUARDS)
+    b = np.empty(3)
+    field_vector(field[0], field[1], field[2], beta, p, b)
+    rtol, atol = opts[O_RTOL], opts[O_ATOL]
+    hmax, hmin = opts[O_HMAX], opts[O_HMIN]
+    fixed = opts[O_FIXED]
+    h = state[S_H] if state[S_H] > 0.0 else opts[O_H0]
+    if fixed > 0.0:
+        h = fixed
+    max_steps = int(opts[O_MAXSTEPS])
+    max_events = int(opts[O_MAXEVENTS])
+    n_events = 0
+    steps = 0
+    rejected = False
+    err_old = 1e-4
+    # state validity and immediate exits of double support
+    for i in range(N_Y):
+        if not math.isfinite(y[i]):
+            return EV_FAIL_NONFINITE, mode, t, nrec
+    fs = np.empty(3)
+    friction_init(y, mode, p, beta, b, w, fs)
+    if not rhs_row(y, mode, p, beta, b, w, K, 0, fs):
+        return EV_FAIL_NONFINITE, mode, t, nrec
+    state[S_RHS] += 1
+    guards(y, mode, p, beta, b, w, g0, 2, fs)
+    if mode == MODE_DS:
+        if g0[0] <= 0.0 or g0[1] <= 0.0:
+            mode = MODE_A if g0[0] <= g0[1] else MODE_B
+            if stop_mask & STOP_DS:
+                return EV_DS_EXIT, mode, t, nrec
+            friction_init(y, mode, p, beta, b, w, fs)
+            if not rhs_row(y, mode, p, beta, b, w, K, 0, fs):
+                return EV_FAIL_NONFINITE, mode, t, nrec
+            guards(y, mode, p, beta, b, w, g0, 2, fs)
+    while t < t_stop:
+        if steps >= max_steps:
+            state[S_H] = h
+            return EV_FAIL_STEPS, mode, t, nrec
+        if nrec >= cap and cap > 0:
+            state[S_H] = h
+            return EV_BUFFER, mode, t, nrec
+        hh = min(h, t_stop - t)
+        last = hh >= t_stop - t
+        ok = dp_step(y, mode, p, beta, b, hh, K, w, ynew, ytmp, fs)
+        state[S_RHS] += 6
+        if fixed > 0.0:
+            err = 0.0 if ok else 2.0
+        else:
+            err = error_norm(y, ynew, K, hh, rtol, atol) if ok else 2.0
+            if not math.isfinite(err):
+                err = 2.0
+        if err > 1.0:
+            if fixed > 0.0 and not ok:
+                return EV_FAIL_NONFINITE, mode, t, nrec
+            # rejected: shrink, and do not grow on the next accepted step (Hairer's DOPRI5)
+            h = hh * max(0.2, 0.9 * err**-0.2)
+            rejected = True
+            state[S_REJECTED] += 1
+            if h < hmin:
+                state[S_H] = h
+                return EV_FAIL_STEP, mode, t, nrec
+            continue
+        steps += 1
+        state[S_STEPS] += 1
+        # guards at the end of the step
+        guards(ynew, mode, p, beta, b, w, g1, 2, fs)
+        kev = -1
+        th_ev = 2.0
+        for k in range(N_GUARDS):
+            # A guard that starts at exactly 0 (the state was just put on it by a switch)
+            # counts as crossed when it ends below 0: it must have risen and come back.
+            if (g0[k] > 0.0 and g1[k] <= 0.0) or (g0[k] == 0.0 and g1[k] < 0.0):
+                # only the force-based guards need the dynamics at the trial points
+                force_based = (
+                    (mode == MODE_DS and k < 2)
+                    or (mode != MODE_DS and k == 3)
+                    or (k >= 4 and fs[k - 4] == 0.0)
+                )
+                nf = 1 if force_based else 0
+                th = locate(y, K, hh, mode, p, beta, b, w, k, ytmp, gt, nf, fs)
+                if th < th_ev:
+                    th_ev = th
+                    kev = k
+        if fixed <= 0.0:
+            # PI step-size control (Gustafsson; β = 0.04 as in Hairer's DOPRI5)
+            e = max(err, 1e-10)
+            fac = 0.9 * e**-0.17 * err_old**0.04
+            fac = min(1.0 if rejected else 10.0, max(0.2, fac))
+            err_old = max(e, 1e-4)
+            rejected = False
+            if not last:
+                h = min(hmax, hh * fac)
+        if kev < 0:
+            t = t_stop if last else t + hh
+            for i in range(N_Y):
+                y[i] = ynew[i]
+            for i in range(N_Y):
+                K[0, i] = K[6, i]
+            for k in range(N_GUARDS):
+                g0[k] = g1[k]
+            if cap > 0:
+                rec_t[nrec] = t
+                rec_m[nrec] = mode
+                for i in range(N_Y):
+                    rec_y[nrec, i] = y[i]
+                nrec += 1
+            continue
+        # ---- an event inside the step: move to it
+        n_events += 1
+        if n_events > max_events:
+            state[S_H] = h
+            return EV_FAIL_EVENTS, mode, t, nrec
+        dense(y, K, hh, th_ev, ye)
+        t = t + th_ev * hh
+        for i in range(N_Y):
+            y[i] = ye[i]
+        if cap > 0 and nrec < cap:
+            rec_t[nrec] = t
+            rec_m[nrec] = mode
+            for i in range(N_Y):
+                rec_y[nrec, i] = y[i]
+            nrec += 1
+        ev, new_mode = transition(y, mode, kev, t, p, beta, b, opts, state, w, fs, y_pre)
+        if ev == EV_FAIL_NONFINITE:
+            return EV_FAIL_NONFINITE, mode, t, nrec
+        state[S_H] = h
+        if ev == EV_FALL or ev == EV_LIFTOFF:
+            return ev, mode, t, nrec
+        if new_mode != mode:
+            friction_init(y, new_mode, p, beta, b, w, fs)
+        mode = new_mode
+        enter_mode(y, mode, p)
+        if not rhs_row(y, mode, p, beta, b, w, K, 0, fs):
+            return EV_FAIL_NONFINITE, mode, t, nrec
+        state[S_RHS] += 1
+        guards(y, mode, p, beta, b, w, g0, 2, fs)
+        if mode == MODE_DS and (g0[0] <= 0.0 or g0[1] <= 0.0):
+            # double support that cannot hold: leave it at once
+            mode = MODE_A if g0[0] <= g0[1] else MODE_B
+            friction_init(y, mode, p, beta, b, w, fs)
+            if not rhs_row(y, mode, p, beta, b, w, K, 0, fs):
+                return EV_FAIL_NONFINITE, mode, t, nrec
+            guards(y, mode, p, beta, b, w, g0, 2, fs)
+            if ev == EV_DS_ENTER:
+                ev = EV_IMPACT
+        if cap > 0 and nrec < cap:
+            rec_t[nrec] = t
+            rec_m[nrec] = mode
+            for i in range(N_Y):
+                rec_y[nrec, i] = y[i]
+            nrec += 1
+        stop = (
+            (ev == EV_IMPACT and (stop_mask & STOP_IMPACT))
+            or ((ev == EV_DS_ENTER or ev == EV_DS_EXIT) and (stop_mask & STOP_DS))
+            or (ev == EV_EDGE and (stop_mask & STOP_EDGE))
+            or (ev == EV_FRICTION and (stop_mask & STOP_FRICTION))
+        )
+        if stop:
+            return ev, mode, t, nrec
+    state[S_H] = h
+    return EV_TIME, mode, t, nrec

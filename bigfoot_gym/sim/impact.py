@@ -1,0 +1,88 @@
+"""The plastic impact map of a stance switch (zero restitution, no slip)."""
+
+from __future__ import annotations
+
+from numba import njit
+
+from bigfoot_gym._generated import kernels as gk
+from bigfoot_gym.sim.kinematics import fill_B, fill_q, fill_u
+from bigfoot_gym.sim.layout import (
+    I_DPHI,
+    I_DTH1,
+    I_PHI,
+    MODE_DS,
+    N_Y,
+    W_BMAP,
+    W_FRED,
+    W_MASS,
+    W_MQD,
+    W_MRED,
+    W_Q,
+    W_QD_PRE,
+    W_U,
+    W_UPOST,
+    W_VMAP,
+)
+from bigfoot_gym.sim.linalg import cholesky_solve
+
+
+@njit(cache=True)
+def impact_project(y, mode_old, mode_new, p, w, y_out):
+    """Plastic impact: q̇⁺ = B_new u⁺ with Bᵀ_new M (q̇⁺ − q̇⁻) = 0 (no bounce, no slip).
+
+    The impulse acts only at the new contact point, so momentum balance projected on the
+    new state's admissible motions gives u⁺ = (Bᵀ M B)⁻¹ Bᵀ M q̇⁻. Returns False on failure.
+    Angles are unchanged; in double support φ is set to 0 and φ̇ = 0.
+    """
+    q = w[W_Q[0] : W_Q[1]]
+    qdm = w[W_QD_PRE[0] : W_QD_PRE[1]]
+    u = w[W_U[0] : W_U[1]]
+    M = w[W_MASS[0] : W_MASS[1]].reshape((7, 7))
+    B = w[W_BMAP[0] : W_BMAP[1]].reshape((7, 4))
+    Vs = w[W_VMAP[0] : W_VMAP[1]].reshape((7, 4))
+    Mr = w[W_MRED[0] : W_MRED[1]].reshape((4, 4))
+    fr = w[W_FRED[0] : W_FRED[1]]
+    up = w[W_UPOST[0] : W_UPOST[1]]
+    Mq = w[W_MQD[0] : W_MQD[1]]
+    fill_q(y, mode_old, p, q)
+    n = fill_B(mode_old, q, p, B, Vs)
+    fill_u(y, mode_old, u)
+    for i in range(7):
+        s = 0.0
+        for j in range(n):
+            s += B[i, j] * u[j]
+        qdm[i] = s
+    for i in range(N_Y):
+        y_out[i] = y[i]
+    if mode_new == MODE_DS:
+        y_out[I_PHI] = 0.0
+    fill_q(y_out, mode_new, p, q)
+    gk.mass_matrix(q, p, M)
+    n = fill_B(mode_new, q, p, B, Vs)
+    for i in range(7):
+        s = 0.0
+        for j in range(7):
+            s += M[i, j] * qdm[j]
+        Mq[i] = s
+    for a in range(n):
+        s = 0.0
+        for i in range(7):
+            s += B[i, a] * Mq[i]
+        fr[a] = s
+        for c in range(n):
+            s = 0.0
+            for i in range(7):
+                for j in range(7):
+                    s += B[i, a] * M[i, j] * B[j, c]
+            Mr[a, c] = s
+    if not cholesky_solve(Mr, fr, n, up):
+        return False
+    # q̇⁺ = B u⁺ -> the state's rates
+    for i in range(4):
+        s = 0.0
+        for a in range(n):
+            s += B[i, a] * up[a]
+        y_out[I_DTH1 + i] = s
+    if mode_new == MODE_DS:
+        y_out[I_DPHI] = 0.0
+    return True

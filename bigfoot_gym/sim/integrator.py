@@ -1,0 +1,171 @@
+"""Dormand–Prince 5(4) with dense output, error norm and event location on the dense output."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from bigfoot_gym.sim.dynamics import rhs_row
+from bigfoot_gym.sim.guards import guards
+from bigfoot_gym.sim.layout import I_X, N_Y
+
+_C2, _C3, _C4, _C5 = 1.0 / 5.0, 3.0 / 10.0, 4.0 / 5.0, 8.0 / 9.0
+_A21 = 1.0 / 5.0
+_A31, _A32 = 3.0 / 40.0, 9.0 / 40.0
+_A41, _A42, _A43 = 44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0
+_A51, _A52, _A53, _A54 = 19372.0 / 6561.0, -25360.0 / 2187.0, 64448.0 / 6561.0, -212.0 / 729.0
+_A61, _A62, _A63, _A64, _A65 = (
+    9017.0 / 3168.0,
+    -355.0 / 33.0,
+    46732.0 / 5247.0,
+    49.0 / 176.0,
+    -5103.0 / 18656.0,
+)
+_B1, _B3, _B4, _B5, _B6 = 35.0 / 384.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0
+_E1, _E3, _E4, _E5, _E6, _E7 = (
+    -71.0 / 57600.0,
+    71.0 / 16695.0,
+    -71.0 / 1920.0,
+    17253.0 / 339200.0,
+    -22.0 / 525.0,
+    1.0 / 40.0,
+)
+# Dense output (Hairer's continuous extension of order 4), as P[stage, power-1].
+_P = np.array(
+    [
+        [
+            1.0,
+            -8048581381.0 / 2820520608.0,
+            8663915743.0 / 2820520608.0,
+            -12715105075.0 / 11282082432.0,
+        ],
+        [0.0, 0.0, 0.0, 0.0],
+        [
+            0.0,
+            131558114200.0 / 32700410799.0,
+            -68118460800.0 / 10900136933.0,
+            87487479700.0 / 32700410799.0,
+        ],
+        [
+            0.0,
+            -1754552775.0 / 470086768.0,
+            14199869525.0 / 1410260304.0,
+            -10690763975.0 / 1880347072.0,
+        ],
+        [
+            0.0,
+            127303824393.0 / 49829197408.0,
+            -318862633887.0 / 49829197408.0,
+            701980252875.0 / 199316789632.0,
+        ],
+        [0.0, -282668133.0 / 205662961.0, 2019193451.0 / 616988883.0, -1453857185.0 / 822651844.0],
+        [0.0, 40617522.0 / 29380423.0, -110615467.0 / 29380423.0, 69997945.0 / 29380423.0],
+    ]
+)
+
+
+@njit(cache=True)
+def dense(y0, K, h, theta, out):
+    """The dense output at θ ∈ [0, 1] of the step of size h from y0 with stages K, into out."""
+    t2 = theta * theta
+    t3 = t2 * theta
+    t4 = t3 * theta
+    for i in range(N_Y):
+        s = 0.0
+        for k in range(7):
+            s += K[k, i] * (_P[k, 0] * theta + _P[k, 1] * t2 + _P[k, 2] * t3 + _P[k, 3] * t4)
+        out[i] = y0[i] + h * s
+
+
+@njit(cache=True)
+def dp_step(y, mode, p, beta, b, h, K, w, ynew, ytmp, fs):
+    """One Dormand–Prince step from y with K[0] = f(y) already set. Fills K[1..6], ynew.
+
+    Returns False if a stage evaluation failed.
+    """
+    for i in range(N_Y):
+        ytmp[i] = y[i] + h * _A21 * K[0, i]
+    if not rhs_row(ytmp, mode, p, beta, b, w, K, 1, fs):
+        return False
+    for i in range(N_Y):
+        ytmp[i] = y[i] + h * (_A31 * K[0, i] + _A32 * K[1, i])
+    if not rhs_row(ytmp, mode, p, beta, b, w, K, 2, fs):
+        return False
+    for i in range(N_Y):
+        ytmp[i] = y[i] + h * (_A41 * K[0, i] + _A42 * K[1, i] + _A43 * K[2, i])
+    if not rhs_row(ytmp, mode, p, beta, b, w, K, 3, fs):
+        return False
+    for i in range(N_Y):
+        ytmp[i] = y[i] + h * (_A51 * K[0, i] + _A52 * K[1, i] + _A53 * K[2, i] + _A54 * K[3, i])
+    if not rhs_row(ytmp, mode, p, beta, b, w, K, 4, fs):
+        return False
+    for i in range(N_Y):
+        ytmp[i] = y[i] + h * (
+            _A61 * K[0, i] + _A62 * K[1, i] + _A63 * K[2, i] + _A64 * K[3, i] + _A65 * K[4, i]
+        )
+    if not rhs_row(ytmp, mode, p, beta, b, w, K, 5, fs):
+        return False
+    for i in range(N_Y):
+        ynew[i] = y[i] + h * (
+            _B1 * K[0, i] + _B3 * K[2, i] + _B4 * K[3, i] + _B5 * K[4, i] + _B6 * K[5, i]
+        )
+    return rhs_row(ynew, mode, p, beta, b, w, K, 6, fs)
+
+
+@njit(cache=True)
+def error_norm(y, ynew, K, h, rtol, atol):
+    """RMS norm of the embedded error estimate, scaled by atol + rtol |y| (atol·1e-3 on X, Y)."""
+    s = 0.0
+    for i in range(N_Y):
+        e = h * (
+            _E1 * K[0, i]
+            + _E3 * K[2, i]
+            + _E4 * K[3, i]
+            + _E5 * K[4, i]
+            + _E6 * K[5, i]
+            + _E7 * K[6, i]
+        )
+        a = atol if i < I_X else atol * 1e-3  # X, Y are in metres
+        sc = a + rtol * max(abs(y[i]), abs(ynew[i]))
+        s += (e / sc) * (e / sc)
+    return math.sqrt(s / N_Y)
+
+
+@njit(cache=True)
+def locate(y0, K, h, mode, p, beta, b, w, k, ytmp, gtmp, need_force, fs):
+    """Earliest θ in (0, 1] with guard k crossing zero on the dense output (Illinois)."""
+    lo, hi = 0.0, 1.0
+    guards(y0, mode, p, beta, b, w, gtmp, need_force, fs)
+    glo = gtmp[k]
+    dense(y0, K, h, 1.0, ytmp)
+    guards(ytmp, mode, p, beta, b, w, gtmp, need_force, fs)
+    ghi = gtmp[k]
+    side = 0
+    for _ in range(80):
+        if hi - lo <= 1e-14:
+            break
+        if ghi != glo:
+            th = hi - ghi * (hi - lo) / (ghi - glo)
+        else:
+            th = 0.5 * (lo + hi)
+        if not (lo < th < hi):
+            th = 0.5 * (lo + hi)
+        dense(y0, K, h, th, ytmp)
+        guards(ytmp, mode, p, beta, b, w, gtmp, need_force, fs)
+        gm = gtmp[k]
+        if gm > 0.0:
+            lo, glo = th, gm
+            if side == 1:
+                ghi *= 0.5
+            side = 1
+        else:
+            hi, ghi = th, gm
+            if side == -1:
+                glo *= 0.5
+            side = -1
+        if abs(gm) < 1e-15:
+            hi = th
+            break
+    return hi

@@ -1,0 +1,122 @@
+"""Kinematics of the contact states: coordinates, velocity maps, speeds, switch angle."""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from bigfoot_gym._generated import kernels as gk
+from bigfoot_gym.model.params import P_H_B, P_L
+from bigfoot_gym.sim.layout import (
+    I_DPHI,
+    I_DPSI,
+    I_DTH1,
+    I_DTH2,
+    I_PHI,
+    I_PSI,
+    I_TH1,
+    I_TH2,
+    I_X,
+    I_Y,
+    MODE_A,
+    MODE_B,
+    MODE_C,
+    MODE_D,
+    MODE_DS,
+    W_Q,
+    W_QD,
+    W_QDD,
+)
+
+_QDD, _QD, _Q = W_QDD[0], W_QD[0], W_Q[0]
+
+
+@njit(cache=True)
+def alpha_of(p):
+    """Edge <-> sole switch angle α = asin(L / H_B) (rad)."""
+    return math.asin(p[P_L] / p[P_H_B])
+
+
+@njit(cache=True)
+def mode_from_phi(phi, p):
+    """Single-support contact state implied by the roll angle."""
+    al = alpha_of(p)
+    if phi >= al:
+        return MODE_C
+    if phi > 0.0:
+        return MODE_A
+    if phi > -al:
+        return MODE_B
+    return MODE_D
+
+
+@njit(cache=True)
+def fill_q(y, mode, p, q):
+    """Floating-base coordinates q (7) from the state y and the contact state."""
+    q[0] = y[I_TH1]
+    q[1] = y[I_TH2]
+    q[2] = y[I_PHI]
+    q[3] = y[I_PSI]
+    q[4] = y[I_X]
+    q[5] = y[I_Y]
+    st = mode if mode < 4 else 0
+    q[6] = gk.height(st, q, p)
+
+
+@njit(cache=True)
+def fill_B(mode, q, p, B, Vs):
+    """Velocity map B (7 x n): q̇ = B u. Returns n (4 in single support, 2 in double)."""
+    if mode == MODE_DS:
+        gk.ds_map(q, p, Vs[:, :2])
+        for i in range(7):
+            B[i, 0] = Vs[i, 0]
+            B[i, 1] = Vs[i, 1]
+        return 2
+    gk.stance_map(mode, q, p, Vs[:3, :])
+    for i in range(7):
+        for j in range(4):
+            B[i, j] = 0.0
+    for j in range(4):
+        B[j, j] = 1.0
+        B[4, j] = Vs[0, j]
+        B[5, j] = Vs[1, j]
+        B[6, j] = Vs[2, j]
+    return 4
+
+
+@njit(cache=True)
+def fill_u(y, mode, u):
+    """Independent speeds of the contact state from y."""
+    if mode == MODE_DS:
+        u[0] = y[I_DTH1]
+        u[1] = y[I_DTH2]
+        return 2
+    u[0] = y[I_DTH1]
+    u[1] = y[I_DTH2]
+    u[2] = y[I_DPHI]
+    u[3] = y[I_DPSI]
+    return 4
+
+
+@njit(cache=True)
+def store_rates(y, dphi, r, w):
+    """Leave q̈, q̇ (from a `dyn`-shaped result r) in W_QDD, W_QD and the angles in W_Q."""
+    w[_QDD + 0] = r[1]
+    w[_QDD + 1] = r[2]
+    w[_QDD + 2] = r[3]
+    w[_QDD + 3] = r[4]
+    w[_QDD + 4] = r[8]
+    w[_QDD + 5] = r[9]
+    w[_QDD + 6] = r[10]
+    w[_QD + 0] = y[I_DTH1]
+    w[_QD + 1] = y[I_DTH2]
+    w[_QD + 2] = dphi
+    w[_QD + 3] = r[11]
+    w[_QD + 4] = r[5]
+    w[_QD + 5] = r[6]
+    w[_QD + 6] = r[7]
+    w[_Q + 0] = y[I_TH1]
+    w[_Q + 1] = y[I_TH2]
+    w[_Q + 2] = y[I_PHI]
+    w[_Q + 3] = y[I_PSI]
