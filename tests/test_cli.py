@@ -173,12 +173,12 @@ def test_help_and_version(capsys):
 
 # ---------------------------------------------------------------------- plug-in sub-commands
 PROBE_MODULE = "bigfoot_probe_plugin"
-PROBE_SOURCE = '''
+PROBE_SOURCE = """
 def add(subparsers):
     p = subparsers.add_parser("probe", help="a probe plug-in")
     p.add_argument("--value", type=int, default=0)
     p.set_defaults(handler=lambda args: args.value)
-'''
+"""
 MISSING_MODULE = "bigfoot_plugin_that_needs_a_missing_module"
 
 
@@ -199,9 +199,7 @@ def plugins(tmp_path, monkeypatch):
         EntryPoint("probe", f"{PROBE_MODULE}:add", cli.PLUGIN_GROUP),
         EntryPoint("broken", f"{MISSING_MODULE}:add", cli.PLUGIN_GROUP),
     ]
-    monkeypatch.setattr(
-        cli, "entry_points", lambda group: [*installed(group=group), *extra]
-    )
+    monkeypatch.setattr(cli, "entry_points", lambda group: [*installed(group=group), *extra])
 
 
 def test_evaluate_is_the_agents_plugin():

@@ -273,8 +273,14 @@ def test_training_conditions_are_not_evaluation_conditions(tmp_path):
 
 @pytest.mark.parametrize(
     "env_id",
-    ["BigFoot-Speed-v0", "BigFoot-Uphill-v0", "BigFoot-Square-v0", "BigFoot-Circle-v0",
-     "BigFoot-Figure8-v0", "BigFoot-Maze-v0"],
+    [
+        "BigFoot-Speed-v0",
+        "BigFoot-Uphill-v0",
+        "BigFoot-Square-v0",
+        "BigFoot-Circle-v0",
+        "BigFoot-Figure8-v0",
+        "BigFoot-Maze-v0",
+    ],
 )
 def test_pretrained_agent_exports_and_evaluates(env_id, tmp_path):
     import json
@@ -290,9 +296,24 @@ def test_pretrained_agent_exports_and_evaluates(env_id, tmp_path):
     assert (dest / "model.zip").read_bytes() == (src / "model.zip").read_bytes()
     assert "timesteps" in (dest / "RECORD.md").read_text()
     r = subprocess.run(
-        [sys.executable, "-m", "bigfoot_gym", "evaluate", "--env", env_id, "--policy", "ppo",
-         "--max-steps", "10", "--max-slope", "0.5", "--json"],
-        capture_output=True, text=True, timeout=300,
+        [
+            sys.executable,
+            "-m",
+            "bigfoot_gym",
+            "evaluate",
+            "--env",
+            env_id,
+            "--policy",
+            "ppo",
+            "--max-steps",
+            "10",
+            "--max-slope",
+            "0.5",
+            "--json",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
     )
     assert r.returncode == 0, r.stderr
     d = json.loads(r.stdout)

@@ -33,14 +33,50 @@ def test_ray_sweep_equals_local_sweep():
     # a small grid: both pulse lengths given by the grid, 1 s rungs, two rungs at most
     cmd = ["--pulse-length", "22.5"]
     local = subprocess.run(
-        [sys.executable, "-m", "bigfoot_gym", "sweep", *cmd, "--pulse-area", "10", "--duration",
-         "1", "--max-slope", "0.5", "--no-floquet", "--json", "--jobs", "2"],
-        capture_output=True, text=True, timeout=300,
+        [
+            sys.executable,
+            "-m",
+            "bigfoot_gym",
+            "sweep",
+            *cmd,
+            "--pulse-area",
+            "10",
+            "--duration",
+            "1",
+            "--max-slope",
+            "0.5",
+            "--no-floquet",
+            "--json",
+            "--jobs",
+            "2",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
     )
     ray = subprocess.run(
-        [sys.executable, "-m", "bigfoot_gym", "sweep", *cmd, "--pulse-area", "10", "--duration",
-         "1", "--max-slope", "0.5", "--no-floquet", "--json", "--executor", "ray", "--jobs", "2"],
-        capture_output=True, text=True, timeout=300,
+        [
+            sys.executable,
+            "-m",
+            "bigfoot_gym",
+            "sweep",
+            *cmd,
+            "--pulse-area",
+            "10",
+            "--duration",
+            "1",
+            "--max-slope",
+            "0.5",
+            "--no-floquet",
+            "--json",
+            "--executor",
+            "ray",
+            "--jobs",
+            "2",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
     )
     assert local.returncode == 0 and ray.returncode == 0, ray.stderr[-2000:]
     a, b = json.loads(local.stdout), json.loads(ray.stdout)
@@ -50,9 +86,15 @@ def test_ray_sweep_equals_local_sweep():
 
 def test_ray_missing_or_bad_address_is_one_line():
     # ray hidden from the command whether or not it is installed
-    hide_ray = ("import runpy, sys; sys.modules['ray'] = None; "
-                "runpy.run_module('bigfoot_gym', run_name='__main__')")
-    r = subprocess.run([sys.executable, "-c", hide_ray, "sweep", "--executor", "ray"],
-                       capture_output=True, text=True, timeout=120)
+    hide_ray = (
+        "import runpy, sys; sys.modules['ray'] = None; "
+        "runpy.run_module('bigfoot_gym', run_name='__main__')"
+    )
+    r = subprocess.run(
+        [sys.executable, "-c", hide_ray, "sweep", "--executor", "ray"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert r.returncode == 2 and "pip install" in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1, r.stderr

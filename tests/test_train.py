@@ -42,8 +42,17 @@ def run_cli(*args, cwd=REPO, module=None):
 @pytest.fixture(scope="module")
 def first_run(tmp_path_factory):
     log = tmp_path_factory.mktemp("runs")
-    r = run_cli("--env", "BigFoot-Speed-v0", "--timesteps", "256", "--n-envs", "2",
-                "--log-dir", str(log), *TINY)
+    r = run_cli(
+        "--env",
+        "BigFoot-Speed-v0",
+        "--timesteps",
+        "256",
+        "--n-envs",
+        "2",
+        "--log-dir",
+        str(log),
+        *TINY,
+    )
     assert r.returncode == 0, r.stderr
     return log, log / "BigFoot-Speed-v0" / "ppo_s0", r
 
@@ -53,8 +62,17 @@ def test_smoke_run_writes_a_loadable_run_folder(first_run):
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
     _, run, r = first_run
-    for name in ("model.zip", "vecnormalize.pkl", "config.yml", "command.txt", "summary.json",
-                 "evaluations.npz", "evaluations.csv", "progress.csv", "best_model.zip"):
+    for name in (
+        "model.zip",
+        "vecnormalize.pkl",
+        "config.yml",
+        "command.txt",
+        "summary.json",
+        "evaluations.npz",
+        "evaluations.csv",
+        "progress.csv",
+        "best_model.zip",
+    ):
         assert (run / name).is_file(), name
     assert list((run / "monitor").glob("*.monitor.csv"))
     assert list((run / "checkpoints").glob("ppo_vecnormalize_*_steps.pkl"))
@@ -75,8 +93,9 @@ def test_smoke_run_writes_a_loadable_run_folder(first_run):
     assert "run folder" in r.stdout
 
     model = PPO.load(run / "model.zip", device="cpu")
-    venv = VecNormalize.load(str(run / "vecnormalize.pkl"),
-                             DummyVecEnv([lambda: gym.make("BigFoot-Speed-v0")]))
+    venv = VecNormalize.load(
+        str(run / "vecnormalize.pkl"), DummyVecEnv([lambda: gym.make("BigFoot-Speed-v0")])
+    )
     venv.training = False
     obs = venv.reset()
     action, _ = model.predict(obs, deterministic=True)
@@ -149,9 +168,9 @@ def test_usage_errors(argv, message, tmp_path, capsys):
 
 
 def test_parse_values():
-    assert T.parse_pairs(["a=1", "b=2.5e-3", "c=(0, 3)", "d=period", "e=lin_3e-4", "f=True"],
-                         "--x") == {"a": 1, "b": 2.5e-3, "c": (0, 3), "d": "period",
-                                    "e": "lin_3e-4", "f": True}
+    assert T.parse_pairs(
+        ["a=1", "b=2.5e-3", "c=(0, 3)", "d=period", "e=lin_3e-4", "f=True"], "--x"
+    ) == {"a": 1, "b": 2.5e-3, "c": (0, 3), "d": "period", "e": "lin_3e-4", "f": True}
 
 
 @pytest.mark.parametrize("env_id", BIGFOOT_IDS)
@@ -172,10 +191,28 @@ def test_rl_zoo3_trains_with_the_conf_file(tmp_path):
     # process (an extra "TimeLimit.truncated" info key), which other tests would then see
     if importlib.util.find_spec("rl_zoo3") is None:
         pytest.skip("rl_zoo3 is not installed")
-    r = run_cli("--algo", "ppo", "--env", "BigFoot-Uphill-v0", "--gym-packages", "bigfoot_gym",
-                "--conf-file", str(T.DEFAULT_HYPERPARAMS), "-n", "200", "-f", str(tmp_path),
-                "--hyperparams", "n_steps:64", "n_epochs:1", "--seed", "0", "--num-threads", "1",
-                module="rl_zoo3.train")
+    r = run_cli(
+        "--algo",
+        "ppo",
+        "--env",
+        "BigFoot-Uphill-v0",
+        "--gym-packages",
+        "bigfoot_gym",
+        "--conf-file",
+        str(T.DEFAULT_HYPERPARAMS),
+        "-n",
+        "200",
+        "-f",
+        str(tmp_path),
+        "--hyperparams",
+        "n_steps:64",
+        "n_epochs:1",
+        "--seed",
+        "0",
+        "--num-threads",
+        "1",
+        module="rl_zoo3.train",
+    )
     assert r.returncode == 0, r.stderr[-2000:]
     models = list(tmp_path.glob("ppo/BigFoot-Uphill-v0_*/BigFoot-Uphill-v0.zip"))
     assert models, r.stdout[-2000:]
@@ -183,8 +220,18 @@ def test_rl_zoo3_trains_with_the_conf_file(tmp_path):
 
 
 def test_vectorized_run_trains_on_the_batched_env(tmp_path):
-    r = run_cli("--env", "BigFoot-Speed-v0", "--timesteps", "256", "--n-envs", "4",
-                "--vectorized", "--log-dir", str(tmp_path), *TINY)
+    r = run_cli(
+        "--env",
+        "BigFoot-Speed-v0",
+        "--timesteps",
+        "256",
+        "--n-envs",
+        "4",
+        "--vectorized",
+        "--log-dir",
+        str(tmp_path),
+        *TINY,
+    )
     assert r.returncode == 0, r.stderr[-2000:]
     run = tmp_path / "BigFoot-Speed-v0" / "ppo_s0"
     cfg = yaml.safe_load((run / "config.yml").read_text())
