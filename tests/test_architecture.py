@@ -20,7 +20,7 @@ LAYERS = (
     ("sim",),
     ("actuation",),
     ("analysis", "envs", "render"),
-    ("cli", "__init__", "__main__"),
+    ("registration", "cli", "__init__", "__main__"),
 )
 
 

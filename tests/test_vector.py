@@ -464,3 +464,35 @@ def test_yaw_observation_is_wrapped_not_clipped(psi):
         assert math.cos(yaw) == pytest.approx(math.cos(s * psi), abs=1e-12)
         assert math.sin(yaw) == pytest.approx(math.sin(s * psi), abs=1e-12)
         assert out[kernels.OUT_HEADING] == psi  # the heading in info stays cumulative
+
+
+# ----------------------------------------------------------------------------- a new task
+def test_a_task_registered_in_one_call_makes_and_batches(tmp_path, monkeypatch):
+    """`register_task` with a task class of another module: gym.make and make_vec both work,
+    and the batched robots step as the single environment does."""
+    (tmp_path / "bigfoot_probe_task.py").write_text(
+        "import numpy as np\n"
+        "from bigfoot_gym.envs.tasks import SpeedEnv\n\n"
+        "class ProbeEnv(SpeedEnv):\n"
+        "    TASK_KIND = 'speed'\n\n"
+        "    def _task_reward(self, ts, m):\n"
+        "        return {'heading': -np.abs(m.heading)}\n"
+    )
+    monkeypatch.syspath_prepend(str(tmp_path))
+    from bigfoot_gym import register_task
+
+    register_task("BigFoot-Probe-v0", "bigfoot_probe_task:ProbeEnv", {}, 5)
+    try:
+        single = gym.make("BigFoot-Probe-v0")
+        vec = gym.make_vec("BigFoot-Probe-v0", num_envs=2, vectorization_mode="vector_entry_point")
+        assert type(vec).__name__ == "ProbeVectorEnv"
+        obs_v, _ = vec.reset(seed=0)
+        obs_s, _ = single.reset(seed=0)
+        np.testing.assert_array_equal(obs_v[0], obs_s)
+        a = np.tile(PAPER, (2, 1)).astype(np.float32)
+        ov, rv, *_ = vec.step(a)
+        os_, rs, *_, info = single.step(a[0])
+        np.testing.assert_array_equal(ov[0], os_)
+        assert rv[0] == rs == info["reward_heading"]
+    finally:
+        gym.registry.pop("BigFoot-Probe-v0", None)

@@ -19,6 +19,7 @@ these environments to Stable-Baselines3.
 
 from __future__ import annotations
 
+import functools
 from typing import Any
 
 import numpy as np
@@ -281,28 +282,26 @@ class BigFootVectorEnv(VectorEnv):
         return self._betas.copy()
 
 
-class SpeedVectorEnv(BigFootVectorEnv):
-    """BigFoot-Speed for N robots at once (see `SpeedEnv` and `BigFootVectorEnv`)."""
+@functools.cache
+def vector_env_class(env_class: type[BigFootEnv]) -> type[BigFootVectorEnv]:
+    """The batched vector environment of a task environment class (made once per class).
 
-    ENV = SpeedEnv
-
-
-class UphillVectorEnv(BigFootVectorEnv):
-    """BigFoot-Uphill for N robots at once (see `UphillEnv`; each robot has its curriculum)."""
-
-    ENV = UphillEnv
-
-
-class PathVectorEnv(BigFootVectorEnv):
-    """BigFoot-Square / -Circle / -Figure8 for N robots at once (see `PathEnv`)."""
-
-    ENV = PathEnv
+    Every `BigFootEnv` subclass gets one: its N robots step through the same physics and run
+    the same vectorised task hooks (`BigFootVectorEnv`).
+    """
+    if not (isinstance(env_class, type) and issubclass(env_class, BigFootEnv)):
+        raise TypeError(f"{env_class!r} is not a BigFootEnv subclass")
+    name = env_class.__name__.removesuffix("Env") + "VectorEnv"
+    doc = f"{env_class.__name__} for N robots at once (see it and `BigFootVectorEnv`)."
+    return type(
+        name, (BigFootVectorEnv,), {"ENV": env_class, "__doc__": doc, "__module__": __name__}
+    )
 
 
-class MazeVectorEnv(BigFootVectorEnv):
-    """BigFoot-Maze for N robots at once (see `MazeEnv`)."""
-
-    ENV = MazeEnv
+SpeedVectorEnv = vector_env_class(SpeedEnv)
+UphillVectorEnv = vector_env_class(UphillEnv)
+PathVectorEnv = vector_env_class(PathEnv)
+MazeVectorEnv = vector_env_class(MazeEnv)
 
 
 __all__ = [
@@ -312,4 +311,5 @@ __all__ = [
     "SpeedVectorEnv",
     "UphillVectorEnv",
     "add_info_columns",
+    "vector_env_class",
 ]
