@@ -94,3 +94,48 @@ def test_coil_mapping_round_trip():
         coil_voltages(1.0, 0.1, 0.1, (1.0, 0.0, 1.0))
     with pytest.raises(ValueError, match="P_x"):
         field_from_coils(math.nan, 0.0, 0.0)
+
+
+# ----------------------------------------------------------------------------- the shared pulse
+def test_start_pulse_times_and_sides_a_pulse_for_both_timings():
+    from bigfoot_gym.actuation import pulse as ap
+    from bigfoot_gym.sim import core
+
+    pl = np.zeros(ap.N_PULSE)
+    pl[ap.PL_PHI_M], pl[ap.PL_PSI_M], pl[ap.PL_P_M], pl[ap.PL_LENGTH] = 0.5, 0.2, 1.5, 0.02
+    pl[ap.PL_PSI_D] = 0.1
+    heel = np.array([1.0, 0.01, 0.06, np.inf])  # timeout shorter than the pulse
+    side = np.ones(ap.N_SIDE)
+    s, on_end, nxt = ap.start_pulse(heel, pl, side, 1.0, core.MODE_B)
+    assert (s, on_end, nxt) == (-1.0, 1.0 + 0.02, 1.0 + 0.02)  # the stance; max(timeout, P_L)
+    s, *_ = ap.start_pulse(heel, pl, side, 2.0, core.MODE_DS)
+    assert s == 1.0  # double support: the other side than the last pulse
+    assert ap.pulse_field(pl, -1.0) == (1.5, -0.5, -0.2 + 0.1)
+    period = np.array([0.0, 0.5, 0.06, np.inf])
+    side[:] = 1.0
+    signs = [ap.start_pulse(period, pl, side, 0.0, core.MODE_A)[0] for _ in range(3)]
+    assert signs == [1.0, -1.0, 1.0]  # alternating, whatever the stance
+    assert ap.start_pulse(period, pl, side, 1.0, core.MODE_A)[2] == (1.0 + 0.02) + 0.06
+
+
+def test_the_heel_strike_schedule_times_its_pulses_as_the_environment_step():
+    from bigfoot_gym.actuation import HeelStrikePulse
+    from bigfoot_gym.actuation import pulse as ap
+    from bigfoot_gym.sim import core
+
+    hs = HeelStrikePulse(0.5, 0.2, 1.5, 0.02, psi_d=0.1, fallback=0.3)
+    hs.reset()
+    rec = np.array([1.0, 0.3, 0.0, np.inf])
+    pl = np.array([0.5, 0.2, 1.5, 0.02, 0.1])
+    side = np.ones(ap.N_SIDE)
+    for t, mode, event in (
+        (0.0, core.MODE_DS, None),
+        (0.1, core.MODE_B, "impact"),
+        (0.4, core.MODE_DS, None),
+        (0.7, core.MODE_DS, None),
+    ):
+        if event:
+            hs.notify(event, t, None, mode)
+        P, phi, psi, until = hs.command(t, None, mode)
+        s, on_end, _ = ap.start_pulse(rec, pl, side, t, mode)
+        assert (P, phi, psi, until) == (*ap.pulse_field(pl, s), on_end)

@@ -11,10 +11,11 @@ The scheme record (`SC_*`) says how the pulses are timed:
 - period (`SC_HEEL` = 0, the constant pulse wave, scheme II): the pulse, then `SC_T_OFF`
   seconds off, on alternating sides, open loop.
 
-`SC_T_END` clamps every step to an absolute end time (inf for none). `pulse_step` is this
-logic for one robot; the Python schedules `HeelStrike` and `ConstantPulseWave` run the same
-timing through `bigfoot_gym.simulate`. The integrator is called at its address
-(`bigfoot_gym.sim.calls`).
+`SC_T_END` clamps every step to an absolute end time (inf for none). `start_pulse` and
+`pulse_field` are the timing and the mirroring of a pulse, once: `pulse_step` (one robot's
+environment step) and the heel-strike schedule of `bigfoot_gym.simulate`
+(`bigfoot_gym.actuation.schedules.HeelStrikePulse`) both run them. The integrator is called
+at its address (`bigfoot_gym.sim.calls`).
 """
 
 from __future__ import annotations
@@ -82,6 +83,37 @@ _RUN, _AGAIN, _DONE = 0.0, 1.0, 2.0  # stage of the integration loop kept in out
 
 
 @njit(cache=True)
+def start_pulse(scheme, pulse, side, t, mode):
+    """Begin a pulse at t: (its sign, the end of its on segment, the time the next is due).
+
+    The sign is the stance with heel strike (+1 on A, −1 on B) and the alternation otherwise
+    (and in double support, where there is no stance to read); ``side`` keeps the alternation.
+    The next pulse is due ``max(SC_TIMEOUT, P_L)`` after this one began with heel strike (when
+    no stance switch has started it before), ``SC_T_OFF`` after its end with period timing.
+    """
+    s = side[SIDE_NEXT]
+    heel = scheme[SC_HEEL] != 0.0
+    if heel:
+        st = stance_of(mode)
+        if st != 0.0:
+            s = st
+    side[SIDE_NEXT] = -s
+    length = pulse[PL_LENGTH]
+    t_on_end = t + length
+    if heel:
+        t_next = t + max(scheme[SC_TIMEOUT], length)
+    else:
+        t_next = t_on_end + scheme[SC_T_OFF]
+    return s, t_on_end, t_next
+
+
+@njit(cache=True)
+def pulse_field(pulse, s):
+    """(P_m, φ_m, ψ_m) of the pulse on side s: the angles mirrored by s, ψ steered by ψ_d."""
+    return pulse[PL_P_M], s * pulse[PL_PHI_M], s * pulse[PL_PSI_M] + pulse[PL_PSI_D]
+
+
+@njit(cache=True)
 def position(y, t, out):
     """Position (m, +x forward), heading (rad) and time (s) of the state y into ``out``."""
     out[PO_X] = -y[I_X]
@@ -141,29 +173,16 @@ def pulse_step(
     advance = advance_at(adv)
     heel = scheme[SC_HEEL] != 0.0
     if not resume:
-        # the side: the stance (heel strike; the alternation in double support) or alternating
-        s = side[SIDE_NEXT]
-        if heel:
-            st = stance_of(mode)
-            if st != 0.0:
-                s = st
-        side[SIDE_NEXT] = -s
-        length = pulse[PL_LENGTH]
-        out[PO_P_M] = pulse[PL_P_M]
-        out[PO_PHI_M] = s * pulse[PL_PHI_M]
-        out[PO_PSI_M] = s * pulse[PL_PSI_M] + pulse[PL_PSI_D]
-        out[PO_PULSE_LENGTH] = length
+        s, t_on_end, t_end = start_pulse(scheme, pulse, side, t, mode)
+        out[PO_P_M], out[PO_PHI_M], out[PO_PSI_M] = pulse_field(pulse, s)
+        out[PO_PULSE_LENGTH] = pulse[PL_LENGTH]
         out[PO_PSI_D] = pulse[PL_PSI_D]
         out[_T0] = t
         out[_X0] = -y[I_X]
         out[_Y0] = -y[I_Y]
-        # the step ends at the next stance switch or the timeout (heel strike), or t_off after
-        # the pulse (period), and at the end time
-        out[_T_ON_END] = t + length
-        if heel:
-            t_end = t + max(scheme[SC_TIMEOUT], length)
-        else:
-            t_end = out[_T_ON_END] + scheme[SC_T_OFF]
+        # the step ends when the next pulse is due, at a stance switch (heel strike), and at
+        # the end time
+        out[_T_ON_END] = t_on_end
         ep = scheme[SC_T_END]
         if ep < math.inf:
             t_end = min(t_end, max(ep, t + 1e-6))

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from bigfoot_gym.sim.layout import stance_of
+from bigfoot_gym.actuation import pulse as ap
 from bigfoot_gym.sim.schedule import NoField
 
 __all__ = ["ConstantField", "HeelStrikePulse", "NoField", "PiecewiseConstant"]
@@ -116,8 +116,9 @@ class HeelStrikePulse:
     pulse_length: float
     psi_d: float = 0.0
     fallback: float = 0.5
-    _t_on: float = field(default=-_INF, init=False, repr=False)
-    _sign: float = field(default=-1.0, init=False, repr=False)
+    _scheme: np.ndarray = field(init=False, repr=False, compare=False)
+    _pulse: np.ndarray = field(init=False, repr=False, compare=False)
+    _side: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
         """Validate the arguments."""
@@ -131,27 +132,35 @@ class HeelStrikePulse:
             raise ValueError(
                 f"fallback = {self.fallback} s must be >= pulse_length = {self.pulse_length} s"
             )
+        self._scheme = np.zeros(ap.N_SCHEME)
+        self._pulse = np.zeros(ap.N_PULSE)
+        self._side = np.ones(ap.N_SIDE)
+        self.reset()
 
     def reset(self) -> None:
-        """Forget the previous run."""
-        self._t_on = -_INF
-        self._sign = -1.0
+        """Forget the previous run: the first command starts a pulse (on A from rest)."""
+        self._side[ap.SIDE_NEXT] = 1.0
+        self._t_on_end = -_INF
+        self._t_next = -_INF
+        self._field = (0.0, 0.0, 0.0)
 
     def _start(self, t: float, mode: int) -> None:
-        self._t_on = t
-        s = stance_of(mode)
-        # double support: no stance to read, alternate
-        self._sign = float(s) if s != 0.0 else -self._sign
+        """A pulse from t (`bigfoot_gym.actuation.pulse.start_pulse`, as the environments)."""
+        sc, pl = self._scheme, self._pulse
+        sc[ap.SC_HEEL], sc[ap.SC_TIMEOUT], sc[ap.SC_T_END] = 1.0, self.fallback, _INF
+        pl[ap.PL_PHI_M], pl[ap.PL_PSI_M], pl[ap.PL_P_M] = self.phi_in, self.psi_in, self.P_m
+        pl[ap.PL_LENGTH], pl[ap.PL_PSI_D] = self.pulse_length, self.psi_d
+        s, self._t_on_end, self._t_next = ap.start_pulse(sc, pl, self._side, t, mode)
+        self._field = ap.pulse_field(pl, s)
 
     def command(self, t, y, mode):
         """Pulse while it runs; otherwise off until the fallback time."""
-        if t >= self._t_on + self.fallback:
+        if t >= self._t_next:
             self._start(t, mode)
-        t_off = self._t_on + self.pulse_length
-        if t < t_off:
-            s = self._sign
-            return self.P_m, s * self.phi_in, s * self.psi_in + self.psi_d, t_off
-        return 0.0, 0.0, 0.0, self._t_on + self.fallback
+        if t < self._t_on_end:
+            P_m, phi_m, psi_m = self._field
+            return P_m, phi_m, psi_m, self._t_on_end
+        return 0.0, 0.0, 0.0, self._t_next
 
     def notify(self, event, t, y, mode) -> None:
         """A stance switch starts the next pulse."""
