@@ -13,20 +13,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from bigfoot_gym.actuation.checks import check_range
+from bigfoot_gym.actuation.paper import PHI_M_BOUND, PSI_M_BOUND
 from bigfoot_gym.sim.layout import stance_of
 from bigfoot_gym.sim.schedule import NoField
 
 __all__ = ["ConstantField", "HeelStrikePulse", "NoField", "PiecewiseConstant"]
 
 _INF = math.inf
-
-
-def _check(name: str, value: float, lo: float, hi: float, unit: str, *, open_lo=False) -> float:
-    v = float(value)
-    if not math.isfinite(v) or v > hi or (v <= lo if open_lo else v < lo):
-        bound = f"({lo}, {hi}]" if open_lo else f"[{lo}, {hi}]"
-        raise ValueError(f"{name} = {value!r} {unit} is outside {bound}")
-    return v
 
 
 @dataclass
@@ -39,9 +33,9 @@ class ConstantField:
 
     def __post_init__(self):
         """Validate the arguments."""
-        self.P_m = _check("P_m", self.P_m, 0.0, 1e3, "(dimensionless)")
-        self.phi_m = _check("phi_m", self.phi_m, -math.pi, math.pi, "rad")
-        self.psi_m = _check("psi_m", self.psi_m, -4 * math.pi, 4 * math.pi, "rad")
+        self.P_m = check_range("P_m", self.P_m, 0.0, 1e3, "(dimensionless)")
+        self.phi_m = check_range("phi_m", self.phi_m, -math.pi, math.pi, "rad")
+        self.psi_m = check_range("psi_m", self.psi_m, -4 * math.pi, 4 * math.pi, "rad")
 
     def reset(self) -> None:
         """Nothing to reset."""
@@ -121,12 +115,14 @@ class HeelStrikePulse:
 
     def __post_init__(self):
         """Validate the arguments."""
-        self.phi_in = _check("phi_in", self.phi_in, -math.pi / 2, math.pi / 2, "rad")
-        self.psi_in = _check("psi_in", self.psi_in, -math.pi, math.pi, "rad")
-        self.P_m = _check("P_m", self.P_m, 0.0, 1e3, "(dimensionless)")
-        self.pulse_length = _check("pulse_length", self.pulse_length, 0.0, 10.0, "s", open_lo=True)
-        self.psi_d = _check("psi_d", self.psi_d, -4 * math.pi, 4 * math.pi, "rad")
-        self.fallback = _check("fallback", self.fallback, 0.0, 1e3, "s", open_lo=True)
+        self.phi_in = check_range("phi_in", self.phi_in, -PHI_M_BOUND, PHI_M_BOUND, "rad")
+        self.psi_in = check_range("psi_in", self.psi_in, -PSI_M_BOUND, PSI_M_BOUND, "rad")
+        self.P_m = check_range("P_m", self.P_m, 0.0, 1e3, "(dimensionless)")
+        self.pulse_length = check_range(
+            "pulse_length", self.pulse_length, 0.0, 10.0, "s", open_lo=True
+        )
+        self.psi_d = check_range("psi_d", self.psi_d, -4 * math.pi, 4 * math.pi, "rad")
+        self.fallback = check_range("fallback", self.fallback, 0.0, 1e3, "s", open_lo=True)
         if self.fallback < self.pulse_length:
             raise ValueError(
                 f"fallback = {self.fallback} s must be >= pulse_length = {self.pulse_length} s"

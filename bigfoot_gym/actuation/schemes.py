@@ -11,14 +11,15 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from bigfoot_gym.actuation.schedules import HeelStrikePulse, _check
-
-
-def pulse_height(pulse_length: float, pulse_area: float) -> float:
-    """P_m = P_Area / P_L (both in the same time unit), validated."""
-    pl = _check("pulse_length", pulse_length, 0.0, 10.0, "s", open_lo=True)
-    pa = _check("pulse_area", pulse_area, 0.0, 1e3, "s", open_lo=True)
-    return pa / pl
+from bigfoot_gym.actuation.checks import check_range
+from bigfoot_gym.actuation.paper import (
+    PHI_M_BOUND,
+    PSI_M_BOUND,
+    SCHEMES,
+    PulseSetting,
+    pulse_height,
+)
+from bigfoot_gym.actuation.schedules import HeelStrikePulse
 
 
 class HeelStrike(HeelStrikePulse):
@@ -78,13 +79,13 @@ class ConstantPulseWave:
 
     def __post_init__(self):
         """Validate the arguments."""
-        self.phi_m = _check("phi_m", self.phi_m, -math.pi / 2, math.pi / 2, "rad")
-        self.psi_m = _check("psi_m", self.psi_m, -math.pi, math.pi, "rad")
+        self.phi_m = check_range("phi_m", self.phi_m, -PHI_M_BOUND, PHI_M_BOUND, "rad")
+        self.psi_m = check_range("psi_m", self.psi_m, -PSI_M_BOUND, PSI_M_BOUND, "rad")
         self.P_m = pulse_height(self.pulse_length, self.pulse_area)
         self.pulse_length = float(self.pulse_length)
-        self.t_off = _check("t_off", self.t_off, 0.0, 10.0, "s")
-        self.psi_d = _check("psi_d", self.psi_d, -4 * math.pi, 4 * math.pi, "rad")
-        self.t0 = _check("t0", self.t0, -1e6, 1e6, "s")
+        self.t_off = check_range("t_off", self.t_off, 0.0, 10.0, "s")
+        self.psi_d = check_range("psi_d", self.psi_d, -4 * math.pi, 4 * math.pi, "rad")
+        self.t0 = check_range("t0", self.t0, -1e6, 1e6, "s")
 
     @property
     def period(self) -> float:
@@ -123,6 +124,22 @@ class ConstantPulseWave:
         """Open loop: ignores events."""
 
 
+def make_scheme(scheme: str, setting: PulseSetting, psi_d: float = 0.0):
+    """The paper's scheme ``scheme`` (one of `SCHEMES`) at a setting.
+
+    Args:
+        scheme: "heel-strike" (`HeelStrike`) or "constant-pulse-wave" (`ConstantPulseWave`).
+        setting: field direction, pulse and off time (the heel-strike scheme has no off time).
+        psi_d: steering angle added to ψ_m (rad).
+    """
+    args = (setting.phi_m, setting.psi_m, setting.pulse_length, setting.pulse_area)
+    if scheme == "heel-strike":
+        return HeelStrike(*args, psi_d=psi_d)
+    if scheme == "constant-pulse-wave":
+        return ConstantPulseWave(*args, setting.t_off, psi_d=psi_d)
+    raise ValueError(f"scheme = {scheme!r} must be one of {', '.join(SCHEMES)}")
+
+
 # ------------------------------------------------------------------------------------ coils
 def coil_voltages(
     P: float, phi_m: float, psi_m: float, k: tuple[float, float, float] = (1.0, 1.0, 1.0)
@@ -136,7 +153,7 @@ def coil_voltages(
     coils' x.
     """
     kx, ky, kz = _check_k(k)
-    P = _check("P", P, 0.0, 1e6, "(power)")
+    P = check_range("P", P, 0.0, 1e6, "(power)")
     c = math.cos(phi_m)
     return P * c * math.cos(psi_m) * kx, P * c * math.sin(psi_m) * ky, P * math.sin(phi_m) * kz
 
