@@ -18,15 +18,16 @@ runs looser settings next to it in the same process and prints, per setting:
 
 from __future__ import annotations
 
-import math
 import time
+from dataclasses import replace
 
 import gymnasium as gym
 import numpy as np
 
 import bigfoot_gym  # noqa: F401  (registers the environments)
+from bigfoot_gym.actuation.paper import REFERENCE
+from bigfoot_gym.actuation.schemes import make_scheme
 from bigfoot_gym.analysis.metrics import gait_metrics
-from bigfoot_gym.analysis.walk import make_scheme
 from bigfoot_gym.envs import _kernels as kernels
 from bigfoot_gym.envs.tasks import SpeedEnv
 from bigfoot_gym.model.params import BigFootParams
@@ -78,7 +79,8 @@ def _throughput(opts: dict, n: int = 64, steps: int = 60, seed: int = 0) -> dict
 
 def _gait_speed(opts: dict, pulse_length: float, area: float) -> float:
     """Mean speed (mm/s) of the paper's heel-strike gait over 10 s from rest, at ``opts``."""
-    scheme = make_scheme("heel-strike", math.radians(60), math.radians(20), pulse_length, area)
+    setting = replace(REFERENCE, pulse_length=pulse_length, pulse_area=area)
+    scheme = make_scheme("heel-strike", setting)
     tr = simulate(BigFootParams(), scheme, t_end=10.0, **opts)
     return 1e3 * gait_metrics(tr, 10.0).velocity
 

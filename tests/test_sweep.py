@@ -6,20 +6,21 @@ import json
 import math
 
 from bigfoot_gym import BigFootParams
+from bigfoot_gym.actuation import PulseSetting
 from bigfoot_gym.analysis.sweep import slope_ladder
 from bigfoot_gym.cli import main
 
 DEG = math.pi / 180
+#: The paper's heel-strike setting at 22.5 ms, and the same at 40 ms.
+GAIT = PulseSetting(60 * DEG, 20 * DEG, 22.5e-3, 10e-3)
+LONG = PulseSetting(60 * DEG, 20 * DEG, 40e-3, 10e-3)
 
 
 def test_slope_ladder_climbs_and_stops():
     lad = slope_ladder(
         BigFootParams(),
         "heel-strike",
-        60 * DEG,
-        20 * DEG,
-        22.5e-3,
-        10e-3,
+        GAIT,
         step=2.0 * DEG,
         duration=3.0,
         floquet=False,
@@ -37,16 +38,7 @@ def test_slope_ladder_climbs_and_stops():
 
 def test_no_lift_means_no_max_slope():
     """The 40 ms pulse (P_m = 0.25) cannot lift a foot from rest: no slope is walked."""
-    lad = slope_ladder(
-        BigFootParams(),
-        "heel-strike",
-        60 * DEG,
-        20 * DEG,
-        40e-3,
-        10e-3,
-        duration=1.0,
-        floquet=False,
-    )
+    lad = slope_ladder(BigFootParams(), "heel-strike", LONG, duration=1.0, floquet=False)
     assert lad.max_slope is None and "no steps" in lad.stop_reason
 
 
@@ -78,15 +70,12 @@ def test_continuation_from_a_running_gait():
     """From the 22.5 ms gait, the 40 ms pulse that cannot start a walk from rest keeps one."""
     from bigfoot_gym.analysis.walk import warmup_state
 
-    s0 = warmup_state(BigFootParams(), 60 * DEG, 20 * DEG, 22.5e-3, 10e-3, duration=3.0)
+    s0 = warmup_state(BigFootParams(), GAIT, duration=3.0)
     assert s0 is not None and s0[2] == 0.0
     lad = slope_ladder(
         BigFootParams(),
         "heel-strike",
-        60 * DEG,
-        20 * DEG,
-        40e-3,
-        10e-3,
+        LONG,
         duration=3.0,
         floquet=False,
         initial=s0,

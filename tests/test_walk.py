@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from bigfoot_gym import BigFootParams
-from bigfoot_gym.analysis.walk import make_scheme, walk
+from bigfoot_gym.actuation import PulseSetting, make_scheme
+from bigfoot_gym.analysis.walk import walk
 from bigfoot_gym.cli import main
 
 
@@ -59,19 +60,11 @@ def test_constant_pulse_wave_and_errors(capsys):
 
 
 def test_walk_summary_and_scheme_names():
-    s = walk(
-        BigFootParams(),
-        "heel-strike",
-        math.radians(60),
-        math.radians(20),
-        22.5e-3,
-        10e-3,
-        duration=1.0,
-        floquet=False,
-    )
+    setting = PulseSetting(math.radians(60), math.radians(20), 22.5e-3, 10e-3)
+    s = walk(BigFootParams(), "heel-strike", setting, duration=1.0, floquet=False)
     assert s["max_floquet"] is None and s["steps"] >= 5
     with pytest.raises(ValueError, match="scheme"):
-        make_scheme("zigzag", 1.0, 0.3, 1e-2, 1e-2)
+        make_scheme("zigzag", PulseSetting(1.0, 0.3, 1e-2, 1e-2))
 
 
 def test_a_run_that_never_steps_is_stalled(capsys):

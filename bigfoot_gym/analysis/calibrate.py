@@ -41,18 +41,18 @@ from pathlib import Path
 
 import numpy as np
 
+from bigfoot_gym.actuation.paper import DEG, PULSE_LENGTHS, REFERENCE
+from bigfoot_gym.actuation.schemes import make_scheme
 from bigfoot_gym.analysis.executor import LocalExecutor, from_args
 from bigfoot_gym.analysis.metrics import gait_metrics
 from bigfoot_gym.analysis.sweep import slope_ladder
-from bigfoot_gym.analysis.walk import after_last_switch, make_scheme
+from bigfoot_gym.analysis.walk import after_last_switch
 from bigfoot_gym.model.params import CALIBRATION_FILE, DIMENSION_INERTIAS, BigFootParams
 from bigfoot_gym.sim.simulate import simulate
 
-DEG = math.pi / 180.0
-PHI_M = 60.0 * DEG
-PSI_M = 20.0 * DEG
-PULSE_AREA = 10e-3
-PULSE_LENGTHS = (5e-3, 22.5e-3, 40e-3)
+#: Target 1 is measured at `REFERENCE`; target 3 at every pulse length of the paper's grid and
+#: target 2 at its longest one (s), all at the reference's field direction and pulse area.
+SLOPE_TARGET_PULSE_LENGTH = PULSE_LENGTHS[-1]
 #: Robot mass shared by the legs and the shaft body (kg): the prototype's 0.3 g.
 TOTAL_MASS = 0.3e-3
 
@@ -196,30 +196,30 @@ def evaluate_targets(
     """The model's values for the three targets under the calibration protocol (SI)."""
     t0 = time.perf_counter()
     walks = {f"{1e3 * pl:g}": False for pl in PULSE_LENGTHS}
-    hs = make_scheme("heel-strike", PHI_M, PSI_M, 22.5e-3, PULSE_AREA)
+    hs = make_scheme("heel-strike", REFERENCE)
     warm = simulate(params, hs, t_end=warmup)
     state = after_last_switch(warm)
     if warm.status != "ok" or state is None:
         return TargetValues(None, None, None, walks, None, time.perf_counter() - t0)
-    hs = make_scheme("heel-strike", PHI_M, PSI_M, 22.5e-3, PULSE_AREA)
+    hs = make_scheme("heel-strike", REFERENCE)
     tr = simulate(params, hs, t_end=duration, initial=state)
     m = gait_metrics(tr, duration)
-    walks["22.5"] = _still_walking(tr, duration)
-    velocity = m.velocity if walks["22.5"] else None
-    stride = m.stride if walks["22.5"] else None
+    ref = f"{1e3 * REFERENCE.pulse_length:g}"
+    walks[ref] = _still_walking(tr, duration)
+    velocity = m.velocity if walks[ref] else None
+    stride = m.stride if walks[ref] else None
     max_roll = float(np.max(np.abs(tr.state[:, 2])))
-    for pl in (5e-3, 40e-3):
-        sch = make_scheme("heel-strike", PHI_M, PSI_M, pl, PULSE_AREA)
+    for pl in PULSE_LENGTHS:
+        if pl == REFERENCE.pulse_length:
+            continue
+        sch = make_scheme("heel-strike", replace(REFERENCE, pulse_length=pl))
         trp = simulate(params, sch, t_end=duration, initial=state)
         walks[f"{1e3 * pl:g}"] = _still_walking(trp, duration)
         max_roll = max(max_roll, float(np.max(np.abs(trp.state[:, 2]))))
     lad = slope_ladder(
         params,
         "heel-strike",
-        PHI_M,
-        PSI_M,
-        40e-3,
-        PULSE_AREA,
+        replace(REFERENCE, pulse_length=SLOPE_TARGET_PULSE_LENGTH),
         duration=duration,
         floquet=False,
         initial=state,

@@ -11,7 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
-SCHEMES = ("heel-strike", "constant-pulse-wave")
+from bigfoot_gym.actuation.paper import SCHEMES
+
 #: Colour of each gait class in the gait-pattern maps.
 GAIT_COLOURS = {
     "period-1": "#1b9e77",
@@ -102,8 +103,9 @@ def max_slope(study: dict, out: Path) -> Path:
             ax.plot([r["pulse_area_ms"] for r in sel], y, style, label=f"{scheme}, P_L {pl:g} ms")
     ax.set_xlabel("pulse area P_Area (ms)")
     ax.set_ylabel("maximum slope (deg)")
+    step = study["config"]["slope_step_deg"]
     ax.set_title(
-        "Maximum slope walked forward (0.5° ladder; missing: no walking on 0°)", fontsize=9
+        f"Maximum slope walked forward ({step:g}° ladder; missing: no walking on 0°)", fontsize=9
     )
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3)

@@ -10,6 +10,11 @@ import math
 import os
 from pathlib import Path
 
+from bigfoot_gym.actuation.paper import PHI_M, PHI_M_DEG, PSI_M_DEG, REFERENCE_MS, SCHEMES, T_OFF_MS
+
+#: The field direction of the paper's sweeps and experiments, as the report states it.
+_FIELD = f"φ_m = {PHI_M_DEG:g}°, ψ_m = {PSI_M_DEG:g}°"
+
 
 def _f(x, spec: str = ".2f", none: str = "–") -> str:
     if x is None or (isinstance(x, float) and not math.isfinite(x)):
@@ -78,9 +83,11 @@ def _grid(study: dict) -> list[str]:
     lines = [
         "## The grid: gait patterns, maximum slopes, Floquet multipliers",
         "",
-        "φ_m = 60°, ψ_m = 20°, t_off = 60 ms (constant pulse wave), 0.5° slope ladder, "
+        f"{_FIELD}, t_off = {T_OFF_MS:g} ms (constant pulse wave), "
+        f"{study['config']['slope_step_deg']:g}° slope ladder, "
         f"{study['config']['duration_s']:g} s per rung. Heel-strike ladders continue from a "
-        "22.5 ms gait; constant-pulse-wave ladders start from rest. Floquet multiplier: the "
+        f"{REFERENCE_MS[0]:g} ms gait; constant-pulse-wave ladders start from rest. Floquet "
+        "multiplier: the "
         "largest |λ| of the Jacobian of the section map at the rung's fixed point (sound "
         "estimate); for heel strike also the paper's procedure (average over δ = 0.01 … 0.1 of "
         "the largest multiplier), which the gait maps show.",
@@ -102,7 +109,7 @@ def _grid(study: dict) -> list[str]:
             )
         )
     lines.append("")
-    for scheme in ("heel-strike", "constant-pulse-wave"):
+    for scheme in SCHEMES:
         rows = [r for r in study["grid"] if r["scheme"] == scheme]
         if not rows:
             continue
@@ -184,7 +191,7 @@ def _lift_line(study: dict) -> str:
     """The static lift condition K·P_m·sin φ_m versus m g L at the experimental P_m."""
     p = study["params"]
     P_m = study["experiments"]["inputs"]["P_m"]
-    torque = p["k_m"] * P_m * math.sin(math.radians(60.0))
+    torque = p["k_m"] * P_m * math.sin(PHI_M)
     weight = (p["m_A"] + p["m_B"] + p["m_C"]) * p["g"] * p["L"]
     verdict = "below" if torque < weight else "above"
     return (
@@ -200,7 +207,7 @@ def _experiments(study: dict) -> list[str]:
     lines = [
         "## The experiment protocols, simulated",
         "",
-        f"Constant pulse wave at the experimental inputs: φ_m = 60°, ψ_m = 20°, P_m = "
+        f"Constant pulse wave at the experimental inputs: {_FIELD}, P_m = "
         f"{inp['P_m']:g}, P_L = {inp['pulse_length_ms']:g} ms, t_off = {inp['t_off_ms']:g} ms, "
         f"from rest. Slope ladder: maximum slope {_f(lad['max_slope_deg'], '.1f')}° "
         f"({lad['stop_reason']}).",

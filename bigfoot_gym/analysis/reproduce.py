@@ -32,11 +32,29 @@ import json
 import math
 import sys
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
+from bigfoot_gym.actuation.paper import (
+    DEG,
+    EXPERIMENT_P_M,
+    EXPERIMENT_PULSE_LENGTH_MS,
+    PHI_M,
+    PHI_M_DEG,
+    PSI_M,
+    PSI_M_DEG,
+    PULSE_AREAS_MS,
+    PULSE_LENGTHS_MS,
+    REFERENCE,
+    REFERENCE_MS,
+    SCHEMES,
+    SLOPE_STEP_DEG,
+    T_OFF_MS,
+    PulseSetting,
+)
+from bigfoot_gym.actuation.schemes import make_scheme
 from bigfoot_gym.analysis.calibrate import evaluate_targets
 from bigfoot_gym.analysis.classify import classify
 from bigfoot_gym.analysis.executor import LocalExecutor, RayExecutor, from_args
@@ -44,26 +62,26 @@ from bigfoot_gym.analysis.metrics import gait_metrics
 from bigfoot_gym.analysis.progress import progress_bar
 from bigfoot_gym.analysis.sweep import slope_ladder
 from bigfoot_gym.analysis.sweep_cli import ladder_task, task_initial
-from bigfoot_gym.analysis.walk import after_last_switch, make_scheme, section_returns, warmup_state
+from bigfoot_gym.analysis.walk import after_last_switch, section_returns, warmup_state
 from bigfoot_gym.model.params import BigFootParams
 from bigfoot_gym.sim.simulate import simulate
 
-DEG = math.pi / 180.0
-PHI_M_DEG = 60.0
-PSI_M_DEG = 20.0
-T_OFF_MS = 60.0
-#: The experimental inputs of the paper's uphill test.
-EXPERIMENT = {"P_m": 0.33, "pulse_length_ms": 300.0, "t_off_ms": 60.0}
+#: The experimental inputs of the paper's uphill test (paper units).
+EXPERIMENT = {
+    "P_m": EXPERIMENT_P_M,
+    "pulse_length_ms": EXPERIMENT_PULSE_LENGTH_MS,
+    "t_off_ms": T_OFF_MS,
+}
 
 
 @dataclass(frozen=True)
 class StudyConfig:
     """Sizes of the study (paper units: ms, degrees, s)."""
 
-    pulse_lengths_ms: tuple[float, ...] = (5.0, 22.5, 40.0)
-    pulse_areas_ms: tuple[float, ...] = (2.0, 4.0, 6.0, 8.0, 10.0)
+    pulse_lengths_ms: tuple[float, ...] = PULSE_LENGTHS_MS
+    pulse_areas_ms: tuple[float, ...] = PULSE_AREAS_MS
     duration_s: float = 10.0
-    slope_step_deg: float = 0.5
+    slope_step_deg: float = SLOPE_STEP_DEG
     slope_limit_deg: float = 15.0
     warmup_s: float = 5.0
     return_map_s: float = 60.0
@@ -76,8 +94,8 @@ class StudyConfig:
 
 
 QUICK = StudyConfig(
-    pulse_lengths_ms=(22.5,),
-    pulse_areas_ms=(10.0,),
+    pulse_lengths_ms=REFERENCE_MS[:1],
+    pulse_areas_ms=REFERENCE_MS[1:],
     duration_s=2.0,
     slope_limit_deg=1.0,
     warmup_s=2.0,
@@ -93,7 +111,7 @@ QUICK = StudyConfig(
 def grid_tasks(cfg: StudyConfig) -> list[dict]:
     """One `ladder_task` per scheme and grid setting."""
     tasks = []
-    for scheme in ("heel-strike", "constant-pulse-wave"):
+    for scheme in SCHEMES:
         for pl in cfg.pulse_lengths_ms:
             for pa in cfg.pulse_areas_ms:
                 tasks.append(
@@ -109,7 +127,9 @@ def grid_tasks(cfg: StudyConfig) -> list[dict]:
                         "duration_s": cfg.duration_s,
                         "floquet": True,
                         "paper_floquet": scheme == "heel-strike",
-                        "warmup_pulse_length_ms": 22.5 if scheme == "heel-strike" else None,
+                        "warmup_pulse_length_ms": REFERENCE_MS[0]
+                        if scheme == "heel-strike"
+                        else None,
                         "warmup_duration_s": cfg.warmup_s,
                     }
                 )
@@ -204,16 +224,18 @@ def _pulse_change(tr, window: float) -> dict | None:
 
 
 def run_regimes(params: BigFootParams, cfg: StudyConfig) -> dict:
-    """Time histories of the impact and impulsive regimes (P_Area = 10 ms)."""
-    warm = warmup_state(params, PHI_M_DEG * DEG, PSI_M_DEG * DEG, 22.5e-3, 10e-3, cfg.warmup_s)
+    """Time histories of the impact and impulsive regimes (at the reference's P_Area)."""
+    warm = warmup_state(params, REFERENCE, cfg.warmup_s)
+    short, long, ref = PULSE_LENGTHS_MS[0], PULSE_LENGTHS_MS[-1], REFERENCE_MS[0]
     cases = {
-        "heel-strike 5 ms (impact regime)": ("heel-strike", 5e-3, warm),
-        "heel-strike 40 ms (impulsive regime)": ("heel-strike", 40e-3, warm),
-        "constant-pulse-wave 22.5 ms (impulsive regime)": ("constant-pulse-wave", 22.5e-3, None),
+        f"heel-strike {short:g} ms (impact regime)": ("heel-strike", short, warm),
+        f"heel-strike {long:g} ms (impulsive regime)": ("heel-strike", long, warm),
+        f"constant-pulse-wave {ref:g} ms (impulsive regime)": ("constant-pulse-wave", ref, None),
     }
     out = {}
-    for label, (scheme, pl, initial) in cases.items():
-        sch = make_scheme(scheme, PHI_M_DEG * DEG, PSI_M_DEG * DEG, pl, 10e-3, T_OFF_MS * 1e-3)
+    for label, (scheme, pl_ms, initial) in cases.items():
+        pl = pl_ms * 1e-3
+        sch = make_scheme(scheme, replace(REFERENCE, pulse_length=pl))
         tr = simulate(params, sch, t_end=cfg.regime_s, initial=initial)
         m = gait_metrics(tr, cfg.regime_s)
         out[label] = {
@@ -252,19 +274,13 @@ def run_return_map(params: BigFootParams, grid: list[dict], cfg: StudyConfig) ->
     row, pt = pick
     deg = math.radians
     initial = task_initial(row, params)
-    args = (
-        params,
-        row["scheme"],
-        deg(row["phi_m_deg"]),
-        deg(row["psi_m_deg"]),
-        row["pulse_length_ms"] * 1e-3,
-        row["pulse_area_ms"] * 1e-3,
-    )
+    setting = PulseSetting.from_paper_units(row)
     slope = deg(pt["slope_deg"])
     if pt["slope_deg"] > 0.0:
         lad = slope_ladder(
-            *args,
-            t_off=row["t_off_ms"] * 1e-3,
+            params,
+            row["scheme"],
+            setting,
             step=deg(row["step_deg"]),
             max_slope=slope - deg(row["step_deg"]) + 1e-9,
             duration=row["duration_s"],
@@ -272,7 +288,7 @@ def run_return_map(params: BigFootParams, grid: list[dict], cfg: StudyConfig) ->
             initial=initial,
         )
         initial = lad.final_state
-    sch = make_scheme(*args[1:], row["t_off_ms"] * 1e-3)
+    sch = make_scheme(row["scheme"], setting)
     tr = simulate(params, sch, t_end=cfg.return_map_s, slope=slope, initial=initial)
     xi, x = section_returns(tr)
     g = classify(xi, x, tr.status) if len(xi) else None
@@ -300,6 +316,11 @@ def _frequency_lengths(cfg: StudyConfig) -> list[float]:
     return out
 
 
+def _experiment_setting(pulse_length: float, P_m: float, t_off: float) -> PulseSetting:
+    """The experiments' setting at a pulse length (s): their height P_m and off time t_off (s)."""
+    return PulseSetting(PHI_M, PSI_M, pulse_length, P_m * pulse_length, t_off)
+
+
 def run_experiments(params: BigFootParams, cfg: StudyConfig) -> dict:
     """The two experiment protocols as simulations (constant pulse wave, P_m = 0.33)."""
     P_m, t_off = EXPERIMENT["P_m"], EXPERIMENT["t_off_ms"] * 1e-3
@@ -307,11 +328,7 @@ def run_experiments(params: BigFootParams, cfg: StudyConfig) -> dict:
     lad = slope_ladder(
         params,
         "constant-pulse-wave",
-        PHI_M_DEG * DEG,
-        PSI_M_DEG * DEG,
-        pl,
-        P_m * pl,
-        t_off=t_off,
+        _experiment_setting(pl, P_m, t_off),
         duration=cfg.duration_s,
         max_slope=cfg.experiment_slope_limit_deg * DEG,
         floquet=False,
@@ -320,9 +337,7 @@ def run_experiments(params: BigFootParams, cfg: StudyConfig) -> dict:
     rows, state = [], None
     for pl_ms in _frequency_lengths(cfg):
         pl = pl_ms * 1e-3
-        sch = make_scheme(
-            "constant-pulse-wave", PHI_M_DEG * DEG, PSI_M_DEG * DEG, pl, P_m * pl, t_off
-        )
+        sch = make_scheme("constant-pulse-wave", _experiment_setting(pl, P_m, t_off))
         tr = simulate(params, sch, t_end=cfg.duration_s, initial=state)
         m = gait_metrics(tr, cfg.duration_s)
         rows.append(

@@ -1,6 +1,7 @@
 """The paper's slope protocol: raise the slope in 0.5° steps until the gait is lost.
 
-Each run starts on a 0° slope; after it, the slope is raised by one step and the walk goes on
+Each run starts on a 0° slope; after it, the slope is raised by one step
+(`bigfoot_gym.actuation.paper.SLOPE_STEP`) and the walk goes on
 from where the previous run left it (continuation, as the paper continues from the previous
 fixed point): the next run starts from the state right after the previous run's last stance
 switch, which is where the heel-strike scheme starts a pulse. The ladder stops when the robot
@@ -15,13 +16,14 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from bigfoot_gym.actuation.paper import SLOPE_STEP, PulseSetting
+from bigfoot_gym.actuation.schemes import make_scheme
 from bigfoot_gym.analysis.metrics import gait_metrics
 from bigfoot_gym.analysis.poincare import PoincareMap, floquet_paper
 from bigfoot_gym.analysis.walk import (
     after_last_switch,
     classify_run,
     heel_strike_floquet,
-    make_scheme,
     wave_floquet,
 )
 from bigfoot_gym.model.params import BigFootParams
@@ -89,13 +91,9 @@ class SlopeLadder:
 def slope_ladder(
     params: BigFootParams,
     scheme: str,
-    phi_m: float,
-    psi_m: float,
-    pulse_length: float,
-    pulse_area: float,
+    setting: PulseSetting,
     *,
-    t_off: float = 0.06,
-    step: float = math.radians(0.5),
+    step: float = SLOPE_STEP,
     max_slope: float = math.radians(30.0),
     duration: float = 10.0,
     floquet: bool = True,
@@ -107,11 +105,7 @@ def slope_ladder(
     Args:
         params: model parameters.
         scheme: "heel-strike" or "constant-pulse-wave".
-        phi_m: field elevation (rad).
-        psi_m: field azimuth (rad).
-        pulse_length: P_L (s).
-        pulse_area: P_Area (s).
-        t_off: off time of the constant pulse wave (s).
+        setting: field direction, pulse and off time (the constant pulse wave's).
         step: slope increment (rad, the paper's 0.5°).
         max_slope: stop there at the latest (rad).
         duration: simulated time per rung (s).
@@ -131,14 +125,14 @@ def slope_ladder(
         if slope > max_slope + 1e-12:
             out.stop_reason = "reached max_slope"
             break
-        sch = make_scheme(scheme, phi_m, psi_m, pulse_length, pulse_area, t_off)
+        sch = make_scheme(scheme, setting)
         tr = simulate(params, sch, t_end=duration, slope=slope, initial=state)
         m = gait_metrics(tr, duration)
         g = classify_run(tr)
         fp = None
         paper = None
         if floquet and tr.status == "ok" and m.steps >= 4:
-            fresh = make_scheme(scheme, phi_m, psi_m, pulse_length, pulse_area, t_off)
+            fresh = make_scheme(scheme, setting)
             if scheme == "heel-strike":
                 fp = heel_strike_floquet(params, fresh, tr, slope)
                 if fp is not None and paper_floquet:

@@ -12,31 +12,24 @@ import json
 import math
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
+from bigfoot_gym.actuation.paper import GRID_MS, PulseSetting
 from bigfoot_gym.analysis.executor import from_args
 from bigfoot_gym.analysis.progress import progress_bar
 from bigfoot_gym.analysis.sweep import slope_ladder
 from bigfoot_gym.analysis.walk import warmup_state
 from bigfoot_gym.model.params import BigFootParams
 
-PAPER_PULSE_LENGTHS_MS = (5.0, 22.5, 40.0)
-PAPER_PULSE_AREAS_MS = (2.0, 4.0, 6.0, 8.0, 10.0)
-
 
 def task_initial(task: dict, params: BigFootParams):
     """The start state of a grid task: its warm-up gait's state, or None (from rest)."""
     if task["warmup_pulse_length_ms"] is None:
         return None
-    deg = math.radians
-    return warmup_state(
-        params,
-        deg(task["phi_m_deg"]),
-        deg(task["psi_m_deg"]),
-        task["warmup_pulse_length_ms"] * 1e-3,
-        task["pulse_area_ms"] * 1e-3,
-        duration=task["warmup_duration_s"],
-    )
+    setting = PulseSetting.from_paper_units(task)
+    warmup = replace(setting, pulse_length=task["warmup_pulse_length_ms"] * 1e-3)
+    return warmup_state(params, warmup, duration=task["warmup_duration_s"])
 
 
 def ladder_task(task: dict) -> dict:
@@ -47,11 +40,7 @@ def ladder_task(task: dict) -> dict:
     lad = slope_ladder(
         params,
         task["scheme"],
-        deg(task["phi_m_deg"]),
-        deg(task["psi_m_deg"]),
-        task["pulse_length_ms"] * 1e-3,
-        task["pulse_area_ms"] * 1e-3,
-        t_off=task["t_off_ms"] * 1e-3,
+        PulseSetting.from_paper_units(task),
         step=deg(task["step_deg"]),
         max_slope=deg(task["slope_limit_deg"]),
         duration=task["duration_s"],
@@ -68,7 +57,7 @@ def _key(task: dict) -> tuple:
 
 def _tasks(args) -> list[dict]:
     if args.pulse_length is None:
-        grid = [(pl, pa) for pl in PAPER_PULSE_LENGTHS_MS for pa in PAPER_PULSE_AREAS_MS]
+        grid = list(GRID_MS)
     else:
         grid = [(args.pulse_length, args.pulse_area)]
     return [

@@ -12,10 +12,12 @@ from __future__ import annotations
 import json
 import math
 import time
+from dataclasses import replace
 
 import numpy as np
 
-from bigfoot_gym.actuation.schemes import ConstantPulseWave, HeelStrike
+from bigfoot_gym.actuation.paper import PulseSetting
+from bigfoot_gym.actuation.schemes import ConstantPulseWave, HeelStrike, make_scheme
 from bigfoot_gym.analysis.metrics import gait_metrics
 from bigfoot_gym.analysis.poincare import (
     PoincareMap,
@@ -26,25 +28,6 @@ from bigfoot_gym.analysis.poincare import (
 from bigfoot_gym.model.params import BigFootParams
 from bigfoot_gym.sim import core
 from bigfoot_gym.sim.simulate import simulate
-
-SCHEMES = ("heel-strike", "constant-pulse-wave")
-
-
-def make_scheme(
-    scheme: str,
-    phi_m: float,
-    psi_m: float,
-    pulse_length: float,
-    pulse_area: float,
-    t_off: float = 0.06,
-    psi_d: float = 0.0,
-):
-    """The paper's scheme by name (SI arguments: rad, s)."""
-    if scheme == "heel-strike":
-        return HeelStrike(phi_m, psi_m, pulse_length, pulse_area, psi_d=psi_d)
-    if scheme == "constant-pulse-wave":
-        return ConstantPulseWave(phi_m, psi_m, pulse_length, pulse_area, t_off, psi_d=psi_d)
-    raise ValueError(f"scheme = {scheme!r} must be one of {', '.join(SCHEMES)}")
 
 
 def section_returns(tr) -> tuple[np.ndarray, np.ndarray]:
@@ -120,23 +103,16 @@ def wave_floquet(params, scheme: ConstantPulseWave, tr, slope: float):
 
 
 def warmup_state(
-    params: BigFootParams,
-    phi_m: float,
-    psi_m: float,
-    pulse_length: float,
-    pulse_area: float,
-    duration: float = 5.0,
-    slope: float = 0.0,
+    params: BigFootParams, setting: PulseSetting, duration: float = 5.0, slope: float = 0.0
 ):
-    """State right after the last stance switch of a heel-strike walk from rest.
+    """State right after the last stance switch of a heel-strike walk from rest at ``setting``.
 
     Continuation: the paper's protocol continues each run from the previous gait; starting
-    a setting from a running gait (e.g. the 22.5 ms one) instead of from rest lets pulses that
-    cannot lift a foot from rest keep a gait going. Returns None if that walk took no step.
+    a setting from a running gait (e.g. `bigfoot_gym.actuation.paper.REFERENCE`) instead of
+    from rest lets pulses that cannot lift a foot from rest keep a gait going. Returns None if
+    that walk took no step.
     """
-    tr = simulate(
-        params, HeelStrike(phi_m, psi_m, pulse_length, pulse_area), t_end=duration, slope=slope
-    )
+    tr = simulate(params, make_scheme("heel-strike", setting), t_end=duration, slope=slope)
     return after_last_switch(tr)
 
 
@@ -153,11 +129,7 @@ def after_last_switch(tr) -> np.ndarray | None:
 def walk(
     params: BigFootParams,
     scheme_name: str,
-    phi_m: float,
-    psi_m: float,
-    pulse_length: float,
-    pulse_area: float,
-    t_off: float = 0.06,
+    setting: PulseSetting,
     slope: float = 0.0,
     duration: float = 10.0,
     floquet: bool = True,
@@ -165,15 +137,16 @@ def walk(
 ) -> dict:
     """Simulate and summarise one walk (SI inputs; the result is in the paper's units).
 
-    ``initial`` is the start state (None: upright at rest; see `warmup_state`).
+    ``scheme_name`` is one of `bigfoot_gym.actuation.paper.SCHEMES`, ``initial`` the start
+    state (None: upright at rest; see `warmup_state`).
     """
-    scheme = make_scheme(scheme_name, phi_m, psi_m, pulse_length, pulse_area, t_off)
+    scheme = make_scheme(scheme_name, setting)
     tr = simulate(params, scheme, t_end=duration, slope=slope, initial=initial)
     m = gait_metrics(tr, duration)
     gait = classify_run(tr)
     fp = None
     if floquet and tr.status == "ok":
-        fresh = make_scheme(scheme_name, phi_m, psi_m, pulse_length, pulse_area, t_off)
+        fresh = make_scheme(scheme_name, setting)
         if scheme_name == "heel-strike":
             fp = heel_strike_floquet(params, fresh, tr, slope)
         else:
@@ -192,18 +165,25 @@ def walk(
     return out
 
 
-def initial_from_args(args, params: BigFootParams):
+def setting_from_args(args) -> PulseSetting:
+    """The setting of the pulse options of ``simulate`` and ``sweep`` (paper units)."""
+    return PulseSetting.from_paper_units(
+        {
+            "phi_m_deg": args.phi_m,
+            "psi_m_deg": args.psi_m,
+            "pulse_length_ms": args.pulse_length,
+            "pulse_area_ms": args.pulse_area,
+            "t_off_ms": args.t_off,
+        }
+    )
+
+
+def initial_from_args(args, params: BigFootParams, setting: PulseSetting):
     """The start state asked for by ``--warmup-pulse-length`` (None: from rest)."""
     if getattr(args, "warmup_pulse_length", None) is None:
         return None
-    s = warmup_state(
-        params,
-        math.radians(args.phi_m),
-        math.radians(args.psi_m),
-        args.warmup_pulse_length * 1e-3,
-        args.pulse_area * 1e-3,
-        duration=args.warmup_duration,
-    )
+    warmup = replace(setting, pulse_length=args.warmup_pulse_length * 1e-3)
+    s = warmup_state(params, warmup, duration=args.warmup_duration)
     if s is None:
         raise ValueError(f"the warm-up gait at {args.warmup_pulse_length:g} ms took no step")
     return s
@@ -215,15 +195,12 @@ def run(args) -> int:
         raise ValueError(f"--t-off {args.t_off:g} ms must be >= 0 ms")
     t0 = time.perf_counter()
     params = BigFootParams()
-    initial = initial_from_args(args, params)
+    setting = setting_from_args(args)
+    initial = initial_from_args(args, params, setting)
     summary = walk(
         params,
         args.scheme,
-        math.radians(args.phi_m),
-        math.radians(args.psi_m),
-        args.pulse_length * 1e-3,
-        args.pulse_area * 1e-3,
-        t_off=args.t_off * 1e-3,
+        setting,
         slope=math.radians(args.slope),
         duration=args.duration,
         initial=initial,
