@@ -17,6 +17,7 @@ from collections.abc import Sequence
 from importlib.metadata import entry_points
 
 from bigfoot_gym import __version__
+from bigfoot_gym.actuation import paper
 from bigfoot_gym.analysis.executor import add_executor_options
 from bigfoot_gym.argtypes import integer, real
 from bigfoot_gym.model.params import BigFootParams
@@ -106,12 +107,17 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     return int(run(args) or 0)
 
 
+def _ms_set(values) -> str:
+    """``(5.0, 22.5)`` -> ``"{5, 22.5}"``."""
+    return "{" + ", ".join(f"{v:g}" for v in values) + "}"
+
+
 def _add_pulse_options(p: argparse.ArgumentParser, *, pulse_length, pulse_area) -> None:
     """The options shared by ``simulate`` and ``sweep`` (paper units)."""
     grid = " (default: the paper's grid)" if pulse_length is None else " (default: %(default)s)"
     p.add_argument(
         "--scheme",
-        choices=["heel-strike", "constant-pulse-wave"],
+        choices=list(paper.SCHEMES),
         default="heel-strike",
         help="pulse scheme: heel-strike starts a pulse at each heel strike; constant-pulse-wave "
         "is the open-loop square wave with off time --t-off (default: %(default)s)",
@@ -119,14 +125,14 @@ def _add_pulse_options(p: argparse.ArgumentParser, *, pulse_length, pulse_area) 
     p.add_argument(
         "--phi-m",
         type=real("deg", max_abs=90.0),
-        default=60.0,
+        default=paper.PHI_M_DEG,
         metavar="DEG",
         help="field elevation phi_m in degrees, |phi_m| <= 90 (default: %(default)s)",
     )
     p.add_argument(
         "--psi-m",
         type=real("deg", max_abs=180.0),
-        default=20.0,
+        default=paper.PSI_M_DEG,
         metavar="DEG",
         help="field azimuth psi_m in degrees, |psi_m| <= 180 (default: %(default)s)",
     )
@@ -147,7 +153,7 @@ def _add_pulse_options(p: argparse.ArgumentParser, *, pulse_length, pulse_area) 
     p.add_argument(
         "--t-off",
         type=real("ms", max_abs=10000.0),
-        default=60.0,
+        default=paper.T_OFF_MS,
         metavar="MS",
         help="off time between pulses of the constant pulse wave in ms, >= 0 "
         "(default: %(default)s)",
@@ -241,7 +247,9 @@ def _build_parser(argv: Sequence[str] | None = None) -> _Parser:
         description="Simulate a walk under a pulse scheme. Options are in the paper's units: "
         "pulse lengths and areas in ms, angles in degrees, the duration in s.",
     )
-    _add_pulse_options(simulate, pulse_length=22.5, pulse_area=10.0)
+    _add_pulse_options(
+        simulate, pulse_length=paper.REFERENCE_MS[0], pulse_area=paper.REFERENCE_MS[1]
+    )
     simulate.add_argument(
         "--slope",
         type=real("deg", max_abs=30.0),
@@ -260,17 +268,18 @@ def _build_parser(argv: Sequence[str] | None = None) -> _Parser:
 
     sweep = commands.add_parser(
         "sweep",
-        help="the paper's slope protocol: 0.5 deg steps until the gait is lost (paper units)",
+        help=f"the paper's slope protocol: {paper.SLOPE_STEP_DEG:g} deg steps until the gait is "
+        "lost (paper units)",
         description="Raise the slope in steps from 0 deg, continuing each run from the previous "
         "one, until the robot walks backward or loses locomotion. Without --pulse-length and "
-        "--pulse-area, runs the paper's grid P_L in {5, 22.5, 40} ms x P_Area in "
-        "{2, 4, 6, 8, 10} ms.",
+        f"--pulse-area, runs the paper's grid P_L in {_ms_set(paper.PULSE_LENGTHS_MS)} ms x "
+        f"P_Area in {_ms_set(paper.PULSE_AREAS_MS)} ms.",
     )
     _add_pulse_options(sweep, pulse_length=None, pulse_area=None)
     sweep.add_argument(
         "--step",
         type=real("deg", positive=True, max_abs=10.0),
-        default=0.5,
+        default=paper.SLOPE_STEP_DEG,
         metavar="DEG",
         help="slope increment in degrees (default: %(default)s)",
     )

@@ -19,6 +19,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from bigfoot_gym.actuation.paper import T_OFF
 from bigfoot_gym.envs import _kernels as kernels
 from bigfoot_gym.model.params import BigFootParams
 from bigfoot_gym.sim import core
@@ -193,7 +194,7 @@ class BigFootEnv(gym.Env):
         self,
         params: BigFootParams | None = None,
         trigger: str = "heel_strike",
-        t_off: float = 0.06,
+        t_off: float = T_OFF,
         step_timeout: float = 0.5,
         slope_range_deg: tuple[float, float] = (0.0, 0.0),
         action_ranges: dict | None = None,

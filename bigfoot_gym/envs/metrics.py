@@ -8,6 +8,8 @@ from collections.abc import Callable
 import gymnasium as gym
 import numpy as np
 
+from bigfoot_gym.actuation.paper import SLOPE_STEP_DEG
+
 #: Slowest mean uphill speed (mm/s) at which a ladder rung counts as walking uphill.
 MIN_UPHILL_SPEED_MM_S = 1.0
 
@@ -16,7 +18,7 @@ def uphill_max_slope(
     policy: Callable[[np.ndarray], np.ndarray],
     *,
     env_kwargs=None,
-    step_deg: float = 0.5,
+    step_deg: float = SLOPE_STEP_DEG,
     max_deg: float = 30.0,
     steps: int = 40,
     seed: int = 0,
