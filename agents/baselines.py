@@ -31,60 +31,34 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from bigfoot_agents.envs import STEERING_KINDS, check_env_id, make_env, task_kind
 from bigfoot_agents.policies import Policy, Unavailable, register_policy
+from bigfoot_gym.actuation.paper import PHI_M, PSI_M, REFERENCE_MS, T_OFF, PulseSetting
 
-DEG = math.pi / 180.0
-#: The paper's field direction for its schemes (rad).
-PAPER_PHI_M = 60.0 * DEG
-PAPER_PSI_M = 20.0 * DEG
-#: Off time of the paper's constant pulse wave (s).
-PAPER_T_OFF = 0.06
-#: The paper's simulation grid (ms).
-PAPER_PULSE_LENGTHS_MS = (5.0, 22.5, 40.0)
-PAPER_PULSE_AREAS_MS = (2.0, 4.0, 6.0, 8.0, 10.0)
 #: The setting the paper's maneuvers and the default paths are sized for (ms).
-MANEUVER_SETTING_MS = (22.5, 10.0)
+MANEUVER_SETTING_MS = REFERENCE_MS
 #: Environment keyword arguments of each fixed scheme.
 SCHEMES = {
     "heel-strike": {"trigger": "heel_strike"},
-    "constant-pulse-wave": {"trigger": "period", "t_off": PAPER_T_OFF},
+    "constant-pulse-wave": {"trigger": "period", "t_off": T_OFF},
 }
 DATA_DIR = Path(__file__).resolve().parent / "data"
 SCHEME_GRID_FILE = DATA_DIR / "scheme_grid.json"
 BEST_CONSTANT_FILE = DATA_DIR / "best_constant.json"
 
 
-@dataclass(frozen=True)
-class Pulse:
-    """One square field pulse in SI units, before the stance mirroring of the environment.
+class Pulse(PulseSetting):
+    """A pulse setting as the constant pulse of an environment's action (SI; `PulseSetting`).
 
-    Attributes:
-        phi_m: field elevation φ_m (rad).
-        psi_m: field azimuth ψ_m relative to the stance (rad).
-        P_m: pulse height (dimensionless).
-        pulse_length: P_L (s).
+    The environment mirrors it by the stance and times it by its own ``trigger`` and ``t_off``
+    arguments (`SCHEMES`); the setting's ``t_off`` is not used, and `paper_units` leaves it out.
+    A pulse made from a stored record or from search coordinates is given by its height
+    (`PulseSetting.from_height`).
     """
-
-    phi_m: float
-    psi_m: float
-    P_m: float
-    pulse_length: float
-
-    def __post_init__(self):
-        """Check that every component is finite and the height and length are positive."""
-        for name in ("phi_m", "psi_m", "P_m", "pulse_length"):
-            if not math.isfinite(getattr(self, name)):
-                raise ValueError(f"pulse {name} = {getattr(self, name)!r} must be finite")
-        if self.P_m <= 0.0 or self.pulse_length <= 0.0:
-            raise ValueError(
-                f"pulse P_m = {self.P_m!r} and pulse_length = {self.pulse_length!r} s must be > 0"
-            )
 
     @classmethod
     def paper(cls, pulse_length_ms: float, pulse_area_ms: float) -> Pulse:
@@ -93,27 +67,13 @@ class Pulse:
             if not (math.isfinite(v) and v > 0.0):
                 raise ValueError(f"{name} = {v!r} ms must be a positive number")
         pm = pulse_area_ms / pulse_length_ms
-        return cls(PAPER_PHI_M, PAPER_PSI_M, pm, pulse_length_ms * 1e-3)
-
-    @classmethod
-    def from_paper_units(cls, d: dict) -> Pulse:
-        """Inverse of `paper_units` (a dict in degrees and ms)."""
-        return cls(
-            float(d["phi_m_deg"]) * DEG,
-            float(d["psi_m_deg"]) * DEG,
-            float(d["P_m"]),
-            float(d["pulse_length_ms"]) * 1e-3,
-        )
+        return cls.from_height(PHI_M, PSI_M, pm, pulse_length_ms * 1e-3)
 
     def paper_units(self) -> dict:
         """The pulse in the paper's units: degrees, ms, and its area P_Area = P_m · P_L (ms)."""
-        return {
-            "phi_m_deg": self.phi_m / DEG,
-            "psi_m_deg": self.psi_m / DEG,
-            "P_m": self.P_m,
-            "pulse_length_ms": 1e3 * self.pulse_length,
-            "pulse_area_ms": 1e3 * self.P_m * self.pulse_length,
-        }
+        units = super().paper_units()
+        del units["t_off_ms"]
+        return units
 
     def action(self, env) -> np.ndarray:
         """The four pulse components of ``env``'s action (via its ``pulse_to_action``).
@@ -328,11 +288,6 @@ def stored_scheme_choice(scheme: str, env_id: str) -> tuple[tuple[float, float],
 __all__ = [
     "ConstantPolicy",
     "MANEUVER_SETTING_MS",
-    "PAPER_PHI_M",
-    "PAPER_PSI_M",
-    "PAPER_PULSE_AREAS_MS",
-    "PAPER_PULSE_LENGTHS_MS",
-    "PAPER_T_OFF",
     "Pulse",
     "SCHEMES",
     "best_constant",

@@ -16,7 +16,7 @@ from pathlib import Path
 from bigfoot_agents.envs import check_env_id, registered_ids
 from bigfoot_agents.policies import make_policy, policy_usage
 from bigfoot_agents.report import ROBUST_EPISODES, evaluate_all
-from bigfoot_agents.rollouts import LADDER_MAX_DEG, evaluate, format_metric
+from bigfoot_agents.rollouts import LADDER_MAX_DEG, LADDER_STEP_DEG, evaluate, format_metric
 from bigfoot_gym.argtypes import integer, real
 
 
@@ -26,8 +26,8 @@ def add_evaluate_parser(subparsers) -> argparse.ArgumentParser:
         "evaluate",
         help="evaluate a baseline or a PPO agent on a task (metrics in paper units)",
         description=f"Evaluate a policy on a task. Policies: {policy_usage()}. Metrics: Speed "
-        "mm/s, Uphill the steepest 0.5 deg rung walked, paths completion and cross-track error "
-        "in mm, Maze success rate.",
+        f"mm/s, Uphill the steepest {LADDER_STEP_DEG:g} deg rung walked, paths completion and "
+        "cross-track error in mm, Maze success rate.",
     )
     p.add_argument("--env", metavar="ID", help="environment id, e.g. BigFoot-Speed-v0")
     p.add_argument("--policy", metavar="NAME", help="policy name (see above)")

@@ -15,7 +15,7 @@ import numpy as np
 
 from bigfoot_agents.envs import STEERING_KINDS, make_env, task_kind
 from bigfoot_agents.policies import applies, make_policy, report_policies
-from bigfoot_agents.rollouts import LADDER_MAX_DEG, evaluate
+from bigfoot_agents.rollouts import LADDER_MAX_DEG, LADDER_PULSES, LADDER_STEP_DEG, evaluate
 
 #: The perturbed conditions of the robustness table of ``--all``: reset noise of half-width
 #: 0.05 (rad, rad/s) on the leg angles and rates, and per episode the field constant k_m
@@ -166,7 +166,8 @@ def results_markdown(store: dict, figures: list[str]) -> str:
         f"{s.get('episodes')} per task and policy, reset seeds from {s.get('seed')}"
         + (f", at most {s['max_steps']} steps each" if s.get("max_steps") else "")
         + ". Metrics (paper units): Speed, mean speed over the 10 s episode; Uphill, the "
-        "steepest rung of the 0.5° slope ladder walked uphill (40 pulses a rung, from rest; "
+        f"steepest rung of the {LADDER_STEP_DEG:g}° slope ladder walked uphill "
+        f"({LADDER_PULSES} pulses a rung, from rest; "
         "a rung counts when the robot climbs at 1 mm/s or more without a fall; the per-task "
         "table adds the climbing speed on the top rung); "
         "paths, completion of the path; Maze, success rate. The metrics are defined in "

@@ -36,6 +36,7 @@ import numpy as np
 
 from bigfoot_agents.envs import task_kind
 from bigfoot_agents.policies import describe
+from bigfoot_gym.actuation.paper import SLOPE_STEP_DEG
 
 #: Metric name of each task kind.
 METRIC_NAMES = {
@@ -45,7 +46,7 @@ METRIC_NAMES = {
     "maze": "success_rate",
 }
 #: The slope ladder of the Uphill metric (the paper's protocol: 0.5° rungs).
-LADDER_STEP_DEG = 0.5
+LADDER_STEP_DEG = SLOPE_STEP_DEG
 LADDER_PULSES = 40
 LADDER_MAX_DEG = 30.0
 

@@ -49,10 +49,6 @@ import numpy as np
 
 from bigfoot_agents.baselines import (
     BEST_CONSTANT_FILE,
-    DEG,
-    PAPER_PULSE_AREAS_MS,
-    PAPER_PULSE_LENGTHS_MS,
-    PAPER_T_OFF,
     SCHEME_GRID_FILE,
     SCHEMES,
     Pulse,
@@ -69,6 +65,7 @@ from bigfoot_agents.rollouts import (
     evaluate,
     ladder_rung,
 )
+from bigfoot_gym.actuation.paper import DEG, GRID_MS, T_OFF_MS
 from bigfoot_gym.argtypes import integer
 
 #: Search box in the search coordinates (see the module docstring).
@@ -96,7 +93,7 @@ def z_to_pulse(z) -> Pulse:
         + z[2] * math.log(PULSE_LENGTH_RANGE_MS[1] / PULSE_LENGTH_RANGE_MS[0])
     )
     pm = math.exp(math.log(P_M_RANGE[0]) + z[3] * math.log(P_M_RANGE[1] / P_M_RANGE[0]))
-    return Pulse(phi * DEG, psi * DEG, pm, pl * 1e-3)
+    return Pulse.from_height(phi * DEG, psi * DEG, pm, pl * 1e-3)
 
 
 def pulse_to_z(p: Pulse) -> np.ndarray:
@@ -194,7 +191,7 @@ def scheme_grid(env_id: str, seed: int = 0, progress: Callable | None = None) ->
     out = {}
     for scheme, kw in SCHEMES.items():
         rows = []
-        for pl, pa in itertools.product(PAPER_PULSE_LENGTHS_MS, PAPER_PULSE_AREAS_MS):
+        for pl, pa in GRID_MS:
             s, r = candidate_score(env_id, Pulse.paper(pl, pa), kw["trigger"], seed, steer=False)
             rows.append(
                 {
@@ -257,11 +254,7 @@ def best_constant(
 
     axis = [(i + 0.5) / levels for i in range(levels)]
     points = [np.array(z) for z in itertools.product(axis, repeat=4)]
-    points += [
-        pulse_to_z(Pulse.paper(pl, pa))
-        for pl in PAPER_PULSE_LENGTHS_MS
-        for pa in PAPER_PULSE_AREAS_MS
-    ]
+    points += [pulse_to_z(Pulse.paper(pl, pa)) for pl, pa in GRID_MS]
     grid = []
     for trigger in TRIGGERS:
         for z in points:
@@ -322,7 +315,7 @@ def best_constant(
             "grid_levels": levels,
             "grid": f"{levels}^4 points at (i + 1/2)/{levels} plus the paper's 15 settings, "
             "per trigger",
-            "triggers": {"heel_strike": {}, "period": {"t_off_ms": 1e3 * PAPER_T_OFF}},
+            "triggers": {"heel_strike": {}, "period": {"t_off_ms": T_OFF_MS}},
             "refine": f"Nelder-Mead (scipy, bounded) from the {starts} best grid points, "
             f"initial steps {step:g}, maxfev {maxfev} each",
             "refinements": refinements,
@@ -332,7 +325,7 @@ def best_constant(
         },
     }
     if trigger == "period":
-        entry["t_off_ms"] = 1e3 * PAPER_T_OFF
+        entry["t_off_ms"] = T_OFF_MS
     if result is not None and "maneuver" in result["description"]:
         entry["maneuver"] = result["description"]["maneuver"]
     return entry

@@ -85,6 +85,20 @@ def test_scheme_action_decodes_to_the_paper_pulse(name, trigger, pl, pa):
     assert policy.info["setting"].endswith(f"{pl:g}/{pa:g}")
 
 
+def test_a_pulse_is_a_setting_given_by_its_height():
+    from bigfoot_gym.actuation.paper import PHI_M, PSI_M, PulseSetting
+
+    p = Pulse.paper(22.5, 10.0)
+    assert isinstance(p, PulseSetting)
+    assert (p.phi_m, p.psi_m, p.P_m, p.pulse_length) == (PHI_M, PSI_M, 10 / 22.5, 22.5e-3)
+    units = p.paper_units()
+    assert "t_off_ms" not in units  # the environment's trigger times the pulses
+    back = Pulse.from_paper_units(units)
+    assert isinstance(back, Pulse) and back.P_m == p.P_m and back.pulse_length == p.pulse_length
+    with pytest.raises(ValueError, match="P_Area"):
+        Pulse.paper(22.5, 0.0)
+
+
 def test_plain_scheme_name_is_the_stored_grid_best():
     grid = load_data(SCHEME_GRID_FILE)["tasks"]
     for env_id in IDS:
