@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import ast
+import math
 from pathlib import Path
 
 import numpy as np
@@ -140,3 +141,114 @@ def test_a_changed_kernel_source_clears_the_cached_kernels(tmp_path, monkeypatch
     (tmp_path / "sim" / "k.py").write_text("x = 2\n")  # a callee in another folder changed
     assert _numba_cache.check()
     assert not cached.exists()
+
+
+# ----------------------------------------------------------------------- the paper's constants
+#: Names that hold one of the paper's settings (a field direction, an off time, a slope step).
+_SETTING_NAMES = {"phi_m", "psi_m", "t_off", "phi_m_deg", "psi_m_deg", "t_off_ms", "step_deg"}
+_SETTING_NAMES |= {"slope_step_deg", "pulse_lengths_ms", "pulse_areas_ms"}
+_SETTING_OPTIONS = {"--phi-m", "--psi-m", "--t-off", "--step"}
+#: A constant or field whose name holds one of these is one of those settings.
+_SETTING_WORDS = ("phi_m", "psi_m", "t_off", "step_deg", "pulse_lengths", "pulse_areas")
+#: The paper's grid, in ms and in s.
+_GRIDS = {(5.0, 22.5, 40.0), (2.0, 4.0, 6.0, 8.0, 10.0)}
+_GRIDS |= {tuple(v * 1e-3 for v in g) for g in _GRIDS}
+#: The one module that states them.
+_OWNER = ROOT / "actuation" / "paper.py"
+
+
+def _number(node) -> float | None:
+    if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub):
+        v = _number(node.operand)
+        return None if v is None else -v
+    if isinstance(node, ast.Constant) and type(node.value) in (int, float):
+        return float(node.value)
+    return None
+
+
+def _value(node) -> float | None:
+    """A nonzero number (zero field angles and off times mean "none", not a setting)."""
+    v = _number(node)
+    return None if v == 0.0 else v
+
+
+def _restatements(tree) -> list[str]:
+    """Where a tree states one of the paper's constants by its value (line: what)."""
+    found = []
+    for node in ast.walk(tree):
+        line = getattr(node, "lineno", 0)
+        if isinstance(node, ast.Call):
+            f = node.func
+            name = f.attr if isinstance(f, ast.Attribute) else getattr(f, "id", "")
+            if name == "radians" and node.args and _number(node.args[0]) in (60.0, 20.0, 0.5):
+                found.append(f"{line}: radians({_number(node.args[0]):g})")
+            is_option = node.args and isinstance(node.args[0], ast.Constant)
+            if name == "add_argument" and is_option and node.args[0].value in _SETTING_OPTIONS:
+                for kw in node.keywords:
+                    if kw.arg == "default" and _number(kw.value) is not None:
+                        found.append(f"{line}: {node.args[0].value} default")
+            for kw in node.keywords:
+                if kw.arg in _SETTING_NAMES and _value(kw.value) is not None:
+                    found.append(f"{line}: {kw.arg}={_value(kw.value):g}")
+        elif isinstance(node, ast.BinOp) and isinstance(node.op, ast.Mult):
+            nums = {_number(node.left), _number(node.right)}
+            other = node.right if _number(node.left) is not None else node.left
+            text = ast.unparse(other)
+            if nums & {60.0, 20.0} and ("DEG" in text or "pi" in text):
+                found.append(f"{line}: {ast.unparse(node)}")
+        elif isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            a = node.args
+            pos = a.posonlyargs + a.args
+            pairs = list(zip(pos[len(pos) - len(a.defaults) :], a.defaults))
+            pairs += [(k, d) for k, d in zip(a.kwonlyargs, a.kw_defaults) if d is not None]
+            for arg, default in pairs:
+                if arg.arg in _SETTING_NAMES and _value(default) is not None:
+                    found.append(f"{line}: {node.name}({arg.arg}={_value(default):g})")
+        elif isinstance(node, (ast.Assign, ast.AnnAssign)) and node.value is not None:
+            targets = node.targets if isinstance(node, ast.Assign) else [node.target]
+            for t in targets:
+                named = isinstance(t, ast.Name) and any(w in t.id.lower() for w in _SETTING_WORDS)
+                number = _value(node.value) is not None or isinstance(node.value, ast.Tuple)
+                if named and number:
+                    found.append(f"{line}: {t.id} = {ast.unparse(node.value)}")
+        elif isinstance(node, ast.Dict):
+            for k, v in zip(node.keys, node.values):
+                is_key = isinstance(k, ast.Constant) and k.value in _SETTING_NAMES
+                if is_key and _value(v) is not None:
+                    found.append(f"{line}: {{{k.value!r}: {_value(v):g}}}")
+        elif isinstance(node, ast.Tuple):
+            values = tuple(_number(e) for e in node.elts)
+            if None not in values and any(
+                len(g) == len(values) and all(map(math.isclose, g, values)) for g in _GRIDS
+            ):
+                found.append(f"{line}: the grid {ast.unparse(node)}")
+    return found
+
+
+_CONSTANT_SOURCES = [p for p in SOURCES if p != _OWNER and "_generated" not in p.parts]
+_CONSTANT_SOURCES += sorted((ROOT.parent / "agents").rglob("*.py"))
+
+
+@pytest.mark.parametrize("path", _CONSTANT_SOURCES, ids=lambda p: str(p.relative_to(ROOT.parent)))
+def test_the_papers_constants_are_stated_once(path):
+    found = _restatements(ast.parse(path.read_text()))
+    assert not found, (
+        f"{path.name} restates the paper's constants (see actuation/paper.py): {found}"
+    )
+
+
+def test_the_restatement_check_finds_restatements():
+    code = """
+DEG = math.pi / 180.0
+PHI = 60.0 * DEG
+grid = (5.0, 22.5, 40.0)
+areas = (2e-3, 4e-3, 6e-3, 8e-3, 10e-3)
+def ladder(setting, *, t_off: float = 0.06, step: float = math.radians(0.5)): ...
+SCHEMES = {"constant-pulse-wave": {"trigger": "period", "t_off": 0.06}}
+p.add_argument("--phi-m", type=float, default=60.0)
+make(psi_m=20 * math.pi / 180)
+class Config:
+    slope_step_deg: float = 0.5
+LADDER_STEP_DEG = 0.5
+"""
+    assert len(_restatements(ast.parse(code))) == 10
