@@ -9,19 +9,24 @@ from __future__ import annotations
 
 from bigfoot_gym._lazy import lazy_attributes
 
-_LAZY = {
-    "ConstantField": "bigfoot_gym.actuation.schedules",
-    "ConstantPulseWave": "bigfoot_gym.actuation.schemes",
-    "HeelStrike": "bigfoot_gym.actuation.schemes",
-    "HeelStrikePulse": "bigfoot_gym.actuation.schedules",
-    "NoField": "bigfoot_gym.actuation.schedules",
-    "PiecewiseConstant": "bigfoot_gym.actuation.schedules",
-    "PulseSetting": "bigfoot_gym.actuation.paper",
-    "coil_voltages": "bigfoot_gym.actuation.schemes",
-    "field_from_coils": "bigfoot_gym.actuation.schemes",
-    "make_scheme": "bigfoot_gym.actuation.schemes",
-    "pulse_height": "bigfoot_gym.actuation.paper",
+#: The public names of each module.
+_NAMES = {
+    "bigfoot_gym.actuation.paper": ("PulseSetting", "pulse_height"),
+    "bigfoot_gym.actuation.schedules": (
+        "ConstantField",
+        "HeelStrikePulse",
+        "NoField",
+        "PiecewiseConstant",
+    ),
+    "bigfoot_gym.actuation.schemes": (
+        "ConstantPulseWave",
+        "HeelStrike",
+        "coil_voltages",
+        "field_from_coils",
+        "make_scheme",
+    ),
 }
+_LAZY = {name: module for module, names in _NAMES.items() for name in names}
 
 __all__ = sorted(_LAZY)
 
