@@ -87,10 +87,9 @@ def _grid(study: dict) -> list[str]:
         f"{study['config']['slope_step_deg']:g}° slope ladder, "
         f"{study['config']['duration_s']:g} s per rung. Heel-strike ladders continue from a "
         f"{REFERENCE_MS[0]:g} ms gait; constant-pulse-wave ladders start from rest. Floquet "
-        "multiplier: the "
-        "largest |λ| of the Jacobian of the section map at the rung's fixed point (sound "
-        "estimate); for heel strike also the paper's procedure (average over δ = 0.01 … 0.1 of "
-        "the largest multiplier), which the gait maps show.",
+        "multiplier: the largest |λ| of the Jacobian of the section map at the rung's fixed "
+        "point (sound estimate); for heel strike also the paper's procedure (average over "
+        "δ = 0.01 … 0.1 of the largest multiplier), which the gait maps show.",
         "",
         "| scheme | P_L (ms) | P_Area (ms) | max slope (deg) | stop | flat: gait | flat: velocity "
         "(mm/s) | flat: stride (mm) | flat: max \\|λ\\| | flat: paper avg |",

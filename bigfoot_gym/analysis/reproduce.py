@@ -112,6 +112,7 @@ def grid_tasks(cfg: StudyConfig) -> list[dict]:
     """One `ladder_task` per scheme and grid setting."""
     tasks = []
     for scheme in SCHEMES:
+        warmup_ms = REFERENCE_MS[0] if scheme == "heel-strike" else None
         for pl in cfg.pulse_lengths_ms:
             for pa in cfg.pulse_areas_ms:
                 tasks.append(
@@ -127,9 +128,7 @@ def grid_tasks(cfg: StudyConfig) -> list[dict]:
                         "duration_s": cfg.duration_s,
                         "floquet": True,
                         "paper_floquet": scheme == "heel-strike",
-                        "warmup_pulse_length_ms": REFERENCE_MS[0]
-                        if scheme == "heel-strike"
-                        else None,
+                        "warmup_pulse_length_ms": warmup_ms,
                         "warmup_duration_s": cfg.warmup_s,
                     }
                 )
