@@ -92,46 +92,91 @@ def test_every_kernel_equals_lambdify(specs):
             )
 
 
-def test_fused_dynamics_equal_the_projected_equations(derivation):
+def test_fused_dynamics_equal_the_projected_equations():
     """dyn_s = (Bᵀ M B)⁻¹ Bᵀ (Q − h − M Ḃu), evaluated from the array kernels."""
     rng = np.random.default_rng(1)
     p = BigFootParams().to_array()
     for k, state in enumerate((*sym.STATE_NAMES, "ds")):
         for _ in range(5):
-            q = np.concatenate([rng.uniform(-1, 1, 4), np.zeros(3)])
-            if state == "ds":
-                q[2] = 0.0
-            u4 = rng.uniform(-3, 3, 4)
-            Q4 = rng.uniform(-1e-6, 1e-6, 4)
-            beta = rng.uniform(-0.2, 0.2)
-            M = np.empty((7, 7))
-            gk.mass_matrix(q, p, M)
-            if state == "ds":
-                B = np.empty((7, 2))
-                gk.ds_map(q, p, B)
-                u = u4[:2]
-                qd = B @ u
-                bu = np.empty(7)
-                gk.ds_bias(q, qd, p, bu)
-            else:
-                V = np.empty((3, 4))
-                getattr(gk, f"stance_map_{state}")(q, p, V)
-                B = np.vstack([np.eye(4), V])
-                u = u4
-                qd = B @ u
-                bu3 = np.empty(3)
-                getattr(gk, f"stance_bias_{state}")(q, qd, p, bu3)
-                bu = np.concatenate([np.zeros(4), bu3])
-            h = np.empty(7)
-            gk.bias(q, qd, p, beta, h)
-            Q = np.concatenate([Q4, np.zeros(3)])
-            ud = np.linalg.solve(B.T @ M @ B, B.T @ (Q - h - M @ bu))
+            q, u4, Q4, beta, B, bu, qd, A, f = _projected(state, rng, p)
+            ud = np.linalg.solve(A, f)
             qdd = B @ ud + bu
             r = gk.dyn(k, *q[:4], *u4, p, beta, *Q4)
             assert r[0] == 1.0
             np.testing.assert_allclose(r[1:5], qdd[:4], rtol=1e-9, atol=1e-9)
             np.testing.assert_allclose(r[5:8], qd[4:7], rtol=1e-9, atol=1e-15)
             np.testing.assert_allclose(r[8:11], qdd[4:7], rtol=1e-9, atol=1e-12)
+
+
+def _projected(state, rng, p):
+    """A random point of a contact state and its projected system, from the array kernels."""
+    q = np.concatenate([rng.uniform(-1, 1, 4), np.zeros(3)])
+    if state == "ds":
+        q[2] = 0.0
+    u4 = rng.uniform(-3, 3, 4)
+    Q4 = rng.uniform(-1e-6, 1e-6, 4)
+    beta = rng.uniform(-0.2, 0.2)
+    M = np.empty((7, 7))
+    gk.mass_matrix(q, p, M)
+    if state == "ds":
+        B = np.empty((7, 2))
+        gk.ds_map(q, p, B)
+        qd = B @ u4[:2]
+        bu = np.empty(7)
+        gk.ds_bias(q, qd, p, bu)
+    else:
+        V = np.empty((3, 4))
+        getattr(gk, f"stance_map_{state}")(q, p, V)
+        B = np.vstack([np.eye(4), V])
+        qd = B @ u4
+        bu3 = np.empty(3)
+        getattr(gk, f"stance_bias_{state}")(q, qd, p, bu3)
+        bu = np.concatenate([np.zeros(4), bu3])
+    h = np.empty(7)
+    gk.bias(q, qd, p, beta, h)
+    Q = np.concatenate([Q4, np.zeros(3)])
+    A = B.T @ M @ B
+    f = B.T @ (Q - h - M @ bu)
+    return q, u4, Q4, beta, B, bu, qd, A, f
+
+
+def test_fused_system_equals_the_projected_equations():
+    """sys_s returns Bᵀ M B (upper triangle), Bᵀ (Q − h − M Ḃu), and B, Ḃu, q̇ for X, Y, Z."""
+    rng = np.random.default_rng(2)
+    p = BigFootParams().to_array()
+    upper = [(a, c) for a in range(4) for c in range(a, 4)]
+    for k, state in enumerate(sym.STATE_NAMES):
+        for _ in range(5):
+            q, u4, Q4, beta, B, bu, qd, A, f = _projected(state, rng, p)
+            r = np.array(gk.sys(k, *q[:4], *u4, p, beta, *Q4))
+            np.testing.assert_allclose(r[:10], [A[a, c] for a, c in upper], rtol=1e-9, atol=1e-15)
+            np.testing.assert_allclose(r[10:14], f, rtol=1e-9, atol=1e-12)
+            rows = np.hstack([bu[4:, None], B[4:]]).ravel()
+            np.testing.assert_allclose(r[14:29], rows, rtol=1e-9, atol=1e-15)
+            np.testing.assert_allclose(r[29:32], qd[4:], rtol=1e-9, atol=1e-15)
+
+
+def test_mass_bias_equals_the_array_kernels():
+    """mass_bias gives the entries of mass_matrix and bias (which ignores Ẋ, Ẏ, Ż) from the
+    angles, the sines and cosines of φ and ψ, and the angular rates."""
+    rng = np.random.default_rng(3)
+    p = BigFootParams().to_array()
+    names = [n for n, _ in codegen._mass_bias_names(sym.derive())]
+    for _ in range(5):
+        q = np.concatenate([rng.uniform(-1.2, 1.2, 4), np.zeros(3)])
+        qd = np.concatenate([rng.uniform(-3, 3, 4), rng.uniform(-0.01, 0.01, 3)])
+        beta = rng.uniform(-0.3, 0.3)
+        M = np.empty((7, 7))
+        h = np.empty(7)
+        gk.mass_matrix(q, p, M)
+        gk.bias(q, qd, p, beta, h)
+        trig = (np.cos(q[2]), np.sin(q[2]), np.cos(q[3]), np.sin(q[3]))
+        got = gk.mass_bias(q[0], q[1], *trig, *qd[:4], p, beta)
+        expected = [M[int(n[2]), int(n[4])] if n.startswith("M_") else h[int(n[2])] for n in names]
+        np.testing.assert_allclose(got, expected, rtol=1e-9, atol=1e-15)
+        assert all(
+            M[i, j] == 0.0 for i in range(7) for j in range(i, 7) if f"M_{i}_{j}" not in names
+        )
 
 
 @pytest.mark.slow

@@ -95,7 +95,16 @@ def kernel_specs(d: sym.Derivation | None = None) -> list[KernelSpec]:
 
 
 class _Printer(PythonCodePrinter):
-    """Plain ``math`` calls, which numba compiles; integer powers as products."""
+    """Python for numba: plain ``math`` calls, integer powers as products, float fractions.
+
+    A fraction prints as a float literal (``0.5``: the same double as ``1/2``, with no
+    division to compile).
+    """
+
+    def _print_Rational(self, expr):
+        if expr.q == 1:
+            return str(expr.p)
+        return repr(float(expr))
 
     def _print_Pow(self, expr, rational=False):
         base, e = expr.as_base_exp()
@@ -178,121 +187,171 @@ def _dispatcher(name: str, args: tuple[str, ...], kind: str) -> str:
 
 
 # ---------------------------------------------------------------------------------------------
-# Fused right-hand sides: one straight-line function per contact state that evaluates
-# M, h, B and Ḃu, forms Bᵀ M B u̇ = Bᵀ (Q − h − M Ḃu) and solves it with an unrolled
-# Cholesky factorisation, all in local scalars (no array traffic in the hot loop).
+# Fused right-hand sides: per contact state, straight-line functions that evaluate M, h, B and
+# Ḃu, form Bᵀ M B u̇ = Bᵀ (Q − h − M Ḃu) and solve it with an unrolled LDLᵀ factorisation,
+# all in local scalars (no array traffic in the hot loop).
+#
+# M(q) and h(q, q̇) do not depend on the contact state (X, Y, Z are cyclic and enter the
+# velocities only through Ẋ, Ẏ, Ż, with constant coefficients, so h involves only the angles
+# and their rates). One kernel, `mass_bias`, evaluates them for the four single-support
+# states, from the sines and cosines of φ and ψ that the state's kernel computes once; each
+# state adds its own B and Ḃu, in `sys_<state>` (the linear system, unsolved) and in
+# `dyn_<state>` (solved). Double support evaluates its own M and h, simpler at φ = 0.
 # ---------------------------------------------------------------------------------------------
-def _fused_parts(d: sym.Derivation, state: str):
-    """(B with symbolic V entries, V entries, Ḃu (7), independent speeds, qd (7)) of a state."""
-    if state == "ds":
-        u = [sym.dth1, sym.dth2]
-        Bmat = d.ds_map
-        vnames = {}
-        bu = list(d.ds_bias)
-    else:
-        u = list(sym.U4)
-        V = d.stance_map[state]
-        vnames = {}
-        Bmat = sp.zeros(7, 4)
-        for a in range(4):
-            Bmat[a, a] = 1
-        for k in range(3):
-            for a in range(4):
-                if V[k, a] != 0:
-                    name = sp.Symbol(f"V_{k}_{a}")
-                    vnames[name] = V[k, a]
-                    Bmat[4 + k, a] = name
-        bu = [0, 0, 0, 0] + list(d.stance_bias[state])
-    qd = [sum((Bmat[i, a] * u[a] for a in range(len(u))), sp.S.Zero) for i in range(7)]
-    return Bmat, vnames, bu, u, qd
+FUSED_ARGS = (
+    "th1",
+    "th2",
+    "phi",
+    "psi",
+    "dth1",
+    "dth2",
+    "dphi",
+    "dpsi",
+    "p",
+    "beta",
+    "Q0",
+    "Q1",
+    "Q2",
+    "Q3",
+)
+MASS_BIAS_ARGS = (
+    "th1",
+    "th2",
+    "c_phi",
+    "s_phi",
+    "c_psi",
+    "s_psi",
+    "dth1",
+    "dth2",
+    "dphi",
+    "dpsi",
+    "p",
+    "beta",
+)
+_TRIG = {
+    sp.cos(sym.phi): sp.Symbol("c_phi", real=True),
+    sp.sin(sym.phi): sp.Symbol("s_phi", real=True),
+    sp.cos(sym.psi): sp.Symbol("c_psi", real=True),
+    sp.sin(sym.psi): sp.Symbol("s_psi", real=True),
+}
+_TRIG_LINES = [f"{s.name} = math.{type(f).__name__}({f.args[0].name})" for f, s in _TRIG.items()]
 
 
-def _render_fused(d: sym.Derivation, state: str, printer: _Printer) -> str:
-    Bmat, vnames, bu, u, qd = _fused_parts(d, state)
-    n = len(u)
-    vsub = dict(vnames)
-    qd_true = [e.subs(vsub) for e in qd]
-    subs_qd = dict(zip(list(sym.QD), qd_true, strict=True))
-    if state == "ds":
-        subs_qd[sym.dphi] = 0
-    M = d.mass_matrix
-    h = d.bias.subs(subs_qd)
-    bu = [sp.sympify(e).subs(subs_qd) for e in bu]
-    if state == "ds":
-        M = M.subs(sym.phi, 0)
-        h = h.subs(sym.phi, 0)
-        bu = [e.subs(sym.phi, 0) for e in bu]
-    named = []
-    for name, e in vnames.items():
-        named.append((name.name, e))
-    for i in range(7):
-        for j in range(i, 7):
-            if M[i, j] != 0:
-                named.append((f"M_{i}_{j}", M[i, j]))
-    for i in range(7):
-        if h[i] != 0:
-            named.append((f"h_{i}", h[i]))
-    for i in range(7):
-        if bu[i] != 0:
-            named.append((f"bu_{i}", bu[i]))
-    exprs = [e.subs(sp.sqrt(sym.H_B**2 - sym.L**2), _H) for _, e in named]
+def _prepared(e) -> sp.Expr:
+    """An expression with H named and the sines and cosines of φ, ψ as symbols."""
+    return sp.sympify(e).subs(sp.sqrt(sym.H_B**2 - sym.L**2), _H).xreplace(_TRIG)
+
+
+def _straight_line(named, printer: _Printer, allowed: set[str]) -> tuple[list[str], set[str]]:
+    """Assignments ``name = expr`` for ``named`` after common-subexpression elimination.
+
+    Returns the lines (temporaries first) and the names they read. Fails when an expression
+    reads a symbol outside ``allowed`` or the parameters.
+    """
+    exprs = [_prepared(e) for _, e in named]
     reps, reduced = sp.cse(exprs, optimizations="basic", symbols=sp.numbered_symbols("x"))
     used = set()
     for e in [r for _, r in reps] + list(reduced):
         used |= {s.name for s in e.free_symbols}
-    args = (
-        "th1",
-        "th2",
-        "phi",
-        "psi",
-        "dth1",
-        "dth2",
-        "dphi",
-        "dpsi",
-        "p",
-        "beta",
-        "Q0",
-        "Q1",
-        "Q2",
-        "Q3",
+    temps = {s.name for s, _ in reps}
+    stray = used - temps - allowed - set(PARAM_NAMES) - {"H"}
+    if stray:
+        raise ValueError(f"unexpected symbols {sorted(stray)} in {[n for n, _ in named]}")
+    lines = [f"{s} = {printer.doprint(r)}" for s, r in reps]
+    lines += [f"{nm} = {printer.doprint(r)}" for (nm, _), r in zip(named, reduced, strict=True)]
+    return lines, used
+
+
+def _param_lines(used: set[str]) -> list[str]:
+    """Bindings of the parameters read (and of H = sqrt(H_B² − L²) when it is read)."""
+    if "H" in used:
+        used = used | {"H_B", "L"}
+    lines = [f"{nm} = p[{i}]" for i, nm in enumerate(PARAM_NAMES) if nm in used]
+    if "H" in used:
+        lines.append("H = math.sqrt(H_B*H_B - L*L)")
+    return lines
+
+
+def _def(name: str, args, doc: str, body: list[str]) -> str:
+    lines = ["@njit(cache=True)", f"def {name}({', '.join(args)}):", f'    """{doc}"""']
+    return "\n".join(lines + ["    " + ln for ln in body]) + "\n"
+
+
+def _mass_bias_names(d: sym.Derivation, subs: dict | None = None) -> list[tuple[str, sp.Expr]]:
+    """The nonzero entries of M (upper triangle, row by row) and of h, named M_i_j and h_i.
+
+    ``subs`` is applied first (double support: φ = 0, φ̇ = 0, ψ̇ from the wheels' speeds).
+    """
+    M, h = d.mass_matrix, d.bias
+    if subs:
+        M, h = M.subs(subs), h.subs(subs)
+    named = [(f"M_{i}_{j}", M[i, j]) for i in range(7) for j in range(i, 7) if M[i, j] != 0]
+    return named + [(f"h_{i}", h[i]) for i in range(7) if h[i] != 0]
+
+
+def _render_mass_bias(d: sym.Derivation, printer: _Printer) -> str:
+    named = _mass_bias_names(d)
+    allowed = set(MASS_BIAS_ARGS) - {"p"}
+    lines, used = _straight_line(named, printer, allowed)
+    body = _param_lines(used) + lines
+    body.append("return (" + ", ".join(nm for nm, _ in named) + ",)")
+    doc = (
+        "Generated: M (upper triangle, nonzero entries, row by row) and h (nonzero entries) "
+        "as a tuple, from the angles' sines and cosines and the angular rates."
     )
-    body = []
-    if "H" in used:
-        used |= {"H_B", "L"}
-    body += [f"{nm} = p[{i}]" for i, nm in enumerate(PARAM_NAMES) if nm in used]
-    if "H" in used:
-        body.append("H = math.sqrt(H_B*H_B - L*L)")
+    return _def("mass_bias", MASS_BIAS_ARGS, doc, body)
+
+
+def _constraint_map(d: sym.Derivation, state: str):
+    """B (7 x n) with named symbols for its non-constant entries, those entries, Ḃu (7), u.
+
+    Entries that vanish identically (once expanded) are zeros of B and Ḃu.
+    """
     if state == "ds":
-        body.append("phi = 0.0")
-    body += [f"{s} = {printer.doprint(r)}" for s, r in reps]
-    body += [f"{nm} = {printer.doprint(r)}" for (nm, _), r in zip(named, reduced, strict=True)]
-    have = {nm for nm, _ in named}
+        u = [sym.dth1, sym.dth2]
+        full = d.ds_map
+        bu = list(d.ds_bias)
+        label = "B_{i}_{a}"
+        rows = range(7)
+    else:
+        u = list(sym.U4)
+        full = sp.zeros(7, 4)
+        for a in range(4):
+            full[a, a] = 1
+        full[4:, :] = d.stance_map[state]
+        bu = [0, 0, 0, 0, *d.stance_bias[state]]
+        label = "V_{k}_{a}"
+        rows = range(4, 7)
+    bu = [0 if sp.expand(_prepared(e)) == 0 else e for e in bu]
+    Bmat = sp.Matrix(full)
+    entries = []
+    for i in rows:
+        for a in range(len(u)):
+            e = full[i, a]
+            if sp.expand(_prepared(e)) == 0:
+                Bmat[i, a] = 0
+                continue
+            if e.is_number:
+                continue
+            name = sp.Symbol(label.format(i=i, k=i - 4, a=a))
+            entries.append((name.name, e))
+            Bmat[i, a] = name
+    return Bmat, entries, bu, u
+
+
+def _assembly(Bmat, n: int, have: set[str]) -> list[str]:
+    """Lines for r = Q − h − M Ḃu, f = Bᵀ r, MB = M B and the upper triangle of A = Bᵀ M B."""
 
     def Mij(i, j):
         a, b = (i, j) if i <= j else (j, i)
         return f"M_{a}_{b}" if f"M_{a}_{b}" in have else None
 
-    def term(*factors):
-        return "*".join(factors)
-
     def Bentry(i, a):
         e = Bmat[i, a]
-        if e == 0:
-            return None
-        if e == 1:
-            return "1"
-        return printer.doprint(e.subs(sp.sqrt(sym.H_B**2 - sym.L**2), _H))
+        return None if e == 0 else str(e)
 
-    def qd_lines():
-        # Ẋ, Ẏ, Ż = rows 4..6 of B times u
-        lines = []
-        for i in (4, 5, 6):
-            parts = [f"({Bentry(i, a)})*{u[a].name}" for a in range(n) if Bentry(i, a)]
-            lines.append(f"qd_{i} = {' + '.join(parts) if parts else '0.0'}")
-        return lines
-
+    body = []
     Q = ["Q0", "Q1", "Q2", "Q3", None, None, None]
-    # r = Q - h - M bu
     for i in range(7):
         parts = []
         if Q[i]:
@@ -303,7 +362,6 @@ def _render_fused(d: sym.Derivation, state: str, printer: _Printer) -> str:
             if f"bu_{j}" in have and Mij(i, j):
                 parts.append(f"-{Mij(i, j)}*bu_{j}")
         body.append(f"r_{i} = {' + '.join(parts) if parts else '0.0'}".replace("+ -", "- "))
-    # fr = Bᵀ r ; MB = M B ; Mr = Bᵀ M B
     for a in range(n):
         parts = []
         for i in range(7):
@@ -331,80 +389,124 @@ def _render_fused(d: sym.Derivation, state: str, printer: _Printer) -> str:
                     continue
                 parts.append(f"MB_{i}_{c}" if be == "1" else f"({be})*MB_{i}_{c}")
             body.append(f"A_{a}_{c} = {' + '.join(parts)}")
-    # the linear system without its solution, for the stick-slip friction of the core
-    sys_text = ""
-    if state != "ds":
-        sb = list(body) + qd_lines()
-        items = [f"A_{a}_{c}" for a in range(n) for c in range(a, n)]
-        items += [f"f_{a}" for a in range(n)]
-        for i in (4, 5, 6):
-            items.append(f"bu_{i}" if f"bu_{i}" in have else "0.0")
-            items += [Bentry(i, a) or "0.0" for a in range(n)]
-        items += ["qd_4", "qd_5", "qd_6"]
-        sb.append("return (" + ", ".join(items) + ",)")
-        sdoc = (
-            f'    """Generated: the reduced system A u̇ = f in state {state}, unsolved. Returns '
-            "(A upper triangle row by row (10), f (4), for Ẍ, Ÿ, Z̈: Ḃu and the row of B "
-            '(5 each), Ẋ, Ẏ, Ż)."""'
-        )
-        sys_text = (
-            "\n".join(
-                ["@njit(cache=True)", f"def sys_{state}({', '.join(args)}):", sdoc]
-                + ["    " + ln for ln in sb]
-            )
-            + "\n\n\n"
-        )
-    # unrolled Cholesky A = L Lᵀ and the two triangular solves
+    return body
+
+
+def _ldl_solve(n: int, A, f, fail: str) -> list[str]:
+    """Unrolled A = L D Lᵀ (unit lower L) and the solves for ud_0..ud_{n-1}.
+
+    ``A(a, c)`` and ``f(a)`` give the expressions of the upper triangle and the right-hand
+    side; ``fail`` is the statement run when A is not positive definite (a pivot ≤ 0). One
+    division per pivot and no square root keep the dependency chain short.
+    """
+    body = []
     for j in range(n):
-        s = f"A_{j}_{j}" + "".join(f" - L_{j}_{k}*L_{j}_{k}" for k in range(j))
-        body.append(f"s = {s}")
-        body.append("if not s > 0.0:")
-        body.append("    return (0.0,) * 12")
-        body.append(f"L_{j}_{j} = math.sqrt(s)")
+        s = A(j, j) + "".join(f" - L_{j}_{k}*E_{j}_{k}" for k in range(j))
+        body += [f"D_{j} = {s}", f"if not D_{j} > 0.0:", f"    {fail}", f"R_{j} = 1.0/D_{j}"]
         for i in range(j + 1, n):
-            s = f"A_{j}_{i}" + "".join(f" - L_{i}_{k}*L_{j}_{k}" for k in range(j))
-            body.append(f"L_{i}_{j} = ({s})/L_{j}_{j}")
+            s = A(j, i) + "".join(f" - L_{i}_{k}*E_{j}_{k}" for k in range(j))
+            body.append(f"E_{i}_{j} = {s}")
+            body.append(f"L_{i}_{j} = E_{i}_{j}*R_{j}")
     for i in range(n):
-        s = f"f_{i}" + "".join(f" - L_{i}_{k}*z_{k}" for k in range(i))
-        body.append(f"z_{i} = ({s})/L_{i}_{i}")
+        s = f(i) + "".join(f" - L_{i}_{k}*z_{k}" for k in range(i))
+        body.append(f"z_{i} = {s}")
     for i in range(n - 1, -1, -1):
-        s = f"z_{i}" + "".join(f" - L_{k}_{i}*ud_{k}" for k in range(i + 1, n))
-        body.append(f"ud_{i} = ({s})/L_{i}_{i}")
-    # q̈ = B u̇ + Ḃu, q̇ of the positions
-    outs = []
+        s = f"z_{i}*R_{i}" + "".join(f" - L_{k}_{i}*ud_{k}" for k in range(i + 1, n))
+        body.append(f"ud_{i} = {s}")
+    return body
+
+
+def _mass_bias_call(d: sym.Derivation) -> str:
+    names = ", ".join(nm for nm, _ in _mass_bias_names(d))
+    return f"{names} = mass_bias({', '.join(MASS_BIAS_ARGS)})"
+
+
+def _stance_parts(d: sym.Derivation, state: str, printer: _Printer):
+    """Body lines up to A and f, B, the names defined, and the X, Y, Z rows of q̇.
+
+    Single support calls `mass_bias`; double support, whose M and h simplify at φ = 0,
+    evaluates its own, in one common-subexpression pass with its B and Ḃu.
+    """
+    Bmat, entries, bu, u = _constraint_map(d, state)
+    named = entries + [(f"bu_{i}", e) for i, e in enumerate(bu) if e != 0]
+    allowed = {s.name for s in (*sym.ANGLES, *sym.U4)} | {s.name for s in _TRIG.values()}
+    if state == "ds":
+        dpsi = sum((d.ds_map[3, a] * u[a] for a in range(2)), sp.S.Zero)
+        mass_bias = _mass_bias_names(d, {sym.phi: 0, sym.dphi: 0, sym.dpsi: dpsi})
+        named += mass_bias
+        allowed |= {sym.beta.name}
+    lines, used = _straight_line(named, printer, allowed)
+    body = _param_lines(used)
+    body += [ln for ln in _TRIG_LINES if ln.split(" = ")[0] in used or state != "ds"]
+    body += lines
+    have = {nm for nm, _ in named}
+    if state == "ds":
+        qd3 = " + ".join(f"{Bmat[3, a]}*{u[a].name}" for a in range(2) if Bmat[3, a] != 0)
+        body.append(f"qd_3 = {qd3}")
+    else:
+        have |= {nm for nm, _ in _mass_bias_names(d)}
+        body.append(_mass_bias_call(d))
+    body += _assembly(Bmat, len(u), have)
+
+    def bentry(i, a):
+        e = Bmat[i, a]
+        return None if e == 0 else str(e)
+
+    qd = []
+    for i in (4, 5, 6):
+        parts = [f"({bentry(i, a)})*{u[a].name}" for a in range(len(u)) if bentry(i, a)]
+        qd.append(f"qd_{i} = {' + '.join(parts) if parts else '0.0'}")
+    return body, Bmat, have, u, qd
+
+
+def _render_system(d: sym.Derivation, state: str, printer: _Printer) -> str:
+    """`sys_<state>`: the reduced system A u̇ = f of a single-support state, unsolved."""
+    body, Bmat, have, u, qd = _stance_parts(d, state, printer)
+    body += qd
+    items = [f"A_{a}_{c}" for a in range(4) for c in range(a, 4)]
+    items += [f"f_{a}" for a in range(4)]
+    for i in (4, 5, 6):
+        items.append(f"bu_{i}" if f"bu_{i}" in have else "0.0")
+        items += [str(Bmat[i, a]) if Bmat[i, a] != 0 else "0.0" for a in range(4)]
+    items += ["qd_4", "qd_5", "qd_6"]
+    body.append("return (" + ", ".join(items) + ",)")
+    doc = (
+        f"Generated: the reduced system A u̇ = f in state {state}, unsolved. Returns "
+        "(A upper triangle row by row (10), f (4), for Ẍ, Ÿ, Z̈: Ḃu and the row of B "
+        "(5 each), Ẋ, Ẏ, Ż)."
+    )
+    return _def(f"sys_{state}", FUSED_ARGS, doc, body)
+
+
+def _render_dynamics(d: sym.Derivation, state: str, printer: _Printer) -> str:
+    """`dyn_<state>`: the reduced system of the state solved for q̈ (LDLᵀ, unrolled)."""
+    body, Bmat, have, u, qd = _stance_parts(d, state, printer)
+    n = len(u)
+    body += _ldl_solve(n, lambda a, c: f"A_{a}_{c}", lambda a: f"f_{a}", "return (0.0,) * 12")
     for i in range(7):
         parts = [f"bu_{i}"] if f"bu_{i}" in have else []
         for a in range(n):
-            be = Bentry(i, a)
-            if be is None:
-                continue
-            parts.append(f"ud_{a}" if be == "1" else f"({be})*ud_{a}")
+            e = Bmat[i, a]
+            if e != 0:
+                parts.append(f"ud_{a}" if e == 1 else f"({e})*ud_{a}")
         body.append(f"qdd_{i} = {' + '.join(parts) if parts else '0.0'}")
-    body += qd_lines()
+    body += qd
     outs = ["1.0"] + [f"qdd_{i}" for i in range(4)] + ["qd_4", "qd_5", "qd_6"]
     outs += ["qdd_4", "qdd_5", "qdd_6"]
     if state == "ds":
-        body.append(
-            "qd_3 = "
-            + " + ".join(
-                f"({Bentry(3, a)})*{u[a].name}" for a in range(n) if Bentry(3, a) is not None
-            )
-        )
         outs.append("qd_3")
     else:
         outs.append("dpsi")
     body.append("return " + ", ".join(outs))
     doc = (
-        f'    """Generated: reduced dynamics in state {state}. Returns (ok, θ̈1, θ̈2, φ̈, ψ̈, '
-        'Ẋ, Ẏ, Ż, Ẍ, Ÿ, Z̈, ψ̇)."""'
+        f"Generated: reduced dynamics in state {state}. Returns (ok, θ̈1, θ̈2, φ̈, ψ̈, "
+        "Ẋ, Ẏ, Ż, Ẍ, Ÿ, Z̈, ψ̇)."
     )
-    lines = ["@njit(cache=True)", f"def dyn_{state}({', '.join(args)}):", doc]
-    lines += ["    " + ln for ln in body]
-    return sys_text + "\n".join(lines) + "\n"
+    return _def(f"dyn_{state}", FUSED_ARGS, doc, body)
 
 
 def _fused_dispatcher() -> str:
-    args = "th1, th2, phi, psi, dth1, dth2, dphi, dpsi, p, beta, Q0, Q1, Q2, Q3"
+    args = ", ".join(FUSED_ARGS)
     lines = ["@njit(cache=True)", f"def dyn(state, {args}):"]
     lines.append('    """Generated: reduced dynamics for contact state 0..4 (a, b, c, d, ds)."""')
     for k, s in enumerate((*sym.STATE_NAMES, "ds")):
@@ -449,8 +551,11 @@ def generate(path: Path = GENERATED) -> str:
     blocks.append(_dispatcher("height", ("q", "p"), "scalar"))
     blocks.append(_dispatcher("contact_jacobian", ("q", "p"), "array"))
     blocks.append(_dispatcher("contact_jdot", ("q", "qd", "p"), "array"))
+    blocks.append(_render_mass_bias(d, printer))
+    for state in sym.STATE_NAMES:
+        blocks.append(_render_system(d, state, printer))
     for state in (*sym.STATE_NAMES, "ds"):
-        blocks.append(_render_fused(d, state, printer))
+        blocks.append(_render_dynamics(d, state, printer))
     blocks.append(_fused_dispatcher())
     text = "\n".join(header) + "\n" + "\n\n".join(blocks)
     path.parent.mkdir(parents=True, exist_ok=True)
