@@ -6,6 +6,10 @@ import os
 
 import pytest
 
+# No compile notice in the tests' output (set before any test module imports the kernels; the
+# subprocesses of the tests inherit it). tests/test_compile_notice.py turns it on where needed.
+os.environ["BIGFOOT_COMPILE_NOTICE"] = "0"
+
 
 @pytest.fixture(autouse=True, scope="session")
 def _sb3_default_logs_in_a_temporary_folder(tmp_path_factory):

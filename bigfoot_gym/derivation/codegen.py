@@ -524,6 +524,19 @@ def _fused_dispatcher() -> str:
     return "\n".join(lines) + "\n"
 
 
+#: ``_generated/__init__.py``: importing the kernels installs the compile notice.
+PACKAGE_INIT = '''"""Generated code (do not edit); see bigfoot_gym.derivation.
+
+Importing the kernels installs the one-line notice printed when they compile
+(`bigfoot_gym._compile_notice`).
+"""
+
+from bigfoot_gym import _compile_notice
+
+_compile_notice.install()
+'''
+
+
 def generate(path: Path = GENERATED) -> str:
     """Derive the model and write the kernel module. Returns the text written."""
     printer = _Printer({"fully_qualified_modules": True})
@@ -559,8 +572,6 @@ def generate(path: Path = GENERATED) -> str:
     blocks.append(_fused_dispatcher())
     text = "\n".join(header) + "\n" + "\n\n".join(blocks)
     path.parent.mkdir(parents=True, exist_ok=True)
-    init = path.parent / "__init__.py"
-    if not init.exists():
-        init.write_text('"""Generated code (do not edit); see bigfoot_gym.derivation."""\n')
+    (path.parent / "__init__.py").write_text(PACKAGE_INIT)
     path.write_text(text)
     return text
