@@ -84,7 +84,22 @@ def main() -> None:
             f"{loose['steps_per_s'] / tol[0]['steps_per_s']:.2f}x the default tolerance",
         )
     )
-    rows.append(("cold start, numba cache", f"{cold['cached']['total_s']:.2f} s", ""))
+    sim = cold["simulate"]
+    rows.append(
+        (
+            "bigfoot simulate, empty cache",
+            f"{sim['empty_cache']['wall_s']:.1f} s",
+            f"target <= {cold_start.TARGET_COLD_S:g} s",
+        )
+    )
+    rows.append(
+        (
+            "bigfoot simulate, numba cache",
+            f"{sim['warm']['wall_s']:.2f} s",
+            f"target <= {cold_start.TARGET_WARM_S:g} s",
+        )
+    )
+    rows.append(("cold start, numba cache", f"{cold['cached']['total_s']:.2f} s", "first env step"))
     rows.append(("cold start, empty cache", f"{cold['empty_cache']['total_s']:.1f} s", ""))
     print()
     print(f"summary ({platform.processor() or platform.machine()}, {os.cpu_count()} cores)")

@@ -5,8 +5,9 @@ from __future__ import annotations
 import math
 
 import pytest
+from numba import njit
 
-from benchmarks import ppo_speed, tolerance
+from benchmarks import cold_start, ppo_speed, tolerance
 
 
 def test_one_step_comparison_is_exact_at_the_same_tolerance():
@@ -38,3 +39,54 @@ def test_ppo_benchmark_times_the_environment_inside_the_wall_time():
     assert r["steps"] >= 64 and math.isfinite(r["steps_per_s"])
     assert 0.0 < r["env_share"] < 1.0
     assert "env share" in ppo_speed.report([r, r])
+
+
+def test_compile_recorder_splits_self_from_inclusive_time():
+    @njit
+    def inner(x):
+        return 2.0 * x
+
+    @njit
+    def outer(x):
+        return inner(x) + 1.0
+
+    recorder = cold_start.CompileRecorder().start()
+    try:
+        outer(1.0)
+    finally:
+        recorder.stop()
+    rows = {r["name"].rsplit(".", 1)[-1]: r for r in recorder.table()}
+    assert rows["inner"]["n"] == 1 and rows["outer"]["n"] == 1
+    assert rows["inner"]["self_s"] == pytest.approx(rows["inner"]["inclusive_s"])
+    assert rows["outer"]["self_s"] == pytest.approx(
+        rows["outer"]["inclusive_s"] - rows["inner"]["inclusive_s"]
+    )
+
+
+def test_cold_start_probes_a_command_that_compiles_nothing():
+    """The subprocess plumbing on `bigfoot params`: no kernel compiles, no notice."""
+    r = cold_start.run(argv=("params",), warm_repeats=1, env_step=False)
+    cold, warm = r["simulate"]["empty_cache"], r["simulate"]["warm"]
+    assert cold["status"] == 0 and cold["kernels"] == [] and cold["notices"] == 0
+    assert 0.0 < warm["wall_s"] and 0.0 < r["floor"]["wall_s"]
+    assert "bigfoot params" in cold_start.report(r)
+
+
+def test_cold_start_report_gives_ratios_targets_and_the_breakdown():
+    kernels = [
+        {"name": "bigfoot_gym.sim.core.advance", "n": 1, "self_s": 4.0, "inclusive_s": 12.0},
+        {"name": "bigfoot_gym._generated.kernels.dyn", "n": 2, "self_s": 3.0, "inclusive_s": 3.0},
+    ]
+    r = {
+        "argv": ["simulate"],
+        "floor": {"wall_s": 0.5},
+        "simulate": {
+            "empty_cache": {"wall_s": 15.0, "notices": 1, "kernels": kernels},
+            "warm": {"wall_s": 1.5, "notices": 0, "kernels": []},
+        },
+    }
+    text = cold_start.report(r)
+    assert "30x numba's floor" in text and "10x faster" in text
+    assert "target <= 20 s: met" in text and "target <= 2 s: met" in text
+    assert "1x cold, 0x warm" in text and "generated kernels 3.00 s self" in text
+    assert text.index("core.advance") < text.index("gk.dyn")
