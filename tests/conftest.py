@@ -17,6 +17,10 @@ from pathlib import Path
 
 import pytest
 
+# No compile notice in the tests' output (set before any test module imports the kernels; the
+# subprocesses of the tests inherit it). tests/test_compile_notice.py turns it on where needed.
+os.environ["BIGFOOT_COMPILE_NOTICE"] = "0"
+
 PLATFORM_SKIP = "platform_skip"
 """Name of the marker of a documented platform skip."""
 

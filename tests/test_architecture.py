@@ -15,7 +15,7 @@ from bigfoot_gym.sim import core, layout
 ROOT = Path(__file__).resolve().parents[1] / "bigfoot_gym"
 #: The layers, bottom first: a module may import its own layer and the ones below it.
 LAYERS = (
-    ("argtypes", "_lazy", "_numba_cache"),
+    ("argtypes", "_lazy", "_numba_cache", "_compile_notice"),
     ("model",),
     ("derivation", "_generated"),
     ("sim",),
