@@ -19,6 +19,7 @@ from __future__ import annotations
 import os
 import sys
 import threading
+from pathlib import Path
 from typing import TextIO
 
 #: Empty-cache compile time (s) of the kernels behind an entry point, on the standard machine
@@ -35,8 +36,26 @@ _lock = threading.Lock()
 _listener = None
 
 
+#: The kernel whose compilation dominates (the integrator with the generated dynamics).
+CORE = "bigfoot_gym.sim.hybrid.advance"
+
+
+def core_cached() -> bool:
+    """Whether numba's cache holds the compiled integrator (`CORE`)."""
+    root = os.environ.get("NUMBA_CACHE_DIR")
+    if root:
+        return any(Path(root).rglob("hybrid.advance-*.nbi"))
+    return any((Path(__file__).parent / "sim" / "__pycache__").glob("hybrid.advance-*.nbi"))
+
+
 def message(name: str) -> str:
-    """The notice for a compilation that starts at the kernel ``name`` (module.qualname)."""
+    """The notice for a compilation that starts at the kernel ``name`` (module.qualname).
+
+    Whatever kernel compiles first, the integrator follows when it is not cached yet, so the
+    estimate is then the integrator's.
+    """
+    if name != CORE and not core_cached():
+        name = CORE
     seconds = COMPILE_SECONDS.get(name, DEFAULT_SECONDS)
     return f"compiling the simulator, once, about {seconds:.0f} s"
 

@@ -74,7 +74,7 @@ def test_cold_start_probes_a_command_that_compiles_nothing():
 
 def test_cold_start_report_gives_ratios_targets_and_the_breakdown():
     kernels = [
-        {"name": "bigfoot_gym.sim.core.advance", "n": 1, "self_s": 4.0, "inclusive_s": 12.0},
+        {"name": "bigfoot_gym.sim.hybrid.advance", "n": 1, "self_s": 4.0, "inclusive_s": 12.0},
         {"name": "bigfoot_gym._generated.kernels.dyn", "n": 2, "self_s": 3.0, "inclusive_s": 3.0},
     ]
     r = {
@@ -89,4 +89,4 @@ def test_cold_start_report_gives_ratios_targets_and_the_breakdown():
     assert "30x numba's floor" in text and "10x faster" in text
     assert "target <= 20 s: met" in text and "target <= 2 s: met" in text
     assert "1x cold, 0x warm" in text and "generated kernels 3.00 s self" in text
-    assert text.index("core.advance") < text.index("gk.dyn")
+    assert text.index("hybrid.advance") < text.index("gk.dyn")

@@ -33,11 +33,22 @@ def _kernel(module: str):
     return njit(f)
 
 
-def test_message_names_the_estimate():
+def test_message_names_the_estimate(monkeypatch):
     m = _compile_notice.message("bigfoot_gym.sim.hybrid.advance")
     seconds = _compile_notice.COMPILE_SECONDS["bigfoot_gym.sim.hybrid.advance"]
     assert m == f"compiling the simulator, once, about {seconds:.0f} s"
+    monkeypatch.setattr(_compile_notice, "core_cached", lambda: True)
     assert f"about {_compile_notice.DEFAULT_SECONDS:.0f} s" in _compile_notice.message("x.y")
+    monkeypatch.setattr(_compile_notice, "core_cached", lambda: False)  # the core follows
+    assert _compile_notice.message("x.y") == m
+
+
+def test_the_core_cache_is_found_where_numba_keeps_it(tmp_path, monkeypatch):
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    assert not _compile_notice.core_cached()
+    (tmp_path / "a" / "b").mkdir(parents=True)
+    (tmp_path / "a" / "b" / "hybrid.advance-176.py311.nbi").write_text("")
+    assert _compile_notice.core_cached()
 
 
 def test_prints_once_at_the_first_compilation_of_a_package_kernel(notice):
@@ -93,5 +104,6 @@ def test_silent_when_the_kernels_load_from_the_cache(tmp_path):
         )
         for _ in range(2)
     ]
-    assert runs[0].stderr.splitlines() == [_compile_notice.message("probe_kernels.twice")]
+    # with an empty cache the integrator is not cached: the notice gives the core's estimate
+    assert runs[0].stderr.splitlines() == [_compile_notice.message(_compile_notice.CORE)]
     assert runs[1].stderr == ""
