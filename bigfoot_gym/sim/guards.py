@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 from bigfoot_gym.model.params import FRICTION_COULOMB, P_FRICTION_MODEL, P_pitch_limit, P_roll_limit
@@ -83,9 +84,9 @@ def guards(y, mode, p, beta, b, w, g, need_force, fs):
         g[2] = pl - abs(y[I_TH1])
         g[3] = pl - abs(y[I_TH2])
         if need_force > 0:
-            a_ = phi_accel_tanh(y, MODE_A, p, beta, b, w)
+            a_ = phi_accel_tanh(y, np.int64(MODE_A), p, beta, b, w)
             g[0] = -a_ if math.isfinite(a_) else 1.0
-            b_ = phi_accel_tanh(y, MODE_B, p, beta, b, w)
+            b_ = phi_accel_tanh(y, np.int64(MODE_B), p, beta, b, w)
             g[1] = b_ if math.isfinite(b_) else 1.0
         else:
             g[0] = 1.0

@@ -147,7 +147,7 @@ def transition(y, mode, kev, t, p, beta, b, opts, state, w, fs, y_pre):
                 new_mode = target
                 ev = EV_IMPACT
             else:
-                if not impact_project(y_pre, mode, MODE_DS, p, w, y):
+                if not impact_project(y_pre, mode, np.int64(MODE_DS), p, w, y):
                     return EV_FAIL_NONFINITE, mode
                 new_mode = MODE_DS
                 ev = EV_DS_ENTER
@@ -211,19 +211,19 @@ def advance(
             return EV_FAIL_NONFINITE, mode, t, nrec
     fs = np.empty(3)
     friction_init(y, mode, p, beta, b, w, fs)
-    if not rhs_row(y, mode, p, beta, b, w, K, 0, fs):
+    if not rhs_row(y, mode, p, beta, b, w, K, np.int64(0), fs):
         return EV_FAIL_NONFINITE, mode, t, nrec
     state[S_RHS] += 1
-    guards(y, mode, p, beta, b, w, g0, 2, fs)
+    guards(y, mode, p, beta, b, w, g0, np.int64(2), fs)
     if mode == MODE_DS:
         if g0[0] <= 0.0 or g0[1] <= 0.0:
             mode = MODE_A if g0[0] <= g0[1] else MODE_B
             if stop_mask & STOP_DS:
                 return EV_DS_EXIT, mode, t, nrec
             friction_init(y, mode, p, beta, b, w, fs)
-            if not rhs_row(y, mode, p, beta, b, w, K, 0, fs):
+            if not rhs_row(y, mode, p, beta, b, w, K, np.int64(0), fs):
                 return EV_FAIL_NONFINITE, mode, t, nrec
-            guards(y, mode, p, beta, b, w, g0, 2, fs)
+            guards(y, mode, p, beta, b, w, g0, np.int64(2), fs)
     while t < t_stop:
         if steps >= max_steps:
             state[S_H] = h
@@ -255,8 +255,8 @@ def advance(
         steps += 1
         state[S_STEPS] += 1
         # guards at the end of the step
-        guards(ynew, mode, p, beta, b, w, g1, 2, fs)
-        kev = -1
+        guards(ynew, mode, p, beta, b, w, g1, np.int64(2), fs)
+        kev = np.int64(-1)
         th_ev = 2.0
         for k in range(N_GUARDS):
             # A guard that starts at exactly 0 (the state was just put on it by a switch)
@@ -322,17 +322,17 @@ def advance(
             friction_init(y, new_mode, p, beta, b, w, fs)
         mode = new_mode
         enter_mode(y, mode, p)
-        if not rhs_row(y, mode, p, beta, b, w, K, 0, fs):
+        if not rhs_row(y, mode, p, beta, b, w, K, np.int64(0), fs):
             return EV_FAIL_NONFINITE, mode, t, nrec
         state[S_RHS] += 1
-        guards(y, mode, p, beta, b, w, g0, 2, fs)
+        guards(y, mode, p, beta, b, w, g0, np.int64(2), fs)
         if mode == MODE_DS and (g0[0] <= 0.0 or g0[1] <= 0.0):
             # double support that cannot hold: leave it at once
             mode = MODE_A if g0[0] <= g0[1] else MODE_B
             friction_init(y, mode, p, beta, b, w, fs)
-            if not rhs_row(y, mode, p, beta, b, w, K, 0, fs):
+            if not rhs_row(y, mode, p, beta, b, w, K, np.int64(0), fs):
                 return EV_FAIL_NONFINITE, mode, t, nrec
-            guards(y, mode, p, beta, b, w, g0, 2, fs)
+            guards(y, mode, p, beta, b, w, g0, np.int64(2), fs)
             if ev == EV_DS_ENTER:
                 ev = EV_IMPACT
         if cap > 0 and nrec < cap:

@@ -87,31 +87,31 @@ def dp_step(y, mode, p, beta, b, h, K, w, ynew, ytmp, fs):
     """
     for i in range(N_Y):
         ytmp[i] = y[i] + h * _A21 * K[0, i]
-    if not rhs_row(ytmp, mode, p, beta, b, w, K, 1, fs):
+    if not rhs_row(ytmp, mode, p, beta, b, w, K, np.int64(1), fs):
         return False
     for i in range(N_Y):
         ytmp[i] = y[i] + h * (_A31 * K[0, i] + _A32 * K[1, i])
-    if not rhs_row(ytmp, mode, p, beta, b, w, K, 2, fs):
+    if not rhs_row(ytmp, mode, p, beta, b, w, K, np.int64(2), fs):
         return False
     for i in range(N_Y):
         ytmp[i] = y[i] + h * (_A41 * K[0, i] + _A42 * K[1, i] + _A43 * K[2, i])
-    if not rhs_row(ytmp, mode, p, beta, b, w, K, 3, fs):
+    if not rhs_row(ytmp, mode, p, beta, b, w, K, np.int64(3), fs):
         return False
     for i in range(N_Y):
         ytmp[i] = y[i] + h * (_A51 * K[0, i] + _A52 * K[1, i] + _A53 * K[2, i] + _A54 * K[3, i])
-    if not rhs_row(ytmp, mode, p, beta, b, w, K, 4, fs):
+    if not rhs_row(ytmp, mode, p, beta, b, w, K, np.int64(4), fs):
         return False
     for i in range(N_Y):
         ytmp[i] = y[i] + h * (
             _A61 * K[0, i] + _A62 * K[1, i] + _A63 * K[2, i] + _A64 * K[3, i] + _A65 * K[4, i]
         )
-    if not rhs_row(ytmp, mode, p, beta, b, w, K, 5, fs):
+    if not rhs_row(ytmp, mode, p, beta, b, w, K, np.int64(5), fs):
         return False
     for i in range(N_Y):
         ynew[i] = y[i] + h * (
             _B1 * K[0, i] + _B3 * K[2, i] + _B4 * K[3, i] + _B5 * K[4, i] + _B6 * K[5, i]
         )
-    return rhs_row(ynew, mode, p, beta, b, w, K, 6, fs)
+    return rhs_row(ynew, mode, p, beta, b, w, K, np.int64(6), fs)
 
 
 @njit(cache=True)

@@ -125,6 +125,10 @@ def stance_of(mode):
     return 0.0
 
 
+# Calls between kernels pass constant integers as ``np.int64(c)``: numba compiles a separate
+# specialisation of the callee (and of everything it calls) for each literal integer argument,
+# which multiplies the compile time and changes nothing in the machine code's results.
+
 # ----------------------------------------------------------------------------- events
 # Events returned by `advance` (what ended the call).
 EV_TIME = 0  # reached t_stop
