@@ -21,7 +21,7 @@ from bigfoot_gym.model.params import (
     P_m_C,
 )
 from bigfoot_gym.sim.friction import deriv, friction_init
-from bigfoot_gym.sim.kinematics import fill_B, fill_q, fill_u
+from bigfoot_gym.sim.kinematics import fill_rates
 from bigfoot_gym.sim.layout import (
     N_Y,
     W_BMAP,
@@ -133,14 +133,7 @@ def energy(y, mode, p, beta):
     u = w[W_U[0] : W_U[1]]
     B = w[W_BMAP[0] : W_BMAP[1]].reshape((7, 4))
     Vs = w[W_VMAP[0] : W_VMAP[1]].reshape((7, 4))
-    fill_q(y, mode, p, q)
-    n = fill_B(mode, q, p, B, Vs)
-    fill_u(y, mode, u)
-    for i in range(7):
-        s = 0.0
-        for j in range(n):
-            s += B[i, j] * u[j]
-        qd[i] = s
+    fill_rates(y, mode, p, q, qd, u, B, Vs)
     return gk.kinetic_energy(q, qd, p) + gk.potential_energy(q, p, beta)
 
 

@@ -330,7 +330,7 @@ def friction_init(y, mode, p, beta, b, w, fs):
         fs[2] = 1.0
         return
     for k in range(3):
-        v = y[4 + slot_index(mode, k)]
+        v = y[I_DTH1 + slot_index(mode, k)]
         fs[k] = 1.0 if v > 0.0 else (-1.0 if v < 0.0 else 0.0)
     friction_release(y, mode, p, beta, b, w, fs)
 

@@ -16,6 +16,8 @@ from bigfoot_gym.sim.dynamics import force_from_rates
 from bigfoot_gym.sim.friction import deriv, deriv_tanh_raw, slot_coef, slot_index
 from bigfoot_gym.sim.kinematics import alpha_of
 from bigfoot_gym.sim.layout import (
+    G_FRICTION,
+    I_DTH1,
     I_PHI,
     I_TH1,
     I_TH2,
@@ -61,9 +63,9 @@ def guards(y, mode, p, beta, b, w, g, need_force, fs):
     rl = p[P_roll_limit]
     pl = p[P_pitch_limit]
     phi = y[I_PHI]
-    g[4] = 1.0
-    g[5] = 1.0
-    g[6] = 1.0
+    g[G_FRICTION] = 1.0
+    g[G_FRICTION + 1] = 1.0
+    g[G_FRICTION + 2] = 1.0
     if mode == MODE_A:
         g[0] = phi
         g[1] = al - phi
@@ -108,6 +110,6 @@ def guards(y, mode, p, beta, b, w, g, need_force, fs):
             if c <= 0.0:
                 continue
             if fs[k] != 0.0:
-                g[4 + k] = fs[k] * y[4 + slot_index(mode, k)]
+                g[G_FRICTION + k] = fs[k] * y[I_DTH1 + slot_index(mode, k)]
             elif need_force > 0:
-                g[4 + k] = c - abs(w[_HOLD + k])
+                g[G_FRICTION + k] = c - abs(w[_HOLD + k])

@@ -33,7 +33,9 @@ from bigfoot_gym.sim.layout import (
     EV_IMPACT,
     EV_LIFTOFF,
     EV_TIME,
+    G_FRICTION,
     I_DPHI,
+    I_DTH1,
     I_PHI,
     MODE_A,
     MODE_B,
@@ -93,12 +95,12 @@ def transition(y, mode, kev, t, p, beta, b, opts, state, w, fs, y_pre):
     """
     ev = -1
     new_mode = mode
-    if kev >= 4:
+    if kev >= G_FRICTION:
         # Coulomb friction: a slipping coordinate reached zero velocity, or a stuck one
         # can no longer be held
-        kf = kev - 4
+        kf = kev - G_FRICTION
         if fs[kf] != 0.0:
-            y[4 + slot_index(mode, kf)] = 0.0
+            y[I_DTH1 + slot_index(mode, kf)] = 0.0
             fs[kf] = 0.0
         else:
             deriv_coulomb(y, mode, p, beta, b, w, fs)
@@ -266,7 +268,7 @@ def advance(
                 force_based = (
                     (mode == MODE_DS and k < 2)
                     or (mode != MODE_DS and k == 3)
-                    or (k >= 4 and fs[k - 4] == 0.0)
+                    or (k >= G_FRICTION and fs[k - G_FRICTION] == 0.0)
                 )
                 nf = 1 if force_based else 0
                 th = locate(y, K, hh, mode, p, beta, b, w, k, ytmp, gt, nf, fs)

@@ -5,7 +5,7 @@ from __future__ import annotations
 from numba import njit
 
 from bigfoot_gym._generated import kernels as gk
-from bigfoot_gym.sim.kinematics import fill_B, fill_q, fill_u
+from bigfoot_gym.sim.kinematics import fill_B, fill_q, fill_rates
 from bigfoot_gym.sim.layout import (
     I_DPHI,
     I_DTH1,
@@ -44,14 +44,7 @@ def impact_project(y, mode_old, mode_new, p, w, y_out):
     fr = w[W_FRED[0] : W_FRED[1]]
     up = w[W_UPOST[0] : W_UPOST[1]]
     Mq = w[W_MQD[0] : W_MQD[1]]
-    fill_q(y, mode_old, p, q)
-    n = fill_B(mode_old, q, p, B, Vs)
-    fill_u(y, mode_old, u)
-    for i in range(7):
-        s = 0.0
-        for j in range(n):
-            s += B[i, j] * u[j]
-        qdm[i] = s
+    fill_rates(y, mode_old, p, q, qdm, u, B, Vs)
     for i in range(N_Y):
         y_out[i] = y[i]
     if mode_new == MODE_DS:

@@ -100,6 +100,24 @@ def fill_u(y, mode, u):
 
 
 @njit(cache=True)
+def fill_rates(y, mode, p, q, qd, u, B, Vs):
+    """Coordinates q (7) and their rates q̇ = B u (7) of the state y in its contact state.
+
+    ``u``, ``B`` and ``Vs`` are scratch (the speeds and the velocity map); returns n, the
+    number of independent speeds.
+    """
+    fill_q(y, mode, p, q)
+    n = fill_B(mode, q, p, B, Vs)
+    fill_u(y, mode, u)
+    for i in range(7):
+        s = 0.0
+        for j in range(n):
+            s += B[i, j] * u[j]
+        qd[i] = s
+    return n
+
+
+@njit(cache=True)
 def store_rates(y, dphi, r, w):
     """Leave q̈, q̇ (from a `dyn`-shaped result r) in W_QDD, W_QD and the angles in W_Q."""
     w[_QDD + 0] = r[1]
