@@ -294,9 +294,11 @@ def test_rgb_array_rendering(env_id):
     env = gym.make(env_id, render_mode="rgb_array")
     env.reset(seed=0)
     n = env.action_space.shape[0]
+    act = np.zeros(n, dtype=np.float32)  # the paper's heel-strike pulse: it walks
+    act[:4] = env.unwrapped.pulse_to_action(math.radians(60), math.radians(20), 10 / 22.5, 22.5e-3)
     first = None
     for _ in range(4):
-        env.step(np.full(n, 0.2, dtype=np.float32))
+        env.step(act)
         img = env.render()
         assert img.dtype == np.uint8 and img.ndim == 3 and img.shape[2] == 3
         first = img if first is None else first

@@ -24,9 +24,11 @@ from bigfoot_gym.sim.layout import (
     MODE_A,
     MODE_B,
     MODE_C,
-    MODE_D,
+    MODE_DS,
+    N_GUARDS,
     W_FORCE,
     W_HOLD,
+    W_LINES,
 )
 
 _HOLD = W_HOLD[0]
@@ -46,6 +48,74 @@ def phi_accel_tanh(y, mode, p, beta, b, w):
 
 
 @njit(cache=True)
+def guard_lines(mode, k, p, fs, L):
+    """The kinematic guard k of a contact state as lines in the state: g = min_j s_j y[i_j] + c_j.
+
+    Fills the rows (i_j, s_j, c_j) of L (2, 3) and returns their number: 1 or 2 for a guard
+    that is the smallest of one or two linear functions of the state (φ, α ∓ φ, the pitch
+    margins pl − |θ| = min(pl − θ, pl + θ), a slipping friction slot's fs·v), 0 for a guard
+    that depends on the dynamics (a normal force, a roll acceleration of double support, a
+    stuck slot's holding torque) and −1 for an inactive one (+1 throughout).
+
+    Along a step a line is a polynomial in θ on the dense output, whose roots can be isolated
+    exactly (`integrator.first_root`); `guards` evaluates the same lines, so the two agree.
+    """
+    if k >= G_FRICTION:
+        kf = k - G_FRICTION
+        if mode == MODE_DS or int(p[P_FRICTION_MODEL]) != FRICTION_COULOMB:
+            return -1
+        if slot_coef(p, kf) <= 0.0:
+            return -1
+        if fs[kf] == 0.0:
+            return 0
+        L[0, 0] = I_DTH1 + slot_index(mode, kf)
+        L[0, 1] = fs[kf]
+        L[0, 2] = 0.0
+        return 1
+    if mode == MODE_DS:
+        if k < 2:
+            return 0
+        pitch = I_TH1 if k == 2 else I_TH2
+    else:
+        if k == 3:
+            return 0
+        stance_a = mode == MODE_A or mode == MODE_C
+        pitch = I_TH1 if stance_a else I_TH2
+        if k < 2:
+            sg = 1.0 if stance_a else -1.0
+            L[0, 0] = I_PHI
+            if mode == MODE_A or mode == MODE_B:
+                # g0 = ±φ (the stance switch), g1 = α ∓ φ (onto the curved sole)
+                L[0, 1] = sg if k == 0 else -sg
+                L[0, 2] = 0.0 if k == 0 else alpha_of(p)
+            else:
+                # g0 = ±φ − α (back onto the edge), g1 = roll_limit ∓ φ (fall)
+                L[0, 1] = sg if k == 0 else -sg
+                L[0, 2] = -alpha_of(p) if k == 0 else p[P_roll_limit]
+            return 1
+    # pitch margin pl − |θ|
+    pl = p[P_pitch_limit]
+    L[0, 0] = pitch
+    L[0, 1] = -1.0
+    L[0, 2] = pl
+    L[1, 0] = pitch
+    L[1, 1] = 1.0
+    L[1, 2] = pl
+    return 2
+
+
+@njit(cache=True)
+def line_value(y, L, n):
+    """min_j s_j y[i_j] + c_j over the n rows of L (`guard_lines`)."""
+    v = math.inf
+    for j in range(n):
+        e = L[j, 1] * y[int(L[j, 0])] + L[j, 2]
+        if e < v:
+            v = e
+    return v
+
+
+@njit(cache=True)
 def guards(y, mode, p, beta, b, w, g, need_force, fs):
     """Guard values g[k] (event when g[k] falls from > 0 to <= 0) for the contact state.
 
@@ -56,43 +126,20 @@ def guards(y, mode, p, beta, b, w, g, need_force, fs):
     g4..g6: Coulomb friction slots (see `deriv_coulomb`): fs[k]·v_k while slipping (the
     velocity reaches zero), c_k − |λ_k| while stuck (the holding torque reaches c_k); +1
     with the regularised law.
+    The kinematic guards are the lines of `guard_lines`.
     ``need_force``: 0 skips the force-based guards (they are then +1), 1 computes them,
     2 takes q̈ from the `rhs` call at y that the caller has just made (single support).
     """
-    al = alpha_of(p)
-    rl = p[P_roll_limit]
-    pl = p[P_pitch_limit]
-    phi = y[I_PHI]
-    g[G_FRICTION] = 1.0
-    g[G_FRICTION + 1] = 1.0
-    g[G_FRICTION + 2] = 1.0
-    if mode == MODE_A:
-        g[0] = phi
-        g[1] = al - phi
-        g[2] = pl - abs(y[I_TH1])
-    elif mode == MODE_C:
-        g[0] = phi - al
-        g[1] = rl - phi
-        g[2] = pl - abs(y[I_TH1])
-    elif mode == MODE_B:
-        g[0] = -phi
-        g[1] = al + phi
-        g[2] = pl - abs(y[I_TH2])
-    elif mode == MODE_D:
-        g[0] = -phi - al
-        g[1] = rl + phi
-        g[2] = pl - abs(y[I_TH2])
-    else:
-        g[2] = pl - abs(y[I_TH1])
-        g[3] = pl - abs(y[I_TH2])
+    L = w[W_LINES[0] : W_LINES[1]].reshape((2, 3))
+    for k in range(N_GUARDS):
+        n = guard_lines(mode, k, p, fs, L)
+        g[k] = line_value(y, L, n) if n > 0 else 1.0
+    if mode == MODE_DS:
         if need_force > 0:
             a_ = phi_accel_tanh(y, np.int64(MODE_A), p, beta, b, w)
             g[0] = -a_ if math.isfinite(a_) else 1.0
             b_ = phi_accel_tanh(y, np.int64(MODE_B), p, beta, b, w)
             g[1] = b_ if math.isfinite(b_) else 1.0
-        else:
-            g[0] = 1.0
-            g[1] = 1.0
         return
     if need_force == 1:
         r = deriv(y, mode, p, beta, b, w, fs)
@@ -102,14 +149,7 @@ def guards(y, mode, p, beta, b, w, g, need_force, fs):
         F = w[W_FORCE[0] : W_FORCE[1]]
         force_from_rates(p, beta, w, F)
         g[3] = F[2]
-    else:
-        g[3] = 1.0
     if int(p[P_FRICTION_MODEL]) == FRICTION_COULOMB:
         for k in range(3):
-            c = slot_coef(p, k)
-            if c <= 0.0:
-                continue
-            if fs[k] != 0.0:
-                g[G_FRICTION + k] = fs[k] * y[I_DTH1 + slot_index(mode, k)]
-            elif need_force > 0:
-                g[G_FRICTION + k] = c - abs(w[_HOLD + k])
+            if fs[k] == 0.0 and slot_coef(p, k) > 0.0 and need_force > 0:
+                g[G_FRICTION + k] = slot_coef(p, k) - abs(w[_HOLD + k])

@@ -15,9 +15,9 @@ from numba import njit
 from bigfoot_gym.sim.dynamics import rhs_row
 from bigfoot_gym.sim.field import field_vector
 from bigfoot_gym.sim.friction import deriv_coulomb, friction_init, friction_release, slot_index
-from bigfoot_gym.sim.guards import guards
+from bigfoot_gym.sim.guards import guard_lines, guards
 from bigfoot_gym.sim.impact import impact_project
-from bigfoot_gym.sim.integrator import dense, dp_step, error_norm, locate
+from bigfoot_gym.sim.integrator import dense, dense_poly, dp_step, error_norm, first_root, locate
 from bigfoot_gym.sim.kinematics import alpha_of
 from bigfoot_gym.sim.layout import (
     EV_BUFFER,
@@ -157,6 +157,166 @@ def transition(y, mode, kev, t, p, beta, b, opts, state, w, fs, y_pre):
 
 
 @njit(cache=True)
+def violated(g, mode, p, fs, L):
+    """The guard that is already past its event at a segment start, or −1.
+
+    A segment starts at the start of `advance` (a new field), and after every transition.
+    A guard can then be violated without having crossed zero within a step: the normal force
+    or a roll acceleration jumps with the field or with an impact. In index order: in double
+    support a foot whose roll acceleration points out of it (g0 or g1 <= 0; the more negative
+    first) or a pitch margin below 0; in single support any guard below 0 (a normal force
+    below 0 lifts the foot). A guard exactly at 0 is left to the step (`first_event`): it
+    counts where it goes on below 0.
+    """
+    if mode == MODE_DS:
+        if g[0] <= 0.0 or g[1] <= 0.0:
+            return 0 if g[0] <= g[1] else 1
+        for k in range(2, N_GUARDS):
+            if g[k] < 0.0:
+                return k
+        return -1
+    for k in range(N_GUARDS):
+        if g[k] < 0.0 and guard_lines(mode, k, p, fs, L) >= 0:
+            return k
+    return -1
+
+
+@njit(cache=True)
+def settle(y, mode, t, p, beta, b, opts, state, w, fs, y_pre, K, g, L):
+    """Act at once on the guards already violated at a segment start (`violated`).
+
+    ``K[0]`` and ``g`` hold f(y) and the guards at y (need_force 2) on entry, and on return
+    for the contact state returned. Returns (event, contact state): −1 when nothing was
+    violated, else the first event, or a terminal one (EV_FALL, EV_LIFTOFF,
+    EV_FAIL_NONFINITE, EV_FAIL_EVENTS when the switches do not come to rest).
+    """
+    first = np.int64(-1)
+    for _ in range(8):
+        kv = violated(g, mode, p, fs, L)
+        if kv < 0:
+            return first, mode
+        ev, new_mode = transition(y, mode, kv, t, p, beta, b, opts, state, w, fs, y_pre)
+        if ev == EV_FAIL_NONFINITE or ev == EV_FALL or ev == EV_LIFTOFF:
+            return ev, mode
+        if first < 0:
+            first = ev
+        elif first == EV_DS_ENTER and ev == EV_DS_EXIT:
+            first = EV_IMPACT  # a double support that cannot hold: the impact goes on
+        if new_mode != mode:
+            friction_init(y, new_mode, p, beta, b, w, fs)
+        mode = new_mode
+        enter_mode(y, mode, p)
+        if not rhs_row(y, mode, p, beta, b, w, K, np.int64(0), fs):
+            return EV_FAIL_NONFINITE, mode
+        state[S_RHS] += 1
+        guards(y, mode, p, beta, b, w, g, np.int64(2), fs)
+    return EV_FAIL_EVENTS, mode
+
+
+@njit(cache=True)
+def _dip(g0, g1, s, gs):
+    """Where the parabola through (0, g0), (1, g1), (s, gs) has its minimum in (0, 1), or 2.
+
+    Only a minimum below half the smaller end value counts (a possible dip to zero between
+    two positive ends).
+    """
+    d1 = g1 - g0
+    A = ((gs - g0) - d1 * s) / (s * (s - 1.0))
+    if not A > 0.0:
+        return 2.0
+    B = d1 - A
+    th = -B / (2.0 * A)
+    if not 0.0 < th < 1.0:
+        return 2.0
+    if g0 + th * (B + th * A) >= 0.5 * min(g0, g1):
+        return 2.0
+    return th
+
+
+@njit(cache=True)
+def first_event(y, K, hh, mode, p, beta, b, w, fs, g0, g1, gp, sp, ytmp, gt, gm, L, a, stack):
+    """The earliest guard crossing inside the accepted step from y (size hh, stages K).
+
+    Kinematic guards (`guard_lines`) are polynomials in θ on the dense output, whose earliest
+    root `first_root` isolates with no further right-hand side, so a crossing that comes back
+    within the step is found. Dynamic guards (forces, accelerations) are known at the ends,
+    g0 and g1: they fire on a fall from > 0 to <= 0 across the step (or from exactly 0 to
+    below it), and where both ends are > 0 a parabola through g0, g1 and a third value (the
+    previous step's start, at θ = sp = −h_prev/hh, when sp < 0; else the guards are
+    evaluated at the midpoint, one right-hand side) tells whether the guard may dip to zero
+    in between; if so it is evaluated at the parabola's minimum, and a value <= 0 there
+    brackets the crossing. The crossing is then refined by `locate`.
+
+    Returns:
+        (guard index or −1, θ of the event in (0, 1]).
+    """
+    kev = np.int64(-1)
+    th_ev = 2.0
+    have_mid = False
+    for k in range(N_GUARDS):
+        n = guard_lines(mode, k, p, fs, L)
+        if n < 0:
+            continue
+        lo, hi = 2.0, 2.0
+        if n > 0:
+            for j in range(n):
+                dense_poly(y, K, hh, int(L[j, 0]), a)
+                for i in range(5):
+                    a[i] *= L[j, 1]
+                a[0] += L[j, 2]
+                l_, h_ = first_root(a, stack)
+                if h_ < hi:
+                    lo, hi = l_, h_
+        elif (g0[k] > 0.0 and g1[k] <= 0.0) or (g0[k] == 0.0 and g1[k] < 0.0):
+            lo, hi = 0.0, 1.0
+        elif g0[k] > 0.0 and g1[k] > 0.0:
+            if sp < 0.0:
+                th = _dip(g0[k], g1[k], sp, gp[k])
+            else:
+                if not have_mid:
+                    dense(y, K, hh, 0.5, ytmp)
+                    guards(ytmp, mode, p, beta, b, w, gm, np.int64(1), fs)
+                    have_mid = True
+                if gm[k] <= 0.0:
+                    lo, hi = 0.0, 0.5
+                    th = 2.0
+                else:
+                    th = _dip(g0[k], g1[k], 0.5, gm[k])
+            if th < th_ev:
+                dense(y, K, hh, th, ytmp)
+                guards(ytmp, mode, p, beta, b, w, gt, np.int64(1), fs)
+                if gt[k] <= 0.0:
+                    lo, hi = 0.0, th
+        if hi > 1.0 or lo >= th_ev:
+            continue
+        if hi == 0.0:
+            th = 0.0
+        else:
+            nf = 0 if n > 0 else 1
+            th = locate(y, K, hh, mode, p, beta, b, w, k, ytmp, gt, nf, fs, lo, hi)
+        if th < th_ev:
+            th_ev = th
+            kev = k
+    return kev, th_ev
+
+
+@njit(cache=True)
+def _stops(ev, stop_mask):
+    """Whether the non-terminal event ``ev`` ends an `advance` call under ``stop_mask``."""
+    return (
+        (ev == EV_IMPACT and (stop_mask & STOP_IMPACT) != 0)
+        or ((ev == EV_DS_ENTER or ev == EV_DS_EXIT) and (stop_mask & STOP_DS) != 0)
+        or (ev == EV_EDGE and (stop_mask & STOP_EDGE) != 0)
+        or (ev == EV_FRICTION and (stop_mask & STOP_FRICTION) != 0)
+    )
+
+
+@njit(cache=True)
+def _terminal(ev):
+    return ev == EV_FALL or ev == EV_LIFTOFF or ev == EV_FAIL_NONFINITE or ev == EV_FAIL_EVENTS
+
+
+@njit(cache=True)
 def advance(
     y, mode, t, t_stop, field, beta, p, opts, state, y_pre, rec_t, rec_y, rec_m, nrec, stop_mask
 ):
@@ -192,7 +352,12 @@ def advance(
     ye = np.empty(N_Y)
     g0 = np.empty(N_GUARDS)
     g1 = np.empty(N_GUARDS)
+    gp = np.empty(N_GUARDS)
     gt = np.empty(N_GUARDS)
+    gm = np.empty(N_GUARDS)
+    L = np.empty((2, 3))
+    a = np.empty(5)
+    stack = np.empty((64, 7))
     b = np.empty(3)
     field_vector(field[0], field[1], field[2], beta, p, b)
     rtol, atol = opts[O_RTOL], opts[O_ATOL]
@@ -207,7 +372,8 @@ def advance(
     steps = 0
     rejected = False
     err_old = 1e-4
-    # state validity and immediate exits of double support
+    have_prev = False  # a step of this segment was accepted without an event
+    h_prev = 0.0
     for i in range(N_Y):
         if not math.isfinite(y[i]):
             return EV_FAIL_NONFINITE, mode, t, nrec
@@ -217,15 +383,14 @@ def advance(
         return EV_FAIL_NONFINITE, mode, t, nrec
     state[S_RHS] += 1
     guards(y, mode, p, beta, b, w, g0, np.int64(2), fs)
-    if mode == MODE_DS:
-        if g0[0] <= 0.0 or g0[1] <= 0.0:
-            mode = MODE_A if g0[0] <= g0[1] else MODE_B
-            if stop_mask & STOP_DS:
-                return EV_DS_EXIT, mode, t, nrec
-            friction_init(y, mode, p, beta, b, w, fs)
-            if not rhs_row(y, mode, p, beta, b, w, K, np.int64(0), fs):
-                return EV_FAIL_NONFINITE, mode, t, nrec
-            guards(y, mode, p, beta, b, w, g0, np.int64(2), fs)
+    # guards already past their event when the field is switched on
+    ev0, mode = settle(y, mode, t, p, beta, b, opts, state, w, fs, y_pre, K, g0, L)
+    if ev0 >= 0:
+        if _terminal(ev0):
+            state[S_H] = h
+            return ev0, mode, t, nrec
+        if _stops(ev0, stop_mask):
+            return ev0, mode, t, nrec
     while t < t_stop:
         if steps >= max_steps:
             state[S_H] = h
@@ -256,25 +421,12 @@ def advance(
             continue
         steps += 1
         state[S_STEPS] += 1
-        # guards at the end of the step
+        # guards at the end of the step, and the earliest crossing inside it
         guards(ynew, mode, p, beta, b, w, g1, np.int64(2), fs)
-        kev = np.int64(-1)
-        th_ev = 2.0
-        for k in range(N_GUARDS):
-            # A guard that starts at exactly 0 (the state was just put on it by a switch)
-            # counts as crossed when it ends below 0: it must have risen and come back.
-            if (g0[k] > 0.0 and g1[k] <= 0.0) or (g0[k] == 0.0 and g1[k] < 0.0):
-                # only the force-based guards need the dynamics at the trial points
-                force_based = (
-                    (mode == MODE_DS and k < 2)
-                    or (mode != MODE_DS and k == 3)
-                    or (k >= G_FRICTION and fs[k - G_FRICTION] == 0.0)
-                )
-                nf = 1 if force_based else 0
-                th = locate(y, K, hh, mode, p, beta, b, w, k, ytmp, gt, nf, fs)
-                if th < th_ev:
-                    th_ev = th
-                    kev = k
+        sp = -h_prev / hh if have_prev else 1.0
+        kev, th_ev = first_event(
+            y, K, hh, mode, p, beta, b, w, fs, g0, g1, gp, sp, ytmp, gt, gm, L, a, stack
+        )
         if fixed <= 0.0:
             # PI step-size control (Gustafsson; β = 0.04 as in Hairer's DOPRI5)
             e = max(err, 1e-10)
@@ -291,7 +443,10 @@ def advance(
             for i in range(N_Y):
                 K[0, i] = K[6, i]
             for k in range(N_GUARDS):
+                gp[k] = g0[k]
                 g0[k] = g1[k]
+            h_prev = hh
+            have_prev = True
             if cap > 0:
                 rec_t[nrec] = t
                 rec_m[nrec] = mode
@@ -328,28 +483,24 @@ def advance(
             return EV_FAIL_NONFINITE, mode, t, nrec
         state[S_RHS] += 1
         guards(y, mode, p, beta, b, w, g0, np.int64(2), fs)
-        if mode == MODE_DS and (g0[0] <= 0.0 or g0[1] <= 0.0):
-            # double support that cannot hold: leave it at once
-            mode = MODE_A if g0[0] <= g0[1] else MODE_B
-            friction_init(y, mode, p, beta, b, w, fs)
-            if not rhs_row(y, mode, p, beta, b, w, K, np.int64(0), fs):
-                return EV_FAIL_NONFINITE, mode, t, nrec
-            guards(y, mode, p, beta, b, w, g0, np.int64(2), fs)
-            if ev == EV_DS_ENTER:
-                ev = EV_IMPACT
+        have_prev = False
+        # guards the transition left violated (a double support that cannot hold, a foot
+        # pulled off the ground by the impact)
+        ev2, mode = settle(y, mode, t, p, beta, b, opts, state, w, fs, y_pre, K, g0, L)
+        if ev2 >= 0 and _terminal(ev2):
+            return ev2, mode, t, nrec
+        if ev == EV_DS_ENTER and ev2 == EV_DS_EXIT:
+            ev = EV_IMPACT
+            ev2 = -1
         if cap > 0 and nrec < cap:
             rec_t[nrec] = t
             rec_m[nrec] = mode
             for i in range(N_Y):
                 rec_y[nrec, i] = y[i]
             nrec += 1
-        stop = (
-            (ev == EV_IMPACT and (stop_mask & STOP_IMPACT))
-            or ((ev == EV_DS_ENTER or ev == EV_DS_EXIT) and (stop_mask & STOP_DS))
-            or (ev == EV_EDGE and (stop_mask & STOP_EDGE))
-            or (ev == EV_FRICTION and (stop_mask & STOP_FRICTION))
-        )
-        if stop:
+        if _stops(ev, stop_mask):
             return ev, mode, t, nrec
+        if ev2 >= 0 and _stops(ev2, stop_mask):
+            return ev2, mode, t, nrec
     state[S_H] = h
     return EV_TIME, mode, t, nrec

@@ -1,4 +1,10 @@
-"""Dormand–Prince 5(4) with dense output, error norm and event location on the dense output."""
+"""Dormand–Prince 5(4) with dense output, error norm and event location on the dense output.
+
+Event location has two parts: `first_root` isolates the earliest root of a kinematic guard
+(a line in the state) on the step's dense-output polynomial, so that a guard that crosses zero
+and comes back within one step is found; `locate` refines a bracket of any guard by the
+Illinois method on the dense output.
+"""
 
 from __future__ import annotations
 
@@ -134,12 +140,145 @@ def error_norm(y, ynew, K, h, rtol, atol):
 
 
 @njit(cache=True)
-def locate(y0, K, h, mode, p, beta, b, w, k, ytmp, gtmp, need_force, fs):
-    """Earliest θ in (0, 1] with guard k crossing zero on the dense output (Illinois)."""
-    lo, hi = 0.0, 1.0
-    guards(y0, mode, p, beta, b, w, gtmp, need_force, fs)
+def dense_poly(y0, K, h, i, a):
+    """Coefficients a[0..4] of component i of the dense output as a polynomial in θ ∈ [0, 1].
+
+    ``dense(y0, K, h, θ)[i] = a0 + a1 θ + a2 θ² + a3 θ³ + a4 θ⁴`` (to roundoff).
+    """
+    a[0] = y0[i]
+    for j in range(4):
+        s = 0.0
+        for k in range(7):
+            s += K[k, i] * _P[k, j]
+        a[j + 1] = h * s
+
+
+@njit(cache=True)
+def poly_value(a, th):
+    """a0 + a1 θ + … + a4 θ⁴ (Horner)."""
+    return (((a[4] * th + a[3]) * th + a[2]) * th + a[1]) * th + a[0]
+
+
+@njit(cache=True)
+def _put(stack, i, b0, b1, b2, b3, b4, lo, hi):
+    """Row i of the `first_root` stack: Bernstein coefficients on [lo, hi], lo, hi."""
+    stack[i, 0] = b0
+    stack[i, 1] = b1
+    stack[i, 2] = b2
+    stack[i, 3] = b3
+    stack[i, 4] = b4
+    stack[i, 5] = lo
+    stack[i, 6] = hi
+
+
+@njit(cache=True)
+def _row(stack, i):
+    """The five Bernstein coefficients of row i of the `first_root` stack."""
+    return stack[i, 0], stack[i, 1], stack[i, 2], stack[i, 3], stack[i, 4]
+
+
+#: Width (in θ) below which an interval of `first_root` is not split further.
+ROOT_WIDTH = 1e-13
+
+
+#: A kinematic guard within this of zero at a step start (rad, rad/s) was just put on it.
+ON_GUARD = 1e-12
+
+
+@njit(cache=True)
+def first_root(a, stack):
+    """Bracket of the earliest root in (0, 1] of a quartic that starts above zero.
+
+    The quartic a0 + … + a4 θ⁴ is a kinematic guard along a step (`guards.guard_lines` on
+    `dense_poly`). The earliest θ where it falls to <= 0 is isolated by subdividing its
+    Bernstein form, whose coefficients bound it (all > 0: no root in the interval; a single
+    sign change: exactly one), so a guard that dips below zero and comes back within one step
+    is found too. A guard that starts within ``ON_GUARD`` of zero was just put on it by a
+    switch: it counts as crossed only where it falls below −ON_GUARD (its start on zero and
+    the polynomial's truncation error near a tangent start are no event).
+
+    Args:
+        a: power coefficients (5,), not modified.
+        stack: scratch (64, 7).
+
+    Returns:
+        (lo, hi): an interval with the quartic > 0 (or on zero) at lo and <= 0 at hi that
+        holds its earliest root; (2.0, 2.0) when it stays > 0 (> −ON_GUARD from zero) on
+        (0, 1]; (0.0, 0.0) when it starts past zero.
+    """
+    c0, c1, c2, c3, c4 = a[0], a[1], a[2], a[3], a[4]
+    if c0 < -ON_GUARD:
+        return 0.0, 0.0  # already past the event (by roundoff at the end of the last step)
+    if c0 <= ON_GUARD:
+        c0 = ON_GUARD
+    # Bernstein coefficients on [0, 1]: b_i = Σ_{j<=i} C(i, j) / C(4, j) c_j
+    top = 0
+    _put(
+        stack,
+        top,
+        c0,
+        c0 + c1 / 4.0,
+        c0 + c1 / 2.0 + c2 / 6.0,
+        c0 + 0.75 * c1 + c2 / 2.0 + c3 / 4.0,
+        c0 + c1 + c2 + c3 + c4,
+        0.0,
+        1.0,
+    )
+    while top >= 0:
+        b0, b1, b2, b3, b4 = _row(stack, top)
+        lo, hi = stack[top, 5], stack[top, 6]
+        top -= 1
+        if b1 > 0.0 and b2 > 0.0 and b3 > 0.0 and b4 > 0.0:
+            continue  # b0 > 0 too: no root in [lo, hi]
+        if b4 <= 0.0:
+            # sign changes of (b0 > 0, b1, b2, b3, b4 <= 0): one means a single root
+            ch = 0
+            prev = b0
+            for v in (b1, b2, b3, b4):
+                if (v > 0.0) != (prev > 0.0):
+                    ch += 1
+                prev = v
+            if ch == 1 or hi - lo <= ROOT_WIDTH:
+                return lo, hi
+        elif hi - lo <= ROOT_WIDTH:
+            mid = 0.5 * (lo + hi)  # an unresolved touch: does it reach zero?
+            if (((c4 * mid + c3) * mid + c2) * mid + c1) * mid + c0 <= 0.0:
+                return lo, mid
+            continue
+        if top + 2 >= stack.shape[0]:
+            return lo, hi
+        # de Casteljau at the midpoint: right half below, left half on top (searched first)
+        l1 = 0.5 * (b0 + b1)
+        m12 = 0.5 * (b1 + b2)
+        r3 = 0.5 * (b3 + b4)
+        m23 = 0.5 * (b2 + b3)
+        l2 = 0.5 * (l1 + m12)
+        r2 = 0.5 * (m23 + r3)
+        m = 0.5 * (m12 + m23)
+        l3 = 0.5 * (l2 + m)
+        r1 = 0.5 * (m + r2)
+        c = 0.5 * (l3 + r1)
+        mid = 0.5 * (lo + hi)
+        top += 1
+        _put(stack, top, c, r1, r2, r3, b4, mid, hi)
+        top += 1
+        _put(stack, top, b0, l1, l2, l3, c, lo, mid)
+    return 2.0, 2.0
+
+
+@njit(cache=True)
+def locate(y0, K, h, mode, p, beta, b, w, k, ytmp, gtmp, need_force, fs, lo, hi):
+    """Earliest θ in (lo, hi] with guard k crossing zero on the dense output (Illinois).
+
+    The guard is > 0 (or 0, just put on it) at lo and <= 0 at hi; [0, 1] is the whole step.
+    """
+    if lo == 0.0:
+        guards(y0, mode, p, beta, b, w, gtmp, need_force, fs)
+    else:
+        dense(y0, K, h, lo, ytmp)
+        guards(ytmp, mode, p, beta, b, w, gtmp, need_force, fs)
     glo = gtmp[k]
-    dense(y0, K, h, 1.0, ytmp)
+    dense(y0, K, h, hi, ytmp)
     guards(ytmp, mode, p, beta, b, w, gtmp, need_force, fs)
     ghi = gtmp[k]
     side = 0

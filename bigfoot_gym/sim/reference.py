@@ -78,6 +78,7 @@ _N_Y = core.N_Y
 _CACHE_SIZE = 16
 _MAX_STALLED_SWITCHES = 1000
 _N_GUARDS = core.N_GUARDS
+_TERMINAL = (core.EV_FALL, core.EV_LIFTOFF, core.EV_FAIL_NONFINITE, core.EV_FAIL_EVENTS)
 _EPS = float(np.finfo(float).eps)
 
 # Solver options of `core.make_opts` and their defaults (the names `simulate` passes on).
@@ -524,7 +525,7 @@ class _Integrator:
             self.rec_m.append(mode)
 
     def _events(self, mode, fs, t0, g0):
-        """The terminal guards 0..6, then one watch per friction slot (see `_missed_stick`).
+        """The terminal guards 0..6, then the watches of `_watches` (non-terminal).
 
         ``g0`` are the guards at the start t0. One that is exactly 0 there (the state was
         just put on it by a switch) reads +1 at t0: it counts as crossed only where it ends a
@@ -543,56 +544,114 @@ class _Integrator:
             ev.terminal = True
             ev.direction = -1.0
             events.append(ev)
+        for _, fun, direction in self._watches(mode, fs):
+            fun.terminal = False
+            fun.direction = direction
+            events.append(fun)
+        return events
+
+    def _watches(self, mode, fs):
+        """Functions whose zeros are the local minima of the guards that move with the state.
+
+        solve_ivp compares a guard's signs at the ends of its steps, so a guard that falls
+        below 0 and comes back within one step is not seen. The minima of these guards are
+        the zeros of their rates, which are state components (or, for a slipping friction
+        slot, its acceleration): φ̇ for the roll guards (±φ, α ∓ φ, roll_limit ∓ φ), the
+        stance pitch rate for the pitch margins, fs·v̇ for a slipping slot. Each watch is
+        (guard index, function, direction of the zero crossing at a minimum); `_missed`
+        reads them after the integration.
+        """
+        model = self.model
+        out = []
+        if mode == _DS:
+            for k, j in ((2, 4), (3, 5)):  # pitch margins of legs A and B: extrema of θ
+                out.append((k, lambda t, y, j=j: y[j], 0.0))
+        else:
+            sign = 1.0 if mode in _STANCE_A else -1.0
+            # g0 rises with sign·φ in every single-support state, g1 falls with it
+            out.append((0, lambda t, y, s=sign: s * y[6], 1.0))
+            out.append((1, lambda t, y, s=sign: s * y[6], -1.0))
+            j = 4 if mode in _STANCE_A else 5
+            out.append((2, lambda t, y, j=j: y[j], 0.0))
         coulomb = model.coulomb and mode != _DS
         for k in range(_N_SLOTS):
             j = 4 + slot_index(mode, k)
-            slipping = coulomb and fs[k] != 0.0 and model.slot_coef[k] > 0.0
+            if coulomb and fs[k] != 0.0 and model.slot_coef[k] > 0.0:
 
-            def watch(t, y, k=k, j=j, slipping=slipping):
-                # d/dt of the slip guard fs·v: rises through 0 where the guard is smallest
-                return fs[k] * model.derivative(y, mode, fs)[j] if slipping else 1.0
+                def watch(t, y, k=k, j=j):
+                    # d/dt of the slip guard fs·v: rises through 0 where the guard is smallest
+                    return fs[k] * model.derivative(y, mode, fs)[j]
 
-            watch.terminal = False
-            watch.direction = 1.0
-            events.append(watch)
-        return events
+                out.append((4 + k, watch, 1.0))
+        return out
 
-    def _missed_stick(self, sol, mode, fs):
-        """A slipping slot whose velocity reached zero inside a step and turned back.
+    def _missed(self, sol, mode, fs):
+        """A guard that reached zero inside a step and turned back before the step's end.
 
-        The slip guard fs·v is then positive at both ends of the step and solve_ivp, which
-        compares signs at step ends, does not see it. Its minima are the watch events; one at
-        which fs·v <= 0 after a step start where it was > 0 brackets the missed crossing,
-        found on the step's dense output. Returns (t, guard index) of the earliest, or None.
+        Each watch zero is a local minimum of its guard; one at which the guard is <= 0,
+        after a step start where it was > 0, brackets a crossing that the step-end signs did
+        not show; the root is found on the step's dense output. Returns (t, guard index) of
+        the earliest, or None.
         """
         best = None
-        for k in range(_N_SLOTS):
-            te = sol.t_events[_N_GUARDS + k]
-            if not te.size or fs[k] == 0.0:
-                continue
-            j = 4 + slot_index(mode, k)
-            for tm, ym in zip(te, sol.y_events[_N_GUARDS + k], strict=True):
-                if fs[k] * ym[j] > 0.0:
+        watches = self._watches(mode, fs)
+        for w, (k, _, _) in enumerate(watches):
+            te = sol.t_events[_N_GUARDS + w]
+            for tm, ym in zip(te, sol.y_events[_N_GUARDS + w], strict=True):
+                if best is not None and tm >= best[0]:
+                    break
+                if self.model.guard(ym, mode, k, fs) > 0.0:
                     continue
                 i = int(np.searchsorted(sol.t, tm, side="left"))
-                if i == 0 or not fs[k] * sol.y[j, i - 1] > 0.0:
+                if i == 0:
+                    continue
+                t_lo = float(sol.t[i - 1])
+                if not self.model.guard(sol.y[:, i - 1], mode, k, fs) > 0.0:
                     continue
 
-                def g(t, k=k, j=j):
-                    return fs[k] * sol.sol(t)[j]
+                def g(t, k=k):
+                    return self.model.guard(sol.sol(t), mode, k, fs)
 
-                root = brentq(g, float(sol.t[i - 1]), float(tm), xtol=4 * _EPS, rtol=4 * _EPS)
+                root = brentq(g, t_lo, float(tm), xtol=4 * _EPS, rtol=4 * _EPS)
                 if best is None or root < best[0]:
-                    best = (root, 4 + k)
+                    best = (root, k)
                 break
         return best
 
-    def _exit_ds(self, y, g):
-        """Leave a double support that cannot hold (a foot's roll acceleration points out)."""
-        mode = _A if g[0] <= g[1] else _B
-        self.fs = self.model.friction_state(y, mode)
-        self.model.derivative(y, mode, self.fs)
-        return mode
+    def _violated(self, g, mode):
+        """The guard already past its event at the start of a segment, or −1.
+
+        A segment starts with a new field, or just after a switch. In double support: a foot
+        whose roll acceleration points out (g0 or g1 <= 0, the more negative first) or a pitch
+        margin below 0; in single support any guard below 0 (a normal force below 0: the
+        foot lifts).
+        """
+        if mode == _DS and (g[0] <= 0.0 or g[1] <= 0.0):
+            return 0 if g[0] <= g[1] else 1
+        below = np.flatnonzero(g < 0.0)
+        return int(below[0]) if below.size else -1
+
+    def _settle(self, y, mode, t, ev=None):
+        """Apply at once the transitions of the guards already violated at (t, y).
+
+        Returns (event, mode): the first event (``ev`` if given), EV_IMPACT for an impact
+        into a double support that cannot hold, or a terminal event; None when nothing was
+        violated.
+        """
+        model = self.model
+        for _ in range(8):
+            model.derivative(y, mode, self.fs)
+            k = self._violated(model.guards(y, mode, self.fs), mode)
+            if k < 0:
+                return ev, mode
+            ev2, mode = self._transition(y, mode, t, k)
+            if ev2 in _TERMINAL:
+                return ev2, mode
+            if ev is None:
+                ev = ev2
+            elif ev == core.EV_DS_ENTER and ev2 == core.EV_DS_EXIT:
+                ev = core.EV_IMPACT
+        return core.EV_FAIL_EVENTS, mode
 
     def advance(self, y, mode, t, t_stop):
         """Integrate from (t, y) until t_stop or the first impact / double-support switch.
@@ -607,16 +666,11 @@ class _Integrator:
             return core.EV_FAIL_NONFINITE, mode, t
         try:
             self.fs = model.friction_state(y, mode)
-            model.derivative(y, mode, self.fs)
-            g = model.guards(y, mode, self.fs)
+            ev, mode = self._settle(y, mode, t)  # guards that the new field left violated
         except DynamicsError:
             return core.EV_FAIL_NONFINITE, mode, t
-        if mode == _DS and (g[0] <= 0.0 or g[1] <= 0.0):
-            try:
-                mode = self._exit_ds(y, g)
-            except DynamicsError:
-                return core.EV_FAIL_NONFINITE, mode, t
-            return core.EV_DS_EXIT, mode, t
+        if ev is not None and ev not in (core.EV_EDGE, core.EV_FRICTION):
+            return ev, mode, t
         stalled = 0
         n_events = 0
         while t < t_stop:
@@ -644,12 +698,12 @@ class _Integrator:
                     first_step=first,
                     dense_output=True,
                 )
-                missed = None if sol.status == -1 else self._missed_stick(sol, mode, fs)
+                missed = None if sol.status == -1 else self._missed(sol, mode, fs)
             except DynamicsError:
                 return core.EV_FAIL_NONFINITE, mode, t
             self.nfev += sol.nfev
             n = sol.t.size
-            if missed is not None:  # the solution past the missed stick is discarded
+            if missed is not None:  # the solution past the missed crossing is discarded
                 n = int(np.searchsorted(sol.t, missed[0], side="left"))
             self.steps += n - 1
             for i in range(1, n):
@@ -685,13 +739,21 @@ class _Integrator:
                 ev, mode = self._switch(y, mode, t, kev)
             except DynamicsError:
                 return core.EV_FAIL_NONFINITE, mode, t
-            if ev in (core.EV_FALL, core.EV_LIFTOFF):
-                return ev, mode, t
             if ev not in (core.EV_EDGE, core.EV_FRICTION):
                 return ev, mode, t
         return core.EV_TIME, mode, t
 
     def _switch(self, y, mode, t, kev):
+        """The event of guard ``kev`` at (t, y), and those it leaves violated; y in place."""
+        ev, mode = self._transition(y, mode, t, kev)
+        if ev in _TERMINAL:
+            return ev, mode
+        ev, mode = self._settle(y, mode, t, ev)
+        if ev not in _TERMINAL:
+            self._store(t, y, mode)
+        return ev, mode
+
+    def _transition(self, y, mode, t, kev):
         """Apply the discrete transition of guard ``kev`` at (t, y); y is updated in place."""
         model = self.model
         new_mode = mode
@@ -754,13 +816,6 @@ class _Integrator:
         if mode == _DS:
             y[2] = 0.0
             y[6] = 0.0
-        model.derivative(y, mode, self.fs)
-        g = model.guards(y, mode, self.fs)
-        if mode == _DS and (g[0] <= 0.0 or g[1] <= 0.0):
-            mode = self._exit_ds(y, g)
-            if ev == core.EV_DS_ENTER:
-                ev = core.EV_IMPACT
-        self._store(t, y, mode)
         return ev, mode
 
 

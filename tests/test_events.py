@@ -1,0 +1,275 @@
+"""Event detection: guards already violated at a segment start, and crossings inside a step.
+
+The compiled core isolates the roots of its kinematic guards on the dense-output polynomial
+(`integrator.first_root`) and acts at once on guards that a field switch or an impact left
+violated (`hybrid.settle`); the reference backend finds the same events its own way (watch
+events at the guards' minima, its own `_violated`). The invariants here do not depend on
+either: the ground never pulls on the robot, and the event sequence does not change when the
+largest step is cut a hundredfold.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from bigfoot_gym import BigFootParams, simulate
+from bigfoot_gym.actuation import ConstantField
+from bigfoot_gym.sim import core
+from bigfoot_gym.sim.integrator import ON_GUARD, ROOT_WIDTH, first_root
+from bigfoot_gym.sim.stepper import Stepper
+
+P0 = BigFootParams()
+MG = (P0.m_A + P0.m_B + P0.m_C) * P0.g
+TERMINAL = {"fall", "lift_off", "non_finite", "step_underflow", "too_many_steps", "too_many_events"}
+
+
+# ----------------------------------------------------------------------- root isolation
+def _earliest_root(a, on):
+    """Earliest root in (0, 1] of the quartic a (power coefficients), by numpy's eigenvalues."""
+    r = np.roots(a[::-1])
+    r = r[np.abs(r.imag) < 1e-9].real
+    lo = 1e-9 if on else 0.0
+    r = np.sort(r[(r > lo) & (r <= 1.0)])
+    return r
+
+
+def _dips(rng):
+    """A quartic positive at 0 and 1 whose minimum dips just below zero in between."""
+    t1, t2 = np.sort(rng.uniform(0.05, 0.95, 2))
+    while t2 - t1 < 1e-3:
+        t1, t2 = np.sort(rng.uniform(0.05, 0.95, 2))
+    c3 = rng.uniform(1.5, 3.0)
+    # (θ − t1)(θ − t2)(θ² + c3) has its only roots in (0, 1) at t1 and t2, both simple
+    quad = np.polynomial.polynomial.polyfromroots([t1, t2])
+    return np.polynomial.polynomial.polymul(quad, [c3, 0.0, 1.0])
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_first_root_brackets_the_earliest_root_of_random_quartics(seed):
+    rng = np.random.default_rng(seed)
+    stack = np.empty((64, 7))
+    checked = 0
+    for _ in range(500):
+        a = rng.normal(size=5)
+        a[0] = abs(a[0]) + 1e-3
+        roots = _earliest_root(a, False)
+        lo, hi = first_root(a, stack)
+        if roots.size == 0:
+            assert (lo, hi) == (2.0, 2.0), a
+            continue
+        checked += 1
+        r = roots[0]
+        assert lo - 1e-12 <= r <= hi + 1e-12, (a, r, lo, hi)
+        pv = np.polynomial.polynomial.polyval
+        assert pv(lo, a) > 0.0 and pv(hi, a) <= 1e-12
+        # the bracket holds one root, or is at the resolution of the search
+        assert np.sum((roots > lo) & (roots <= hi)) == 1 or hi - lo <= ROOT_WIDTH
+    assert checked > 100
+
+
+def test_first_root_finds_a_dip_that_comes_back_within_the_step():
+    """Positive at both ends, two roots inside: the end-point signs alone would miss both."""
+    rng = np.random.default_rng(5)
+    stack = np.empty((64, 7))
+    for _ in range(200):
+        a = _dips(rng)
+        roots = _earliest_root(a, False)
+        assert roots.size == 2 and np.polynomial.polynomial.polyval(1.0, a) > 0.0
+        lo, hi = first_root(a, stack)
+        assert lo <= roots[0] <= hi < roots[1], (roots, lo, hi)
+
+
+def test_first_root_from_a_guard_it_was_just_put_on():
+    """On the guard at θ = 0: the start does not count, a fall below −ON_GUARD does."""
+    stack = np.empty((64, 7))
+    # θ (0.5 − θ)(1 + θ²): leaves zero upward, comes back at 0.5
+    a = np.polynomial.polynomial.polymul([0.0, 0.5, -1.0], [1.0, 0.0, 1.0])
+    lo, hi = first_root(a, stack)
+    assert lo <= 0.5 <= hi and hi > 0.0  # the root at 0.5 counts, the start does not
+    # moving into the violated side at once: the event is right after the start
+    lo, hi = first_root(np.array([0.0, -1.0, 0.0, 0.0, 0.0]), stack)
+    assert 0.0 <= lo <= ON_GUARD <= hi
+    # leaving upward and staying above
+    assert first_root(np.array([0.0, 1.0, 0.0, 0.0, 0.0]), stack) == (2.0, 2.0)
+    # a tangent start (zero rate) whose dense output dips by 1e-18 only: no event (this one
+    # came from a random pulse train, where counting it repeated an impact at one instant)
+    a = np.array([0.0, -0.0, -4.07197574e-10, 2.81941688e-06, -5.95462751e-08])
+    assert first_root(a, stack) == (2.0, 2.0)
+    # already past the event at the start
+    assert first_root(np.array([-1e-9, 1.0, 0.0, 0.0, 0.0]), stack) == (0.0, 0.0)
+
+
+# -------------------------------------------------------------- violated at the start
+def _rest(phi):
+    return [0.0, 0.0, phi, 0.0, 0.0, 0.0, 0.0, 0.0]
+
+
+def _onset_normal_force(P_m, phi_m, y, mode):
+    p = P0.to_array()
+    b = np.empty(3)
+    core.field_vector(P_m, phi_m, 0.0, 0.0, p, b)
+    w, F = np.empty(core.W_SIZE), np.empty(3)
+    assert core.contact_force(y, mode, p, 0.0, b, w, F)
+    return F[2]
+
+
+@pytest.mark.parametrize("backend", ["numba", "scipy"])
+@pytest.mark.parametrize("P_m", [5.0, 4.0])
+def test_a_field_that_pulls_the_foot_off_lifts_it_at_once(backend, P_m):
+    """φ = 0.2 rad at rest and a field pulling up: N < 0 at onset, so the foot leaves at t = 0.
+
+    Before, the guard N fired only on a sign change inside a step and the robot was
+    integrated with the ground pulling it down (N reached −3 mg over 6.6 ms at P_m = 5).
+    """
+    phi_m = math.radians(-90.0)
+    st = Stepper(P0)
+    st.reset(_rest(0.2))
+    assert _onset_normal_force(P_m, phi_m, st.y, st.mode) < 0.0
+    tr = simulate(
+        P0, ConstantField(P_m, phi_m, 0.0), t_end=0.05, initial=_rest(0.2), backend=backend
+    )
+    assert tr.status == "lifted"
+    assert tr.t[-1] == 0.0
+
+
+@pytest.mark.parametrize("backend", ["numba", "scipy"])
+def test_a_field_that_presses_the_foot_down_does_not_lift_it(backend):
+    """The same state with the field reversed: N > 0 at onset and the run goes on."""
+    st = Stepper(P0)
+    st.reset(_rest(0.2))
+    assert _onset_normal_force(1.0, math.radians(90.0), st.y, st.mode) > 0.0
+    tr = simulate(
+        P0,
+        ConstantField(1.0, math.radians(90.0), 0.0),
+        t_end=0.02,
+        initial=_rest(0.2),
+        backend=backend,
+    )
+    assert tr.status != "lifted" and tr.t[-1] > 0.0
+
+
+def test_the_two_backends_find_the_same_events_after_a_violent_onset():
+    """Both integrate the same pulse train through impacts and end in the same way."""
+    sched = ConstantField(2.0, math.radians(30.0), math.radians(10.0))
+    a = simulate(P0, sched, t_end=0.08, initial=_rest(0.15))
+    b = simulate(P0, sched, t_end=0.08, initial=_rest(0.15), backend="scipy")
+    assert a.status == b.status
+    assert len(a.impacts) == len(b.impacts)
+    np.testing.assert_allclose(a.impacts.t, b.impacts.t, atol=1e-6)
+
+
+# --------------------------------------------------------- random pulse trains
+def _train(rng, n=3):
+    """Pulses with powers up to the environments' range, 1–300 ms, with rests in between."""
+    segs = []
+    for _ in range(n):
+        segs.append(
+            (
+                rng.uniform(0.0, 4.0),
+                rng.uniform(-math.pi / 2, math.pi / 2),
+                rng.uniform(-math.pi / 2, math.pi / 2),
+                rng.uniform(1e-3, 0.3),
+            )
+        )
+        segs.append((0.0, 0.0, 0.0, rng.uniform(1e-3, 0.1)))
+    return segs
+
+
+def _run(segs, **opts):
+    """The events (name, contact state after) of each constant-field segment, and its end state."""
+    st = Stepper(P0, stop_on_edge=True, **opts)
+    st.reset()
+    t = 0.0
+    out = []
+    for P_m, phi_m, psi_m, d in segs:
+        t += d
+        evs = []
+        while True:
+            ev = st.advance(t, P_m, phi_m, psi_m)
+            if ev == "time":
+                break
+            evs.append((ev, st.mode))
+            if ev in TERMINAL:
+                break
+        out.append((tuple(evs), st.mode))
+        if evs and evs[-1][0] in TERMINAL:
+            break
+    return out, st
+
+
+@pytest.mark.parametrize("chunk", range(10))
+def test_random_pulse_trains_give_the_same_events_with_a_hundredfold_smaller_step(chunk):
+    """500 trains in 10 chunks: default settings and hmax = 50 µs agree pulse by pulse.
+
+    The stream (seed 7) holds trains 216 and 459 (chunks 4 and 9), where the end-point sign
+    test of the guards gave other events at the default settings than at hmax = 50 µs (a
+    lift-off and an impact missed inside a step: the guard crossed zero and came back).
+    """
+    rng = np.random.default_rng(7)
+    trains = [_train(rng) for _ in range(50 * (chunk + 1))][50 * chunk :]
+    for i, segs in enumerate(trains):
+        a, _ = _run(segs)
+        b, _ = _run(segs, hmax=5e-5)
+        assert a == b, (50 * chunk + i, segs)
+
+
+@pytest.mark.parametrize("seed", range(2))
+def test_the_ground_never_pulls_in_random_pulse_trains(seed):
+    """At every recorded state of single support the normal force is >= 0 (to 1e-6 m g).
+
+    A negative normal force is a missed lift-off: the ground would hold the foot down.
+    """
+    rng = np.random.default_rng(2000 + seed)
+    p = P0.to_array()
+    w, F, b = np.empty(core.W_SIZE), np.empty(3), np.empty(3)
+    n_checked = 0
+    for _ in range(25):
+        st = Stepper(P0, stop_on_edge=True)
+        st.reset()
+        st.record(1 << 15)
+        t = 0.0
+        for P_m, phi_m, psi_m, d in _train(rng):
+            t += d
+            core.field_vector(P_m, phi_m, psi_m, 0.0, p, b)
+            ev = "impact"
+            while ev != "time" and ev not in TERMINAL:
+                ev = st.advance(t, P_m, phi_m, psi_m)
+                T, Y, M = st.take_records()
+                for k in range(len(T)):
+                    if M[k] == core.MODE_DS:
+                        continue
+                    assert core.contact_force(Y[k], int(M[k]), p, 0.0, b, w, F)
+                    assert F[2] >= -1e-6 * MG, (T[k], F[2] / MG)
+                    n_checked += 1
+            if ev in TERMINAL:
+                break
+    assert n_checked > 500
+
+
+@pytest.mark.parametrize("mode", range(5))
+def test_the_kinematic_guards_are_the_references(mode):
+    """The lines of `guard_lines` (the polynomials searched for roots) are the reference's guards."""
+    from bigfoot_gym.sim.guards import guard_lines, line_value
+    from bigfoot_gym.sim.reference import ReferenceModel
+
+    rng = np.random.default_rng(mode)
+    p = P0.to_array()
+    model = ReferenceModel(P0)
+    L = np.empty((2, 3))
+    alpha = core.alpha_of(p)
+    lo, hi = {0: (0, alpha), 1: (-alpha, 0), 2: (alpha, 1.2), 3: (-1.2, -alpha), 4: (0, 0)}[mode]
+    for _ in range(20):
+        y = rng.normal(scale=0.5, size=core.N_Y)
+        y[core.I_PHI] = rng.uniform(lo, hi)
+        fs = rng.choice([-1.0, 1.0], 3)  # slipping friction slots (a line each)
+        kin = 0
+        for k in range(core.N_GUARDS):
+            n = guard_lines(mode, k, p, fs, L)
+            if n > 0:
+                kin += 1
+                ref = model.guard(y, mode, k, tuple(fs))
+                assert line_value(y, L, n) == pytest.approx(ref, abs=1e-15), k
+        assert kin == (2 if mode == core.MODE_DS else 6)
