@@ -8,6 +8,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from bigfoot_gym.model import doc_table
 from bigfoot_gym.model import params as params_module
 from bigfoot_gym.model.params import (
     FIELD_FRAME_CODES,
@@ -213,3 +214,42 @@ def test_describe():
     assert by_name["field_frame"]["min"] is None
     custom = BigFootParams.describe(BigFootParams(L=2e-3))
     assert {r["name"]: r["value"] for r in custom}["L"] == 2e-3
+
+
+# ----------------------------------------------------------------------------- docs/model.md
+def test_model_doc_parameter_table_is_the_generated_one():
+    """The committed table of docs/model.md equals the one generated from the dataclass."""
+    text = doc_table.MODEL_DOC.read_text()
+    assert doc_table.replace_block(text, doc_table.parameter_table()) == text, (
+        "docs/model.md's parameter table is stale: run `python -m bigfoot_gym.model.doc_table`"
+    )
+
+
+def test_parameter_table_rows_come_from_the_metadata():
+    table = doc_table.parameter_table()
+    rows = table.splitlines()[2:]
+    assert [r.split(" | ")[0] for r in rows] == [f"| `{name}`" for name in FIELDS]
+    by_name = {r.split(" | ")[0][3:-1]: r.split(" | ") for r in rows}
+    p = BigFootParams()
+    assert by_name["c_r2"][1] == f"{p.c_r2:.3e}".replace("e-07", "e-7")
+    assert by_name["I_A_yy"][2] == "kg·m²"
+    assert by_name["L"][3] == "[1e-4, 2e-2]"
+    assert by_name["friction_model"][3] == "tanh / coulomb"
+    assert "\\|phi\\|" in by_name["roll_limit"][5]  # a pipe in the text does not split the row
+    other = doc_table.parameter_table(dataclasses.replace(p, c_r2=1.25e-7))
+    assert "| `c_r2` | 1.25e-7 |" in other
+
+
+def test_doc_table_command_rewrites_and_checks(tmp_path):
+    page = tmp_path / "model.md"
+    page.write_text(f"intro\n{doc_table.BEGIN}\nold table\n{doc_table.END}\nrest\n")
+    assert doc_table.main([str(page), "--check"]) == 1
+    assert "old table" in page.read_text()
+    assert doc_table.main([str(page)]) == 0
+    assert page.read_text() == (
+        f"intro\n{doc_table.BEGIN}\n{doc_table.parameter_table()}{doc_table.END}\nrest\n"
+    )
+    assert doc_table.main([str(page), "--check"]) == 0
+    page.write_text("no markers\n")
+    with pytest.raises(ValueError):
+        doc_table.main([str(page)])
