@@ -100,7 +100,7 @@ def _one_step_errors(opts: dict, n: int = 64, steps: int = 20, seed: int = 1) ->
     d_ang, d_x, other_event = [], [], []
     for i in range(n):
         ref.reset(None)
-        carry = np.array([1.0, 0.0, 0.0])
+        carry = kernels.carry_start()
         for k in range(steps):
             test.y, test.y_pre = ref.y.copy(), ref.y_pre.copy()
             test.mode, test.t = ref.mode, ref.t

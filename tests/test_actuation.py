@@ -105,17 +105,78 @@ def test_start_pulse_times_and_sides_a_pulse_for_both_timings():
     pl[ap.PL_PHI_M], pl[ap.PL_PSI_M], pl[ap.PL_P_M], pl[ap.PL_LENGTH] = 0.5, 0.2, 1.5, 0.02
     pl[ap.PL_PSI_D] = 0.1
     heel = np.array([1.0, 0.01, 0.06, np.inf])  # timeout shorter than the pulse
-    side = np.ones(ap.N_SIDE)
-    s, on_end, nxt = ap.start_pulse(heel, pl, side, 1.0, core.MODE_B)
+    train = np.zeros(ap.N_TRAIN)
+    train[ap.TRAIN_SIDE] = 1.0
+    s, on_end, nxt = ap.start_pulse(heel, pl, train, 1.0, core.MODE_B)
     assert (s, on_end, nxt) == (-1.0, 1.0 + 0.02, 1.0 + 0.02)  # the stance; max(timeout, P_L)
-    s, *_ = ap.start_pulse(heel, pl, side, 2.0, core.MODE_DS)
+    s, *_ = ap.start_pulse(heel, pl, train, 2.0, core.MODE_DS)
     assert s == 1.0  # double support: the other side than the last pulse
     assert ap.pulse_field(pl, -1.0) == (1.5, -0.5, -0.2 + 0.1)
     period = np.array([0.0, 0.5, 0.06, np.inf])
-    side[:] = 1.0
-    signs = [ap.start_pulse(period, pl, side, 0.0, core.MODE_A)[0] for _ in range(3)]
+    train[:] = 0.0
+    train[ap.TRAIN_SIDE] = 1.0
+    signs = [ap.start_pulse(period, pl, train, 0.0, core.MODE_A)[0] for _ in range(3)]
     assert signs == [1.0, -1.0, 1.0]  # alternating, whatever the stance
-    assert ap.start_pulse(period, pl, side, 1.0, core.MODE_A)[2] == (1.0 + 0.02) + 0.06
+    assert ap.start_pulse(period, pl, train, 1.0, core.MODE_A)[1:] == (1.0 + 0.02, 1.0 + 0.08)
+
+
+def test_the_constant_pulse_wave_schedule_reads_the_compiled_wave():
+    """`ConstantPulseWave.command` is `wave_at` and `pulse_field` on its record, bit for bit,
+    at sampled times, at its edges and along the edges it returns (as `simulate` walks it)."""
+    from bigfoot_gym.actuation import pulse as ap
+
+    cases = ((0.0, 0.0, 22.5e-3, 60e-3), (0.0123, 0.3, 5e-3, 50e-3), (-1.5, 0.0, 40e-3, 0.0))
+    for t0, psi_d, L, toff in cases:
+        w = ConstantPulseWave(60 * DEG, 20 * DEG, L, 8e-3, toff, psi_d=psi_d, t0=t0)
+        wave = np.array([t0, L, toff, 1.0])  # WV_T0, WV_LENGTH, WV_T_OFF, WV_SIDE
+        pl = np.array([60 * DEG, 20 * DEG, 8e-3 / L, L, psi_d])  # PL_*
+        assert w.period == ap.wave_period(wave) == 2.0 * (L + toff)
+        T = w.period
+        times = list(np.linspace(-0.5, 2.0, 401))
+        times += [t0 + k * T + d for k in range(-2, 20) for d in (0.0, L, L + toff, 2 * L + toff)]
+        t = t0
+        for _ in range(100):
+            times.append(t)
+            t = w.command(t, None, 0)[3]
+        for t in times:
+            s, on, until, _ = ap.wave_at(wave, t)
+            want = (*ap.pulse_field(pl, s), until) if on else (0.0, 0.0, 0.0, until)
+            assert w.command(t, None, 0) == want
+            assert until > t
+        assert w.command(t0 + 3 * T, None, 0)[3] == t0 + 3 * T + L  # a period starts on t0 + k T
+
+
+def test_the_period_timing_continues_the_wave_of_the_schedule():
+    """`start_pulse` with period timing: pulses of one length, each started where the last
+    half-period ended, are the half-periods of `ConstantPulseWave` from the first one's start
+    (the same edges, bit for bit); another length or another start time begins a new wave."""
+    from bigfoot_gym.actuation import pulse as ap
+    from bigfoot_gym.sim import core
+
+    L, toff = 22.5e-3, 60e-3
+    w = ConstantPulseWave(60 * DEG, 20 * DEG, L, 10e-3, toff)
+    scheme = np.array([0.0, 0.5, toff, np.inf])
+    pl = np.array([60 * DEG, 20 * DEG, 10e-3 / L, L, 0.0])
+    train = np.zeros(ap.N_TRAIN)
+    train[ap.TRAIN_SIDE] = 1.0
+    t = 0.0
+    for k in range(300):  # 25 s: edges summed pulse by pulse would have drifted off the wave's
+        s, on_end, nxt = ap.start_pulse(scheme, pl, train, t, core.MODE_A)
+        assert w.command(t, None, 0) == (*ap.pulse_field(pl, s), on_end)
+        assert s == (1.0 if k % 2 == 0 else -1.0)
+        t = w.command(on_end, None, 0)[3]  # where the half-period ends, read as simulate reads
+        assert t == pytest.approx(nxt, abs=1e-14)
+        train[ap.TRAIN_DUE] = t  # as `pulse_step` leaves it
+    wave = train[ap.TRAIN_WAVE : ap.TRAIN_WAVE + ap.N_WAVE]
+    assert wave.tolist() == [0.0, L, toff, 1.0]  # one wave
+    # a step that does not start when the next pulse is due begins a new wave, on the side due
+    s, on_end, nxt = ap.start_pulse(scheme, pl, train, t + 1e-3, core.MODE_A)
+    assert (s, on_end, nxt) == (1.0, (t + 1e-3) + L, (t + 1e-3) + (L + toff))
+    assert wave.tolist() == [t + 1e-3, L, toff, 1.0]
+    # so does another pulse length
+    pl[ap.PL_LENGTH] = 5e-3
+    s, on_end, nxt = ap.start_pulse(scheme, pl, train, nxt, core.MODE_A)
+    assert s == -1.0 and wave[ap.WV_SIDE] == -1.0 and wave[ap.WV_LENGTH] == 5e-3
 
 
 def test_the_heel_strike_schedule_times_its_pulses_as_the_environment_step():
@@ -127,7 +188,8 @@ def test_the_heel_strike_schedule_times_its_pulses_as_the_environment_step():
     hs.reset()
     rec = np.array([1.0, 0.3, 0.0, np.inf])
     pl = np.array([0.5, 0.2, 1.5, 0.02, 0.1])
-    side = np.ones(ap.N_SIDE)
+    train = np.zeros(ap.N_TRAIN)
+    train[ap.TRAIN_SIDE] = 1.0
     for t, mode, event in (
         (0.0, core.MODE_DS, None),
         (0.1, core.MODE_B, "impact"),
@@ -137,5 +199,5 @@ def test_the_heel_strike_schedule_times_its_pulses_as_the_environment_step():
         if event:
             hs.notify(event, t, None, mode)
         P, phi, psi, until = hs.command(t, None, mode)
-        s, on_end, _ = ap.start_pulse(rec, pl, side, t, mode)
+        s, on_end, _ = ap.start_pulse(rec, pl, train, t, mode)
         assert (P, phi, psi, until) == (*ap.pulse_field(pl, s), on_end)

@@ -138,8 +138,8 @@ def test_action_pulse_mapping_round_trip():
 
 
 def test_constant_action_replays_the_papers_schemes():
-    """A constant action is the paper's heel-strike scheme (heel_strike trigger) or its
-    constant pulse wave (period trigger): the env walks exactly as `simulate` does."""
+    """A constant action of the heel_strike trigger is the paper's heel-strike scheme: the env
+    walks exactly as `simulate` does (the period trigger's constant pulse wave: the next test)."""
     p = BigFootParams()
     env = gym.make("BigFoot-Speed-v0").unwrapped
     a = env.pulse_to_action(60 * DEG, 20 * DEG, 10 / 22.5, 22.5e-3)
@@ -159,27 +159,40 @@ def test_constant_action_replays_the_papers_schemes():
         ),
         t_end=10.0,
     )
-    assert info["x"] == pytest.approx(tr.x[-1], abs=1e-9)
+    assert len(tr.impacts) > 50
+    assert (info["x"], info["y"]) == (tr.x[-1], tr.y[-1])
+    np.testing.assert_array_equal(env._stepper.y[:8], tr.state[-1])
+
+
+@pytest.mark.parametrize(("P_m", "pulse_length"), [(10 / 22.5, 22.5e-3), (1.0, 10e-3)])
+def test_a_constant_action_of_the_period_trigger_is_the_constant_pulse_wave(P_m, pulse_length):
+    """The period trigger reads the wave of `ConstantPulseWave` (`actuation.pulse.wave_at`):
+    10 s under a constant action are `simulate` of the wave from t0 = 0, bit for bit, also at
+    22.5/10 ms, where the gait is not periodic and round-off decides where it goes."""
     env = gym.make("BigFoot-Speed-v0", trigger="period").unwrapped
-    a = env.pulse_to_action(60 * DEG, 20 * DEG, 2.0, 5e-3)
+    a = env.pulse_to_action(60 * DEG, 20 * DEG, P_m, pulse_length)
     pulse = env.action_to_pulse(a)
+    area = pulse["P_m"] * pulse["pulse_length"]
+    wave = ConstantPulseWave(pulse["phi_m"], pulse["psi_m"], pulse["pulse_length"], area, 0.06)
+    assert wave.P_m == pulse["P_m"]  # the same field (area / length gives the height back)
     env.reset(seed=0)
+    times, steps = [0.0], 0
     while True:
         *_, term, trunc, info = env.step(a)
+        times.append(info["time"])
+        steps += 1
         if term or trunc:
             break
-    tr = simulate(
-        p,
-        ConstantPulseWave(
-            pulse["phi_m"],
-            pulse["psi_m"],
-            pulse["pulse_length"],
-            pulse["P_m"] * pulse["pulse_length"],
-            0.06,
-        ),
-        t_end=10.0,
-    )
-    assert info["x"] == pytest.approx(tr.x[-1], abs=1e-7)
+    tr = simulate(BigFootParams(), wave, t_end=10.0, record=False)
+    st = env._stepper
+    assert trunc and steps > 100 and len(tr.impacts) > 50
+    assert st.t == tr.t[-1] == 10.0
+    np.testing.assert_array_equal(st.y[:8], tr.state[-1])
+    assert (info["x"], info["y"]) == (tr.x[-1], tr.y[-1])
+    # a step is a half-period: it ends where the schedule's next pulse begins
+    seg = tr.field_segments  # (t_start, t_end, P_m, φ_m, ψ_m)
+    starts = [seg[0, 0]] + [v[0] for u, v in zip(seg[:-1], seg[1:]) if u[2] == 0.0 < v[2]]
+    assert starts == times[:-1]
 
 
 def test_uphill_slope_option_and_backward_termination():

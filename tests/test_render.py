@@ -17,7 +17,7 @@ import bigfoot_gym  # noqa: F401  (registers the environments)
 from bigfoot_gym.envs.tasks import SpeedEnv
 from bigfoot_gym.model.params import BigFootParams
 from bigfoot_gym.sim.stepper import TERMINAL_EVENTS, Stepper
-from tests.step_ref import documented_step, stance_sign
+from tests.step_ref import Train, documented_step, stance_sign
 
 DEG = math.pi / 180
 
@@ -231,11 +231,11 @@ def _reference(actions, trigger, t_off=0.06, timeout=0.5, episode_time=10.0):
     """The step semantics of the env docstring on a bare Stepper: observations and rewards."""
     st = Stepper(BigFootParams(), 0.0)
     st.reset(None)
-    next_side, timeouts, out = 1.0, 0, []
+    train, timeouts, out = Train(), 0, []
     for act in actions:
         x0, y0 = st.x, st.lateral
-        event, switched, _, next_side = documented_step(
-            st, act, trigger == "heel_strike", next_side, timeout, t_off, episode_time
+        event, switched, _ = documented_step(
+            st, act, trigger == "heel_strike", train, timeout, t_off, episode_time
         )
         done = event in TERMINAL_EVENTS
         timeouts = 0 if switched else timeouts + 1
@@ -243,7 +243,7 @@ def _reference(actions, trigger, t_off=0.06, timeout=0.5, episode_time=10.0):
         s = stance_sign(st.mode)
         k = -1.0 if s < 0 else 1.0
         i, j = (0, 1) if s >= 0 else (1, 0)
-        phase = 0.0 if trigger == "heel_strike" else next_side
+        phase = 0.0 if trigger == "heel_strike" else train.next_side
         yaw = (k * y[3] + math.pi) % (2 * math.pi) - math.pi  # wrapped into [-pi, pi)
         obs = [y[i], y[j], k * y[2], yaw, y[4 + i], y[4 + j], k * y[6], k * y[7], s, 0.0]
         obs.append(phase)

@@ -17,7 +17,7 @@ from bigfoot_gym.envs.vector import BigFootVectorEnv
 from bigfoot_gym.model.params import BigFootParams
 from bigfoot_gym.sim import core
 from bigfoot_gym.sim.stepper import TERMINAL_EVENTS, Stepper
-from tests.step_ref import documented_step
+from tests.step_ref import Train, documented_step
 
 IDS = [k for k in gym.registry if k.startswith("BigFoot-")]
 DEG = math.pi / 180
@@ -191,15 +191,15 @@ def test_the_step_kernel_is_the_documented_loop_on_a_bare_stepper(trigger):
     for st in (ref, new):
         st.reset(None)
         st.record(64)  # small: buffers fill inside a step
-    carry, out = np.array([1.0, 0.0, 0.0]), np.zeros(kernels.N_OUT)
-    next_side, switches = 1.0, 0
+    carry, out = kernels.carry_start(), np.zeros(kernels.N_OUT)
+    train, switches = Train(), 0
     acts = np.vstack([np.tile(PAPER, (12, 1)), _actions(18, 1, 4, seed=4)[:, 0]])
     for a in acts.astype(np.float64):
-        event, switched, _, next_side = documented_step(ref, a, heel, next_side)
+        event, switched, _ = documented_step(ref, a, heel, train)
         kernels.run_step(new, env._spec, a, carry, out)
         assert core.EV_NAMES[int(out[kernels.OUT_EVENT])] == event
         assert bool(out[kernels.OUT_SWITCHED]) == switched
-        assert carry[kernels.CA_NEXT_SIDE] == next_side
+        assert carry[kernels.CA_NEXT_SIDE] == train.next_side
         np.testing.assert_array_equal(new.y, ref.y)
         assert (new.mode, new.t) == (ref.mode, ref.t)
         np.testing.assert_array_equal(new.solver, ref.solver)

@@ -112,7 +112,7 @@ class HeelStrikePulse:
     fallback: float = 0.5
     _scheme: np.ndarray = field(init=False, repr=False, compare=False)
     _pulse: np.ndarray = field(init=False, repr=False, compare=False)
-    _side: np.ndarray = field(init=False, repr=False, compare=False)
+    _train: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
         """Validate the arguments."""
@@ -130,12 +130,12 @@ class HeelStrikePulse:
             )
         self._scheme = np.zeros(ap.N_SCHEME)
         self._pulse = np.zeros(ap.N_PULSE)
-        self._side = np.ones(ap.N_SIDE)
+        self._train = np.zeros(ap.N_TRAIN)
         self.reset()
 
     def reset(self) -> None:
         """Forget the previous run: the first command starts a pulse (on A from rest)."""
-        self._side[ap.SIDE_NEXT] = 1.0
+        self._train[ap.TRAIN_SIDE] = 1.0
         self._t_on_end = -_INF
         self._t_next = -_INF
         self._field = (0.0, 0.0, 0.0)
@@ -146,7 +146,7 @@ class HeelStrikePulse:
         sc[ap.SC_HEEL], sc[ap.SC_TIMEOUT], sc[ap.SC_T_END] = 1.0, self.fallback, _INF
         pl[ap.PL_PHI_M], pl[ap.PL_PSI_M], pl[ap.PL_P_M] = self.phi_in, self.psi_in, self.P_m
         pl[ap.PL_LENGTH], pl[ap.PL_PSI_D] = self.pulse_length, self.psi_d
-        s, self._t_on_end, self._t_next = ap.start_pulse(sc, pl, self._side, t, mode)
+        s, self._t_on_end, self._t_next = ap.start_pulse(sc, pl, self._train, t, mode)
         self._field = ap.pulse_field(pl, s)
 
     def command(self, t, y, mode):

@@ -9,8 +9,11 @@ Angles are in radians and times in seconds (the command line converts from degre
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
+import numpy as np
+
+from bigfoot_gym.actuation import pulse as ap
 from bigfoot_gym.actuation.checks import check_range
 from bigfoot_gym.actuation.paper import (
     PHI_M_BOUND,
@@ -62,6 +65,9 @@ class ConstantPulseWave:
     With t1 = P_L, t2 = P_L + t_off, t3 = 2 P_L + t_off, t4 = 2 P_L + 2 t_off and
     τ = mod(t − t0, t4): the field is (P_m, +φ_m, +ψ_m + ψ_d) for 0 ≤ τ < t1,
     (P_m, −φ_m, −ψ_m + ψ_d) for t2 ≤ τ < t3, and off otherwise. No heel strike is sensed.
+    The wave is the compiled record of `bigfoot_gym.actuation.pulse` (``WV_*``, its first pulse
+    on A) read by `bigfoot_gym.actuation.pulse.wave_at`, as the environments' period trigger
+    reads it: a constant action of that trigger replays this schedule from t0 = 0.
 
     Args:
         phi_m, psi_m: field angles (rad). pulse_length: P_L (s). pulse_area: P_Area (s).
@@ -76,6 +82,8 @@ class ConstantPulseWave:
     t_off: float
     psi_d: float = 0.0
     t0: float = 0.0
+    _wave: np.ndarray = field(init=False, repr=False, compare=False)
+    _pulse: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
         """Validate the arguments."""
@@ -86,11 +94,22 @@ class ConstantPulseWave:
         self.t_off = check_range("t_off", self.t_off, 0.0, 10.0, "s")
         self.psi_d = check_range("psi_d", self.psi_d, -4 * math.pi, 4 * math.pi, "rad")
         self.t0 = check_range("t0", self.t0, -1e6, 1e6, "s")
+        self._wave = np.zeros(ap.N_WAVE)
+        self._pulse = np.zeros(ap.N_PULSE)
+
+    def _records(self) -> tuple[np.ndarray, np.ndarray]:
+        """The wave (``WV_*``) and its pulse (``PL_*``) as compiled records, from the fields."""
+        w, pl = self._wave, self._pulse
+        w[ap.WV_T0], w[ap.WV_LENGTH], w[ap.WV_T_OFF] = self.t0, self.pulse_length, self.t_off
+        w[ap.WV_SIDE] = 1.0
+        pl[ap.PL_PHI_M], pl[ap.PL_PSI_M], pl[ap.PL_P_M] = self.phi_m, self.psi_m, self.P_m
+        pl[ap.PL_LENGTH], pl[ap.PL_PSI_D] = self.pulse_length, self.psi_d
+        return w, pl
 
     @property
     def period(self) -> float:
         """t4 = 2 P_L + 2 t_off (s): one pulse on each leg."""
-        return 2.0 * (self.pulse_length + self.t_off)
+        return ap.wave_period(self._records()[0])
 
     def phase(self, t: float) -> float:
         """τ / t4 in [0, 1): the wave's phase at time t (for the non-autonomous section)."""
@@ -101,24 +120,12 @@ class ConstantPulseWave:
 
     def command(self, t, y, mode):
         """The wave's value at t and the time of its next edge (always later than t)."""
-        t1 = self.pulse_length
-        t2 = t1 + self.t_off
-        t3 = t2 + self.pulse_length
-        t4 = self.period
-        eps = 1e-12 * max(1.0, abs(t))  # an edge within rounding of t counts as passed
-        base = self.t0 + math.floor((t - self.t0) / t4) * t4
-        if base + t4 <= t + eps:
-            base += t4
-        elif base > t + eps:
-            base -= t4
-        tau = t - base
-        if tau < t1 - eps:
-            return self.P_m, self.phi_m, self.psi_m + self.psi_d, base + t1
-        if tau < t2 - eps:
-            return 0.0, 0.0, 0.0, base + t2
-        if tau < t3 - eps:
-            return self.P_m, -self.phi_m, -self.psi_m + self.psi_d, base + t3
-        return 0.0, 0.0, 0.0, base + t4
+        wave, pulse = self._records()
+        s, on, t_until, _ = ap.wave_at(wave, float(t))
+        if on:
+            P_m, phi_m, psi_m = ap.pulse_field(pulse, s)
+            return P_m, phi_m, psi_m, t_until
+        return 0.0, 0.0, 0.0, t_until
 
     def notify(self, event, t, y, mode) -> None:
         """Open loop: ignores events."""

@@ -55,12 +55,14 @@ SP_MAX_TIMEOUTS = SP_SCHEME + ap.N_SCHEME
 SP_STEERING = SP_MAX_TIMEOUTS + 1
 SP_RANGES = SP_STEERING + 1
 N_SPEC = SP_RANGES + 8
-#: ``carry``: the side of the next pulse (±1; `bigfoot_gym.actuation.pulse` ``side``),
-#: consecutive steps without a stance switch, the steering angle ψ_d (rad).
-CA_NEXT_SIDE = ap.SIDE_NEXT
-CA_TIMEOUTS = ap.N_SIDE
-CA_PSI_D = ap.N_SIDE + 1
-N_CARRY = ap.N_SIDE + 2
+#: ``carry``: the pulse train (`bigfoot_gym.actuation.pulse` ``train``: the side of the next
+#: pulse (±1), then the constant pulse wave that the period trigger continues), consecutive
+#: steps without a stance switch, the steering angle ψ_d (rad).
+CA_TRAIN = 0
+CA_NEXT_SIDE = CA_TRAIN + ap.TRAIN_SIDE
+CA_TIMEOUTS = CA_TRAIN + ap.N_TRAIN
+CA_PSI_D = CA_TIMEOUTS + 1
+N_CARRY = CA_PSI_D + 1
 #: ``out``: the pulse's results (event, stance switch, step duration and displacement,
 #: position, heading and time at its end, the field applied), then the termination code
 #: (TERM_*), the mean speed since the episode start (m/s; 0 at t = 0), whether the episode
@@ -99,6 +101,14 @@ PULSE_INDEX = {
     "P_m": ap.PL_P_M,
     "pulse_length": ap.PL_LENGTH,
 }
+
+
+def carry_start() -> np.ndarray:
+    """A robot's ``carry`` at an episode start: the next pulse on A, no wave, ψ_d = 0."""
+    carry = np.zeros(N_CARRY)
+    carry[CA_NEXT_SIDE] = 1.0
+    return carry
+
 
 # ----------------------------------------------------------------------------- calls by address
 #: The signature of `env_step`.
@@ -246,7 +256,7 @@ def env_step(
         mask,
         spec[SP_SCHEME : SP_SCHEME + ap.N_SCHEME],
         pulse,
-        carry[CA_NEXT_SIDE : CA_NEXT_SIDE + ap.N_SIDE],
+        carry[CA_TRAIN : CA_TRAIN + ap.N_TRAIN],
         out,
         rec_t,
         rec_y,

@@ -111,7 +111,10 @@ class BigFootEnv(gym.Env):
       the next stance switch, or `step_timeout` seconds after the pulse began if none comes.
     - `"period"`: the pulse, then `t_off` seconds off; no sensing. Its direction alternates
       (A, B, A, ...) like the paper's constant pulse wave; the observation carries which half
-      comes next.
+      comes next. Steps with the same pulse length, one after the other, are the half-periods
+      of one wave, timed as `ConstantPulseWave` from the first one's start (so a constant
+      action replays `simulate` of that schedule from t0 = 0, bit for bit); a step with
+      another pulse length starts a new wave.
     `info["step_duration"]` is the simulated time of the step (s), for discounting by time.
 
     ## Observation Space
@@ -181,7 +184,10 @@ class BigFootEnv(gym.Env):
 
     ## Version History
     - v0: first release. (Before any release: the yaw entry is now wrapped into [−π, π); it
-      used to be clipped at ±π, which hid the heading once a path had turned the robot round.)
+      used to be clipped at ±π, which hid the heading once a path had turned the robot round.
+      The period trigger now times its pulses as `ConstantPulseWave` does instead of adding
+      up pulse and off times step by step: its edges moved by rounding, under 1e-13 s in
+      10 s, which changes only gaits whose course turns on round-off.)
     """
 
     metadata = {"render_modes": ["human", "rgb_array", "rgb_array_list"], "render_fps": 30}
@@ -417,9 +423,9 @@ class BigFootEnv(gym.Env):
             s[kernels.SP_RANGES + 2 * k : kernels.SP_RANGES + 2 * k + 2] = self.action_ranges[name]
         return s
 
-    def _carry_start(self) -> tuple[float, float, float]:
-        """Per-robot step state at an episode start: next side A, no timeouts, ψ_d = 0."""
-        return (1.0, 0.0, 0.0)
+    def _carry_start(self) -> np.ndarray:
+        """Per-robot step state at an episode start (`bigfoot_gym.envs._kernels.carry_start`)."""
+        return kernels.carry_start()
 
     def _step_robot(self, st: Stepper, action: np.ndarray, carry: np.ndarray, out_row: np.ndarray):
         """One step of the robot of ``st`` (`bigfoot_gym.envs._kernels.run_step`)."""
