@@ -82,10 +82,29 @@ def test_grid_resumes_from_its_jsonl(quick_run, tmp_path):
     rows, resumed = rp.run_grid(rp.QUICK, tmp_path, jobs=1, quiet=True)
     assert resumed == 1
     first = json.loads(lines[0])
+    assert first.pop("code") == rp.code_hash()
     assert first in rows  # taken from the file, not rerun
     again = {json.dumps(r, sort_keys=True) for r in rows}
-    ref = {json.dumps(json.loads(x), sort_keys=True) for x in lines}
+    ref = [json.loads(x) for x in lines]
+    ref = {json.dumps({k: v for k, v in r.items() if k != "code"}, sort_keys=True) for r in ref}
     assert again == ref  # the rerun rows equal the original run's (deterministic)
+
+
+def test_grid_does_not_resume_rows_of_other_code(quick_run, tmp_path):
+    """A row written by another version of the model or the study is run again."""
+    out, _ = quick_run
+    lines = (out / "grid.jsonl").read_text().splitlines()
+    stale = json.loads(lines[0])
+    stale["code"] = "0" * 16
+    stale["max_slope_deg"] = 1e6  # a result the current code does not give
+    (tmp_path / "grid.jsonl").write_text(json.dumps(stale) + "\n")
+    rows, resumed = rp.run_grid(rp.QUICK, tmp_path, jobs=1, quiet=True)
+    assert resumed == 0
+    assert all(r.get("max_slope_deg") != 1e6 for r in rows)
+    assert all(
+        json.loads(x)["code"] == rp.code_hash()
+        for x in (tmp_path / "grid.jsonl").read_text().splitlines()
+    )
 
 
 def test_frequency_protocol_raises_pulse_length_in_ten_percent_steps():

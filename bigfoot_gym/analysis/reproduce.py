@@ -28,6 +28,7 @@ short runs, for smoke tests.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import sys
@@ -139,33 +140,61 @@ def _task_key(task: dict) -> str:
     return json.dumps({k: task[k] for k in sorted(task)}, sort_keys=True)
 
 
+#: The package folders whose code decides a grid row.
+_CODE_DIRS = ("_generated", "model", "sim", "actuation", "analysis")
+
+
+def code_hash() -> str:
+    """SHA-256 (first 16 hex digits) of the sources that decide a grid row.
+
+    A row of ``grid.jsonl`` is resumed only when it was written by the same code: after a
+    change of the model, the simulator or the study, every ladder runs again.
+    """
+    root = Path(__file__).resolve().parents[1]
+    h = hashlib.sha256()
+    for d in _CODE_DIRS:
+        for path in sorted((root / d).glob("*.py")):
+            h.update(f"{d}/{path.name}\0".encode())
+            h.update(path.read_bytes())
+        for path in sorted((root / d).glob("*.json")):
+            h.update(f"{d}/{path.name}\0".encode())
+            h.update(path.read_bytes())
+    return h.hexdigest()[:16]
+
+
 def run_grid(
     cfg: StudyConfig, out: Path, jobs: int | LocalExecutor | RayExecutor, quiet: bool = False
 ) -> tuple[list[dict], int]:
-    """Run (or resume from ``out/grid.jsonl``) every grid ladder.
+    """Run (or resume from ``out/grid.jsonl``, rows of the same `code_hash`) every grid ladder.
 
     Returns the rows in task order and how many of them were resumed from the file.
     """
     tasks = grid_tasks(cfg)
     path = out / "grid.jsonl"
+    code = code_hash()
     done: dict[str, dict] = {}
     if path.exists():
         keys = {_task_key(t) for t in tasks}
-        for line in path.read_text().splitlines():
+        lines = path.read_text().splitlines()
+        for line in lines:
             try:
                 row = json.loads(line)
             except json.JSONDecodeError:
                 continue  # cut short by an interrupted run
+            if row.get("code") != code:
+                continue  # written by other code
             k = _task_key({key: row.get(key) for key in tasks[0]})
             if k in keys:
-                done[k] = row
+                done[k] = {key: v for key, v in row.items() if key != "code"}
+        if not done and lines:
+            path.unlink()  # nothing to resume: start the file afresh
     todo = [t for t in tasks if _task_key(t) not in done]
     with progress_bar(len(tasks), "grid", disable=quiet) as bar, path.open("a") as f:
         bar.update_to(len(done))
 
         def finished(row):
             done[_task_key({key: row[key] for key in tasks[0]})] = row
-            f.write(json.dumps(row) + "\n")
+            f.write(json.dumps({**row, "code": code}) + "\n")
             f.flush()
             bar.update_to(len(done))
 
