@@ -251,7 +251,7 @@ def test_the_ground_never_pulls_in_random_pulse_trains(seed):
 
 @pytest.mark.parametrize("mode", range(5))
 def test_the_kinematic_guards_are_the_references(mode):
-    """The lines of `guard_lines` (the polynomials searched for roots) are the reference's guards."""
+    """The lines of `guard_lines` (the polynomials searched for roots) are the reference guards."""
     from bigfoot_gym.sim.guards import guard_lines, line_value
     from bigfoot_gym.sim.reference import ReferenceModel
 

@@ -398,13 +398,16 @@ def test_results_converge_as_tolerances_tighten():
     assert errs[1] < 1e-5
 
 
-def test_no_event_is_missed_with_the_default_step_limit():
-    """A ten times smaller largest step gives the same event sequence and the same walk."""
-    a = simulate(P0, paper_hs(), t_end=2.0, rtol=1e-9, atol=1e-11)
-    b = simulate(P0, paper_hs(), t_end=2.0, rtol=1e-9, atol=1e-11, hmax=5e-4)
+@pytest.mark.parametrize("tight", [False, True])
+def test_no_event_is_missed_with_the_default_step_limit(tight):
+    """A hundred times smaller largest step gives the same events and walk, at the default
+    tolerances and at tight ones (random pulse trains: `tests/test_events.py`)."""
+    tol = dict(rtol=1e-9, atol=1e-11) if tight else {}
+    a = simulate(P0, paper_hs(), t_end=2.0, **tol)
+    b = simulate(P0, paper_hs(), t_end=2.0, hmax=5e-5, **tol)
     assert [e for _, e in a.events] == [e for _, e in b.events]
-    np.testing.assert_allclose(a.impacts.t, b.impacts.t, atol=1e-7)
-    assert abs(a.x[-1] - b.x[-1]) < 1e-6
+    np.testing.assert_allclose(a.impacts.t, b.impacts.t, atol=1e-9 if tight else 1e-6)
+    assert abs(a.x[-1] - b.x[-1]) < (1e-8 if tight else 1e-6)
 
 
 def test_fixed_step_error_is_bounded():
@@ -487,9 +490,18 @@ def test_bad_input_raises_clear_errors():
 
 
 def test_fall_is_detected():
-    """A violent pulse rolls the robot over its foot: status 'fell', finite state."""
+    """A held roll pulse rolls the robot over its foot's outer edge: 'fell' at the roll limit."""
+    tr = simulate(P0, ConstantField(2.0, math.radians(60), 0.0), t_end=0.5)
+    assert tr.status == "fell"
+    assert abs(tr.state[-1, 2]) == pytest.approx(P0.roll_limit, abs=1e-9)
+    assert np.all(np.isfinite(tr.state))
+
+
+def test_a_field_strong_enough_to_lift_the_robot_ends_the_run_as_lifted():
+    """P_m = 20 straight up: the stance foot's normal force reaches zero (no flight modelled)."""
     tr = simulate(P0, ConstantField(20.0, math.radians(90), 0.0), t_end=0.5)
-    assert tr.status in ("fell", "lifted")
+    assert tr.status == "lifted"
+    assert tr.t[-1] < 0.01
     assert np.all(np.isfinite(tr.state))
 
 
