@@ -273,3 +273,29 @@ def test_the_kinematic_guards_are_the_references(mode):
                 ref = model.guard(y, mode, k, tuple(fs))
                 assert line_value(y, L, n) == pytest.approx(ref, abs=1e-15), k
         assert kin == (2 if mode == core.MODE_DS else 6)
+
+
+def test_a_drive_whose_events_do_not_move_the_time_ends_as_failed():
+    """A backend that keeps switching at one instant (Zeno) cannot hang `drive`."""
+    from bigfoot_gym.sim.drive import MAX_FROZEN_EVENTS, drive
+    from bigfoot_gym.sim.schedule import NoField
+
+    class Stuck:
+        y = np.zeros(core.N_Y)
+        y_pre = np.zeros(core.N_Y)
+        mode = core.MODE_A
+        mode_pre = core.MODE_A
+        t = 0.01
+        calls = 0
+
+        def advance(self, t_stop, P_m, phi_m, psi_m):
+            self.calls += 1
+            return "impact"
+
+        def impact_detail(self):
+            return None
+
+    robot = Stuck()
+    log = drive(robot, NoField(), 1.0)
+    assert log.status == "failed" and "Zeno" in log.reason
+    assert robot.calls == MAX_FROZEN_EVENTS + 1

@@ -33,6 +33,8 @@ STATUS = {
     "too_many_steps": ("failed", "too many steps"),
     "too_many_events": ("failed", "too many events"),
 }
+#: Events in a row at one instant after which a drive ends as "failed" (it would not end).
+MAX_FROZEN_EVENTS = 1000
 #: The events a schedule is told of.
 SWITCH_EVENTS = ("impact", "double_support_enter", "double_support_exit")
 #: The events that are stance switches (recorded in `DriveLog.impacts`).
@@ -83,6 +85,7 @@ def drive(robot, schedule, t_end: float, *, stall_time: float = math.inf, until=
     """
     log = DriveLog(reason=f"reached t_end = {t_end:g} s")
     t_last_switch = robot.t
+    frozen = 0  # events in a row that did not move the time
     while robot.t < t_end:
         t = robot.t
         P_m, phi_m, psi_m, t_until = schedule.command(t, robot.y, robot.mode)
@@ -93,6 +96,12 @@ def drive(robot, schedule, t_end: float, *, stall_time: float = math.inf, until=
             t_stop = min(t_stop, t_last_switch + stall_time + 1e-12)
         ev = robot.advance(t_stop, P_m, phi_m, psi_m)
         log.segments.append((t, robot.t, P_m, phi_m, psi_m))
+        frozen = frozen + 1 if robot.t == t else 0
+        if frozen > MAX_FROZEN_EVENTS:
+            log.status = "failed"
+            log.reason = f"{frozen} events without progress in time (Zeno) at t = {robot.t:.6g} s"
+            log.events.append((robot.t, ev))
+            break
         if ev in STATUS:
             log.status, reason = STATUS[ev]
             log.reason = f"{reason} at t = {robot.t:.6g} s"
