@@ -299,3 +299,26 @@ def test_a_drive_whose_events_do_not_move_the_time_ends_as_failed():
     log = drive(robot, NoField(), 1.0)
     assert log.status == "failed" and "Zeno" in log.reason
     assert robot.calls == MAX_FROZEN_EVENTS + 1
+
+
+@pytest.mark.parametrize("mode", range(5))
+@pytest.mark.parametrize("law", ["coulomb", "tanh"])
+def test_the_written_out_guards_are_the_lines(mode, law):
+    """`guards` writes the kinematic guards out for speed; they equal `guard_lines`' lines."""
+    from dataclasses import replace
+
+    from bigfoot_gym.sim.guards import guard_lines, line_value
+
+    rng = np.random.default_rng(10 + mode)
+    p = replace(P0, friction_model=law).to_array()
+    L, g, w, b = np.empty((2, 3)), np.empty(core.N_GUARDS), np.empty(core.W_SIZE), np.zeros(3)
+    for _ in range(50):
+        y = rng.normal(scale=0.6, size=core.N_Y)
+        fs = rng.choice([-1.0, 0.0, 1.0], 3)
+        core.guards(y, mode, p, 0.0, b, w, g, 0, fs)
+        for k in range(core.N_GUARDS):
+            n = guard_lines(mode, k, p, fs, L)
+            if n > 0:
+                assert g[k] == line_value(y, L, n), (k, n)
+            elif n < 0:
+                assert g[k] == 1.0

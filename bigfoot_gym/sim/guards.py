@@ -24,11 +24,10 @@ from bigfoot_gym.sim.layout import (
     MODE_A,
     MODE_B,
     MODE_C,
+    MODE_D,
     MODE_DS,
-    N_GUARDS,
     W_FORCE,
     W_HOLD,
-    W_LINES,
 )
 
 _HOLD = W_HOLD[0]
@@ -58,7 +57,8 @@ def guard_lines(mode, k, p, fs, L):
     stuck slot's holding torque) and −1 for an inactive one (+1 throughout).
 
     Along a step a line is a polynomial in θ on the dense output, whose roots can be isolated
-    exactly (`integrator.first_root`); `guards` evaluates the same lines, so the two agree.
+    exactly (`integrator.first_root`). `guards` writes the same lines out for speed;
+    `tests/test_events.py` holds the two equal in every state.
     """
     if k >= G_FRICTION:
         kf = k - G_FRICTION
@@ -126,21 +126,53 @@ def guards(y, mode, p, beta, b, w, g, need_force, fs):
     g4..g6: Coulomb friction slots (see `deriv_coulomb`): fs[k]·v_k while slipping (the
     velocity reaches zero), c_k − |λ_k| while stuck (the holding torque reaches c_k); +1
     with the regularised law.
-    The kinematic guards are the lines of `guard_lines`.
+    The kinematic guards are the lines of `guard_lines` (written out here for speed).
     ``need_force``: 0 skips the force-based guards (they are then +1), 1 computes them,
     2 takes q̈ from the `rhs` call at y that the caller has just made (single support).
     """
-    L = w[W_LINES[0] : W_LINES[1]].reshape((2, 3))
-    for k in range(N_GUARDS):
-        n = guard_lines(mode, k, p, fs, L)
-        g[k] = line_value(y, L, n) if n > 0 else 1.0
-    if mode == MODE_DS:
+    # the kinematic guards, written out (they are the lines of `guard_lines`; a test holds
+    # the two equal): this runs at every step end and every trial point of an event
+    al = alpha_of(p)
+    rl = p[P_roll_limit]
+    pl = p[P_pitch_limit]
+    phi = y[I_PHI]
+    g[G_FRICTION] = 1.0
+    g[G_FRICTION + 1] = 1.0
+    g[G_FRICTION + 2] = 1.0
+    if mode == MODE_A:
+        g[0] = phi
+        g[1] = al - phi
+        g[2] = pl - abs(y[I_TH1])
+    elif mode == MODE_C:
+        g[0] = phi - al
+        g[1] = rl - phi
+        g[2] = pl - abs(y[I_TH1])
+    elif mode == MODE_B:
+        g[0] = -phi
+        g[1] = al + phi
+        g[2] = pl - abs(y[I_TH2])
+    elif mode == MODE_D:
+        g[0] = -phi - al
+        g[1] = rl + phi
+        g[2] = pl - abs(y[I_TH2])
+    else:
+        g[2] = pl - abs(y[I_TH1])
+        g[3] = pl - abs(y[I_TH2])
         if need_force > 0:
             a_ = phi_accel_tanh(y, np.int64(MODE_A), p, beta, b, w)
             g[0] = -a_ if math.isfinite(a_) else 1.0
             b_ = phi_accel_tanh(y, np.int64(MODE_B), p, beta, b, w)
             g[1] = b_ if math.isfinite(b_) else 1.0
+        else:
+            g[0] = 1.0
+            g[1] = 1.0
         return
+    g[3] = 1.0
+    coulomb = int(p[P_FRICTION_MODEL]) == FRICTION_COULOMB
+    if coulomb:
+        for k in range(3):
+            if fs[k] != 0.0 and slot_coef(p, k) > 0.0:
+                g[G_FRICTION + k] = fs[k] * y[I_DTH1 + slot_index(mode, k)]
     if need_force == 1:
         r = deriv(y, mode, p, beta, b, w, fs)
         if not r[0]:
@@ -149,7 +181,7 @@ def guards(y, mode, p, beta, b, w, g, need_force, fs):
         F = w[W_FORCE[0] : W_FORCE[1]]
         force_from_rates(p, beta, w, F)
         g[3] = F[2]
-    if int(p[P_FRICTION_MODEL]) == FRICTION_COULOMB:
+    if coulomb:
         for k in range(3):
             if fs[k] == 0.0 and slot_coef(p, k) > 0.0 and need_force > 0:
                 g[G_FRICTION + k] = slot_coef(p, k) - abs(w[_HOLD + k])

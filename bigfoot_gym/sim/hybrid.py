@@ -17,7 +17,16 @@ from bigfoot_gym.sim.field import field_vector
 from bigfoot_gym.sim.friction import deriv_coulomb, friction_init, friction_release, slot_index
 from bigfoot_gym.sim.guards import guard_lines, guards
 from bigfoot_gym.sim.impact import impact_project
-from bigfoot_gym.sim.integrator import dense, dense_poly, dp_step, error_norm, first_root, locate
+from bigfoot_gym.sim.integrator import (
+    ON_GUARD,
+    dense,
+    dense_poly,
+    dense_reach,
+    dp_step,
+    error_norm,
+    first_root,
+    locate,
+)
 from bigfoot_gym.sim.kinematics import alpha_of
 from bigfoot_gym.sim.layout import (
     EV_BUFFER,
@@ -157,7 +166,18 @@ def transition(y, mode, kev, t, p, beta, b, opts, state, w, fs, y_pre):
 
 
 @njit(cache=True)
-def violated(g, mode, p, fs, L):
+def line_table(mode, p, fs, LT, NT):
+    """The kinematic guards of a segment as lines (`guard_lines` of each guard, into LT, NT).
+
+    A segment keeps its contact state and friction state, so the table holds until the next
+    event; `first_event` reads it at every step.
+    """
+    for k in range(N_GUARDS):
+        NT[k] = guard_lines(mode, k, p, fs, LT[k])
+
+
+@njit(cache=True)
+def violated(g, mode, NT):
     """The guard that is already past its event at a segment start, or −1.
 
     A segment starts at the start of `advance` (a new field), and after every transition.
@@ -176,23 +196,25 @@ def violated(g, mode, p, fs, L):
                 return k
         return -1
     for k in range(N_GUARDS):
-        if g[k] < 0.0 and guard_lines(mode, k, p, fs, L) >= 0:
+        if g[k] < 0.0 and NT[k] >= 0:
             return k
     return -1
 
 
 @njit(cache=True)
-def settle(y, mode, t, p, beta, b, opts, state, w, fs, y_pre, K, g, L):
+def settle(y, mode, t, p, beta, b, opts, state, w, fs, y_pre, K, g, LT, NT):
     """Act at once on the guards already violated at a segment start (`violated`).
 
     ``K[0]`` and ``g`` hold f(y) and the guards at y (need_force 2) on entry, and on return
-    for the contact state returned. Returns (event, contact state): −1 when nothing was
-    violated, else the first event, or a terminal one (EV_FALL, EV_LIFTOFF,
-    EV_FAIL_NONFINITE, EV_FAIL_EVENTS when the switches do not come to rest).
+    for the contact state returned; so does the line table ``LT``, ``NT`` (`line_table`).
+
+    Returns (event, contact state): −1 when nothing was violated, else the first event, or a
+    terminal one (EV_FALL, EV_LIFTOFF, EV_FAIL_NONFINITE, EV_FAIL_EVENTS when the switches do
+    not come to rest).
     """
     first = np.int64(-1)
     for _ in range(8):
-        kv = violated(g, mode, p, fs, L)
+        kv = violated(g, mode, NT)
         if kv < 0:
             return first, mode
         ev, new_mode = transition(y, mode, kv, t, p, beta, b, opts, state, w, fs, y_pre)
@@ -210,6 +232,7 @@ def settle(y, mode, t, p, beta, b, opts, state, w, fs, y_pre, K, g, L):
             return EV_FAIL_NONFINITE, mode
         state[S_RHS] += 1
         guards(y, mode, p, beta, b, w, g, np.int64(2), fs)
+        line_table(mode, p, fs, LT, NT)
     return EV_FAIL_EVENTS, mode
 
 
@@ -234,18 +257,18 @@ def _dip(g0, g1, s, gs):
 
 
 @njit(cache=True)
-def first_event(y, K, hh, mode, p, beta, b, w, fs, g0, g1, gp, sp, ytmp, gt, gm, L, a, stack):
+def first_event(y, K, hh, mode, p, beta, b, w, fs, g0, g1, gp, sp, ytmp, gt, gm, LT, NT, a, stack):
     """The earliest guard crossing inside the accepted step from y (size hh, stages K).
 
-    Kinematic guards (`guard_lines`) are polynomials in θ on the dense output, whose earliest
-    root `first_root` isolates with no further right-hand side, so a crossing that comes back
-    within the step is found. Dynamic guards (forces, accelerations) are known at the ends,
-    g0 and g1: they fire on a fall from > 0 to <= 0 across the step (or from exactly 0 to
-    below it), and where both ends are > 0 a parabola through g0, g1 and a third value (the
-    previous step's start, at θ = sp = −h_prev/hh, when sp < 0; else the guards are
-    evaluated at the midpoint, one right-hand side) tells whether the guard may dip to zero
-    in between; if so it is evaluated at the parabola's minimum, and a value <= 0 there
-    brackets the crossing. The crossing is then refined by `locate`.
+    Kinematic guards (the segment's `line_table`) are polynomials in θ on the dense output,
+    whose earliest root `first_root` isolates with no further right-hand side, so a crossing
+    that comes back within the step is found. Dynamic guards (forces, accelerations) are
+    known at the ends, g0 and g1: they fire on a fall from > 0 to <= 0 across the step (or
+    from exactly 0 to below it), and where both ends are > 0 a parabola through g0, g1 and a
+    third value (the previous step's start, at θ = sp = −h_prev/hh, when sp < 0; else the
+    guards are evaluated at the midpoint, one right-hand side) tells whether the guard may
+    dip to zero in between; if so it is evaluated at the parabola's minimum, and a value
+    <= 0 there brackets the crossing. The crossing is then refined by `locate`.
 
     Returns:
         (guard index or −1, θ of the event in (0, 1]).
@@ -254,15 +277,20 @@ def first_event(y, K, hh, mode, p, beta, b, w, fs, g0, g1, gp, sp, ytmp, gt, gm,
     th_ev = 2.0
     have_mid = False
     for k in range(N_GUARDS):
-        n = guard_lines(mode, k, p, fs, L)
+        n = NT[k]
         if n < 0:
             continue
         lo, hi = 2.0, 2.0
         if n > 0:
+            L = LT[k]
             for j in range(n):
-                dense_poly(y, K, hh, int(L[j, 0]), a)
-                for i in range(5):
-                    a[i] *= L[j, 1]
+                i = int(L[j, 0])
+                start = L[j, 1] * y[i] + L[j, 2]
+                if start > ON_GUARD and start > dense_reach(K, hh, i):
+                    continue  # too far from zero to reach it within the step
+                dense_poly(y, K, hh, i, a)
+                for m in range(5):
+                    a[m] *= L[j, 1]
                 a[0] += L[j, 2]
                 l_, h_ = first_root(a, stack)
                 if h_ < hi:
@@ -355,7 +383,8 @@ def advance(
     gp = np.empty(N_GUARDS)
     gt = np.empty(N_GUARDS)
     gm = np.empty(N_GUARDS)
-    L = np.empty((2, 3))
+    LT = np.empty((N_GUARDS, 2, 3))
+    NT = np.empty(N_GUARDS, dtype=np.int64)
     a = np.empty(5)
     stack = np.empty((64, 7))
     b = np.empty(3)
@@ -383,8 +412,9 @@ def advance(
         return EV_FAIL_NONFINITE, mode, t, nrec
     state[S_RHS] += 1
     guards(y, mode, p, beta, b, w, g0, np.int64(2), fs)
+    line_table(mode, p, fs, LT, NT)
     # guards already past their event when the field is switched on
-    ev0, mode = settle(y, mode, t, p, beta, b, opts, state, w, fs, y_pre, K, g0, L)
+    ev0, mode = settle(y, mode, t, p, beta, b, opts, state, w, fs, y_pre, K, g0, LT, NT)
     if ev0 >= 0:
         if _terminal(ev0):
             state[S_H] = h
@@ -425,7 +455,7 @@ def advance(
         guards(ynew, mode, p, beta, b, w, g1, np.int64(2), fs)
         sp = -h_prev / hh if have_prev else 1.0
         kev, th_ev = first_event(
-            y, K, hh, mode, p, beta, b, w, fs, g0, g1, gp, sp, ytmp, gt, gm, L, a, stack
+            y, K, hh, mode, p, beta, b, w, fs, g0, g1, gp, sp, ytmp, gt, gm, LT, NT, a, stack
         )
         if fixed <= 0.0:
             # PI step-size control (Gustafsson; β = 0.04 as in Hairer's DOPRI5)
@@ -483,10 +513,11 @@ def advance(
             return EV_FAIL_NONFINITE, mode, t, nrec
         state[S_RHS] += 1
         guards(y, mode, p, beta, b, w, g0, np.int64(2), fs)
+        line_table(mode, p, fs, LT, NT)
         have_prev = False
         # guards the transition left violated (a double support that cannot hold, a foot
         # pulled off the ground by the impact)
-        ev2, mode = settle(y, mode, t, p, beta, b, opts, state, w, fs, y_pre, K, g0, L)
+        ev2, mode = settle(y, mode, t, p, beta, b, opts, state, w, fs, y_pre, K, g0, LT, NT)
         if ev2 >= 0 and _terminal(ev2):
             return ev2, mode, t, nrec
         if ev == EV_DS_ENTER and ev2 == EV_DS_EXIT:

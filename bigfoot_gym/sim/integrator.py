@@ -139,6 +139,23 @@ def error_norm(y, ynew, K, h, rtol, atol):
     return math.sqrt(s / N_Y)
 
 
+#: Σ_j |P[k, j]|: a bound of the stage weight |Σ_j P[k, j] θ^(j+1)| of the dense output on
+#: [0, 1].
+_PB = np.abs(_P).sum(axis=1)
+
+
+@njit(cache=True)
+def dense_reach(K, h, i):
+    """A bound of |y_i(θ) − y_i(0)| on the step's dense output for θ ∈ [0, 1] (h Σ |K| PB).
+
+    A guard line further than this from zero at the step start cannot cross it in the step.
+    """
+    s = 0.0
+    for k in range(7):
+        s += abs(K[k, i]) * _PB[k]
+    return h * s
+
+
 @njit(cache=True)
 def dense_poly(y0, K, h, i, a):
     """Coefficients a[0..4] of component i of the dense output as a polynomial in θ ∈ [0, 1].

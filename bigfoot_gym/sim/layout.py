@@ -86,7 +86,6 @@ __all__ = [
     "W_FREE_IDX",
     "W_FREE_X",
     "W_HOLD",
-    "W_LINES",
     "W_MASS",
     "W_MQD",
     "W_MRED",
@@ -303,7 +302,6 @@ W_UPOST = (186, 190)
 W_MQD = (190, 197)
 #: scratch of `contact_force` and of the guards
 W_DY = (230, 240)
-W_LINES = (240, 246)
 W_FORCE = (250, 253)
 W_SCRATCH = {
     "deriv_coulomb": (
@@ -330,6 +328,6 @@ W_SCRATCH = {
     ),
     "energy": ("W_QD_PRE", "W_U", "W_BMAP", "W_VMAP"),
     "contact_force": ("W_DY",),
-    "guards": ("W_LINES", "W_FORCE"),
+    "guards": ("W_FORCE",),
 }
 W_SIZE = 256
