@@ -110,6 +110,14 @@ def test_one_kernels_scratch_regions_do_not_overlap(kernel):
             assert not (_span(getattr(layout, a)) & _span(getattr(layout, b))), (kernel, a, b)
 
 
+def test_solver_state_slots_are_distinct_and_inside_the_state():
+    slots = {n: getattr(layout, n) for n in dir(layout) if n.startswith("S_")}
+    width = {"S_IMPULSE": 3}  # a vector of slots
+    taken = [i for n, k in slots.items() for i in range(k, k + width.get(n, 1))]
+    assert sorted(taken) == list(range(layout.N_SOLVER)), slots
+    assert layout.new_solver_state().shape == (layout.N_SOLVER,)
+
+
 def test_an_unknown_friction_law_fails_instead_of_running_another():
     p = BigFootParams().to_array()
     y = np.zeros(core.N_Y)

@@ -133,6 +133,10 @@ def test_a_field_that_pulls_the_foot_off_lifts_it_at_once(backend, P_m):
     )
     assert tr.status == "lifted"
     assert tr.t[-1] == 0.0
+    # the trajectory's contact force is the onset force: the ground would pull, N < 0, and
+    # no friction coefficient can hold that (the ratio is nan)
+    assert tr.normal_force[0] < 0.0 and math.isnan(tr.friction_ratio[0])
+    assert tr.normal_force[0] == pytest.approx(_onset_normal_force(P_m, phi_m, st.y, st.mode))
 
 
 @pytest.mark.parametrize("backend", ["numba", "scipy"])

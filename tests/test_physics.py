@@ -538,6 +538,52 @@ def test_normal_force_stays_positive_along_the_gait():
     assert min(N) > 0.0
 
 
+def test_impulses_of_the_papers_gait():
+    """At every stance switch of the paper's gait the ground's impulse pushes (Λ_z > 0), it is
+    the change of the robot's linear momentum (independent kinematics), and the switch loses
+    kinetic energy."""
+    tr = simulate(P0, paper_hs(), t_end=2.0)
+    imp = tr.impacts
+    assert len(imp) >= 10 and imp.impulse.shape == (len(imp), 3)
+    for k in range(len(imp)):
+        mb, ma = int(imp.mode_before[k]), int(imp.mode_after[k])
+        q, qdm = q_qd(np.concatenate([imp.pre[k], [0.0, 0.0]]), mb)
+        _, qdp = q_qd(np.concatenate([imp.post[k], [0.0, 0.0]]), ma)
+        assert imp.impulse[k, 2] > 0.0, k
+        dp = kin_np.linear_momentum(q, qdp, P0) - kin_np.linear_momentum(q, qdm, P0)
+        np.testing.assert_allclose(imp.impulse[k], dp, rtol=1e-9, atol=1e-9 * np.abs(dp).max())
+        assert kin_np.kinetic_energy(q, qdp, P0) < kin_np.kinetic_energy(q, qdm, P0), k
+
+
+def test_trajectory_contact_forces_take_the_field_of_their_time():
+    """`Trajectory.normal_force` is the ground force of each sample under the field on at its
+    time (the heel-strike field rebuilt here from the stance switches); the state right after a
+    switch already has the new pulse. The friction ratio is |F_t| / N."""
+    tr = simulate(P0, paper_hs(), t_end=1.0)
+    pa = P0.to_array()
+    w, F, b = np.empty(core.W_SIZE), np.empty(3), np.empty(3)
+    on_edge = np.isin(tr.t, tr.field_segments[:, 1])  # samples at a field switch
+    after = np.zeros(len(tr.t), dtype=bool)  # the states right after a stance switch
+    after[np.searchsorted(tr.t, tr.impacts.t, side="right") - 1] = True
+    checked = 0
+    for k in range(len(tr.t)):
+        if on_edge[k] and not after[k]:
+            continue  # the field changes at its time: the state before a switch has the old one
+        y = np.concatenate([tr.state[k], [0.0, 0.0]])
+        Pm, fm, pm, _ = _field_at(tr, tr.t[k])
+        core.field_vector(Pm, fm, pm, 0.0, pa, b)
+        assert core.contact_force(y, int(tr.mode[k]), pa, 0.0, b, w, F)
+        np.testing.assert_allclose(tr.contact_force[k], F, rtol=1e-12, atol=1e-12 * abs(F[2]))
+        checked += 1
+    assert checked > 0.9 * len(tr.t) and after.sum() == len(tr.impacts)
+    single = tr.mode != core.MODE_DS
+    Fa = tr.contact_force
+    np.testing.assert_allclose(
+        tr.friction_ratio[single], np.hypot(Fa[single, 0], Fa[single, 1]) / Fa[single, 2], 1e-15
+    )
+    assert np.all(tr.normal_force[single] > 0.0) and np.all(tr.friction_ratio[single] < 1.0)
+
+
 def _field_at(tr, t):
     """Field of the paper's heel-strike scheme at time t of a trajectory."""
     fm, pm, Pm, PL = math.radians(60), math.radians(20), 10 / 22.5, 22.5e-3

@@ -230,6 +230,62 @@ def test_backends_same_states(pair):
     assert ref.energy[-1] == pytest.approx(fast.energy[-1], rel=1e-6)
 
 
+def test_backends_same_impulses(pair):
+    """The impulse of every stance switch: rows X, Y, Z of M (q̇⁺ − q̇⁻) and the sum of Λ."""
+    _, fast, ref = pair
+    assert fast.impacts.impulse.shape == ref.impacts.impulse.shape == (len(ref.impacts), 3)
+    for got, want in zip(fast.impacts.impulse, ref.impacts.impulse, strict=True):
+        _assert_close(got, want, 1e-6)
+
+
+def test_backends_same_contact_forces(pair):
+    """Contact forces of the samples: the same states through both formulations, and each
+    backend along its own run at the stance switches (where the two runs have samples at the
+    same times)."""
+    _, fast, ref = pair
+    F = fast.contact_force
+    assert F.shape == (len(fast.t), 3) and np.all(np.isfinite(F))
+    F_kkt = dataclasses.replace(fast, backend="scipy").contact_force
+    for got, want in zip(F, F_kkt, strict=True):
+        _assert_close(got, want, RTOL_DYN)
+    np.testing.assert_array_equal(fast.normal_force, F[:, 2])
+    i_fast = np.searchsorted(fast.t, fast.impacts.t)  # the sample just before each switch
+    i_ref = np.searchsorted(ref.t, ref.impacts.t)
+    np.testing.assert_allclose(fast.normal_force[i_fast], ref.normal_force[i_ref], rtol=1e-6)
+    np.testing.assert_allclose(fast.friction_ratio[i_fast], ref.friction_ratio[i_ref], rtol=1e-6)
+
+
+@functools.cache
+def _paper_gait():
+    """The paper's heel-strike gait (Coulomb friction, the default) on both backends."""
+    runs = [
+        simulate(
+            BigFootParams(),
+            HeelStrikePulse(math.radians(60), math.radians(20), 10 / 22.5, 22.5e-3),
+            1.0,
+            backend=backend,
+            rtol=1e-10,
+            atol=1e-12,
+        )
+        for backend in ("numba", "scipy")
+    ]
+    return tuple(runs)
+
+
+def test_paper_gait_impulses_agree_between_backends():
+    """The core's impulse (M (q̇⁺ − q̇⁻), rows X, Y, Z) is the reference's Λ to 1e-9."""
+    fast, ref = _paper_gait()
+    assert fast.impacts.kind == ref.impacts.kind and len(fast.impacts) >= 6
+    for got, want in zip(fast.impacts.impulse, ref.impacts.impulse, strict=True):
+        _assert_close(got, want, 1e-9)
+    # the impulses are the sums of the reference's multipliers (5 rows into double support)
+    for lam, total, post in zip(
+        ref.stats["impulse"], ref.impacts.impulse, ref.impacts.post, strict=True
+    ):
+        mode = core.MODE_DS if len(lam) == 5 else core.MODE_A
+        np.testing.assert_array_equal(ReferenceModel.total(post[3], mode, lam), total)
+
+
 def test_reference_trajectory_is_consistent(pair):
     _, _, ref = pair
     n = len(ref.t)

@@ -12,6 +12,7 @@ Pure numba functions of arrays (no RNG, no Python objects), each piece in its ow
 | `impact` | the plastic impact map |
 | `guards` | the event functions of each contact state |
 | `integrator` | Dormand–Prince 5(4), dense output, event location |
+| `contacts` | what a run reports of its contacts (impulses, normal forces, states) |
 | `hybrid` | `advance` and its `transition` table |
 
 This module re-exports their public names, so that callers can write ``core.advance`` and
@@ -20,7 +21,8 @@ This module re-exports their public names, so that callers can write ``core.adva
 
 from __future__ import annotations
 
-from bigfoot_gym.sim.dynamics import contact_force, energies, energy, rhs
+from bigfoot_gym.sim.contacts import reset_contact_stats
+from bigfoot_gym.sim.dynamics import contact_force, contact_forces, energies, energy, rhs
 from bigfoot_gym.sim.field import field_vector, magnetic_torque
 from bigfoot_gym.sim.friction import deriv, friction_init, friction_release, slot_coef, slot_index
 from bigfoot_gym.sim.guards import guards
@@ -35,6 +37,7 @@ __all__ = [
     "advance",
     "alpha_of",
     "contact_force",
+    "contact_forces",
     "deriv",
     "energies",
     "energy",
@@ -49,6 +52,7 @@ __all__ = [
     "impact_project",
     "magnetic_torque",
     "mode_from_phi",
+    "reset_contact_stats",
     "rhs",
     "slot_coef",
     "slot_index",

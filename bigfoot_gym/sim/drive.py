@@ -9,7 +9,9 @@ reference (`bigfoot_gym.sim.reference.ReferenceRobot`):
 - ``advance(t_stop, P_m, phi_m, psi_m) -> str``: integrate with a constant field until
   ``t_stop`` or the first stance switch or double-support switch, and name the event;
 - ``y_pre``, ``mode_pre``: the state and contact state just before the last stance switch;
-- ``impact_detail()``: anything the backend adds to a stance switch (or None).
+- ``impact_detail()``: the impulse of the ground on the robot at the last stance switch
+  (3,): platform-frame components (N·s), the total of both edges for an impact into double
+  support.
 
 The schedule protocol is `bigfoot_gym.sim.schedule`.
 """
@@ -50,7 +52,7 @@ class DriveLog:
         events: (t, name) of every event that ended an `advance` call and is not a plain
             time-out: stance and double-support switches, and the terminal event.
         impacts: per stance switch (t, pre (8,), post (8,), kind, mode before, mode after,
-            the backend's detail).
+            impulse (3,), N·s).
         segments: (t_start, t_end, P_m, φ_m, ψ_m) of every constant-field segment.
     """
 

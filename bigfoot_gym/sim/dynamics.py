@@ -20,6 +20,7 @@ from bigfoot_gym.model.params import (
     P_m_B,
     P_m_C,
 )
+from bigfoot_gym.sim.field import field_vector
 from bigfoot_gym.sim.friction import deriv, friction_init
 from bigfoot_gym.sim.kinematics import fill_rates
 from bigfoot_gym.sim.layout import (
@@ -122,6 +123,28 @@ def contact_force(y, mode, p, beta, b, w, F):
         return False
     force_from_rates(p, beta, w, F)
     return True
+
+
+@njit(cache=True)
+def contact_forces(Y, modes, seg, fields, p, beta, F):
+    """Ground force on the robot (platform frame, N) of each row of Y, into F (n, 3).
+
+    Row k is evaluated by `contact_force` in contact state ``modes[k]`` with the field of
+    segment ``seg[k]``: row ``seg[k]`` of ``fields`` (m, 3) holds its (P_m, φ_m, ψ_m). In
+    double support F is the total of both contacts. A row whose dynamics fail gets nan.
+    """
+    w = np.empty(W_SIZE)
+    b = np.empty(3)
+    last = -1
+    for k in range(Y.shape[0]):
+        j = seg[k]
+        if j != last:
+            field_vector(fields[j, 0], fields[j, 1], fields[j, 2], beta, p, b)
+            last = j
+        if not contact_force(Y[k], modes[k], p, beta, b, w, F[k]):
+            F[k, 0] = math.nan
+            F[k, 1] = math.nan
+            F[k, 2] = math.nan
 
 
 @njit(cache=True)

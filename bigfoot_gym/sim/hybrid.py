@@ -2,7 +2,8 @@
 
 `advance` reads as a loop over named pieces: a Dormand–Prince step (`integrator`), the guards
 at its end (`guards`), the location of the earliest crossing on the dense output, and the
-`transition` table, which applies the event's reset and names the next contact state.
+`transition` table, which applies the event's reset and names the next contact state. The
+`contacts` hooks note, on the way, what the contacts did (forces, impulses, states).
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ import math
 import numpy as np
 from numba import njit
 
+from bigfoot_gym.sim.contacts import friction_ratio, note_impulse, note_mode, note_step
 from bigfoot_gym.sim.dynamics import rhs_row
 from bigfoot_gym.sim.field import field_vector
 from bigfoot_gym.sim.friction import deriv_coulomb, friction_init, friction_release, slot_index
@@ -153,6 +155,7 @@ def transition(y, mode, kev, t, p, beta, b, opts, state, w, fs, y_pre):
                     return EV_FAIL_NONFINITE, mode
                 new_mode = MODE_DS
                 ev = EV_DS_ENTER
+            note_impulse(w, state)  # of the impact map applied last
     return ev, new_mode
 
 
@@ -331,8 +334,10 @@ def advance(
         beta: slope (rad).
         p: parameter array (`BigFootParams.to_array`).
         opts: solver options (see `make_opts`).
-        state: (5,) carried solver state between calls: [h, time of last impact,
-            number of accepted steps, number of rhs evaluations, rejected steps].
+        state: (N_SOLVER,) carried solver state between calls: [h, time of last impact,
+            number of accepted steps, number of rhs evaluations, rejected steps, then the
+            contact reports: the impulse of the last stance switch and the statistics since
+            `reset_contact_stats`] (see `bigfoot_gym.sim.layout`).
         y_pre: (10,) receives the pre-impact state when the call ends on an impact.
         rec_t: recording buffer of times (accepted step ends and event points); pass
             zero-length buffers to record nothing.
@@ -389,6 +394,7 @@ def advance(
         if _terminal(ev0):
             state[S_H] = h
             return ev0, mode, t, nrec
+        note_mode(state, mode)
         if _stops(ev0, stop_mask):
             return ev0, mode, t, nrec
     while t < t_stop:
@@ -423,6 +429,7 @@ def advance(
         state[S_STEPS] += 1
         # guards at the end of the step, and the earliest crossing inside it
         guards(ynew, mode, p, beta, b, w, g1, np.int64(2), fs)
+        ratio = friction_ratio(w, mode)  # read now: first_event may reuse W_FORCE
         sp = -h_prev / hh if have_prev else 1.0
         kev, th_ev = first_event(
             y, K, hh, mode, p, beta, b, w, fs, g0, g1, gp, sp, ytmp, gt, gm, L, a, stack
@@ -437,6 +444,7 @@ def advance(
             if not last:
                 h = min(hmax, hh * fac)
         if kev < 0:
+            note_step(state, mode, g1[3], ratio)
             t = t_stop if last else t + hh
             for i in range(N_Y):
                 y[i] = ynew[i]
@@ -492,6 +500,7 @@ def advance(
         if ev == EV_DS_ENTER and ev2 == EV_DS_EXIT:
             ev = EV_IMPACT
             ev2 = -1
+        note_mode(state, mode)
         if cap > 0 and nrec < cap:
             rec_t[nrec] = t
             rec_m[nrec] = mode

@@ -14,6 +14,7 @@ from bigfoot_gym.sim.layout import (
     N_Y,
     W_BMAP,
     W_FRED,
+    W_IMPULSE,
     W_MASS,
     W_MQD,
     W_MRED,
@@ -33,6 +34,11 @@ def impact_project(y, mode_old, mode_new, p, w, y_out):
     The impulse acts only at the new contact point, so momentum balance projected on the
     new state's admissible motions gives u⁺ = (Bᵀ M B)⁻¹ Bᵀ M q̇⁻. Returns False on failure.
     Angles are unchanged; in double support φ is set to 0 and φ̇ = 0.
+
+    The ground's impulse on the robot is left in W_IMPULSE (a result region): M (q̇⁺ − q̇⁻)
+    = Σ J_cᵀ Λ_c over the new contact(s), and the contact Jacobians' last three columns (X,
+    Y, Z) are the identity, so rows 4..6 of M (q̇⁺ − q̇⁻) are the total impulse Λ (N·s,
+    platform frame; both edges together in double support).
     """
     q = w[W_Q[0] : W_Q[1]]
     qdm = w[W_QD_PRE[0] : W_QD_PRE[1]]
@@ -78,4 +84,14 @@ def impact_project(y, mode_old, mode_new, p, w, y_out):
         y_out[I_DTH1 + i] = s
     if mode_new == MODE_DS:
         y_out[I_DPHI] = 0.0
+    # the total impulse: rows X, Y, Z of M (B u⁺ − q̇⁻)
+    lam = w[W_IMPULSE[0] : W_IMPULSE[1]]
+    for k in range(3):
+        s = -Mq[4 + k]
+        for j in range(7):
+            v = 0.0
+            for a in range(n):
+                v += B[j, a] * up[a]
+            s += M[4 + k, j] * v
+        lam[k] = s
     return True

@@ -70,9 +70,15 @@ __all__ = [
     "STOP_FRICTION",
     "STOP_IMPACT",
     "S_H",
+    "S_IMPULSE",
+    "S_IMPULSE_MAX",
+    "S_MODES",
+    "S_N_MIN",
+    "S_RATIO_MAX",
     "S_REJECTED",
     "S_RHS",
     "S_STEPS",
+    "S_SWITCHES",
     "S_T_IMPACT",
     "TERMINAL_EVENTS",
     "W_BMAP",
@@ -86,6 +92,7 @@ __all__ = [
     "W_FREE_IDX",
     "W_FREE_X",
     "W_HOLD",
+    "W_IMPULSE",
     "W_LINES",
     "W_MASS",
     "W_MQD",
@@ -192,14 +199,37 @@ O_RTOL, O_ATOL, O_H0, O_HMAX, O_HMIN, O_MAXSTEPS, O_DS_SPEED, O_DS_INTERVAL, O_F
 O_MAXEVENTS = 9
 N_OPTS = 10
 #: Carried solver state (`advance`'s ``state``): step size, time of the last impact,
-#: accepted steps, right-hand-side evaluations, rejected steps.
+#: accepted steps, right-hand-side evaluations, rejected steps; then what the run reports of
+#: its contacts (`bigfoot_gym.sim.contacts`): the impulse of the
+#: ground on the robot at the last stance switch (3 slots from S_IMPULSE: X, Y, Z components
+#: in the platform frame, N·s), and since the caller last reset them (`reset_contact_stats`)
+#: the number of stance switches, the largest normal impulse of one (N·s; −inf: none), the
+#: smallest normal force N at the end of an accepted step of single support (N; +inf: none),
+#: the largest |F_t| / N there (−inf: none) and the contact states visited (a bitmask, bit k
+#: for state k).
 S_H, S_T_IMPACT, S_STEPS, S_RHS, S_REJECTED = range(5)
-N_SOLVER = 5
+S_IMPULSE = 5
+S_SWITCHES = S_IMPULSE + 3
+S_IMPULSE_MAX = S_SWITCHES + 1
+S_N_MIN = S_IMPULSE_MAX + 1
+S_RATIO_MAX = S_N_MIN + 1
+S_MODES = S_RATIO_MAX + 1
+N_SOLVER = S_MODES + 1
 
 
 def new_solver_state() -> np.ndarray:
-    """A fresh carried solver state: no step size yet, no impact yet, zero counters."""
-    return np.array([0.0, -math.inf, 0.0, 0.0, 0.0])
+    """A fresh carried solver state: no step size yet, no impact yet, zero counters.
+
+    The impulse of the last stance switch is nan (none yet) and the contact statistics are
+    empty (no state visited).
+    """
+    s = np.zeros(N_SOLVER)
+    s[S_T_IMPACT] = -math.inf
+    s[S_IMPULSE : S_IMPULSE + 3] = math.nan
+    s[S_IMPULSE_MAX] = -math.inf
+    s[S_N_MIN] = math.inf
+    s[S_RATIO_MAX] = -math.inf
+    return s
 
 
 def make_opts(
@@ -273,12 +303,15 @@ def make_opts(
 # may overlap the scratch of other kernels (never a result region). tests/test_layout.py
 # checks both rules.
 #: results: q̈ and q̇ (7 each) of the last derivative evaluation, the coordinates q (7; of
-#: the angles only after a derivative evaluation), the Coulomb holding torques (3, N·m).
+#: the angles only after a derivative evaluation), the Coulomb holding torques (3, N·m), the
+#: impulse of the last impact map (3, N·s, platform frame: the total ground impulse on the
+#: robot, `bigfoot_gym.sim.impact.impact_project`).
 W_QDD = (0, 7)
 W_QD = (7, 14)
 W_Q = (16, 23)
 W_HOLD = (36, 39)
-W_RESULTS = {"W_QDD": W_QDD, "W_QD": W_QD, "W_Q": W_Q, "W_HOLD": W_HOLD}
+W_IMPULSE = (253, 256)
+W_RESULTS = {"W_QDD": W_QDD, "W_QD": W_QD, "W_Q": W_Q, "W_HOLD": W_HOLD, "W_IMPULSE": W_IMPULSE}
 #: scratch of the Coulomb solve (`bigfoot_gym.sim.friction.deriv_coulomb`)
 W_STUCK = (28, 32)
 W_SYS_A = (40, 56)

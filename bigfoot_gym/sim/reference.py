@@ -58,7 +58,7 @@ from bigfoot_gym.sim import core
 from bigfoot_gym.sim.drive import drive
 from bigfoot_gym.sim.trajectory import build
 
-__all__ = ["DynamicsError", "ReferenceModel", "ReferenceRobot", "simulate"]
+__all__ = ["DynamicsError", "ReferenceModel", "ReferenceRobot", "contact_forces", "simulate"]
 
 # Plain-Python versions of the generated kernels (never the compiled dispatchers).
 _MASS_MATRIX = _gk.mass_matrix.py_func
@@ -390,9 +390,18 @@ class ReferenceModel:
         ``fs`` as in `kkt`.
         """
         q, _, _, lam = self.kkt(y, mode, fs)
+        return self.total(q[3], mode, lam)
+
+    @staticmethod
+    def total(psi: float, mode: int, lam) -> np.ndarray:
+        """The sum (3, platform frame) of the multipliers of a contact state (a copy).
+
+        Single support: λ itself. Double support: A's three components plus B's along
+        i1 = (cos ψ, sin ψ, 0) and along k. The same for forces (N) and impulses (N·s).
+        """
         if mode != _DS:
-            return lam.copy()
-        i1 = np.array([math.cos(q[3]), math.sin(q[3]), 0.0])
+            return np.array(lam, dtype=float)
+        i1 = np.array([math.cos(psi), math.sin(psi), 0.0])
         return lam[:3] + lam[3] * i1 + lam[4] * np.array([0.0, 0.0, 1.0])
 
     def impact(self, y_pre, mode_old: int, mode_new: int):
@@ -510,7 +519,8 @@ class _Integrator:
         self.rec_y: list = []
         self.rec_m: list = []
         self.y_pre = np.full(_N_Y, np.nan)
-        self.impulse = None
+        self.impulse = None  # the multipliers Λ of the last stance switch (3 or 5)
+        self.impulse_total = np.full(3, np.nan)  # their sum (3, platform frame)
         self.mode_pre = -1
         self.fs = (1.0, 1.0, 1.0)  # Coulomb friction state within one `advance` call
         self.friction_events = 0
@@ -810,6 +820,7 @@ class _Integrator:
                 new_mode, ev = _DS, core.EV_DS_ENTER
             y[:] = y_new
             self.impulse = lam
+            self.impulse_total = model.total(float(y_new[3]), new_mode, lam)
         if new_mode != mode:
             self.fs = model.friction_state(y, new_mode)
         mode = new_mode
@@ -834,6 +845,8 @@ class ReferenceRobot:
         self.y = np.array(y, dtype=float)
         self.mode = int(mode)
         self.t = 0.0
+        #: the multipliers Λ (N·s) of the new contact(s) at every stance switch reported
+        self.multipliers: list[np.ndarray] = []
 
     @property
     def y_pre(self) -> np.ndarray:
@@ -846,13 +859,21 @@ class ReferenceRobot:
         return self.integ.mode_pre
 
     def impact_detail(self) -> np.ndarray:
-        """The impulse Λ (N·s) of the new contact(s) at the last stance switch."""
-        return self.integ.impulse.copy()
+        """The ground's impulse on the robot at the last stance switch (3, N·s, a copy).
+
+        The sum of the new contacts' multipliers Λ (`ReferenceModel.total`).
+        """
+        return self.integ.impulse_total.copy()
 
     def advance(self, t_stop: float, P_m: float, phi_m: float, psi_m: float) -> str:
-        """Integrate with the field held until ``t_stop`` or the first switch; the event name."""
+        """Integrate with the field held until ``t_stop`` or the first switch; the event name.
+
+        A stance switch keeps its multipliers Λ in `multipliers`.
+        """
         self.integ.model.set_field(P_m, phi_m, psi_m)
         ev, self.mode, self.t = self.integ.advance(self.y, self.mode, self.t, t_stop)
+        if ev in (core.EV_IMPACT, core.EV_DS_ENTER):
+            self.multipliers.append(self.integ.impulse.copy())
         return core.EV_NAMES[ev]
 
 
@@ -898,7 +919,8 @@ def simulate(
         A `Trajectory`; ``stats`` holds ``steps``, ``rhs_evaluations`` (KKT solves),
         ``friction_events`` (Coulomb stick and break-away events) and ``impulse``: per stance
         switch, the impulse Λ (N·s) of the new contact(s) (3 components in the platform frame
-        for an impact, 5 rows for double support: A's three, B's along i1 and k).
+        for an impact, 5 rows for double support: A's three, B's along i1 and k; their sums
+        are ``impacts.impulse``).
 
     Raises:
         TypeError: for an option that `core.make_opts` does not know.
@@ -940,9 +962,33 @@ def simulate(
     stats = {
         "steps": integ.steps,
         "rhs_evaluations": model.evaluations,
-        "impulse": [i[6] for i in log.impacts],
+        "impulse": robot.multipliers,
         "friction_events": integ.friction_events,
         "backend": "scipy",
         "method": method,
     }
-    return build(log, (T, Yall, Mall), params, float(slope), stats, energy)
+    return build(log, (T, Yall, Mall), params, float(slope), stats, energy, backend="scipy")
+
+
+def contact_forces(params, slope: float, Y, modes, seg, fields) -> np.ndarray:
+    """Ground force on the robot (n, 3; platform frame, N) of each state, by the KKT system.
+
+    Row k of Y (n, 10) in contact state ``modes[k]`` with the field of row ``seg[k]`` of
+    ``fields`` (m, 3: P_m, φ_m, ψ_m); the friction state from the velocities
+    (`ReferenceModel.friction_state`); in double support the total of both contacts
+    (`ReferenceModel.contact_force`). nan where the dynamics fail. The reference's form of
+    `bigfoot_gym.sim.core.contact_forces`.
+    """
+    model = ReferenceModel(params, slope)
+    F = np.full((len(Y), 3), np.nan)
+    last = -1
+    for k in range(len(Y)):
+        j = int(seg[k])
+        if j != last:
+            model.set_field(*(float(v) for v in fields[j]))
+            last = j
+        try:
+            F[k] = model.contact_force(Y[k], int(modes[k]))
+        except DynamicsError:
+            pass
+    return F

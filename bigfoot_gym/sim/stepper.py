@@ -179,9 +179,13 @@ class Stepper:
         """
         return core.MODE_A if self.y_pre[core.I_DPHI] < 0.0 else core.MODE_B
 
-    def impact_detail(self) -> None:
-        """What this backend adds to a stance switch in a drive: nothing."""
-        return None
+    def impact_detail(self) -> np.ndarray:
+        """The ground's impulse on the robot at the last stance switch (3,), a copy.
+
+        Platform-frame components (N·s), the total of both edges for an impact into double
+        support; nan before the first stance switch (`bigfoot_gym.sim.impact.impact_project`).
+        """
+        return self.solver[core.S_IMPULSE : core.S_IMPULSE + 3].copy()
 
     def record(self, capacity: int = 8192, cumulative: bool = False) -> None:
         """Keep every accepted step and event point of the following `advance` calls.

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -14,10 +15,13 @@ STATE_LABELS = ("theta1", "theta2", "phi", "psi", "dtheta1", "dtheta2", "dphi", 
 
 @dataclass
 class Impacts:
-    """Stance switches: times (s), pre- and post-switch states (k x 8), kinds.
+    """Stance switches: times (s), pre- and post-switch states (k x 8), kinds, impulses.
 
     ``kind`` is "impact" (single -> single support) or "double_support_enter".
     ``mode_before``/``mode_after`` are contact-state codes (0..4 = a, b, c, d, ds).
+    ``impulse`` (k x 3) is the impulse of the ground on the robot of each switch (N·s;
+    platform-frame X, Y, Z components, Z along the surface normal; the total of both edges
+    for an impact into double support), from the impact map that produced ``post``.
     """
 
     t: np.ndarray
@@ -26,6 +30,7 @@ class Impacts:
     kind: list[str]
     mode_before: np.ndarray
     mode_after: np.ndarray
+    impulse: np.ndarray = field(default_factory=lambda: np.empty((0, 3)))
 
     def __len__(self) -> int:
         """Number of stance switches."""
@@ -69,6 +74,20 @@ class Trajectory:
         params, slope: the inputs.
         stats: solver counters (steps, rhs evaluations).
         field_segments: (n, 5) segments of constant field: t_start, t_end (s), P_m, φ_m, ψ_m (rad).
+        backend: "numba" (the compiled core) or "scipy" (the reference) made it; the contact
+            forces below are evaluated by the same backend.
+
+    Contact forces (computed on first access from the recorded states, by the backend's own
+    dynamics, with the field of each sample's segment, `segment_of_samples`: at a field
+    switch the state before it has the old field and the state an event left there, such as
+    the state right after a stance switch, the new one):
+
+    - `contact_force` (N, 3): the ground's force on the robot (newtons; platform frame, Z
+      along the surface normal; in double support the total of both edges);
+    - `normal_force` (N,): its normal component (newtons);
+    - `friction_ratio` (N,): |F_t| / F_z, the friction coefficient that the no-slip rolling
+      contact needs (nan where F_z <= 0; in double support the ratio of the totals, which
+      each edge may exceed).
     """
 
     t: np.ndarray
@@ -85,8 +104,46 @@ class Trajectory:
     slope: float = 0.0
     stats: dict = field(default_factory=dict)
     field_segments: np.ndarray | None = None
+    backend: str = "numba"
 
     MODE_NAMES = core.MODE_NAMES
+
+    @cached_property
+    def contact_force(self) -> np.ndarray:
+        """Ground force on the robot per sample (N, 3), in newtons; see the class docstring."""
+        y = np.empty((len(self.t), core.N_Y))
+        y[:, :8] = self.state
+        y[:, core.I_X] = -self.x
+        y[:, core.I_Y] = -self.y
+        seg = self.field_segments
+        if seg is None or len(seg) == 0:
+            seg = np.array([[0.0, np.inf, 0.0, 0.0, 0.0]])
+        index = segment_of_samples(self.t, seg[:, 1])
+        fields = np.ascontiguousarray(seg[:, 2:5])
+        if self.backend == "scipy":
+            from bigfoot_gym.sim import reference
+
+            return reference.contact_forces(self.params, self.slope, y, self.mode, index, fields)
+        F = np.empty((len(self.t), 3))
+        core.contact_forces(y, self.mode, index, fields, self.params.to_array(), self.slope, F)
+        return F
+
+    @property
+    def normal_force(self) -> np.ndarray:
+        """Normal force of the ground on the robot per sample (N,), in newtons (total in ds)."""
+        return self.contact_force[:, 2]
+
+    @property
+    def friction_ratio(self) -> np.ndarray:
+        """|F_t| / F_z per sample (N,): the friction coefficient no-slip rolling needs.
+
+        nan where F_z <= 0 (or where the dynamics failed).
+        """
+        F = self.contact_force
+        N = F[:, 2]
+        ft = np.sqrt(F[:, 0] * F[:, 0] + F[:, 1] * F[:, 1])  # as the step kernels compute it
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(N > 0.0, ft / np.where(N > 0.0, N, 1.0), np.nan)
 
     @property
     def heading(self) -> np.ndarray:
@@ -104,6 +161,24 @@ class Trajectory:
         return int(self.mode[-1])
 
 
+def segment_of_samples(t: np.ndarray, t_end: np.ndarray) -> np.ndarray:
+    """The constant-field segment of each sample (index into ``t_end``, the segments' ends).
+
+    A sample belongs to the first segment that ends at or after its time, which recorded
+    it, except the last of several samples at the time a segment ends: that is the state an
+    event left there (after an impact, say), from which the next segment starts.
+    """
+    m = len(t_end)
+    index = np.minimum(np.searchsorted(t_end, t, side="left"), m - 1)
+    if len(t) > 1:
+        repeated = np.zeros(len(t), dtype=bool)
+        repeated[1:] = t[1:] == t[:-1]
+        last = np.ones(len(t), dtype=bool)
+        last[:-1] = t[:-1] != t[1:]
+        index += repeated & last & (t == t_end[index]) & (index < m - 1)
+    return index
+
+
 def build(
     log,
     samples: tuple[np.ndarray, np.ndarray, np.ndarray],
@@ -111,6 +186,7 @@ def build(
     slope: float,
     stats: dict,
     energy: np.ndarray | None = None,
+    backend: str = "numba",
 ) -> Trajectory:
     """The `Trajectory` of a drive (`bigfoot_gym.sim.drive.DriveLog`) and its samples.
 
@@ -121,6 +197,7 @@ def build(
         slope: β (rad).
         stats: the backend's counters.
         energy: the energy per sample (J), or None to compute it on first access.
+        backend: "numba" or "scipy": whose dynamics evaluate the contact forces.
     """
     T, Y, M = samples
     imp = log.impacts
@@ -131,6 +208,7 @@ def build(
         kind=[i[3] for i in imp],
         mode_before=np.array([i[4] for i in imp], dtype=np.int64),
         mode_after=np.array([i[5] for i in imp], dtype=np.int64),
+        impulse=np.array([i[6] for i in imp], dtype=float).reshape(-1, 3),
     )
     return Trajectory(
         t=T,
@@ -147,4 +225,5 @@ def build(
         slope=slope,
         stats=stats,
         field_segments=np.array(log.segments, dtype=float).reshape(-1, 5),
+        backend=backend,
     )
