@@ -52,6 +52,7 @@ def documented_step(st, act, heel, train, timeout=0.5, t_off=0.06, episode_time=
     read at every segment start as `simulate` reads it; one wave while the pulse length stays
     the same and each step starts where the last ended, else a new wave from the step's start.
     """
+    core.reset_contact_stats(st.solver, st.mode)  # the step's contact statistics start
     pulse = action_to_pulse(act)
     length = pulse["pulse_length"]
     stance = stance_sign(st.mode)

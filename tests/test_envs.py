@@ -13,6 +13,7 @@ import pytest
 import bigfoot_gym  # noqa: F401  (registers the environments)
 from bigfoot_gym import BigFootParams, simulate
 from bigfoot_gym.actuation import ConstantPulseWave, HeelStrike
+from bigfoot_gym.sim import core
 
 IDS = [k for k in gym.registry if k.startswith("BigFoot-")]
 TRIGGERS = ["heel_strike", "period"]
@@ -89,6 +90,16 @@ def test_random_steps_are_finite_and_rewards_decompose(env_id, trigger):
         for key in ("x", "y", "heading", "distance", "speed", "step_duration", "pulse"):
             assert key in info
         assert info["step_duration"] >= 0.0
+        # the contacts: N >= 0 wherever the step was in single support (+inf and a ratio of
+        # 0 where it never was); an impulse where there was a stance switch
+        n_min, ratio = info["min_normal_force"], info["max_friction_ratio"]
+        states = info["contact_states"]
+        assert type(states) is tuple and states and set(states) <= set(core.MODE_NAMES)
+        assert n_min >= 0.0 and ratio >= 0.0 and math.isfinite(ratio)
+        if not set(states) - {"ds"}:
+            assert (n_min, ratio) == (math.inf, 0.0)
+        n_sw, imp = info["stance_switches"], info["max_normal_impulse"]
+        assert type(n_sw) is int and n_sw >= 0 and math.isfinite(imp) and (n_sw or imp == 0.0)
         seen.append(obs)
         if term or trunc:
             assert term == (info["termination"] is not None)
@@ -162,6 +173,43 @@ def test_constant_action_replays_the_papers_schemes():
     assert len(tr.impacts) > 50
     assert (info["x"], info["y"]) == (tr.x[-1], tr.y[-1])
     np.testing.assert_array_equal(env._stepper.y[:8], tr.state[-1])
+
+
+def test_the_step_contacts_are_those_of_the_simulated_walk():
+    """The contacts that a step reports are `simulate`'s: the largest normal impulse of the
+    step's stance switches, the smallest normal force and the largest friction ratio over the
+    ends of its integrator steps (the samples of the walk that are not event points) in
+    single support, the contact states of its samples, bit for bit."""
+    env = gym.make("BigFoot-Speed-v0").unwrapped
+    a = env.pulse_to_action(60 * DEG, 20 * DEG, 10 / 22.5, 22.5e-3)
+    pulse = env.action_to_pulse(a)
+    obs, info = env.reset(seed=0)
+    assert "min_normal_force" not in info and "contact_states" not in info
+    infos = [env.step(a)[4] for _ in range(25)]
+    scheme = HeelStrike(
+        pulse["phi_m"], pulse["psi_m"], pulse["pulse_length"], pulse["P_m"] * pulse["pulse_length"]
+    )
+    tr = simulate(BigFootParams(), scheme, t_end=infos[-1]["time"] + 0.1)
+    t, N, ratio = tr.t, tr.normal_force, tr.friction_ratio
+    step_end = np.ones(len(t), dtype=bool)  # samples that are not event points (pairs)
+    step_end[1:] &= t[1:] != t[:-1]
+    step_end[:-1] &= t[:-1] != t[1:]
+    step_end &= tr.mode != core.MODE_DS
+    t0 = 0.0
+    for k, info in enumerate(infos):
+        t1 = info["time"]
+        inside = (t > t0) & (t <= t1)
+        ends = inside & step_end
+        assert ends.any() and info["min_normal_force"] == N[ends].min(), k
+        assert info["max_friction_ratio"] == ratio[ends].max(), k
+        switches = (tr.impacts.t > t0) & (tr.impacts.t <= t1)
+        assert info["stance_switches"] == switches.sum() >= 1, k
+        assert info["max_normal_impulse"] == tr.impacts.impulse[switches, 2].max(), k
+        first = np.searchsorted(t, t0, side="right") - 1  # the state the step started from
+        visited = {core.MODE_NAMES[m] for m in tr.mode[inside]} | {core.MODE_NAMES[tr.mode[first]]}
+        assert info["contact_states"] == tuple(n for n in core.MODE_NAMES if n in visited), k
+        t0 = t1
+    assert infos[0]["contact_states"] == ("a", "b", "ds")  # from rest in double support
 
 
 @pytest.mark.parametrize(("P_m", "pulse_length"), [(10 / 22.5, 22.5e-3), (1.0, 10e-3)])

@@ -20,6 +20,7 @@ SECTIONS = (
     "Rewards",
     "Starting State",
     "Episode End",
+    "Contacts",
     "Arguments",
     "Rendering",
     "Version History",

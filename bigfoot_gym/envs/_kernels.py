@@ -26,6 +26,7 @@ from numba import njit, prange, types
 
 from bigfoot_gym.actuation import pulse as ap
 from bigfoot_gym.sim import calls
+from bigfoot_gym.sim.contacts import reset_contact_stats
 from bigfoot_gym.sim.layout import (
     EV_FALL,
     EV_LIFTOFF,
@@ -38,6 +39,11 @@ from bigfoot_gym.sim.layout import (
     I_TH1,
     I_TH2,
     N_Y,
+    S_IMPULSE_MAX,
+    S_MODES,
+    S_N_MIN,
+    S_RATIO_MAX,
+    S_SWITCHES,
     TERMINAL_EVENTS,
     stance_of,
 )
@@ -66,8 +72,12 @@ N_CARRY = CA_PSI_D + 1
 #: ``out``: the pulse's results (event, stance switch, step duration and displacement,
 #: position, heading and time at its end, the field applied), then the termination code
 #: (TERM_*), the mean speed since the episode start (m/s; 0 at t = 0), whether the episode
-#: time is up, the decoded pulse (`bigfoot_gym.actuation.pulse` ``PL_*``), then the base
-#: observation at OUT_OBS.
+#: time is up, the decoded pulse (`bigfoot_gym.actuation.pulse` ``PL_*``), the step's contacts
+#: (the smallest normal force N and the largest |F_t| / N at the ends of the accepted
+#: integrator steps of single support, N and -, +inf and 0 if there were none; the number of
+#: stance switches and the largest normal impulse of one, N·s, 0 if there were none; the
+#: contact states visited, bit k for state k of `bigfoot_gym.sim.layout.MODE_NAMES`), then
+#: the base observation at OUT_OBS.
 OUT_EVENT = ap.PO_EVENT
 OUT_SWITCHED = ap.PO_SWITCHED
 OUT_DT = ap.PO_DT
@@ -86,7 +96,12 @@ OUT_TERM = ap.N_PULSE_OUT
 OUT_SPEED = OUT_TERM + 1
 OUT_TIME_UP = OUT_TERM + 2
 OUT_PULSE = OUT_TERM + 3
-OUT_OBS = OUT_PULSE + ap.N_PULSE
+OUT_N_MIN = OUT_PULSE + ap.N_PULSE
+OUT_RATIO_MAX = OUT_N_MIN + 1
+OUT_SWITCHES = OUT_N_MIN + 2
+OUT_IMPULSE_MAX = OUT_N_MIN + 3
+OUT_CONTACTS = OUT_N_MIN + 4
+OUT_OBS = OUT_N_MIN + 5
 N_OBS_BASE = 11
 N_OUT = OUT_OBS + N_OBS_BASE
 #: Termination codes: none, "fell", "lifted", "failed" (numerical), "stalled".
@@ -195,6 +210,22 @@ def observe(y, mode, t, beta, phase, out):
 
 
 @njit(cache=True)
+def contacts(solver, out):
+    """The step's contacts (OUT_N_MIN .. OUT_CONTACTS) from the solver's contact statistics.
+
+    Where there was no single support the smallest normal force stays +inf and the largest
+    friction ratio is 0; where there was no stance switch the largest normal impulse is 0
+    (values that compare equal and sum into rewards, unlike nan).
+    """
+    out[OUT_N_MIN] = solver[S_N_MIN]
+    ratio = solver[S_RATIO_MAX]
+    out[OUT_RATIO_MAX] = ratio if ratio > -math.inf else 0.0
+    out[OUT_SWITCHES] = solver[S_SWITCHES]
+    out[OUT_IMPULSE_MAX] = solver[S_IMPULSE_MAX] if solver[S_SWITCHES] > 0.0 else 0.0
+    out[OUT_CONTACTS] = solver[S_MODES]
+
+
+@njit(cache=True)
 def env_step(
     adv,
     y,
@@ -243,6 +274,7 @@ def env_step(
     pulse = out[OUT_PULSE : OUT_PULSE + ap.N_PULSE]
     if not resume:
         decode_action(spec, act, carry, pulse)
+        reset_contact_stats(solver, mode)
     status, mode, t, n = ap.pulse_step(
         adv,
         y,
@@ -280,6 +312,7 @@ def env_step(
         if term == TERM_NONE and carry[CA_TIMEOUTS] >= spec[SP_MAX_TIMEOUTS]:
             term = TERM_STALLED
     out[OUT_TERM] = term
+    contacts(solver, out)
     observe(y, mode, t, beta, 0.0 if heel else carry[CA_NEXT_SIDE], out)
     out[OUT_TIME_UP] = 1.0 if t >= spec[SP_EPISODE_TIME] - 1e-12 else 0.0
     return STEP_DONE, mode, t, 0

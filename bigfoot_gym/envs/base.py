@@ -48,6 +48,17 @@ INFO_COLUMNS = (
     ("step_duration", kernels.OUT_DT),
     ("time", kernels.OUT_T),
 )
+#: Info entries of a step (not of a reset) on its contacts, and their columns in the results.
+CONTACT_COLUMNS = (
+    ("min_normal_force", kernels.OUT_N_MIN),
+    ("max_friction_ratio", kernels.OUT_RATIO_MAX),
+    ("max_normal_impulse", kernels.OUT_IMPULSE_MAX),
+)
+#: ``info["contact_states"]`` of each bitmask of visited contact states (bit k: state k).
+CONTACT_STATES = tuple(
+    tuple(name for k, name in enumerate(core.MODE_NAMES) if mask >> k & 1)
+    for mask in range(1 << len(core.MODE_NAMES))
+)
 #: The entries of ``info["pulse"]`` and their columns in the step results.
 PULSE_COLUMNS = (
     ("P_m", kernels.OUT_P_M),
@@ -149,6 +160,32 @@ class BigFootEnv(gym.Env):
     Truncation: after `episode_time` simulated seconds (so that summed progress measures
     speed), or `max_episode_steps` of the registration.
 
+    ## Contacts (`info` of every step)
+    What the ground did during the step, gathered by the integrator as it goes (no extra
+    right-hand side; `bigfoot_gym.sim.contacts.note_step`). N is the normal force of the ground
+    on the robot and F_t its tangential part (platform frame), at the end of each accepted
+    integrator step; `Trajectory.normal_force` gives the same along a `simulate` run.
+
+    | key | meaning | unit |
+    |---|---|---|
+    | `min_normal_force` | smallest N in the step's single support (+inf: none) | N |
+    | `max_friction_ratio` | largest ‖F_t‖ / N there (0: none) | – |
+    | `stance_switches` | number of stance switches in the step (int) | – |
+    | `max_normal_impulse` | largest normal impulse of one (0: none) | N·s |
+    | `contact_states` | the contact states visited (tuple of names, in code order) | – |
+
+    ‖F_t‖ / N is the friction coefficient that rolling without slip needs. The stance
+    switches are impacts and entries into double support (their impulse is that of both
+    edges together). A negative normal impulse marks an impact that the plastic no-slip
+    map resolves by pulling on the foot (it happens at high spin rates), which a real floor
+    could not do. The contact state names are "a", "b" (inner edge of leg A, B), "c", "d"
+    (curved sole of leg A, B) and "ds" (double support); the states of the step's start and
+    end are among them. The robot weighs m g ≈ 2.9e-3 N: N near 0 is close to lifting off
+    (the episode ends "lifted" where it reaches 0). Where the step had no single support or
+    no stance switch the entries hold the values above instead of nan, so that they compare
+    equal (Gymnasium's determinism check) and can enter rewards. Reset infos have none of
+    these keys.
+
     ## Arguments
     `params` (BigFootParams), `trigger`, `t_off` (s), `step_timeout` (s), `slope_range_deg`,
     `action_ranges`, `fall_penalty`, `max_timeouts`, `reset_noise_scale`,
@@ -183,7 +220,9 @@ class BigFootEnv(gym.Env):
     Rendering does not change the motion, and with `render_mode=None` nothing is sampled.
 
     ## Version History
-    - v0: first release. (Before any release: the yaw entry is now wrapped into [−π, π); it
+    - v0: first release. (Before any release: the step info reports the contacts
+      (`min_normal_force`, `max_friction_ratio`, `stance_switches`, `max_normal_impulse`,
+      `contact_states`); the motion is unchanged. The yaw entry is now wrapped into [−π, π); it
       used to be clipped at ±π, which hid the heading once a path had turned the robot round.
       The period trigger now times its pulses as `ConstantPulseWave` does instead of adding
       up pulse and off times step by step: its edges moved by rounding, under 1e-13 s in
@@ -539,6 +578,9 @@ class BigFootEnv(gym.Env):
         info.update({k: v.item(0) for k, v in self._task_info(ts).items()})
         info["obs_clipped"] = clipped
         info["pulse"] = {k: row[j] for k, j in PULSE_COLUMNS}
+        info.update({k: row[j] for k, j in CONTACT_COLUMNS})
+        info["stance_switches"] = int(row[kernels.OUT_SWITCHES])
+        info["contact_states"] = CONTACT_STATES[int(row[kernels.OUT_CONTACTS])]
         return info
 
     def _info_columns(self, ts, out, slopes, code=None, terms=None, clipped=None) -> dict:
@@ -568,6 +610,12 @@ class BigFootEnv(gym.Env):
         cols.update(self._task_info(ts))
         cols["obs_clipped"] = clipped
         cols["pulse"] = {k: out[:, j] for k, j in PULSE_COLUMNS}
+        cols.update({k: out[:, j] for k, j in CONTACT_COLUMNS})
+        cols["stance_switches"] = out[:, kernels.OUT_SWITCHES].astype(np.int64)
+        visited = np.empty(n, dtype=object)
+        for i, mask in enumerate(out[:, kernels.OUT_CONTACTS].astype(np.int64).tolist()):
+            visited[i] = CONTACT_STATES[mask]  # one by one: a tuple is one object here
+        cols["contact_states"] = visited
         return cols
 
     # ------------------------------------------------------------------ rendering
