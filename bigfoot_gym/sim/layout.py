@@ -299,7 +299,7 @@ def make_opts(
 # The kernels share one float64 work array ``w`` of `W_SIZE` entries. Its regions are named
 # here as (start, stop). The *result* regions carry values from one kernel to the next and
 # never overlap anything; the *scratch* regions are private to one kernel during one call, and
-# may overlap the scratch of other kernels (never a result region). tests/test_layout.py
+# may overlap the scratch of other kernels (never a result region). tests/test_architecture.py
 # checks both rules.
 #: results: q̈ and q̇ (7 each) of the last derivative evaluation, the coordinates q (7; of
 #: the angles only after a derivative evaluation), the Coulomb holding torques (3, N·m), the
