@@ -30,7 +30,7 @@ def main() -> None:
     )
     print(core_speed.report(core2))
     env = env_speed.run()
-    print(env_speed.report(env, env_speed.random_pulses()))
+    print(env_speed.report(env, env_speed.random_pulses(), env_speed.uniform_random()))
     vec = vector_speed.run()
     print(vector_speed.report(vec, vector_speed.compile_times()))
     sweep = sweep_speed.run()

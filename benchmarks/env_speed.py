@@ -6,8 +6,10 @@ prints the median step cost, steps per second and simulated seconds per wall sec
 reference in the same process is the integrator itself: a second pass times the
 `BigFootEnv._step_robot` call of each step (the numba step: pulse, off segment, events), which
 splits the median step into the core and the Python shell around it. Last, the cost of a frame with
-``render_mode="rgb_array_list"``. Last, `random_pulses`: the cost of steps under random actions
-(early training) and the share of it in long steps, most of which end in double support.
+``render_mode="rgb_array_list"``. Then `random_pulses`: the cost of steps under random actions
+(early training) and the share of it in long steps, most of which end in double support; and
+`uniform_random`: uniform random actions over the default ranges, the cost per step (mean) and
+the share of the time by contact state visited.
 """
 
 from __future__ import annotations
@@ -65,9 +67,9 @@ def run(episodes: int = 5, render_steps: int = 10) -> dict:
         env._step_robot = wrapper
 
     step_costs, core_costs = [], []
+    timed_stepper(env)  # once: a wrapper per episode would nest and count the core again
     for ep in range(episodes):
         env.reset(seed=1 + ep)
-        timed_stepper(env)
         while True:
             core_time[0] = 0.0
             t0 = time.perf_counter()
@@ -134,7 +136,48 @@ def random_pulses(episodes: int = 40, seed: int = 0, long_steps: int = 300) -> d
     }
 
 
-def report(r: dict, rand: dict | None = None) -> str:
+def uniform_random(episodes: int = 60, max_steps: int = 200, seed: int = 0) -> dict:
+    """Uniform random actions over the default ranges: cost per step and where it goes.
+
+    Returns the mean and median step cost (µs; the target is a mean of at most 300 µs), the
+    right-hand sides per step, the median episode length, the termination mix, and for each
+    contact state the share of the steps' time spent in steps that visited it (from
+    ``info["contact_states"]``; a step that visits several states counts in each).
+    """
+    env = SpeedEnv()
+    env.action_space.seed(seed)
+    cost, rhs, lengths, mix = [], [], [], {}
+    by_state = {name: 0.0 for name in core.MODE_NAMES}
+    for ep in range(episodes):
+        env.reset(seed=ep)
+        st = env._stepper
+        for k in range(max_steps):
+            a = env.action_space.sample()
+            s0 = st.stats["rhs_evaluations"]
+            t0 = time.perf_counter()
+            *_, term, trunc, info = env.step(a)
+            dt = time.perf_counter() - t0
+            cost.append(dt)
+            rhs.append(st.stats["rhs_evaluations"] - s0)
+            for name in info["contact_states"]:
+                by_state[name] += dt
+            if term or trunc:
+                break
+        lengths.append(k + 1)
+        end = info["termination"] if term else "truncated"
+        mix[end] = mix.get(end, 0) + 1
+    total = sum(cost)
+    return {
+        "mean_step_us": 1e6 * total / len(cost),
+        "median_step_us": 1e6 * statistics.median(cost),
+        "rhs_per_step": float(np.mean(rhs)),
+        "median_episode_length": float(np.median(lengths)),
+        "terminations": mix,
+        "time_share_by_state": {k: v / total for k, v in by_state.items() if v > 0.0},
+    }
+
+
+def report(r: dict, rand: dict | None = None, uni: dict | None = None) -> str:
     """One line per measurement."""
     lines = [
         f"env step: BigFoot-Speed-v0, heel-strike pulse: median {r['median_step_us']:.0f} us"
@@ -155,6 +198,17 @@ def report(r: dict, rand: dict | None = None) -> str:
             f"{100 * rand['long_step_time_share']:.0f} % of the time "
             f"({100 * rand['long_steps_in_double_support']:.0f} % of them end in double support)"
         )
+    if uni is not None:
+        shares = ", ".join(
+            f"{k} {100 * v:.0f} %" for k, v in sorted(uni["time_share_by_state"].items())
+        )
+        lines.append(
+            f"env step under uniform random actions (default ranges): mean "
+            f"{uni['mean_step_us']:.0f} us (target <= 300), median {uni['median_step_us']:.0f} "
+            f"us, {uni['rhs_per_step']:.0f} right-hand sides per step; median episode "
+            f"{uni['median_episode_length']:.0f} steps, ends {uni['terminations']}; time in "
+            f"steps visiting each contact state: {shares}"
+        )
     return "\n".join(lines)
 
 
@@ -163,4 +217,4 @@ if __name__ == "__main__":
     ap.add_argument("--episodes", type=int, default=5, help="timed episodes (10 s each)")
     ap.add_argument("--render-steps", type=int, default=10, help="steps rendered (0: none)")
     args = ap.parse_args()
-    print(report(run(args.episodes, args.render_steps), random_pulses()))
+    print(report(run(args.episodes, args.render_steps), random_pulses(), uniform_random()))

@@ -90,3 +90,17 @@ def test_cold_start_report_gives_ratios_targets_and_the_breakdown():
     assert "target <= 20 s: met" in text and "target <= 2 s: met" in text
     assert "1x cold, 0x warm" in text and "generated kernels 3.00 s self" in text
     assert text.index("hybrid.advance") < text.index("gk.dyn")
+
+
+def test_env_speed_splits_the_step_once_and_reports_uniform_random_actions():
+    """The integrator's share of a step is counted once per step (it used to be wrapped again
+    every episode), and the uniform-random figures add up."""
+    from benchmarks import env_speed
+
+    r = env_speed.run(episodes=2, render_steps=0)
+    assert 0.0 < r["median_core_us"] <= r["median_step_us"]
+    assert r["median_shell_us"] >= 0.0
+    u = env_speed.uniform_random(episodes=3, max_steps=5)
+    assert sum(u["terminations"].values()) == 3
+    assert all(0.0 < v <= 1.0 for v in u["time_share_by_state"].values())
+    assert "uniform random" in env_speed.report(r, None, u)
