@@ -205,6 +205,37 @@ def violated(g, mode, NT):
 
 
 @njit(cache=True)
+def begin_segment(y, old_mode, mode, p, beta, b, state, w, fs, K, g, LT, NT):
+    """Enter contact state ``mode`` after a transition from ``old_mode``.
+
+    Sets its friction state (new when the state changed), snaps y onto its guard surface,
+    and leaves f(y) in K[0], the guards at y (need_force 2) in ``g`` and its line table in
+    ``LT``, ``NT``. Returns False if f(y) failed.
+    """
+    if mode != old_mode:
+        friction_init(y, mode, p, beta, b, w, fs)
+    enter_mode(y, mode, p)
+    if not rhs_row(y, mode, p, beta, b, w, K, np.int64(0), fs):
+        return False
+    state[S_RHS] += 1
+    guards(y, mode, p, beta, b, w, g, np.int64(2), fs)
+    line_table(mode, p, fs, LT, NT)
+    return True
+
+
+@njit(cache=True)
+def record(rec_t, rec_y, rec_m, nrec, t, mode, y):
+    """Write the record (t, y, mode) at ``nrec`` when the buffers have room; the new count."""
+    if nrec >= rec_t.shape[0]:
+        return nrec
+    rec_t[nrec] = t
+    rec_m[nrec] = mode
+    for i in range(N_Y):
+        rec_y[nrec, i] = y[i]
+    return nrec + 1
+
+
+@njit(cache=True)
 def settle(y, mode, t, p, beta, b, opts, state, w, fs, y_pre, K, g, LT, NT):
     """Act at once on the guards already violated at a segment start (`violated`).
 
@@ -221,21 +252,16 @@ def settle(y, mode, t, p, beta, b, opts, state, w, fs, y_pre, K, g, LT, NT):
         if kv < 0:
             return first, mode
         ev, new_mode = transition(y, mode, kv, t, p, beta, b, opts, state, w, fs, y_pre)
-        if ev == EV_FAIL_NONFINITE or ev == EV_FALL or ev == EV_LIFTOFF:
+        if _terminal(ev):
             return ev, mode
         if first < 0:
             first = ev
         elif first == EV_DS_ENTER and ev == EV_DS_EXIT:
             first = EV_IMPACT  # a double support that cannot hold: the impact goes on
-        if new_mode != mode:
-            friction_init(y, new_mode, p, beta, b, w, fs)
+        ok = begin_segment(y, mode, new_mode, p, beta, b, state, w, fs, K, g, LT, NT)
         mode = new_mode
-        enter_mode(y, mode, p)
-        if not rhs_row(y, mode, p, beta, b, w, K, np.int64(0), fs):
+        if not ok:
             return EV_FAIL_NONFINITE, mode
-        state[S_RHS] += 1
-        guards(y, mode, p, beta, b, w, g, np.int64(2), fs)
-        line_table(mode, p, fs, LT, NT)
     return EV_FAIL_EVENTS, mode
 
 
@@ -485,12 +511,7 @@ def advance(
                 g0[k] = g1[k]
             h_prev = hh
             have_prev = True
-            if cap > 0:
-                rec_t[nrec] = t
-                rec_m[nrec] = mode
-                for i in range(N_Y):
-                    rec_y[nrec, i] = y[i]
-                nrec += 1
+            nrec = record(rec_t, rec_y, rec_m, nrec, t, mode, y)
             continue
         # ---- an event inside the step: move to it
         n_events += 1
@@ -501,27 +522,17 @@ def advance(
         t = t + th_ev * hh
         for i in range(N_Y):
             y[i] = ye[i]
-        if cap > 0 and nrec < cap:
-            rec_t[nrec] = t
-            rec_m[nrec] = mode
-            for i in range(N_Y):
-                rec_y[nrec, i] = y[i]
-            nrec += 1
+        nrec = record(rec_t, rec_y, rec_m, nrec, t, mode, y)
         ev, new_mode = transition(y, mode, kev, t, p, beta, b, opts, state, w, fs, y_pre)
         if ev == EV_FAIL_NONFINITE:
             return EV_FAIL_NONFINITE, mode, t, nrec
         state[S_H] = h
         if ev == EV_FALL or ev == EV_LIFTOFF:
             return ev, mode, t, nrec
-        if new_mode != mode:
-            friction_init(y, new_mode, p, beta, b, w, fs)
+        ok = begin_segment(y, mode, new_mode, p, beta, b, state, w, fs, K, g0, LT, NT)
         mode = new_mode
-        enter_mode(y, mode, p)
-        if not rhs_row(y, mode, p, beta, b, w, K, np.int64(0), fs):
+        if not ok:
             return EV_FAIL_NONFINITE, mode, t, nrec
-        state[S_RHS] += 1
-        guards(y, mode, p, beta, b, w, g0, np.int64(2), fs)
-        line_table(mode, p, fs, LT, NT)
         have_prev = False
         # guards the transition left violated (a double support that cannot hold, a foot
         # pulled off the ground by the impact)
@@ -532,12 +543,7 @@ def advance(
             ev = EV_IMPACT
             ev2 = -1
         note_mode(state, mode)
-        if cap > 0 and nrec < cap:
-            rec_t[nrec] = t
-            rec_m[nrec] = mode
-            for i in range(N_Y):
-                rec_y[nrec, i] = y[i]
-            nrec += 1
+        nrec = record(rec_t, rec_y, rec_m, nrec, t, mode, y)
         if _stops(ev, stop_mask):
             return ev, mode, t, nrec
         if ev2 >= 0 and _stops(ev2, stop_mask):
