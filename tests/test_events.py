@@ -326,3 +326,35 @@ def test_the_written_out_guards_are_the_lines(mode, law):
                 assert g[k] == line_value(y, L, n), (k, n)
             elif n < 0:
                 assert g[k] == 1.0
+
+
+def test_the_reach_bound_holds_on_the_dense_output():
+    """No component of the dense output moves further within a step than `dense_reach` says,
+    so skipping a guard line that starts further from zero cannot miss a crossing."""
+    from bigfoot_gym.sim.integrator import dense, dense_reach
+
+    rng = np.random.default_rng(3)
+    out = np.empty(core.N_Y)
+    for _ in range(200):
+        y0 = rng.normal(size=core.N_Y)
+        K = rng.normal(scale=rng.uniform(0.1, 100.0), size=(7, core.N_Y))
+        h = rng.uniform(1e-6, 5e-3)
+        reach = np.array([dense_reach(K, h, i) for i in range(core.N_Y)])
+        for th in np.linspace(0.0, 1.0, 41):
+            dense(y0, K, h, th, out)
+            assert np.all(np.abs(out - y0) <= reach * (1 + 1e-12) + 1e-300)
+
+
+def test_the_parabola_check_finds_a_dip_between_two_positive_ends():
+    """`_dip` points at the minimum of a force guard that dips below half its end values, and
+    at nothing for one that stays high or is monotone."""
+    from bigfoot_gym.sim.hybrid import _dip
+
+    # g(θ) = (θ − 0.4)² − 0.01 through θ = 0, 1 and the midpoint: minimum −0.01 at 0.4
+    g = lambda th: (th - 0.4) ** 2 - 0.01  # noqa: E731
+    th = _dip(g(0.0), g(1.0), 0.5, g(0.5))
+    assert th == pytest.approx(0.4, abs=1e-12)
+    # the same parabola through the previous step's start (θ = −0.7)
+    assert _dip(g(0.0), g(1.0), -0.7, g(-0.7)) == pytest.approx(0.4, abs=1e-12)
+    assert _dip(1.0, 0.9, 0.5, 0.95) == 2.0  # monotone
+    assert _dip(1.0, 1.0, 0.5, 0.9) == 2.0  # dips, but stays above half the ends
