@@ -220,11 +220,11 @@ def pulse_step(
 
     Args:
         adv: `bigfoot_gym.sim.calls.advance_address()`.
-        y: state (10,), updated in place.
+        y: state (14,), updated in place.
         mode: contact state at t.
         t: time (s).
         solver: carried solver state (see `advance`).
-        y_pre: (10,) pre-impact state of the last stance switch.
+        y_pre: (14,) pre-impact state of the last stance switch.
         p: parameter array.
         beta: slope (rad).
         opts: solver options (`make_opts`).

@@ -29,7 +29,6 @@ from bigfoot_gym.sim import calls
 from bigfoot_gym.sim.contacts import reset_contact_stats
 from bigfoot_gym.sim.layout import (
     EV_FALL,
-    EV_LIFTOFF,
     I_DPHI,
     I_DPSI,
     I_DTH1,
@@ -104,9 +103,10 @@ OUT_CONTACTS = OUT_N_MIN + 4
 OUT_OBS = OUT_N_MIN + 5
 N_OBS_BASE = 11
 N_OUT = OUT_OBS + N_OBS_BASE
-#: Termination codes: none, "fell", "lifted", "failed" (numerical), "stalled".
-TERM_NONE, TERM_FELL, TERM_LIFTED, TERM_FAILED, TERM_STALLED = range(5)
-TERM_NAMES = (None, "fell", "lifted", "failed", "stalled")
+#: Termination codes: none, "fell", "failed" (numerical, or a flight that did not land),
+#: "stalled". A lift-off is no termination: the robot flies and lands (`bigfoot_gym.sim.free`).
+TERM_NONE, TERM_FELL, TERM_FAILED, TERM_STALLED = range(4)
+TERM_NAMES = (None, "fell", "failed", "stalled")
 STEP_DONE, STEP_RECORDS = ap.STEP_DONE, ap.STEP_RECORDS
 N_PULSE = ap.N_PULSE
 #: Index in a decoded pulse of each action component (`bigfoot_gym.envs.base.ACTION_NAMES`).
@@ -250,11 +250,11 @@ def env_step(
 
     Args:
         adv: `bigfoot_gym.sim.calls.advance_address()`.
-        y: state (10,), updated in place.
+        y: state (14,), updated in place.
         mode: contact state at t.
         t: time (s).
         solver: carried solver state (see `advance`).
-        y_pre: (10,) pre-impact state of the last stance switch.
+        y_pre: (14,) pre-impact state of the last stance switch.
         p: parameter array.
         beta: slope (rad).
         opts: solver options (`make_opts`).
@@ -303,8 +303,6 @@ def env_step(
     term = TERM_NONE
     if ev == EV_FALL:
         term = TERM_FELL
-    elif ev == EV_LIFTOFF:
-        term = TERM_LIFTED
     elif ev in TERMINAL_EVENTS:
         term = TERM_FAILED
     if heel:
@@ -427,7 +425,7 @@ def settle(
         terms: tuple of (n,) task reward terms, summed in order into ``reward``.
         task_code: (n,) the task's termination codes (used where the physics ended nothing).
         task_obs: (n, k) the task's observation entries.
-        fall_penalty: subtracted where the robot fell, lifted off or failed.
+        fall_penalty: subtracted where the robot fell or failed.
         lo: (11 + k,) lower observation bounds.
         hi: (11 + k,) upper observation bounds.
         obs: (n, 11 + k) float32, receives the clipped observations.
@@ -438,7 +436,7 @@ def settle(
         clipped: (n,) bool, receives whether an observation was clipped.
 
     Returns:
-        The number of robots that lost (fell, lifted off or failed).
+        The number of robots that lost (fell or failed).
     """
     n = out.shape[0]
     n_lost = 0
@@ -450,7 +448,7 @@ def settle(
         if c == TERM_NONE:
             c = task_code[i]
         code[i] = c
-        lost[i] = c == TERM_FELL or c == TERM_LIFTED or c == TERM_FAILED
+        lost[i] = c == TERM_FELL or c == TERM_FAILED
         if lost[i]:
             r = r + -fall_penalty
             n_lost += 1

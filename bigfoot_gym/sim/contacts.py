@@ -16,6 +16,7 @@ from numba import njit
 
 from bigfoot_gym.sim.layout import (
     MODE_DS,
+    MODE_FLIGHT,
     S_IMPULSE,
     S_IMPULSE_MAX,
     S_MODES,
@@ -55,12 +56,12 @@ def note_impulse(w, state):
 
 @njit(cache=True)
 def friction_ratio(w, mode):
-    """|F_t| / N of the ground force in W_FORCE (single support; nan in ds or where N <= 0).
+    """|F_t| / N of the ground force in W_FORCE (single support, sliding; else or N <= 0: nan).
 
     Valid right after `guards` with need_force 2 at the state in question.
     """
     N = w[_FORCE + 2]
-    if mode == MODE_DS or not N > 0.0:
+    if mode == MODE_DS or mode == MODE_FLIGHT or not N > 0.0:
         return math.nan
     return math.sqrt(w[_FORCE] * w[_FORCE] + w[_FORCE + 1] * w[_FORCE + 1]) / N
 
@@ -75,10 +76,11 @@ def note_mode(state, mode):
 def note_step(state, mode, N, ratio):
     """An accepted step ended in ``mode`` with normal force N (N) and |F_t| / N = ``ratio``.
 
-    N and the ratio count in single support only (in double support N is not computed).
+    N and the ratio count in single support and sliding only (in double support N is not
+    computed, in flight there is none).
     """
     note_mode(state, mode)
-    if mode != MODE_DS:
+    if mode != MODE_DS and mode != MODE_FLIGHT:
         if N < state[S_N_MIN]:
             state[S_N_MIN] = N
         if ratio > state[S_RATIO_MAX]:

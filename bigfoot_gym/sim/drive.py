@@ -5,7 +5,7 @@ with either backend, the Poincaré and stroboscopic maps. A *robot* is anything 
 `bigfoot_gym.sim.stepper.Stepper` interface: the compiled core (`Stepper`) or the scipy
 reference (`bigfoot_gym.sim.reference.ReferenceRobot`):
 
-- ``y`` (10,), ``mode``, ``t``: the internal state, contact state and time;
+- ``y`` (14,), ``mode``, ``t``: the internal state, contact state and time;
 - ``advance(t_stop, P_m, phi_m, psi_m) -> str``: integrate with a constant field until
   ``t_stop`` or the first stance switch or double-support switch, and name the event;
 - ``y_pre``, ``mode_pre``: the state and contact state just before the last stance switch;
@@ -26,9 +26,10 @@ from bigfoot_gym.sim import core
 #: Run status and reason of each terminal event.
 STATUS = {
     "fall": ("fell", "fall"),
-    "lift_off": (
-        "lifted",
-        "the stance foot's normal force reached zero (flight is not modelled)",
+    "flight_timeout": (
+        "failed",
+        "a flight did not land within the max_flight option (under a uniform field the "
+        "centre of mass falls back as under gravity: a numerical failure)",
     ),
     "non_finite": ("failed", "non-finite state or singular dynamics"),
     "step_underflow": ("failed", "step size underflow"),
@@ -48,7 +49,7 @@ class DriveLog:
     """What happened in a drive.
 
     Attributes:
-        status: "ok" (reached the end time), "fell", "lifted", "failed", "stalled", or
+        status: "ok" (reached the end time), "fell", "failed", "stalled", or
             "stopped" (``until`` ended it).
         reason: human-readable detail of the status.
         events: (t, name) of every event that ended an `advance` call and is not a plain

@@ -1,9 +1,10 @@
 """Dynamics of a contact state: the state derivative, the ground force and the energy.
 
-Every contact state is a set of no-slip constraints q̇ = B(q) u on the 7 floating-base
-coordinates q = (θ1, θ2, φ, ψ, X, Y, Z); the dynamics are the projection
-Bᵀ M B u̇ = Bᵀ (Q − h − M Ḃ u) with M, h, B, Ḃu from the generated kernels, evaluated by the
-friction law that ``p[P_FRICTION_MODEL]`` selects (`bigfoot_gym.sim.friction.deriv`).
+Flight and sliding are `bigfoot_gym.sim.free`. Every rolling contact state is a set of
+no-slip constraints q̇ = B(q) u on the 7 floating-base coordinates q = (θ1, θ2, φ, ψ, X, Y,
+Z); the dynamics are the projection Bᵀ M B u̇ = Bᵀ (Q − h − M Ḃ u) with M, h, B, Ḃu from the
+generated kernels, evaluated by the friction law that ``p[P_FRICTION_MODEL]`` selects
+(`bigfoot_gym.sim.friction.deriv`).
 """
 
 from __future__ import annotations
@@ -21,10 +22,13 @@ from bigfoot_gym.model.params import (
     P_m_C,
 )
 from bigfoot_gym.sim.field import field_vector
+from bigfoot_gym.sim.free import deriv_free
 from bigfoot_gym.sim.friction import deriv, friction_init
 from bigfoot_gym.sim.kinematics import fill_rates
 from bigfoot_gym.sim.layout import (
+    MODE_FLIGHT,
     N_Y,
+    N_YC,
     W_BMAP,
     W_COM_BIAS,
     W_COM_J,
@@ -43,7 +47,14 @@ _QDD = W_QDD[0]
 
 @njit(cache=True)
 def rhs_row(y, mode, p, beta, b, w, K, row, fs):
-    """Write f(y) into K[row]; False on failure (singular system or non-finite result)."""
+    """Write f(y) into K[row]; False on failure (singular system or non-finite result).
+
+    In a rolling contact state the slots it does not integrate (Z, Ẋ, Ẏ, Ż) get 0.
+    """
+    if mode >= MODE_FLIGHT:
+        return deriv_free(y, mode, p, beta, b, w, K[row])
+    for i in range(N_YC, N_Y):
+        K[row, i] = 0.0
     r = deriv(y, mode, p, beta, b, w, fs)
     K[row, 0] = r[1]
     K[row, 1] = r[2]
@@ -68,6 +79,10 @@ def rhs(y, mode, p, beta, b, w, dy):
     With ``friction_model = coulomb`` the friction state is taken from the velocities
     (`friction_init`).
     """
+    if mode >= MODE_FLIGHT:
+        return deriv_free(y, mode, p, beta, b, w, dy)
+    for i in range(N_YC, N_Y):
+        dy[i] = 0.0
     fs = np.empty(3)
     friction_init(y, mode, p, beta, b, w, fs)
     r = deriv(y, mode, p, beta, b, w, fs)
@@ -83,7 +98,7 @@ def rhs(y, mode, p, beta, b, w, dy):
     dy[9] = r[10]
     if not r[0]:
         return False
-    for i in range(N_Y):
+    for i in range(N_YC):
         if not math.isfinite(dy[i]):
             return False
     return True

@@ -323,8 +323,9 @@ def friction_init(y, mode, p, beta, b, w, fs):
 
     A zero-velocity slot starts stuck; stuck slots whose holding torque exceeds their
     coefficient are released, the largest excess first, until the state is consistent.
+    Double support, flight and sliding have no Coulomb slots (all marked slipping).
     """
-    if mode == MODE_DS:
+    if mode >= MODE_DS:
         fs[0] = 1.0
         fs[1] = 1.0
         fs[2] = 1.0
@@ -338,7 +339,7 @@ def friction_init(y, mode, p, beta, b, w, fs):
 @njit(cache=True)
 def friction_release(y, mode, p, beta, b, w, fs):
     """Release stuck slots that cannot hold (largest excess first), until consistent."""
-    if int(p[P_FRICTION_MODEL]) != FRICTION_COULOMB or mode == MODE_DS:
+    if int(p[P_FRICTION_MODEL]) != FRICTION_COULOMB or mode >= MODE_DS:
         return
     if fs[0] != 0.0 and fs[1] != 0.0 and fs[2] != 0.0:
         return

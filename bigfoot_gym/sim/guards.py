@@ -11,9 +11,21 @@ import math
 import numpy as np
 from numba import njit
 
-from bigfoot_gym.model.params import FRICTION_COULOMB, P_FRICTION_MODEL, P_pitch_limit, P_roll_limit
+from bigfoot_gym._generated import kernels as gk
+from bigfoot_gym.model.params import (
+    FRICTION_COULOMB,
+    P_FRICTION_MODEL,
+    P_g,
+    P_m_A,
+    P_m_B,
+    P_m_C,
+    P_pitch_limit,
+    P_roll_limit,
+)
 from bigfoot_gym.sim.dynamics import force_from_rates
-from bigfoot_gym.sim.friction import deriv, deriv_tanh_raw, slot_coef, slot_index
+from bigfoot_gym.sim.free import deriv_free
+from bigfoot_gym.sim.friction import deriv, deriv_tanh_raw, friction_init, slot_coef, slot_index
+from bigfoot_gym.sim.impact import impact_project
 from bigfoot_gym.sim.kinematics import alpha_of
 from bigfoot_gym.sim.layout import (
     G_FRICTION,
@@ -21,16 +33,79 @@ from bigfoot_gym.sim.layout import (
     I_PHI,
     I_TH1,
     I_TH2,
+    I_X,
+    I_Y,
+    I_Z,
     MODE_A,
     MODE_B,
     MODE_C,
     MODE_D,
     MODE_DS,
+    MODE_FLIGHT,
+    N_Y,
     W_FORCE,
     W_HOLD,
+    geometry_of,
 )
 
 _HOLD = W_HOLD[0]
+
+#: A sliding foot sticks again when the rolling contact, after the plastic tangential impact
+#: that stops its slip, would carry more than this fraction of the robot's weight. Not at 0:
+#: the slide began where that normal force was 0, and a decision on roundoff would switch
+#: back and forth at one instant.
+RESTICK = 1e-2
+
+
+@njit(cache=True)
+def landing_state(y, p, foot):
+    """The rolling contact state in which foot ``foot`` (0 = A, 1 = B) touches at y's roll."""
+    al = alpha_of(p)
+    if foot == 0:
+        return MODE_A if y[I_PHI] <= al else MODE_C
+    return MODE_B if y[I_PHI] >= -al else MODE_D
+
+
+@njit(cache=True)
+def gap(y, p, foot):
+    """Height (m) of foot ``foot``'s lowest point above the ground in flight.
+
+    Z − Z_s, where Z_s is the height the base has with the foot's contact point of state
+    s = `landing_state` on the ground (the generated ``height`` kernel; Z_s is continuous at
+    |φ| = α, where the inner edge and the curved sole share their lowest point).
+    """
+    q = np.empty(7)
+    q[0] = y[I_TH1]
+    q[1] = y[I_TH2]
+    q[2] = y[I_PHI]
+    q[3] = 0.0
+    q[4] = y[I_X]
+    q[5] = y[I_Y]
+    q[6] = 0.0
+    return y[I_Z] - gk.height(landing_state(y, p, foot), q, p)
+
+
+@njit(cache=True)
+def restick_margin(y, mode, p, beta, b, w):
+    """RESTICK·m g − N (N) of the rolling contact a sliding foot would stick into.
+
+    N is the normal force after the plastic tangential impact onto the rolling state of the
+    same geometry, with the friction law's state from the velocities. Overwrites the
+    scratch and result regions of w (call it last). nan if the map or the dynamics fail.
+    """
+    st = geometry_of(mode)
+    yr = np.empty(N_Y)
+    if not impact_project(y, mode, st, p, w, yr):
+        return math.nan
+    fs = np.empty(3)
+    friction_init(yr, st, p, beta, b, w, fs)
+    r = deriv(yr, st, p, beta, b, w, fs)
+    if not r[0]:
+        return math.nan
+    F = np.empty(3)
+    force_from_rates(p, beta, w, F)
+    mg = (p[P_m_A] + p[P_m_B] + p[P_m_C]) * p[P_g]
+    return RESTICK * mg - F[2]
 
 
 @njit(cache=True)
@@ -60,6 +135,25 @@ def guard_lines(mode, k, p, fs, L):
     exactly (`integrator.first_root`). `guards` writes the same lines out for speed;
     `tests/test_events.py` holds the two equal in every state.
     """
+    if mode == MODE_FLIGHT:
+        if k < 2 or k > G_FRICTION:
+            return 0 if k < 2 else -1  # the feet's gaps are not lines in the state
+        if k == G_FRICTION:  # the roll limit: over an outer edge
+            L[0, 0] = I_PHI
+            L[0, 1] = -1.0
+            L[0, 2] = p[P_roll_limit]
+            L[1, 0] = I_PHI
+            L[1, 1] = 1.0
+            L[1, 2] = p[P_roll_limit]
+            return 2
+        pitch = I_TH1 if k == 2 else I_TH2
+        return _pitch_lines(pitch, p, L)
+    if mode > MODE_FLIGHT:  # sliding: the rolling geometry's lines, λ and the re-stick
+        if k == 3 or k == G_FRICTION:
+            return 0
+        if k > G_FRICTION:
+            return -1
+        mode = geometry_of(mode)
     if k >= G_FRICTION:
         kf = k - G_FRICTION
         if mode == MODE_DS or int(p[P_FRICTION_MODEL]) != FRICTION_COULOMB:
@@ -93,7 +187,12 @@ def guard_lines(mode, k, p, fs, L):
                 L[0, 1] = sg if k == 0 else -sg
                 L[0, 2] = -alpha_of(p) if k == 0 else p[P_roll_limit]
             return 1
-    # pitch margin pl − |θ|
+    return _pitch_lines(pitch, p, L)
+
+
+@njit(cache=True)
+def _pitch_lines(pitch, p, L):
+    """The pitch margin pl − |θ| of the leg angle at index ``pitch`` as two lines."""
     pl = p[P_pitch_limit]
     L[0, 0] = pitch
     L[0, 1] = -1.0
@@ -126,10 +225,18 @@ def guards(y, mode, p, beta, b, w, g, need_force, fs):
     g4..g6: Coulomb friction slots (see `deriv_coulomb`): fs[k]·v_k while slipping (the
     velocity reaches zero), c_k − |λ_k| while stuck (the holding torque reaches c_k); +1
     with the regularised law.
+    flight: g0, g1 = the gaps of feet A and B (`gap`: touchdown), g2, g3 = pitch margins of
+    legs A and B, g4 = roll_limit − |φ| (both falls).
+    sliding on the geometry of a..d: g0..g2 as there, g3 = λ (the normal force: into flight),
+    g4 = `restick_margin` (the foot sticks again).
     The kinematic guards are the lines of `guard_lines` (written out here for speed).
     ``need_force``: 0 skips the force-based guards (they are then +1), 1 computes them,
-    2 takes q̈ from the `rhs` call at y that the caller has just made (single support).
+    2 takes q̈ from the `rhs` call at y that the caller has just made (single support,
+    sliding).
     """
+    if mode >= MODE_FLIGHT:
+        _free_guards(y, mode, p, beta, b, w, g, need_force)
+        return
     # the kinematic guards, written out (they are the lines of `guard_lines`; a test holds
     # the two equal): this runs at every step end and every trial point of an event
     al = alpha_of(p)
@@ -185,3 +292,52 @@ def guards(y, mode, p, beta, b, w, g, need_force, fs):
         for k in range(3):
             if fs[k] == 0.0 and slot_coef(p, k) > 0.0 and need_force > 0:
                 g[G_FRICTION + k] = slot_coef(p, k) - abs(w[_HOLD + k])
+
+
+@njit(cache=True)
+def _free_guards(y, mode, p, beta, b, w, g, need_force):
+    """`guards` of flight and of sliding."""
+    pl = p[P_pitch_limit]
+    g[5] = 1.0
+    g[6] = 1.0
+    if mode == MODE_FLIGHT:
+        g[0] = gap(y, p, np.int64(0))
+        g[1] = gap(y, p, np.int64(1))
+        g[2] = pl - abs(y[I_TH1])
+        g[3] = pl - abs(y[I_TH2])
+        g[G_FRICTION] = p[P_roll_limit] - abs(y[I_PHI])
+        return
+    # sliding: the kinematic guards of the rolling geometry
+    st = geometry_of(mode)
+    al = alpha_of(p)
+    rl = p[P_roll_limit]
+    phi = y[I_PHI]
+    if st == MODE_A:
+        g[0] = phi
+        g[1] = al - phi
+        g[2] = pl - abs(y[I_TH1])
+    elif st == MODE_C:
+        g[0] = phi - al
+        g[1] = rl - phi
+        g[2] = pl - abs(y[I_TH1])
+    elif st == MODE_B:
+        g[0] = -phi
+        g[1] = al + phi
+        g[2] = pl - abs(y[I_TH2])
+    else:
+        g[0] = -phi - al
+        g[1] = rl + phi
+        g[2] = pl - abs(y[I_TH2])
+    g[3] = 1.0
+    g[G_FRICTION] = 1.0
+    if need_force == 0:
+        return
+    if need_force == 1:
+        dy = np.empty(N_Y)
+        if not deriv_free(y, mode, p, beta, b, w, dy):
+            return
+    F = w[W_FORCE[0] : W_FORCE[1]]
+    force_from_rates(p, beta, w, F)
+    g[3] = F[2]
+    m = restick_margin(y, mode, p, beta, b, w)
+    g[G_FRICTION] = m if math.isfinite(m) else 1.0

@@ -16,8 +16,9 @@ from numba import njit
 from bigfoot_gym.sim.contacts import friction_ratio, note_impulse, note_mode, note_step
 from bigfoot_gym.sim.dynamics import rhs_row
 from bigfoot_gym.sim.field import field_vector
+from bigfoot_gym.sim.free import lift_off, take_off
 from bigfoot_gym.sim.friction import deriv_coulomb, friction_init, friction_release, slot_index
-from bigfoot_gym.sim.guards import guard_lines, guards
+from bigfoot_gym.sim.guards import guard_lines, guards, landing_state
 from bigfoot_gym.sim.impact import impact_project
 from bigfoot_gym.sim.integrator import (
     ON_GUARD,
@@ -40,10 +41,14 @@ from bigfoot_gym.sim.layout import (
     EV_FAIL_STEP,
     EV_FAIL_STEPS,
     EV_FALL,
+    EV_FLIGHT_TIMEOUT,
     EV_FRICTION,
     EV_IMPACT,
     EV_LIFTOFF,
+    EV_SLIDE,
+    EV_STICK,
     EV_TIME,
+    EV_TOUCHDOWN,
     G_FRICTION,
     I_DPHI,
     I_DTH1,
@@ -53,8 +58,10 @@ from bigfoot_gym.sim.layout import (
     MODE_C,
     MODE_D,
     MODE_DS,
+    MODE_FLIGHT,
     N_GUARDS,
     N_Y,
+    N_YC,
     O_ATOL,
     O_DS_INTERVAL,
     O_DS_SPEED,
@@ -63,19 +70,25 @@ from bigfoot_gym.sim.layout import (
     O_HMAX,
     O_HMIN,
     O_MAXEVENTS,
+    O_MAXFLIGHT,
     O_MAXSTEPS,
     O_RTOL,
+    S_AIRTIME,
     S_H,
     S_REJECTED,
     S_RHS,
     S_STEPS,
     S_T_IMPACT,
+    S_T_LIFT,
     STOP_DS,
     STOP_EDGE,
+    STOP_FLIGHT,
     STOP_FRICTION,
     STOP_IMPACT,
     W_HOLD,
     W_SIZE,
+    geometry_of,
+    is_slide,
 )
 
 _HOLD = W_HOLD[0]
@@ -99,11 +112,42 @@ def transition(y, mode, kev, t, p, beta, b, opts, state, w, fs, y_pre):
     rocking has died out (Zeno: a slow or too early impact; ``state[S_T_IMPACT]`` keeps the
     last impact time).
 
+    A normal force that reaches zero lifts the robot into flight, or lets the foot slide
+    without load where flight would sink (`free.lift_off`); a sliding foot whose λ reaches
+    zero takes off, one that would carry load again sticks (a plastic impact onto its rolling
+    state, EV_STICK); a foot whose gap closes in flight touches down (a plastic impact onto
+    its rolling state, EV_TOUCHDOWN). Sliding, the geometric guards mean what they mean in
+    the rolling state of the same geometry. The impulse of every impact map is noted
+    (`contacts.note_impulse`).
+
     Returns:
         (event, new contact state): EV_FRICTION, EV_DS_EXIT, EV_EDGE, EV_IMPACT, EV_DS_ENTER,
-        or the terminal EV_FALL, EV_LIFTOFF, EV_FAIL_NONFINITE (the impact map failed; y is
-        then not usable).
+        EV_LIFTOFF, EV_SLIDE, EV_STICK, EV_TOUCHDOWN, or the terminal EV_FALL,
+        EV_FAIL_NONFINITE (the impact map or the dynamics failed; y is then not usable).
     """
+    if mode == MODE_FLIGHT:
+        if kev >= 2:
+            return EV_FALL, mode  # a pitch or the roll limit in the air
+        # touchdown: a plastic impact onto the foot that touched
+        target = landing_state(y, p, kev)
+        y_in = y.copy()
+        if not impact_project(y_in, mode, target, p, w, y):
+            return EV_FAIL_NONFINITE, mode
+        note_impulse(w, state)
+        return EV_TOUCHDOWN, target
+    sliding = is_slide(mode)
+    if sliding and kev == 3:  # λ reached zero: into flight
+        take_off(y, mode, p, w)
+        state[S_T_LIFT] = t
+        return EV_LIFTOFF, MODE_FLIGHT
+    if sliding and kev == G_FRICTION:  # loaded again: a plastic impact that stops the slip
+        geo = geometry_of(mode)
+        y_in = y.copy()
+        if not impact_project(y_in, mode, geo, p, w, y):
+            return EV_FAIL_NONFINITE, mode
+        note_impulse(w, state)
+        return EV_STICK, geo
+    geo = geometry_of(mode)  # the rolling geometry (the mode itself unless sliding)
     ev = -1
     new_mode = mode
     if kev >= G_FRICTION:
@@ -128,27 +172,35 @@ def transition(y, mode, kev, t, p, beta, b, opts, state, w, fs, y_pre):
         else:
             ev = EV_FALL
     elif kev == 3:
-        ev = EV_LIFTOFF
+        # the normal force reached zero: flight, or sliding without load
+        new_mode = lift_off(y, mode, p, beta, b, w)
+        if new_mode < 0:
+            return EV_FAIL_NONFINITE, mode
+        if new_mode == MODE_FLIGHT:
+            state[S_T_LIFT] = t
+            ev = EV_LIFTOFF
+        else:
+            ev = EV_SLIDE
     elif kev == 2:
         ev = EV_FALL
     elif kev == 1:
-        if mode == MODE_A or mode == MODE_B:
+        if geo == MODE_A or geo == MODE_B:
             ev = EV_EDGE
-            new_mode = MODE_C if mode == MODE_A else MODE_D
-            y[I_PHI] = alpha_of(p) if mode == MODE_A else -alpha_of(p)
+            new_mode = (MODE_C if geo == MODE_A else MODE_D) + (mode - geo)
+            y[I_PHI] = alpha_of(p) if geo == MODE_A else -alpha_of(p)
         else:
             ev = EV_FALL
     else:  # kev == 0
-        if mode == MODE_C or mode == MODE_D:
+        if geo == MODE_C or geo == MODE_D:
             ev = EV_EDGE
-            new_mode = MODE_A if mode == MODE_C else MODE_B
-            y[I_PHI] = alpha_of(p) if mode == MODE_C else -alpha_of(p)
+            new_mode = (MODE_A if geo == MODE_C else MODE_B) + (mode - geo)
+            y[I_PHI] = alpha_of(p) if geo == MODE_C else -alpha_of(p)
         else:
             # stance switch at φ = 0: plastic impact
             y[I_PHI] = 0.0
             for i in range(N_Y):
                 y_pre[i] = y[i]
-            target = MODE_B if mode == MODE_A else MODE_A
+            target = MODE_B if geo == MODE_A else MODE_A
             if not impact_project(y_pre, mode, target, p, w, y):
                 return EV_FAIL_NONFINITE, mode
             moving_in = y[I_DPHI] < 0.0 if target == MODE_B else y[I_DPHI] > 0.0
@@ -243,8 +295,8 @@ def settle(y, mode, t, p, beta, b, opts, state, w, fs, y_pre, K, g, LT, NT):
     for the contact state returned; so does the line table ``LT``, ``NT`` (`line_table`).
 
     Returns (event, contact state): −1 when nothing was violated, else the first event, or a
-    terminal one (EV_FALL, EV_LIFTOFF, EV_FAIL_NONFINITE, EV_FAIL_EVENTS when the switches do
-    not come to rest).
+    terminal one (EV_FALL, EV_FAIL_NONFINITE, EV_FAIL_EVENTS when the switches do not come
+    to rest).
     """
     first = np.int64(-1)
     for _ in range(8):
@@ -365,12 +417,18 @@ def _stops(ev, stop_mask):
         or ((ev == EV_DS_ENTER or ev == EV_DS_EXIT) and (stop_mask & STOP_DS) != 0)
         or (ev == EV_EDGE and (stop_mask & STOP_EDGE) != 0)
         or (ev == EV_FRICTION and (stop_mask & STOP_FRICTION) != 0)
+        or (
+            (ev == EV_LIFTOFF or ev == EV_TOUCHDOWN or ev == EV_SLIDE or ev == EV_STICK)
+            and (stop_mask & STOP_FLIGHT) != 0
+        )
     )
 
 
 @njit(cache=True)
 def _terminal(ev):
-    return ev == EV_FALL or ev == EV_LIFTOFF or ev == EV_FAIL_NONFINITE or ev == EV_FAIL_EVENTS
+    return (
+        ev == EV_FALL or ev == EV_FLIGHT_TIMEOUT or ev == EV_FAIL_NONFINITE or ev == EV_FAIL_EVENTS
+    )
 
 
 @njit(cache=True)
@@ -380,7 +438,7 @@ def advance(
     """Advance the hybrid system with a constant field until t_stop or the first stop event.
 
     Args:
-        y: state (10,), updated in place.
+        y: state (14,), updated in place.
         mode: contact state at t.
         t: start time (s).
         t_stop: end time (s).
@@ -392,10 +450,10 @@ def advance(
             number of accepted steps, number of rhs evaluations, rejected steps, then the
             contact reports: the impulse of the last stance switch and the statistics since
             `reset_contact_stats`] (see `bigfoot_gym.sim.layout`).
-        y_pre: (10,) receives the pre-impact state when the call ends on an impact.
+        y_pre: (14,) receives the pre-impact state when the call ends on an impact.
         rec_t: recording buffer of times (accepted step ends and event points); pass
             zero-length buffers to record nothing.
-        rec_y: recording buffer of states (n, 10).
+        rec_y: recording buffer of states (n, 14).
         rec_m: recording buffer of contact states.
         nrec: number of records already in the buffers.
         stop_mask: STOP_* bits: which non-terminal events end the call.
@@ -457,6 +515,9 @@ def advance(
         if steps >= max_steps:
             state[S_H] = h
             return EV_FAIL_STEPS, mode, t, nrec
+        if mode == MODE_FLIGHT and t - state[S_T_LIFT] > opts[O_MAXFLIGHT]:
+            state[S_H] = h
+            return EV_FLIGHT_TIMEOUT, mode, t, nrec
         if nrec >= cap and cap > 0:
             state[S_H] = h
             return EV_BUFFER, mode, t, nrec
@@ -467,7 +528,8 @@ def advance(
         if fixed > 0.0:
             err = 0.0 if ok else 2.0
         else:
-            err = error_norm(y, ynew, K, hh, rtol, atol) if ok else 2.0
+            n_act = N_YC if mode < MODE_FLIGHT else N_Y
+            err = error_norm(y, ynew, K, hh, rtol, atol, n_act) if ok else 2.0
             if not math.isfinite(err):
                 err = 2.0
         if err > 1.0:
@@ -499,6 +561,8 @@ def advance(
             rejected = False
             if not last:
                 h = min(hmax, hh * fac)
+        if mode == MODE_FLIGHT:
+            state[S_AIRTIME] += hh if kev < 0 else th_ev * hh
         if kev < 0:
             note_step(state, mode, g1[3], ratio)
             t = t_stop if last else t + hh
@@ -527,7 +591,7 @@ def advance(
         if ev == EV_FAIL_NONFINITE:
             return EV_FAIL_NONFINITE, mode, t, nrec
         state[S_H] = h
-        if ev == EV_FALL or ev == EV_LIFTOFF:
+        if ev == EV_FALL:
             return ev, mode, t, nrec
         ok = begin_segment(y, mode, new_mode, p, beta, b, state, w, fs, K, g0, LT, NT)
         mode = new_mode

@@ -12,6 +12,7 @@ from bigfoot_gym.sim.layout import (
     I_PHI,
     MODE_DS,
     N_Y,
+    N_YC,
     W_BMAP,
     W_FRED,
     W_IMPULSE,
@@ -33,7 +34,10 @@ def impact_project(y, mode_old, mode_new, p, w, y_out):
 
     The impulse acts only at the new contact point, so momentum balance projected on the
     new state's admissible motions gives u⁺ = (Bᵀ M B)⁻¹ Bᵀ M q̇⁻. Returns False on failure.
-    Angles are unchanged; in double support φ is set to 0 and φ̇ = 0.
+    Angles are unchanged; in double support φ is set to 0 and φ̇ = 0. The old state may be
+    flight or sliding (a touchdown, a foot that sticks again): its q̇⁻ is read from the
+    state (`kinematics.free_rates`); the new one is a rolling state, whose base slots (Z, Ẋ,
+    Ẏ, Ż) are cleared.
 
     The ground's impulse on the robot is left in W_IMPULSE (a result region): M (q̇⁺ − q̇⁻)
     = Σ J_cᵀ Λ_c over the new contact(s), and the contact Jacobians' last three columns (X,
@@ -51,8 +55,10 @@ def impact_project(y, mode_old, mode_new, p, w, y_out):
     up = w[W_UPOST[0] : W_UPOST[1]]
     Mq = w[W_MQD[0] : W_MQD[1]]
     fill_rates(y, mode_old, p, q, qdm, u, B, Vs)
-    for i in range(N_Y):
+    for i in range(N_YC):
         y_out[i] = y[i]
+    for i in range(N_YC, N_Y):
+        y_out[i] = 0.0
     if mode_new == MODE_DS:
         y_out[I_PHI] = 0.0
     fill_q(y_out, mode_new, p, q)

@@ -121,10 +121,14 @@ def dp_step(y, mode, p, beta, b, h, K, w, ynew, ytmp, fs):
 
 
 @njit(cache=True)
-def error_norm(y, ynew, K, h, rtol, atol):
-    """RMS norm of the embedded error estimate, scaled by atol + rtol |y| (atol·1e-3 on X, Y)."""
+def error_norm(y, ynew, K, h, rtol, atol, n):
+    """RMS norm of the embedded error estimate over the first n components of the state.
+
+    Scaled by atol + rtol |y|, with atol·1e-3 on the base's position and velocity (m, m/s).
+    A rolling contact state integrates the first `N_YC`, flight and sliding all `N_Y`.
+    """
     s = 0.0
-    for i in range(N_Y):
+    for i in range(n):
         e = h * (
             _E1 * K[0, i]
             + _E3 * K[2, i]
@@ -133,10 +137,10 @@ def error_norm(y, ynew, K, h, rtol, atol):
             + _E6 * K[5, i]
             + _E7 * K[6, i]
         )
-        a = atol if i < I_X else atol * 1e-3  # X, Y are in metres
+        a = atol if i < I_X else atol * 1e-3  # X, Y, Z in metres, their rates in m/s
         sc = a + rtol * max(abs(y[i]), abs(ynew[i]))
         s += (e / sc) * (e / sc)
-    return math.sqrt(s / N_Y)
+    return math.sqrt(s / n)
 
 
 #: Σ_j |P[k, j]|: a bound of the stage weight |Σ_j P[k, j] θ^(j+1)| of the dense output on

@@ -1,4 +1,4 @@
-"""Kinematics of the contact states: coordinates, velocity maps, speeds, switch angle."""
+"""Kinematics of the contact states, sliding and flight: coordinates, velocity maps, speeds."""
 
 from __future__ import annotations
 
@@ -13,20 +13,27 @@ from bigfoot_gym.sim.layout import (
     I_DPSI,
     I_DTH1,
     I_DTH2,
+    I_DX,
+    I_DY,
+    I_DZ,
     I_PHI,
     I_PSI,
     I_TH1,
     I_TH2,
     I_X,
     I_Y,
+    I_Z,
     MODE_A,
     MODE_B,
     MODE_C,
     MODE_D,
     MODE_DS,
+    MODE_FLIGHT,
     W_Q,
     W_QD,
     W_QDD,
+    geometry_of,
+    is_slide,
 )
 
 _QDD, _QD, _Q = W_QDD[0], W_QD[0], W_Q[0]
@@ -60,8 +67,45 @@ def fill_q(y, mode, p, q):
     q[3] = y[I_PSI]
     q[4] = y[I_X]
     q[5] = y[I_Y]
-    st = mode if mode < 4 else 0
-    q[6] = gk.height(st, q, p)
+    if mode == MODE_FLIGHT:
+        q[6] = y[I_Z]
+        return
+    st = geometry_of(mode)
+    q[6] = gk.height(st if st >= 0 else 0, q, p)
+
+
+@njit(cache=True)
+def normal_row(mode, q, p, J):
+    """The normal constraint row of a foot's contact geometry: ġ = Σ_j J[2, j] q̇_j.
+
+    J (3 x 7) receives the contact Jacobian of the geometry (`geometry_of`); its third row
+    is the gradient of the foot's gap Z − Z_s(q) (the contact point is the lowest point, so
+    the material velocity there has the gap's rate as its vertical component: checked in
+    tests/test_flight.py), with 1 in the column of Z and 0 in those of X, Y.
+    """
+    gk.contact_jacobian(geometry_of(mode), q, p, J)
+
+
+@njit(cache=True)
+def free_rates(y, mode, p, q, qd, J):
+    """The coordinates q and rates q̇ (7 each) of a flight or sliding state; J (3 x 7) scratch.
+
+    In flight every rate is a state. Sliding, Ẋ, Ẏ are states and Ż keeps the foot on the
+    ground (the normal row of `normal_row`: J[2] q̇ = 0).
+    """
+    fill_q(y, mode, p, q)
+    for i in range(4):
+        qd[i] = y[I_DTH1 + i]
+    qd[4] = y[I_DX]
+    qd[5] = y[I_DY]
+    if mode == MODE_FLIGHT:
+        qd[6] = y[I_DZ]
+        return
+    normal_row(mode, q, p, J)
+    s = 0.0
+    for j in range(6):
+        s += J[2, j] * qd[j]
+    qd[6] = -s
 
 
 @njit(cache=True)
@@ -104,8 +148,11 @@ def fill_rates(y, mode, p, q, qd, u, B, Vs):
     """Coordinates q (7) and their rates q̇ = B u (7) of the state y in its contact state.
 
     ``u``, ``B`` and ``Vs`` are scratch (the speeds and the velocity map); returns n, the
-    number of independent speeds.
+    number of independent speeds (7 in flight, 6 sliding: `free_rates`, B not filled).
     """
+    if mode == MODE_FLIGHT or is_slide(mode):
+        free_rates(y, mode, p, q, qd, Vs.reshape(28)[:21].reshape((3, 7)))
+        return 7 if mode == MODE_FLIGHT else 6
     fill_q(y, mode, p, q)
     n = fill_B(mode, q, p, B, Vs)
     fill_u(y, mode, u)

@@ -3,11 +3,17 @@
 Every integer code and every slot of the arrays that the kernels pass around is named here,
 once. The state vector is
 
-    y = (θ1, θ2, φ, ψ, θ̇1, θ̇2, φ̇, ψ̇, X, Y)    (rad, rad/s, m)
+    y = (θ1, θ2, φ, ψ, θ̇1, θ̇2, φ̇, ψ̇, X, Y, Z, Ẋ, Ẏ, Ż)    (rad, rad/s, m, m/s)
 
-where (X, Y) is the shaft centre D in the platform frame (a quadrature: it does not enter the
-dynamics). Contact states ("modes"): 0 = a (leg-A inner edge), 1 = b (leg-B inner edge),
-2 = c (leg-A curved sole), 3 = d (leg-B curved sole), 4 = double support on both inner edges.
+where (X, Y, Z) is the shaft centre D in the platform frame. In a rolling contact state X, Y
+are a quadrature (they do not enter the dynamics) and Z, Ẋ, Ẏ, Ż follow from the
+constraints (their slots hold 0); sliding on a foot, Ẋ, Ẏ are states too (Z, Ż follow from
+the one normal constraint: slots 0); in flight all fourteen are states.
+
+Contact states ("modes"): 0 = a (leg-A inner edge), 1 = b (leg-B inner edge), 2 = c (leg-A
+curved sole), 3 = d (leg-B curved sole), 4 = double support on both inner edges, 5 = flight
+(no contact: the free floating base), 6..9 = sliding without load on the geometry of a..d
+(`geometry_of`).
 """
 
 from __future__ import annotations
@@ -27,33 +33,48 @@ __all__ = [
     "EV_FAIL_STEP",
     "EV_FAIL_STEPS",
     "EV_FALL",
+    "EV_FLIGHT_TIMEOUT",
     "EV_FRICTION",
     "EV_IMPACT",
     "EV_LIFTOFF",
     "EV_NAMES",
+    "EV_SLIDE",
+    "EV_STICK",
     "EV_TIME",
+    "EV_TOUCHDOWN",
     "FAILURE_EVENTS",
     "G_FRICTION",
     "I_DPHI",
     "I_DPSI",
     "I_DTH1",
     "I_DTH2",
+    "I_DX",
+    "I_DY",
+    "I_DZ",
     "I_PHI",
     "I_PSI",
     "I_TH1",
     "I_TH2",
     "I_X",
     "I_Y",
+    "I_Z",
     "MODE_A",
     "MODE_B",
     "MODE_C",
     "MODE_D",
     "MODE_DS",
+    "MODE_FLIGHT",
     "MODE_NAMES",
+    "MODE_SA",
+    "MODE_SB",
+    "MODE_SC",
+    "MODE_SD",
+    "N_MODES",
     "N_GUARDS",
     "N_OPTS",
     "N_SOLVER",
     "N_Y",
+    "N_YC",
     "O_ATOL",
     "O_DS_INTERVAL",
     "O_DS_SPEED",
@@ -62,13 +83,16 @@ __all__ = [
     "O_HMAX",
     "O_HMIN",
     "O_MAXEVENTS",
+    "O_MAXFLIGHT",
     "O_MAXSTEPS",
     "O_RTOL",
     "STOP_DEFAULT",
     "STOP_DS",
     "STOP_EDGE",
+    "STOP_FLIGHT",
     "STOP_FRICTION",
     "STOP_IMPACT",
+    "S_AIRTIME",
     "S_H",
     "S_IMPULSE",
     "S_IMPULSE_MAX",
@@ -80,11 +104,17 @@ __all__ = [
     "S_STEPS",
     "S_SWITCHES",
     "S_T_IMPACT",
+    "S_T_LIFT",
     "TERMINAL_EVENTS",
     "W_BMAP",
     "W_COM_BIAS",
     "W_COM_J",
     "W_DY",
+    "W_FL_F",
+    "W_FL_J",
+    "W_FL_M",
+    "W_FL_X",
+    "W_FL_Z",
     "W_FORCE",
     "W_FRED",
     "W_FREE_A",
@@ -110,24 +140,55 @@ __all__ = [
     "W_UDOT",
     "W_UPOST",
     "W_VMAP",
+    "geometry_of",
+    "is_rolling",
+    "is_slide",
     "make_opts",
     "new_solver_state",
     "stance_of",
 ]
 
 # ----------------------------------------------------------------------------- state and modes
-N_Y = 10
-I_TH1, I_TH2, I_PHI, I_PSI, I_DTH1, I_DTH2, I_DPHI, I_DPSI, I_X, I_Y = range(N_Y)
-MODE_A, MODE_B, MODE_C, MODE_D, MODE_DS = 0, 1, 2, 3, 4
-MODE_NAMES = ("a", "b", "c", "d", "ds")
+N_Y = 14
+#: The components of y that a rolling contact state integrates (the first ten).
+N_YC = 10
+I_TH1, I_TH2, I_PHI, I_PSI, I_DTH1, I_DTH2, I_DPHI, I_DPSI, I_X, I_Y = range(N_YC)
+I_Z, I_DX, I_DY, I_DZ = range(N_YC, N_Y)
+MODE_A, MODE_B, MODE_C, MODE_D, MODE_DS, MODE_FLIGHT = 0, 1, 2, 3, 4, 5
+MODE_SA, MODE_SB, MODE_SC, MODE_SD = 6, 7, 8, 9
+N_MODES = 10
+MODE_NAMES = ("a", "b", "c", "d", "ds", "flight", "slide_a", "slide_b", "slide_c", "slide_d")
+
+
+@njit(cache=True)
+def geometry_of(mode):
+    """The contact geometry (0..3 = a..d) of a single-support or sliding state; −1 otherwise."""
+    if mode < MODE_DS:
+        return mode
+    if mode >= MODE_SA:
+        return mode - MODE_SA
+    return -1
+
+
+@njit(cache=True)
+def is_slide(mode):
+    """Whether ``mode`` is a sliding state (6..9)."""
+    return mode >= MODE_SA
+
+
+@njit(cache=True)
+def is_rolling(mode):
+    """Whether ``mode`` is a rolling single-support state (a..d)."""
+    return mode < MODE_DS
 
 
 @njit(cache=True)
 def stance_of(mode):
-    """+1 standing on leg A (contact states a, c), −1 on B (b, d), 0 in double support."""
-    if mode == MODE_A or mode == MODE_C:
+    """+1 standing (rolling or sliding) on leg A, −1 on B, 0 in double support and flight."""
+    s = geometry_of(mode)
+    if s == MODE_A or s == MODE_C:
         return 1.0
-    if mode == MODE_B or mode == MODE_D:
+    if s == MODE_B or s == MODE_D:
         return -1.0
     return 0.0
 
@@ -144,13 +205,17 @@ EV_DS_ENTER = 2  # impact or Zeno rocking ended in double support
 EV_DS_EXIT = 3  # a foot lifted out of double support
 EV_EDGE = 4  # inner edge <-> curved sole switch at |φ| = α (no impact)
 EV_FALL = 5  # |φ| reached roll_limit or the stance leg's |θ| reached pitch_limit
-EV_LIFTOFF = 6  # normal force of the single stance foot would turn negative (flight)
+EV_LIFTOFF = 6  # the stance foot's normal force reached zero and the robot took off (flight)
 EV_FAIL_NONFINITE = 7  # the state or its derivative became non-finite
 EV_FAIL_STEP = 8  # step size underflow
 EV_FAIL_STEPS = 9  # too many steps in one call
 EV_BUFFER = 10  # recording buffer full (the call can be resumed)
 EV_FRICTION = 11  # Coulomb friction: a coordinate stuck or broke away (friction_model="coulomb")
 EV_FAIL_EVENTS = 12  # too many events in one call (chattering)
+EV_TOUCHDOWN = 13  # a foot touched the ground after a flight (plastic impact onto it)
+EV_FLIGHT_TIMEOUT = 14  # a flight lasted longer than the max_flight option (it did not land)
+EV_SLIDE = 15  # the stance foot's normal force reached zero but flight would sink: it slides
+EV_STICK = 16  # a sliding foot took load again: it sticks (plastic tangential impact)
 EV_NAMES = (
     "time",
     "impact",
@@ -165,12 +230,16 @@ EV_NAMES = (
     "buffer_full",
     "friction",
     "too_many_events",
+    "touchdown",
+    "flight_timeout",
+    "slide",
+    "stick",
 )
-#: The events after which the run cannot go on: the robot fell, lost contact or the
+#: The events after which the run cannot go on: the robot fell, did not land or the
 #: integration failed.
 TERMINAL_EVENTS = (
     EV_FALL,
-    EV_LIFTOFF,
+    EV_FLIGHT_TIMEOUT,
     EV_FAIL_NONFINITE,
     EV_FAIL_STEP,
     EV_FAIL_STEPS,
@@ -184,6 +253,7 @@ STOP_IMPACT = 1
 STOP_DS = 2
 STOP_EDGE = 4
 STOP_FRICTION = 8
+STOP_FLIGHT = 16  # lift-off, touchdown, slide and stick
 STOP_DEFAULT = STOP_IMPACT | STOP_DS
 
 # ----------------------------------------------------------------------------- guards
@@ -196,7 +266,8 @@ G_FRICTION = 4
 # Solver options array (`opts`), all SI.
 O_RTOL, O_ATOL, O_H0, O_HMAX, O_HMIN, O_MAXSTEPS, O_DS_SPEED, O_DS_INTERVAL, O_FIXED = range(9)
 O_MAXEVENTS = 9
-N_OPTS = 10
+O_MAXFLIGHT = 10
+N_OPTS = 11
 #: Carried solver state (`advance`'s ``state``): step size, time of the last impact,
 #: accepted steps, right-hand-side evaluations, rejected steps; then what the run reports of
 #: its contacts (`bigfoot_gym.sim.contacts`): the impulse of the
@@ -205,7 +276,8 @@ N_OPTS = 10
 #: the number of stance switches, the largest normal impulse of one (N·s; −inf: none), the
 #: smallest normal force N at the end of an accepted step of single support (N; +inf: none),
 #: the largest |F_t| / N there (−inf: none) and the contact states visited (a bitmask, bit k
-#: for state k).
+#: for state k); then the time spent in flight (s, cumulative since the reset) and the time
+#: of the last lift-off (s).
 S_H, S_T_IMPACT, S_STEPS, S_RHS, S_REJECTED = range(5)
 S_IMPULSE = 5
 S_SWITCHES = S_IMPULSE + 3
@@ -213,7 +285,9 @@ S_IMPULSE_MAX = S_SWITCHES + 1
 S_N_MIN = S_IMPULSE_MAX + 1
 S_RATIO_MAX = S_N_MIN + 1
 S_MODES = S_RATIO_MAX + 1
-N_SOLVER = S_MODES + 1
+S_AIRTIME = S_MODES + 1
+S_T_LIFT = S_AIRTIME + 1
+N_SOLVER = S_T_LIFT + 1
 
 
 def new_solver_state() -> np.ndarray:
@@ -228,6 +302,7 @@ def new_solver_state() -> np.ndarray:
     s[S_IMPULSE_MAX] = -math.inf
     s[S_N_MIN] = math.inf
     s[S_RATIO_MAX] = -math.inf
+    s[S_T_LIFT] = -math.inf
     return s
 
 
@@ -242,6 +317,7 @@ def make_opts(
     ds_interval: float = 2e-4,
     fixed_step: float = 0.0,
     max_events: int = 100_000,
+    max_flight: float = 1.0,
 ) -> np.ndarray:
     """Solver options array for `advance` (SI units).
 
@@ -258,6 +334,9 @@ def make_opts(
         fixed_step: > 0 uses this fixed step (s) without error control.
         max_events: most events (contact switches, impacts, friction) in one call of
             `advance`; more ends the run with "too many events".
+        max_flight: longest flight (s); a flight that has not landed by then ends the run
+            with "flight_timeout" (under a uniform field the centre of mass falls back as
+            under gravity alone, so this is a numerical failure).
 
     Raises:
         ValueError: an option that is not a finite number in its range.
@@ -273,6 +352,7 @@ def make_opts(
         ("ds_interval", ds_interval, 0.0, False),
         ("fixed_step", fixed_step, 0.0, False),
         ("max_events", max_events, 1.0, False),
+        ("max_flight", max_flight, 0.0, True),
     ):
         ok = isinstance(v, (int, float, np.number)) and not isinstance(v, bool) and math.isfinite(v)
         if not (ok and (v > low if strict else v >= low)):
@@ -292,6 +372,7 @@ def make_opts(
     o[O_DS_INTERVAL] = ds_interval
     o[O_FIXED] = fixed_step
     o[O_MAXEVENTS] = max_events
+    o[O_MAXFLIGHT] = max_flight
     return o
 
 
@@ -333,8 +414,15 @@ W_MRED = (166, 182)
 W_FRED = (182, 186)
 W_UPOST = (186, 190)
 W_MQD = (190, 197)
+#: scratch of flight and sliding (`bigfoot_gym.sim.free.deriv_free`): the mass matrix, the
+#: applied forces, M⁻¹ f, M⁻¹ Jᵀ and the contact Jacobian (3 x 7)
+W_FL_M = (256, 305)
+W_FL_F = (305, 312)
+W_FL_X = (40, 47)
+W_FL_Z = (47, 54)
+W_FL_J = (54, 75)
 #: scratch of `contact_force` and of the guards
-W_DY = (230, 240)
+W_DY = (230, 244)
 W_FORCE = (250, 253)
 W_SCRATCH = {
     "deriv_coulomb": (
@@ -362,5 +450,6 @@ W_SCRATCH = {
     "energy": ("W_QD_PRE", "W_U", "W_BMAP", "W_VMAP"),
     "contact_force": ("W_DY",),
     "guards": ("W_FORCE",),
+    "deriv_free": ("W_FL_M", "W_FL_F", "W_FL_X", "W_FL_Z", "W_FL_J"),
 }
-W_SIZE = 256
+W_SIZE = 320

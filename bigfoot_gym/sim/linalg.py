@@ -8,8 +8,8 @@ from numba import njit
 
 
 @njit(cache=True)
-def cholesky_solve(A, b, n, x):
-    """Solve A x = b for a symmetric positive-definite n x n A (overwrites A). False if not SPD."""
+def cholesky_factor(A, n):
+    """Overwrite the lower triangle of a symmetric n x n A by L with A = L Lᵀ. False if not SPD."""
     for j in range(n):
         s = A[j, j]
         for k in range(j):
@@ -23,14 +23,28 @@ def cholesky_solve(A, b, n, x):
             for k in range(j):
                 s -= A[i, k] * A[j, k]
             A[i, j] = s / d
+    return True
+
+
+@njit(cache=True)
+def cholesky_apply(L, b, n, x):
+    """Solve L Lᵀ x = b with the factor of `cholesky_factor` (x may be b itself)."""
     for i in range(n):
         s = b[i]
         for k in range(i):
-            s -= A[i, k] * x[k]
-        x[i] = s / A[i, i]
+            s -= L[i, k] * x[k]
+        x[i] = s / L[i, i]
     for i in range(n - 1, -1, -1):
         s = x[i]
         for k in range(i + 1, n):
-            s -= A[k, i] * x[k]
-        x[i] = s / A[i, i]
+            s -= L[k, i] * x[k]
+        x[i] = s / L[i, i]
+
+
+@njit(cache=True)
+def cholesky_solve(A, b, n, x):
+    """Solve A x = b for a symmetric positive-definite n x n A (overwrites A). False if not SPD."""
+    if not cholesky_factor(A, n):
+        return False
+    cholesky_apply(A, b, n, x)
     return True

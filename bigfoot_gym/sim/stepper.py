@@ -19,7 +19,7 @@ from bigfoot_gym.sim import core
 
 
 def initial_state(initial, params: BigFootParams) -> tuple[np.ndarray, int]:
-    """Internal state y (10,) and contact state from a user's initial condition.
+    """Internal state y (14,) and contact state from a user's initial condition.
 
     ``initial`` is None (upright at rest in double support), or 8 values (θ1, θ2, φ, ψ,
     θ̇1, θ̇2, φ̇, ψ̇) or 10 (plus x, y in metres). The contact state follows from φ (and
@@ -68,7 +68,8 @@ class Stepper:
         **solver_opts: see `core.make_opts`.
 
     Attributes:
-        y: internal state (10,): θ1, θ2, φ, ψ, θ̇1, θ̇2, φ̇, ψ̇, X, Y (X = −x, Y = −y).
+        y: internal state (14,): θ1, θ2, φ, ψ, θ̇1, θ̇2, φ̇, ψ̇, X, Y (X = −x, Y = −y), then
+            Z, Ẋ, Ẏ, Ż (the base, states in flight; see `bigfoot_gym.sim.layout`).
         mode: contact state (0..4 = a, b, c, d, double support).
         t: time (s).
         y_pre: state just before the last stance switch.
@@ -114,11 +115,17 @@ class Stepper:
         self.set_state(y, mode, t)
 
     def set_state(self, y: np.ndarray, mode: int, t: float = 0.0) -> None:
-        """Start from the internal state y (10,) in contact state ``mode`` at time t (s).
+        """Start from the internal state y (14,) in contact state ``mode`` at time t (s).
 
-        The solver memory and the records are cleared.
+        A state of a rolling contact state may also be given by its first ten entries (the
+        base slots are then 0). The solver memory and the records are cleared.
         """
-        self.y = np.array(y, dtype=float)
+        y = np.array(y, dtype=float).reshape(-1)
+        if y.shape[0] == core.N_YC and int(mode) < core.MODE_FLIGHT:
+            y = np.concatenate([y, np.zeros(core.N_Y - core.N_YC)])
+        if y.shape[0] != core.N_Y:
+            raise ValueError(f"an internal state has {core.N_Y} values, got {y.shape[0]}")
+        self.y = y
         self.mode = int(mode)
         self.t = float(t)
         self.solver[:] = core.new_solver_state()
