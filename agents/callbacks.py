@@ -21,8 +21,8 @@ from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
 from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.vec_env import VecEnv, sync_envs_normalization
 
-#: Terminations that count as losing the robot (a fall, a lift-off, a numerical failure).
-LOST = ("fell", "lifted", "failed")
+#: Terminations that count as losing the robot (a fall, a numerical failure).
+LOST = ("fell", "failed")
 
 
 def episode_metrics(info: dict[str, Any]) -> dict[str, float]:

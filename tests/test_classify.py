@@ -282,7 +282,7 @@ def test_backward_uses_the_kept_returns_only():
 
 @pytest.mark.parametrize(
     ("status", "kind"),
-    [("fell", "fell"), ("lifted", "fell"), ("stalled", "stalled"), ("failed", "failed")],
+    [("fell", "fell"), ("stalled", "stalled"), ("failed", "failed")],
 )
 def test_status_takes_precedence(status, kind):
     xi = _periodic(1, 100, noise=0.0)

@@ -131,8 +131,9 @@ def test_a_field_that_pulls_the_foot_off_lifts_it_at_once(backend, P_m):
     tr = simulate(
         P0, ConstantField(P_m, phi_m, 0.0), t_end=0.05, initial=_rest(0.2), backend=backend
     )
-    assert tr.status == "lifted"
-    assert tr.t[-1] == 0.0
+    assert tr.events[0] == (0.0, "lift_off")  # at once, in the air
+    assert "touchdown" in [e[1] for e in tr.events]
+    assert tr.status in ("ok", "fell") and tr.airtime > 1e-3
     # the trajectory's contact force is the onset force: the ground would pull, N < 0, and
     # no friction coefficient can hold that (the ratio is nan)
     assert tr.normal_force[0] < 0.0 and math.isnan(tr.friction_ratio[0])
@@ -152,7 +153,8 @@ def test_a_field_that_presses_the_foot_down_does_not_lift_it(backend):
         initial=_rest(0.2),
         backend=backend,
     )
-    assert tr.status != "lifted" and tr.t[-1] > 0.0
+    assert tr.status == "ok" and tr.t[-1] == pytest.approx(0.02)
+    assert "lift_off" not in [e[1] for e in tr.events] and tr.airtime == 0.0
 
 
 def test_the_two_backends_find_the_same_events_after_a_violent_onset():

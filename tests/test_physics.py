@@ -497,11 +497,17 @@ def test_fall_is_detected():
     assert np.all(np.isfinite(tr.state))
 
 
-def test_a_field_strong_enough_to_lift_the_robot_ends_the_run_as_lifted():
-    """P_m = 20 straight up: the stance foot's normal force reaches zero (no flight modelled)."""
+def test_a_field_strong_enough_to_lift_the_robot_throws_it_into_the_air():
+    """P_m = 20 straight up: the foot unloads, the robot flies and lands, and then it falls.
+
+    Lift-off is no end of the run: the flight (`bigfoot_gym.sim.free`) is integrated, and the
+    run ends by the physics (here the violent roll topples it after the landing).
+    """
     tr = simulate(P0, ConstantField(20.0, math.radians(90), 0.0), t_end=0.5)
-    assert tr.status == "lifted"
-    assert tr.t[-1] < 0.01
+    names = [e[1] for e in tr.events]
+    assert "lift_off" in names and "touchdown" in names
+    assert names.index("lift_off") < names.index("touchdown")
+    assert tr.airtime > 0.0 and tr.status == "fell"
     assert np.all(np.isfinite(tr.state))
 
 

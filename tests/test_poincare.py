@@ -101,7 +101,7 @@ def test_lost_gait_is_reported():
     """From a state that falls, the map returns no section state and says why."""
     pm = PoincareMap(HeelStrike(60 * DEG, 20 * DEG, 1e-3, 30e-3), P0, t_max=1.0)
     r = pm(np.array([0.0, 0.0, 0.0, 0.0, 0.0, -40.0, 0.0]))
-    assert r.xi is None and r.status in ("fell", "lifted", "no return", "failed")
+    assert r.xi is None and r.status in ("fell", "no return", "failed")
     with pytest.raises(ValueError, match="φ̇"):
         pm(np.array([0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0]))
 

@@ -78,7 +78,9 @@ def test_field_vector_matches_core(p, slope, field):
 
 
 @pytest.mark.parametrize(
-    "mode", [core.MODE_A, core.MODE_B, core.MODE_C, core.MODE_D, core.MODE_DS], ids=core.MODE_NAMES
+    "mode",
+    [core.MODE_A, core.MODE_B, core.MODE_C, core.MODE_D, core.MODE_DS],
+    ids=core.MODE_NAMES[:5],
 )
 @pytest.mark.parametrize("p, slope, field", FIELDS)
 def test_kkt_accelerations_match_core_rhs(mode, p, slope, field):
@@ -95,7 +97,9 @@ def test_kkt_accelerations_match_core_rhs(mode, p, slope, field):
 
 
 @pytest.mark.parametrize(
-    "mode", [core.MODE_A, core.MODE_B, core.MODE_C, core.MODE_D, core.MODE_DS], ids=core.MODE_NAMES
+    "mode",
+    [core.MODE_A, core.MODE_B, core.MODE_C, core.MODE_D, core.MODE_DS],
+    ids=core.MODE_NAMES[:5],
 )
 @pytest.mark.parametrize("p, slope, field", FIELDS)
 def test_kkt_contact_force_matches_core(mode, p, slope, field):

@@ -126,7 +126,7 @@ def test_batched_env_matches_sync_vector_env_step_by_step(env_id, trigger):
     seen, _ = _compare(env_id, **kwargs)
     assert seen["ends"] >= 10 and seen["mixed"] >= 3  # resets while other robots walk on
     assert seen["truncations"] >= 1 and seen["terminations"]
-    assert "fell" in seen["terminations"] or "lifted" in seen["terminations"]
+    assert "fell" in seen["terminations"]
 
 
 def test_batched_env_matches_sync_with_randomization_curriculum_and_reset_options():

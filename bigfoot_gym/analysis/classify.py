@@ -6,7 +6,7 @@ state ξ_k = (θ1, θ2, ψ, θ̇1, θ̇2, φ̇, ψ̇) (rad, rad/s; see
 :func:`classify` turns the sequence and the run's final status into a :class:`GaitClass`. The
 tests are applied in this order and the first that applies decides:
 
-1. **Status.** ``"fell"`` or ``"lifted"`` → ``fell``; ``"stalled"`` → ``stalled``;
+1. **Status.** ``"fell"`` → ``fell``; ``"stalled"`` → ``stalled``;
    ``"failed"`` → ``failed``. Only ``"ok"`` goes on. (The inputs are validated before this:
    non-finite or mismatched arrays raise ``ValueError`` whatever the status.)
 2. **Transient.** The first ``transient`` returns are discarded (an ``int`` count, or a ``float``
@@ -101,7 +101,7 @@ KINDS: tuple[str, ...] = (
     "transient",
 )
 #: The run statuses :func:`classify` accepts.
-STATUSES: tuple[str, ...] = ("ok", "fell", "lifted", "stalled", "failed")
+STATUSES: tuple[str, ...] = ("ok", "fell", "stalled", "failed")
 
 #: Default backward threshold (m per return): mean backward progress beyond it is ``backward``.
 BACKWARD_STEP = 1e-4
@@ -114,10 +114,9 @@ ORDER_SLACK = 2
 #: Largest ratio of the polygon lengths through all returns and through the first half of them.
 POLYGON_RATIO = 1.15
 
-_STATUS_KIND = {"fell": "fell", "lifted": "fell", "stalled": "stalled", "failed": "failed"}
+_STATUS_KIND = {"fell": "fell", "stalled": "stalled", "failed": "failed"}
 _STATUS_WHY = {
     "fell": "the robot fell",
-    "lifted": "a foot lifted off the ground",
     "stalled": "the robot stopped walking",
     "failed": "the simulation failed",
 }

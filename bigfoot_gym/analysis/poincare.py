@@ -69,7 +69,7 @@ class Return:
         xi: the section state after one stride (None if the gait did not return).
         time: stride duration (s). dx, dy: displacement of the shaft centre over the stride (m).
         steps: stance switches in the stride (2 for a regular stride).
-        status: "ok" or why no return came ("fell", "lifted", "no return", "failed").
+        status: "ok" or why no return came ("fell", "no return", "failed").
     """
 
     xi: np.ndarray | None

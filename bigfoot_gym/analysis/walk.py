@@ -57,7 +57,7 @@ def classify_run(tr):
     except ImportError:  # pragma: no cover - the classifier ships with the package
         return None
     xi, x = section_returns(tr)
-    status = "fell" if tr.status == "lifted" else tr.status
+    status = tr.status
     if status == "ok" and stalled(tr):
         status = "stalled"
     if len(xi) == 0:

@@ -38,6 +38,7 @@ from bigfoot_gym.sim.layout import (
     I_TH1,
     I_TH2,
     N_Y,
+    S_AIRTIME,
     S_IMPULSE_MAX,
     S_MODES,
     S_N_MIN,
@@ -75,8 +76,8 @@ N_CARRY = CA_PSI_D + 1
 #: (the smallest normal force N and the largest |F_t| / N at the ends of the accepted
 #: integrator steps of single support, N and -, +inf and 0 if there were none; the number of
 #: stance switches and the largest normal impulse of one, N·s, 0 if there were none; the
-#: contact states visited, bit k for state k of `bigfoot_gym.sim.layout.MODE_NAMES`), then
-#: the base observation at OUT_OBS.
+#: contact states visited, bit k for state k of `bigfoot_gym.sim.layout.MODE_NAMES`; the
+#: time spent in flight, s), then the base observation at OUT_OBS.
 OUT_EVENT = ap.PO_EVENT
 OUT_SWITCHED = ap.PO_SWITCHED
 OUT_DT = ap.PO_DT
@@ -100,7 +101,8 @@ OUT_RATIO_MAX = OUT_N_MIN + 1
 OUT_SWITCHES = OUT_N_MIN + 2
 OUT_IMPULSE_MAX = OUT_N_MIN + 3
 OUT_CONTACTS = OUT_N_MIN + 4
-OUT_OBS = OUT_N_MIN + 5
+OUT_AIRTIME = OUT_N_MIN + 5
+OUT_OBS = OUT_N_MIN + 6
 N_OBS_BASE = 11
 N_OUT = OUT_OBS + N_OBS_BASE
 #: Termination codes: none, "fell", "failed" (numerical, or a flight that did not land),
@@ -223,6 +225,7 @@ def contacts(solver, out):
     out[OUT_SWITCHES] = solver[S_SWITCHES]
     out[OUT_IMPULSE_MAX] = solver[S_IMPULSE_MAX] if solver[S_SWITCHES] > 0.0 else 0.0
     out[OUT_CONTACTS] = solver[S_MODES]
+    out[OUT_AIRTIME] = solver[S_AIRTIME]
 
 
 @njit(cache=True)

@@ -53,6 +53,7 @@ CONTACT_COLUMNS = (
     ("min_normal_force", kernels.OUT_N_MIN),
     ("max_friction_ratio", kernels.OUT_RATIO_MAX),
     ("max_normal_impulse", kernels.OUT_IMPULSE_MAX),
+    ("airtime", kernels.OUT_AIRTIME),
 )
 #: ``info["contact_states"]`` of each bitmask of visited contact states (bit k: state k).
 CONTACT_STATES = tuple(
@@ -147,7 +148,7 @@ class BigFootEnv(gym.Env):
     ## Rewards
     A dict of named terms times named weights; every `info["reward_<term>"]` sums to the
     reward. Task environments define them (see their docstrings). Common terms:
-    `reward_fall = −fall_penalty` on a fall, lift-off or numerical failure.
+    `reward_fall = −fall_penalty` on a fall or a numerical failure.
 
     ## Starting State
     Upright at rest in double support, with uniform noise of half-width `reset_noise_scale`
@@ -155,8 +156,10 @@ class BigFootEnv(gym.Env):
     (low, high) relative factors) rescales model parameters at every reset from `np_random`.
 
     ## Episode End
-    Termination (`info["termination"]`): "fell", "lifted", "failed" (numerical),
-    "stalled" (`max_timeouts` consecutive steps without a stance switch), plus task reasons.
+    Termination (`info["termination"]`): "fell", "failed" (numerical, or a flight that did
+    not land within the solver's `max_flight`), "stalled" (`max_timeouts` consecutive steps
+    without a stance switch), plus task reasons. A lift-off ends nothing: the robot flies
+    (or its unloaded foot slides) and lands within the step (`bigfoot_gym.sim.free`).
     Truncation: after `episode_time` simulated seconds (so that summed progress measures
     speed), or `max_episode_steps` of the registration.
 
@@ -173,15 +176,18 @@ class BigFootEnv(gym.Env):
     | `stance_switches` | number of stance switches in the step (int) | – |
     | `max_normal_impulse` | largest normal impulse of one (0: none) | N·s |
     | `contact_states` | the contact states visited (tuple of names, in code order) | – |
+    | `airtime` | time spent in flight during the step | s |
 
     ‖F_t‖ / N is the friction coefficient that rolling without slip needs. The stance
     switches are impacts and entries into double support (their impulse is that of both
     edges together). A negative normal impulse marks an impact that the plastic no-slip
     map resolves by pulling on the foot (it happens at high spin rates), which a real floor
     could not do. The contact state names are "a", "b" (inner edge of leg A, B), "c", "d"
-    (curved sole of leg A, B) and "ds" (double support); the states of the step's start and
-    end are among them. The robot weighs m g ≈ 2.9e-3 N: N near 0 is close to lifting off
-    (the episode ends "lifted" where it reaches 0). Where the step had no single support or
+    (curved sole of leg A, B), "ds" (double support), "flight" and "slide_a" .. "slide_d"
+    (a foot sliding without load on the geometry of a..d); the states of the step's start
+    and end are among them. The robot weighs m g ≈ 2.9e-3 N: N near 0 is close to lifting
+    off. Touchdowns and the sticking of a sliding foot count as stance switches here (their
+    impulses too). Where the step had no single support or
     no stance switch the entries hold the values above instead of nan, so that they compare
     equal (Gymnasium's determinism check) and can enter rewards. Reset infos have none of
     these keys.

@@ -17,6 +17,7 @@ from numba import njit
 from bigfoot_gym.sim.layout import (
     MODE_DS,
     MODE_FLIGHT,
+    S_AIRTIME,
     S_IMPULSE,
     S_IMPULSE_MAX,
     S_MODES,
@@ -33,12 +34,16 @@ _IMPULSE = W_IMPULSE[0]
 
 @njit(cache=True)
 def reset_contact_stats(state, mode):
-    """Restart the contact statistics of a carried solver state (only ``mode`` visited)."""
+    """Restart the contact statistics of a carried solver state (only ``mode`` visited).
+
+    The time in flight restarts too.
+    """
     state[S_SWITCHES] = 0.0
     state[S_IMPULSE_MAX] = -math.inf
     state[S_N_MIN] = math.inf
     state[S_RATIO_MAX] = -math.inf
     state[S_MODES] = float(1 << mode)
+    state[S_AIRTIME] = 0.0
 
 
 @njit(cache=True)

@@ -22,13 +22,28 @@ This module re-exports their public names, so that callers can write ``core.adva
 from __future__ import annotations
 
 from bigfoot_gym.sim.contacts import reset_contact_stats
-from bigfoot_gym.sim.dynamics import contact_force, contact_forces, energies, energy, rhs
+from bigfoot_gym.sim.dynamics import (
+    base_heights,
+    contact_force,
+    contact_forces,
+    energies,
+    energy,
+    rhs,
+)
 from bigfoot_gym.sim.field import field_vector, magnetic_torque
+from bigfoot_gym.sim.free import deriv_free, lift_off, take_off
 from bigfoot_gym.sim.friction import deriv, friction_init, friction_release, slot_coef, slot_index
-from bigfoot_gym.sim.guards import guards
+from bigfoot_gym.sim.guards import gap, guards, landing_state, restick_margin
 from bigfoot_gym.sim.hybrid import advance, enter_mode, transition
 from bigfoot_gym.sim.impact import impact_project
-from bigfoot_gym.sim.kinematics import alpha_of, fill_B, fill_q, fill_u, mode_from_phi
+from bigfoot_gym.sim.kinematics import (
+    alpha_of,
+    fill_B,
+    fill_q,
+    fill_rates,
+    fill_u,
+    mode_from_phi,
+)
 from bigfoot_gym.sim.layout import *  # noqa: F403  (every name of the layout)
 from bigfoot_gym.sim.layout import __all__ as _layout_all
 
@@ -36,25 +51,33 @@ __all__ = [
     *_layout_all,
     "advance",
     "alpha_of",
+    "base_heights",
     "contact_force",
     "contact_forces",
     "deriv",
+    "deriv_free",
     "energies",
     "energy",
     "enter_mode",
     "field_vector",
     "fill_B",
     "fill_q",
+    "fill_rates",
     "fill_u",
     "friction_init",
     "friction_release",
+    "gap",
     "guards",
     "impact_project",
+    "landing_state",
+    "lift_off",
     "magnetic_torque",
     "mode_from_phi",
     "reset_contact_stats",
+    "restick_margin",
     "rhs",
     "slot_coef",
     "slot_index",
+    "take_off",
     "transition",
 ]

@@ -40,6 +40,8 @@ STATUS = {
 MAX_FROZEN_EVENTS = 1000
 #: The events a schedule is told of.
 SWITCH_EVENTS = ("impact", "double_support_enter", "double_support_exit")
+#: The events of flight and sliding (recorded in `DriveLog.events`; not told to a schedule).
+FLIGHT_EVENTS = ("lift_off", "touchdown", "slide", "stick")
 #: The events that are stance switches (recorded in `DriveLog.impacts`).
 STANCE_SWITCHES = ("impact", "double_support_enter")
 
@@ -53,7 +55,8 @@ class DriveLog:
             "stopped" (``until`` ended it).
         reason: human-readable detail of the status.
         events: (t, name) of every event that ended an `advance` call and is not a plain
-            time-out: stance and double-support switches, and the terminal event.
+            time-out: stance and double-support switches, lift-offs, touchdowns, slides and
+            sticks (where the robot stops on them), and the terminal event.
         impacts: per stance switch (t, pre (8,), post (8,), kind, mode before, mode after,
             impulse (3,), N·s).
         segments: (t_start, t_end, P_m, φ_m, ψ_m) of every constant-field segment.
@@ -110,7 +113,9 @@ def drive(robot, schedule, t_end: float, *, stall_time: float = math.inf, until=
             log.reason = f"{reason} at t = {robot.t:.6g} s"
             log.events.append((robot.t, ev))
             break
-        if ev in SWITCH_EVENTS:
+        if ev in FLIGHT_EVENTS:
+            log.events.append((robot.t, ev))
+        elif ev in SWITCH_EVENTS:
             log.events.append((robot.t, ev))
             if ev in STANCE_SWITCHES:
                 log.impacts.append(

@@ -24,7 +24,7 @@ from bigfoot_gym.model.params import (
 from bigfoot_gym.sim.field import field_vector
 from bigfoot_gym.sim.free import deriv_free
 from bigfoot_gym.sim.friction import deriv, friction_init
-from bigfoot_gym.sim.kinematics import fill_rates
+from bigfoot_gym.sim.kinematics import fill_q, fill_rates
 from bigfoot_gym.sim.layout import (
     MODE_FLIGHT,
     N_Y,
@@ -183,3 +183,12 @@ def energies(Y, modes, p, beta):
     for k in range(n):
         out[k] = energy(Y[k], modes[k], p, beta)
     return out
+
+
+@njit(cache=True)
+def base_heights(Y, modes, p, out):
+    """Height Z (m) of the shaft centre of each row of Y in its contact state, into ``out``."""
+    q = np.empty(7)
+    for k in range(Y.shape[0]):
+        fill_q(Y[k], modes[k], p, q)
+        out[k] = q[6]

@@ -495,6 +495,8 @@ def advance(
     for i in range(N_Y):
         if not math.isfinite(y[i]):
             return EV_FAIL_NONFINITE, mode, t, nrec
+    if mode == MODE_FLIGHT and state[S_T_LIFT] == -math.inf:
+        state[S_T_LIFT] = t  # a run that starts in the air: its flight starts now
     fs = np.empty(3)
     friction_init(y, mode, p, beta, b, w, fs)
     if not rhs_row(y, mode, p, beta, b, w, K, np.int64(0), fs):

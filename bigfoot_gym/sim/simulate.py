@@ -15,6 +15,7 @@ import math
 import numpy as np
 
 from bigfoot_gym.model.params import BigFootParams
+from bigfoot_gym.sim import core
 from bigfoot_gym.sim.drive import drive
 from bigfoot_gym.sim.schedule import NoField
 from bigfoot_gym.sim.stepper import Stepper, initial_state
@@ -88,6 +89,7 @@ def simulate(
 
 def _simulate_numba(params, schedule, t_end, slope, y, mode, record, stall_time, solver_opts):
     robot = Stepper(params, slope, **solver_opts)
+    robot.mask |= core.STOP_FLIGHT  # lift-offs and touchdowns go into the events
     robot.set_state(y, mode)
     if record:
         robot.record(4096, cumulative=True)

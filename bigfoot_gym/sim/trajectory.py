@@ -45,10 +45,7 @@ class _LazyEnergy:
             return None  # the dataclass default
         value = obj.__dict__.get("_energy")
         if value is None:
-            y = np.empty((len(obj.t), core.N_Y))
-            y[:, :8] = obj.state
-            y[:, core.I_X] = -obj.x
-            y[:, core.I_Y] = -obj.y
+            y = obj.internal_states()
             value = core.energies(y, obj.mode, obj.params.to_array(), obj.slope)
             obj.__dict__["_energy"] = value
         return value
@@ -65,17 +62,21 @@ class Trajectory:
         t: sample times (s), every accepted integrator step and every event.
         state: (N, 8) θ1, θ2, φ, ψ (rad), θ̇1, θ̇2, φ̇, ψ̇ (rad/s).
         x, y: shaft centre on the walking surface (m); +x forward and up the slope.
-        mode: contact state per sample (0..4 = a, b, c, d, ds; `MODE_NAMES`).
+        mode: contact state per sample (0..4 = a, b, c, d, ds, 5 = flight, 6..9 = sliding
+            on the geometry of a..d; `MODE_NAMES`).
         energy: total mechanical energy T + V (J); computed on first access.
         impacts: stance switches (see `Impacts`).
         events: list of (t, name) of every event that ended a segment.
-        status: "ok" (reached t_end), "fell", "lifted", "stalled" or "failed".
+        status: "ok" (reached t_end), "fell", "stalled" or "failed".
         reason: human-readable detail of the status.
         params, slope: the inputs.
         stats: solver counters (steps, rhs evaluations).
         field_segments: (n, 5) segments of constant field: t_start, t_end (s), P_m, φ_m, ψ_m (rad).
         backend: "numba" (the compiled core) or "scipy" (the reference) made it; the contact
             forces below are evaluated by the same backend.
+        base: (N, 4) the internal base slots Z (m), Ẋ, Ẏ, Ż (m/s) of each sample, states in
+            flight (Ẋ, Ẏ also sliding) and 0 where the contact determines them (X = −x, so
+            Ẋ = −ẋ); see `z` and `airborne` for what a user reads.
 
     Contact forces (computed on first access from the recorded states, by the backend's own
     dynamics, with the field of each sample's segment, `segment_of_samples`: at a field
@@ -105,16 +106,43 @@ class Trajectory:
     stats: dict = field(default_factory=dict)
     field_segments: np.ndarray | None = None
     backend: str = "numba"
+    base: np.ndarray | None = None
 
     MODE_NAMES = core.MODE_NAMES
+
+    def internal_states(self) -> np.ndarray:
+        """The internal states y (N, 14) of the samples (`bigfoot_gym.sim.layout`)."""
+        y = np.zeros((len(self.t), core.N_Y))
+        y[:, :8] = self.state
+        y[:, core.I_X] = -self.x
+        y[:, core.I_Y] = -self.y
+        if self.base is not None:
+            y[:, core.N_YC :] = self.base
+        return y
+
+    @property
+    def airborne(self) -> np.ndarray:
+        """Whether each sample is in flight (N,), bool."""
+        return self.mode == core.MODE_FLIGHT
+
+    @property
+    def airtime(self) -> float:
+        """Time spent in flight (s): the sum of the sample intervals that start in flight."""
+        if len(self.t) < 2:
+            return 0.0
+        return float(np.sum(np.diff(self.t)[self.airborne[:-1]]))
+
+    @cached_property
+    def z(self) -> np.ndarray:
+        """Height of the shaft centre above the walking surface per sample (N,), in metres."""
+        out = np.empty(len(self.t))
+        core.base_heights(self.internal_states(), self.mode, self.params.to_array(), out)
+        return out
 
     @cached_property
     def contact_force(self) -> np.ndarray:
         """Ground force on the robot per sample (N, 3), in newtons; see the class docstring."""
-        y = np.empty((len(self.t), core.N_Y))
-        y[:, :8] = self.state
-        y[:, core.I_X] = -self.x
-        y[:, core.I_Y] = -self.y
+        y = self.internal_states()
         seg = self.field_segments
         if seg is None or len(seg) == 0:
             seg = np.array([[0.0, np.inf, 0.0, 0.0, 0.0]])
@@ -192,7 +220,7 @@ def build(
 
     Args:
         log: what `bigfoot_gym.sim.drive.drive` returned.
-        samples: (t (n,), internal states y (n, 10), contact states (n,)).
+        samples: (t (n,), internal states y (n, 14), contact states (n,)).
         params: the model parameters.
         slope: β (rad).
         stats: the backend's counters.
@@ -226,4 +254,5 @@ def build(
         stats=stats,
         field_segments=np.array(log.segments, dtype=float).reshape(-1, 5),
         backend=backend,
+        base=Y[:, core.N_YC :].copy() if Y.shape[1] == core.N_Y else None,
     )
