@@ -342,3 +342,38 @@ def test_a_hop_and_its_landing_are_mirror_symmetric():
     scale = np.abs(Y2).max(axis=0) + 1e-12
     err = np.abs(np.array([mirror(y) for y in Y1]) - Y2) / scale
     assert err.max() <= 1e-6
+
+
+# ----------------------------------------------------------------------------- environments
+def test_environment_episodes_fly_on_and_say_why_they_end():
+    """Uniform random actions: steps with flight go on, and every termination has its reason.
+
+    A hop is part of an episode (`info["airtime"]`, "flight" among the states visited); the
+    reason of a fall names the limit that the final state is on.
+    """
+    import gymnasium as gym
+
+    env = gym.make("BigFoot-Speed-v0", max_episode_steps=200)
+    env.action_space.seed(0)
+    flew = ends = 0
+    for ep in range(20):
+        env.reset(seed=ep)
+        for _ in range(200):
+            obs, _, term, trunc, info = env.step(env.action_space.sample())
+            if info["airtime"] > 0.0:
+                flew += 1
+                assert "flight" in info["contact_states"]
+            else:
+                assert "flight" not in info["contact_states"]
+            if term:
+                ends += 1
+                reason = info["termination_reason"]
+                assert info["termination"] in ("fell", "failed", "stalled")
+                if info["termination"] == "fell":
+                    on_roll = abs(obs[2]) >= P0.roll_limit * (1 - 1e-6)
+                    assert ("roll" in reason) == on_roll, (reason, obs[:4])
+            else:
+                assert "termination_reason" not in info
+            if term or trunc:
+                break
+    assert flew >= 1 and ends >= 10

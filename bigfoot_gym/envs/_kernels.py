@@ -25,6 +25,7 @@ import numpy as np
 from numba import njit, prange, types
 
 from bigfoot_gym.actuation import pulse as ap
+from bigfoot_gym.model.params import P_roll_limit
 from bigfoot_gym.sim import calls
 from bigfoot_gym.sim.contacts import reset_contact_stats
 from bigfoot_gym.sim.layout import (
@@ -77,7 +78,8 @@ N_CARRY = CA_PSI_D + 1
 #: integrator steps of single support, N and -, +inf and 0 if there were none; the number of
 #: stance switches and the largest normal impulse of one, N·s, 0 if there were none; the
 #: contact states visited, bit k for state k of `bigfoot_gym.sim.layout.MODE_NAMES`; the
-#: time spent in flight, s), then the base observation at OUT_OBS.
+#: time spent in flight, s), what a fall crossed (FALL_*), then the base observation at
+#: OUT_OBS.
 OUT_EVENT = ap.PO_EVENT
 OUT_SWITCHED = ap.PO_SWITCHED
 OUT_DT = ap.PO_DT
@@ -102,13 +104,16 @@ OUT_SWITCHES = OUT_N_MIN + 2
 OUT_IMPULSE_MAX = OUT_N_MIN + 3
 OUT_CONTACTS = OUT_N_MIN + 4
 OUT_AIRTIME = OUT_N_MIN + 5
-OUT_OBS = OUT_N_MIN + 6
+OUT_FALL = OUT_N_MIN + 6
+OUT_OBS = OUT_N_MIN + 7
 N_OBS_BASE = 11
 N_OUT = OUT_OBS + N_OBS_BASE
 #: Termination codes: none, "fell", "failed" (numerical, or a flight that did not land),
 #: "stalled". A lift-off is no termination: the robot flies and lands (`bigfoot_gym.sim.free`).
 TERM_NONE, TERM_FELL, TERM_FAILED, TERM_STALLED = range(4)
 TERM_NAMES = (None, "fell", "failed", "stalled")
+#: What a fall crossed (``out[OUT_FALL]``): nothing, the roll limit, leg A's or B's pitch limit.
+FALL_NONE, FALL_ROLL, FALL_PITCH_A, FALL_PITCH_B = range(4)
 STEP_DONE, STEP_RECORDS = ap.STEP_DONE, ap.STEP_RECORDS
 N_PULSE = ap.N_PULSE
 #: Index in a decoded pulse of each action component (`bigfoot_gym.envs.base.ACTION_NAMES`).
@@ -212,6 +217,14 @@ def observe(y, mode, t, beta, phase, out):
 
 
 @njit(cache=True)
+def fall_cause(y, p):
+    """Which limit a fall's state y is on (FALL_*): the roll limit, else the larger pitch."""
+    if abs(y[I_PHI]) >= p[P_roll_limit] * (1.0 - 1e-9):
+        return FALL_ROLL
+    return FALL_PITCH_A if abs(y[I_TH1]) >= abs(y[I_TH2]) else FALL_PITCH_B
+
+
+@njit(cache=True)
 def contacts(solver, out):
     """The step's contacts (OUT_N_MIN .. OUT_CONTACTS) from the solver's contact statistics.
 
@@ -304,8 +317,10 @@ def env_step(
     heel = spec[SP_HEEL] != 0.0
     ev = int(out[OUT_EVENT])
     term = TERM_NONE
+    out[OUT_FALL] = FALL_NONE
     if ev == EV_FALL:
         term = TERM_FELL
+        out[OUT_FALL] = fall_cause(y, p)
     elif ev in TERMINAL_EVENTS:
         term = TERM_FAILED
     if heel:

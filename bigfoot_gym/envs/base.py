@@ -23,6 +23,7 @@ from bigfoot_gym.actuation.paper import T_OFF
 from bigfoot_gym.envs import _kernels as kernels
 from bigfoot_gym.model.params import BigFootParams
 from bigfoot_gym.sim import core
+from bigfoot_gym.sim.drive import STATUS
 from bigfoot_gym.sim.stepper import Stepper
 
 _log = logging.getLogger(__name__)
@@ -60,6 +61,12 @@ CONTACT_STATES = tuple(
     tuple(name for k, name in enumerate(core.MODE_NAMES) if mask >> k & 1)
     for mask in range(1 << len(core.MODE_NAMES))
 )
+#: ``info["termination_reason"]`` of a fall, by what it crossed (`kernels.FALL_*`).
+FALL_REASONS = {
+    kernels.FALL_ROLL: "the roll |φ| reached roll_limit (the foot tipped over its outer edge)",
+    kernels.FALL_PITCH_A: "leg A's pitch |θ1| reached pitch_limit (the contact left its sole)",
+    kernels.FALL_PITCH_B: "leg B's pitch |θ2| reached pitch_limit (the contact left its sole)",
+}
 #: The entries of ``info["pulse"]`` and their columns in the step results.
 PULSE_COLUMNS = (
     ("P_m", kernels.OUT_P_M),
@@ -160,6 +167,9 @@ class BigFootEnv(gym.Env):
     not land within the solver's `max_flight`), "stalled" (`max_timeouts` consecutive steps
     without a stance switch), plus task reasons. A lift-off ends nothing: the robot flies
     (or its unloaded foot slides) and lands within the step (`bigfoot_gym.sim.free`).
+    A terminating step's info also says why, in words (`info["termination_reason"]`): which
+    limit a fall crossed (the roll limit, leg A's or B's pitch limit), what failed
+    numerically, how long the robot stalled, or the task's reason.
     Truncation: after `episode_time` simulated seconds (so that summed progress measures
     speed), or `max_episode_steps` of the registration.
 
@@ -574,6 +584,8 @@ class BigFootEnv(gym.Env):
             return info
         info["event"] = core.EV_NAMES[int(row[kernels.OUT_EVENT])]
         info["termination"] = self.terminations[code]
+        if code:
+            info["termination_reason"] = self._reason(code, info["event"], row[kernels.OUT_FALL])
         info["slope"] = slope
         for k, v in terms.items():
             if type(v) is tuple:
@@ -588,6 +600,17 @@ class BigFootEnv(gym.Env):
         info["stance_switches"] = int(row[kernels.OUT_SWITCHES])
         info["contact_states"] = CONTACT_STATES[int(row[kernels.OUT_CONTACTS])]
         return info
+
+    def _reason(self, code: int, event: str, fall: float) -> str:
+        """The physical (or numerical) reason of termination ``code`` at the step's event."""
+        name = self.terminations[code]
+        if name == "fell":
+            return FALL_REASONS.get(int(fall), "fall")
+        if name == "failed":
+            return STATUS[event][1] if event in STATUS else event
+        if name == "stalled":
+            return f"{self.max_timeouts} steps in a row without a stance switch"
+        return name  # the task's own reason
 
     def _info_columns(self, ts, out, slopes, code=None, terms=None, clipped=None) -> dict:
         """The entries of `_row_info` for n robots as columns; without ``code``, at reset.
@@ -610,6 +633,12 @@ class BigFootEnv(gym.Env):
         cols["event"] = names
         reasons[:] = [self.terminations[c] for c in code.tolist()]
         cols["termination"] = reasons
+        why = np.empty(n, dtype=object)
+        why[:] = [
+            self._reason(c, e, f) if c else None
+            for c, e, f in zip(code.tolist(), names.tolist(), out[:, kernels.OUT_FALL].tolist())
+        ]
+        cols["termination_reason"] = (why, code != 0)
         cols["slope"] = slopes
         for k, v in terms.items():
             cols[f"reward_{k}"] = v
