@@ -39,6 +39,16 @@ within ±c_k. A slipping slot sticks when its velocity reaches zero (the velocit
 exactly zero) unless it cannot be held, a stuck one breaks away when |μ_k| reaches c_k, and it
 slips on with the sign −sgn(μ_k). Double support keeps the regularised law.
 
+Flight (no contact) is the full system M q̈ = Q − h, with Q the field torques and the leg
+damping (nothing rolls, so no rolling friction); an unloaded sliding foot is the same KKT
+form with the one normal row J_n of its contact Jacobian (frictionless: λ is the normal
+force). A rolling foot whose normal force reaches zero takes off where the free floating
+base would lift it (the gap acceleration J_n q̈ + J̇_n q̇ of free flight >= 0), else it slides;
+a sliding foot takes off when λ reaches zero and sticks (a plastic impact onto its rolling
+state) when that rolling state would carry load again; a foot whose gap closes in flight
+touches down (a plastic impact onto its rolling state). Rolling states integrate the first
+ten state components, flight all fourteen, sliding twelve (Z and Ż follow from the contact).
+
 The continuous phases are integrated by `scipy.integrate.solve_ivp` with its terminal event
 functions for the guards, restarting at every event. The guards, the switching rules and the
 way the field schedule is applied are those of the compiled simulator (`simulate`).
@@ -72,13 +82,32 @@ _JDOT = tuple(getattr(_gk, f"contact_jdot_{s}").py_func for s in "abcd")
 _HEIGHT = tuple(getattr(_gk, f"height_{s}").py_func for s in "abcd")
 
 _A, _B, _C, _D, _DS = core.MODE_A, core.MODE_B, core.MODE_C, core.MODE_D, core.MODE_DS
+_FLIGHT = core.MODE_FLIGHT
+_SLIDE = core.MODE_SA  # sliding on the geometry of a..d: _SLIDE + 0..3
 _STANCE_A = (_A, _C, _DS)
 _STANCE_B = (_B, _D, _DS)
 _N_Y = core.N_Y
 _CACHE_SIZE = 16
 _MAX_STALLED_SWITCHES = 1000
 _N_GUARDS = core.N_GUARDS
-_TERMINAL = (core.EV_FALL, core.EV_LIFTOFF, core.EV_FAIL_NONFINITE, core.EV_FAIL_EVENTS)
+_TERMINAL = (
+    core.EV_FALL,
+    core.EV_FLIGHT_TIMEOUT,
+    core.EV_FAIL_NONFINITE,
+    core.EV_FAIL_EVENTS,
+)
+_FLIGHT_EVENTS = (core.EV_LIFTOFF, core.EV_TOUCHDOWN, core.EV_SLIDE, core.EV_STICK)
+#: The components of y that a contact state integrates: rolling (and ds) the first ten,
+#: flight all fourteen, sliding the first ten and Ẋ, Ẏ (Z and Ż follow from the contact).
+_ACTIVE_ROLLING = np.arange(core.N_YC)
+_ACTIVE_FLIGHT = np.arange(_N_Y)
+_ACTIVE_SLIDE = np.array([0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 11, 12])
+#: A sliding foot sticks again where the rolling contact, after the plastic impact that
+#: stops its slip, would carry more than this fraction of the weight.
+RESTICK = 1e-2
+#: Time step (s) of the central difference that gives the rates of the force guards
+#: of sliding along the flow (the watches for their minima).
+_RATE_STEP = 1e-7
 _EPS = float(np.finfo(float).eps)
 
 # Solver options of `core.make_opts` and their defaults (the names `simulate` passes on).
@@ -92,6 +121,29 @@ _N_SLOTS = 3  # Coulomb friction slots: stance pitch, φ, ψ
 
 class DynamicsError(RuntimeError):
     """The constrained dynamics could not be evaluated (singular or non-finite)."""
+
+
+def geometry(mode: int) -> int:
+    """The contact geometry (a..d) of a single-support or sliding state; −1 in ds and flight."""
+    if mode < _DS:
+        return mode
+    if mode >= _SLIDE:
+        return mode - _SLIDE
+    return -1
+
+
+def is_sliding(mode: int) -> bool:
+    """Whether ``mode`` is one of the sliding states (on the geometry of a..d)."""
+    return mode >= _SLIDE
+
+
+def active(mode: int) -> np.ndarray:
+    """Indices of the state components that the contact state integrates."""
+    if mode == _FLIGHT:
+        return _ACTIVE_FLIGHT
+    if mode >= _SLIDE:
+        return _ACTIVE_SLIDE
+    return _ACTIVE_ROLLING
 
 
 def slot_index(mode: int, k: int) -> int:
@@ -161,7 +213,9 @@ class ReferenceModel:
         Q = np.empty(7)
         _MAG_FORCE(q, self._b_key, Q)
         pr = self.params
-        if fs is None:
+        if mode >= _FLIGHT:
+            pass  # nothing rolls: no rolling friction without a loaded contact
+        elif fs is None:
             eps = pr.friction_eps
             if mode in _STANCE_A:
                 Q[0] -= pr.c_r1 * math.tanh(qd[0] / eps)
@@ -185,18 +239,30 @@ class ReferenceModel:
 
     # ------------------------------------------------------------------ kinematics
     def coordinates(self, y, mode: int) -> list:
-        """Floating-base coordinates q (7) of the state y (10) in a contact state."""
+        """Floating-base coordinates q (7) of the state y in a contact state.
+
+        Z is the state's height in flight, else the height of the contact geometry (a in ds).
+        """
         yl = y.tolist() if isinstance(y, np.ndarray) else list(y)
         q = [yl[0], yl[1], yl[2], yl[3], yl[8], yl[9], 0.0]
-        q[6] = _HEIGHT[mode if mode != _DS else _A](q, self.p)
+        if mode == _FLIGHT:
+            q[6] = yl[10]
+        else:
+            q[6] = _HEIGHT[_A if mode == _DS else geometry(mode)](q, self.p)
         return q
 
     def jacobian(self, mode: int, q) -> np.ndarray:
-        """Constraint Jacobian of a contact state: 3×7 (single support) or 5×7 (ds)."""
+        """Constraint Jacobian of a contact state.
+
+        3×7 in single support, 5×7 in ds, the normal row (1×7) of the foot's contact
+        sliding, none (0×7) in flight.
+        """
+        if mode == _FLIGHT:
+            return np.zeros((0, 7))
         if mode != _DS:
             J = np.empty((3, 7))
-            _JACOBIAN[mode](q, self.p, J)
-            return J
+            _JACOBIAN[geometry(mode)](q, self.p, J)
+            return J[2:3].copy() if mode >= _SLIDE else J
         Ja = np.empty((3, 7))
         Jb = np.empty((3, 7))
         _JACOBIAN[_A](q, self.p, Ja)
@@ -207,10 +273,12 @@ class ReferenceModel:
     def jdot_qd(self, mode: int, q, qd) -> np.ndarray:
         """J̇ q̇ of the contact state's constraint rows."""
         qdl = qd.tolist()
+        if mode == _FLIGHT:
+            return np.zeros(0)
         if mode != _DS:
             out = np.empty(3)
-            _JDOT[mode](q, qdl, self.p, out)
-            return out
+            _JDOT[geometry(mode)](q, qdl, self.p, out)
+            return out[2:3].copy() if mode >= _SLIDE else out
         ja = np.empty(3)
         jb = np.empty(3)
         _JDOT[_A](q, qdl, self.p, ja)
@@ -226,12 +294,22 @@ class ReferenceModel:
         """Generalized velocities q̇ (7) implied by the state and the contact constraints.
 
         Single support: (u, v_D) with v_D = −J[:, :4] u. Double support: (θ̇1, θ̇2) from the
-        state, the other five from the five constraint rows.
+        state, the other five from the five constraint rows. Flight: all seven are states.
+        Sliding: (u, Ẋ, Ẏ) are states and Ż keeps the gap rate J_n q̇ at zero.
         """
         if q is None:
             q = self.coordinates(y, mode)
-        J = self.jacobian(mode, q)
         qd = np.empty(7)
+        if mode == _FLIGHT:
+            qd[:4] = y[4:8]
+            qd[4:] = y[11:14]
+            return qd
+        J = self.jacobian(mode, q)
+        if mode >= _SLIDE:
+            qd[:4] = y[4:8]
+            qd[4:6] = y[11:13]
+            qd[6] = -float(J[0, :6] @ qd[:6]) / J[0, 6]
+            return qd
         if mode != _DS:
             qd[:4] = y[4:8]
             qd[4:] = -J[:, :4] @ y[4:8]
@@ -242,8 +320,11 @@ class ReferenceModel:
 
     # ------------------------------------------------------------------ dynamics
     def _law(self, y, mode: int, fs):
-        """The friction state that a call uses: None (regularised law) or a tuple of 3."""
-        if not self.coulomb or mode == _DS:
+        """The friction state that a call uses: None or a tuple of 3.
+
+        None with the regularised law, in ds, in flight and sliding (no Coulomb slots).
+        """
+        if not self.coulomb or mode >= _DS:
             return None
         if fs is None:
             return self.friction_state(y, mode)
@@ -285,8 +366,11 @@ class ReferenceModel:
                 j = slot_index(mode, k)
                 A[j, 7 + m + i] = -1.0
                 A[7 + m + i, j] = 1.0
-            rhs = np.concatenate([Q - h, -self.jdot_qd(mode, q, qd), np.zeros(len(stuck))])
-            x = np.linalg.solve(A, rhs)
+            if n == 7:  # flight: no contact, M q̈ = Q − h
+                x = np.linalg.solve(M, Q - h)
+            else:
+                rhs = np.concatenate([Q - h, -self.jdot_qd(mode, q, qd), np.zeros(len(stuck))])
+                x = np.linalg.solve(A, rhs)
         except (np.linalg.LinAlgError, ValueError, ZeroDivisionError) as err:
             raise DynamicsError(str(err)) from err
         if not np.all(np.isfinite(x)):
@@ -306,7 +390,7 @@ class ReferenceModel:
         """Solve the KKT system of a contact state at the state y.
 
         Args:
-            y: state (10).
+            y: state (14).
             mode: contact state.
             fs: Coulomb friction state (3: +1 / −1 slipping with that sign, 0 stuck), used
                 with ``friction_model = "coulomb"`` in single support; None takes it from the
@@ -314,7 +398,8 @@ class ReferenceModel:
 
         Returns:
             (q, q̇, q̈, λ): coordinates (list of 7), velocities (7), accelerations (7) and
-            the contact force(s) λ on the robot (3 in single support, 5 in ds; N).
+            the contact force(s) λ on the robot (3 in single support, 5 in ds, the normal
+            force alone sliding, none in flight; N).
 
         Raises:
             DynamicsError: if the system is singular or the result not finite.
@@ -358,7 +443,7 @@ class ReferenceModel:
         Each slot slips with the sign of its velocity, or is stuck (0) where that is exactly
         zero; then `friction_release`. (1, 1, 1) in double support (regularised law).
         """
-        if mode == _DS:
+        if mode >= _DS:
             return (1.0, 1.0, 1.0)
         fs = []
         for k in range(_N_SLOTS):
@@ -367,20 +452,32 @@ class ReferenceModel:
         return self.friction_release(y, mode, fs)
 
     def derivative(self, y, mode: int, fs=None) -> np.ndarray:
-        """State derivative dy/dt (10) in a contact state (layout of `core`; ``fs`` as in `kkt`)."""
+        """State derivative dy/dt (14) in a contact state (layout of `core`; ``fs`` as in `kkt`).
+
+        The components the state does not integrate (`active`) get 0.
+        """
         _, qd, qdd, _ = self.kkt(y, mode, fs)
-        dy = np.empty(_N_Y)
+        dy = np.zeros(_N_Y)
         dy[0:4] = qd[0:4]
         dy[4:8] = qdd[0:4]
         dy[8:10] = qd[4:6]
         if mode == _DS:
             dy[2] = 0.0
             dy[6] = 0.0
+        elif mode == _FLIGHT:
+            dy[10] = qd[6]
+            dy[11:14] = qdd[4:7]
+        elif mode >= _SLIDE:
+            dy[11:13] = qdd[4:6]
         return dy
 
     def normal_force(self, y, mode: int, fs=None) -> float:
-        """Normal force λ_z of the single stance contact (N; ``fs`` as in `kkt`)."""
-        return float(self.kkt(y, mode, fs)[3][2])
+        """Normal force λ_z of the single stance contact (N; ``fs`` as in `kkt`).
+
+        Rolling or sliding: the sliding state's one multiplier is its normal force.
+        """
+        lam = self.kkt(y, mode, fs)[3]
+        return float(lam[0] if mode >= _SLIDE else lam[2])
 
     def contact_force(self, y, mode: int, fs=None) -> np.ndarray:
         """Ground reaction force on the robot (3, platform frame, N): sum of the λ of the state.
@@ -397,23 +494,33 @@ class ReferenceModel:
         """The sum (3, platform frame) of the multipliers of a contact state (a copy).
 
         Single support: λ itself. Double support: A's three components plus B's along
-        i1 = (cos ψ, sin ψ, 0) and along k. The same for forces (N) and impulses (N·s).
+        i1 = (cos ψ, sin ψ, 0) and along k. Sliding: (0, 0, λ); flight: 0. The same for
+        forces (N) and impulses (N·s).
         """
+        if mode == _FLIGHT:
+            return np.zeros(3)
+        if mode >= _SLIDE:
+            return np.array([0.0, 0.0, float(lam[0])])
         if mode != _DS:
             return np.array(lam, dtype=float)
         i1 = np.array([math.cos(psi), math.sin(psi), 0.0])
         return lam[:3] + lam[3] * i1 + lam[4] * np.array([0.0, 0.0, 1.0])
 
     def impact(self, y_pre, mode_old: int, mode_new: int):
-        """Plastic impact at φ = 0 onto the contact set of ``mode_new``.
+        """Plastic impact onto the contact set of the rolling state (or ds) ``mode_new``.
+
+        A stance switch at φ = 0, a touchdown from flight, a sliding foot that sticks: q̇⁻ is
+        that of ``mode_old`` (its own rates in flight and sliding).
 
         Returns:
-            (y⁺, Λ): the post-impact state (10) and the impulse(s) of the new contact(s) (N·s).
+            (y⁺, Λ): the post-impact state (14; the base slots Z, Ẋ, Ẏ, Ż cleared) and the
+            impulse(s) of the new contact(s) (N·s).
         """
         try:
             q = self.coordinates(y_pre, mode_old)
             qdm = self.velocities(y_pre, mode_old, q)
             y_out = np.array(y_pre, dtype=float)
+            y_out[10:] = 0.0
             if mode_new == _DS:
                 y_out[2] = 0.0
             q = self.coordinates(y_out, mode_new)
@@ -446,8 +553,28 @@ class ReferenceModel:
         4..6: Coulomb friction slot k − 4 in single support: fs·v while slipping (it reaches
         zero velocity), c − |μ| while stuck (the holding force reaches c); +1 otherwise.
         ``fs`` as in `kkt`.
+
+        Flight: the gaps of feet A and B (`gap`: touchdown), the pitch margins of legs A and
+        B, roll_limit − |φ| (falls). Sliding on a geometry: guards 0..2 of its rolling state,
+        the normal force λ (-> flight) and `restick_margin` (-> stick).
         """
         pr = self.params
+        if mode == _FLIGHT:
+            if k < 2:
+                return self.gap(y, k)
+            if k < 4:
+                return pr.pitch_limit - abs(float(y[k - 2]))
+            if k == 4:
+                return pr.roll_limit - abs(float(y[2]))
+            return 1.0
+        if mode >= _SLIDE:
+            if k < 3:
+                return self.guard(y, geometry(mode), k)  # kinematic: reads the angles only
+            if k == 3:
+                return self.normal_force(y, mode)
+            if k == 4:
+                return self.restick_margin(y, mode)
+            return 1.0
         if k >= 4:
             fs = self._law(y, mode, fs)
             kf = k - 4
@@ -471,6 +598,77 @@ class ReferenceModel:
         if mode in (_A, _B):
             return sign * phi if k == 0 else self.alpha - sign * phi
         return sign * phi - self.alpha if k == 0 else pr.roll_limit - sign * phi
+
+    # ------------------------------------------------------------------ flight and sliding
+    def landing(self, y, foot: int) -> int:
+        """The rolling state in which foot ``foot`` (0 = A, 1 = B) would touch at y's roll.
+
+        Leg A touches with its inner edge (a) up to φ = α, beyond with its sole (c); leg B
+        mirrored.
+        """
+        phi = float(y[2])
+        if foot == 0:
+            return _A if phi <= self.alpha else _C
+        return _B if phi >= -self.alpha else _D
+
+    def gap(self, y, foot: int) -> float:
+        """Height (m) of foot ``foot``'s lowest point above the ground, in flight.
+
+        Z minus the height the base would have with that foot on the ground (the height of
+        its `landing` geometry at the same angles).
+        """
+        q = self.coordinates(y, _FLIGHT)
+        return float(y[10]) - _HEIGHT[self.landing(y, foot)](q, self.p)
+
+    def gap_rate(self, y, foot: int) -> float:
+        """d/dt of `gap` in flight: the normal row of the landing geometry's Jacobian times q̇.
+
+        The contact point is the foot's lowest point, so the vertical velocity of the material
+        point there is the rate of its gap.
+        """
+        q = self.coordinates(y, _FLIGHT)
+        qd = self.velocities(y, _FLIGHT, q)
+        J = self.jacobian(_SLIDE + self.landing(y, foot), q)
+        return float(J[0] @ qd)
+
+    def take_off(self, y, mode: int) -> None:
+        """Turn a rolling or sliding state into a flight state, in place (q, q̇ continuous)."""
+        q = self.coordinates(y, mode)
+        qd = self.velocities(y, mode, q)
+        y[10] = q[6]
+        y[11:14] = qd[4:7]
+
+    def lift_off(self, y, mode: int) -> int:
+        """A rolling single-support state whose normal force reached zero: flight or sliding?
+
+        The flight state with the same q, q̇ is taken; where the stance foot's gap would
+        accelerate downwards in free flight (J_n q̈ + J̇_n q̇ < 0, J_n the normal row of the
+        stance geometry) the foot slides without load instead. y is updated in place; returns
+        the new contact state.
+        """
+        yf = np.array(y, dtype=float)
+        self.take_off(yf, mode)
+        q, qd, qdd, _ = self.kkt(yf, _FLIGHT)
+        slide = _SLIDE + geometry(mode)
+        acc = float(self.jacobian(slide, q)[0] @ qdd) + float(self.jdot_qd(slide, q, qd)[0])
+        if acc >= 0.0:
+            y[:] = yf
+            return _FLIGHT
+        y[11:13] = yf[11:13]
+        y[10] = 0.0
+        y[13] = 0.0
+        return slide
+
+    def restick_margin(self, y, mode: int) -> float:
+        """RESTICK·m g − N (N) of the rolling contact a sliding foot would stick into.
+
+        N is the normal force of the rolling state of the same geometry after the plastic
+        impact from the sliding q̇, with the friction state from the velocities.
+        """
+        st = geometry(mode)
+        y_r, _ = self.impact(y, mode, st)
+        N = self.normal_force(y_r, st, self.friction_state(y_r, st))
+        return RESTICK * self.params.m_total * self.params.g - N
 
     def guards(self, y, mode: int, fs=None) -> np.ndarray:
         """All seven guard values (see `guard`)."""
@@ -500,26 +698,31 @@ class _Integrator:
         ds_interval,
         record,
         max_events=math.inf,
+        max_flight=_OPT_DEFAULTS["max_flight"],
     ):
         self.model = model
         self.max_events = max_events
+        self.max_flight = max_flight
         self.rtol = rtol
         self.atol = np.full(_N_Y, atol)
-        self.atol[8:] *= 1e-3  # X, Y are in metres
+        self.atol[8:] *= 1e-3  # X, Y, Z are in metres, Ẋ, Ẏ, Ż in m/s
         self.method = method
         self.max_step = max_step
         self.first_step = first_step
         self.ds_speed = ds_speed
         self.ds_interval = ds_interval
         self.record = record
+        #: `core.STOP_*` bits: the non-terminal events that end an `advance` call
+        self.stop_mask = core.STOP_DEFAULT
         self.t_last_impact = -math.inf
+        self.t_lift = -math.inf  # time of the last lift-off (the flight's start)
         self.steps = 0
         self.nfev = 0
         self.rec_t: list = []
         self.rec_y: list = []
         self.rec_m: list = []
         self.y_pre = np.full(_N_Y, np.nan)
-        self.impulse = None  # the multipliers Λ of the last stance switch (3 or 5)
+        self.impulse = None  # the multipliers Λ of the last impact map (3 or 5)
         self.impulse_total = np.full(3, np.nan)  # their sum (3, platform frame)
         self.mode_pre = -1
         self.fs = (1.0, 1.0, 1.0)  # Coulomb friction state within one `advance` call
@@ -534,30 +737,68 @@ class _Integrator:
             self.rec_y.append(y)
             self.rec_m.append(mode)
 
-    def _events(self, mode, fs, t0, g0):
+    def stops(self, ev) -> bool:
+        """Whether the non-terminal event ``ev`` ends an `advance` call (`stop_mask`)."""
+        m = self.stop_mask
+        return bool(
+            (ev == core.EV_IMPACT and m & core.STOP_IMPACT)
+            or (ev in (core.EV_DS_ENTER, core.EV_DS_EXIT) and m & core.STOP_DS)
+            or (ev == core.EV_EDGE and m & core.STOP_EDGE)
+            or (ev == core.EV_FRICTION and m & core.STOP_FRICTION)
+            or (ev in _FLIGHT_EVENTS and m & core.STOP_FLIGHT)
+        )
+
+    @staticmethod
+    def _expander(idx):
+        """The map from the integrated components (``idx`` of y) to the full state (14)."""
+        n = idx.size
+        if n == _N_Y:
+            return lambda z: z
+        if np.array_equal(idx, np.arange(n)):
+
+            def expand(z):
+                y = np.zeros(_N_Y)
+                y[:n] = z
+                return y
+
+            return expand
+
+        def expand(z):
+            y = np.zeros(_N_Y)
+            y[idx] = z
+            return y
+
+        return expand
+
+    def _events(self, mode, fs, t0, g0, expand):
         """The terminal guards 0..6, then the watches of `_watches` (non-terminal).
 
         ``g0`` are the guards at the start t0. One that is exactly 0 there (the state was
         just put on it by a switch) reads +1 at t0: it counts as crossed only where it ends a
         step below 0 and its root is sought after t0 (solve_ivp's root finder would otherwise
         return t0 itself, even where the guard rose and came back within the first step).
+        The functions take the integrated components (``expand`` gives the full state).
         """
         model = self.model
         events = []
         for k in range(_N_GUARDS):
 
-            def ev(t, y, k=k, on=g0[k] == 0.0):
+            def ev(t, z, k=k, on=g0[k] == 0.0):
                 if on and t == t0:
                     return 1.0
-                return model.guard(y, mode, k, fs)
+                return model.guard(expand(z), mode, k, fs)
 
             ev.terminal = True
             ev.direction = -1.0
             events.append(ev)
         for _, fun, direction in self._watches(mode, fs):
-            fun.terminal = False
-            fun.direction = direction
-            events.append(fun)
+
+            def watch(t, z, fun=fun):
+                return fun(t, expand(z))
+
+            watch.terminal = False
+            watch.direction = direction
+            events.append(watch)
         return events
 
     def _watches(self, mode, fs):
@@ -567,22 +808,43 @@ class _Integrator:
         below 0 and comes back within one step is not seen. The minima of these guards are
         the zeros of their rates, which are state components (or, for a slipping friction
         slot, its acceleration): φ̇ for the roll guards (±φ, α ∓ φ, roll_limit ∓ φ), the
-        stance pitch rate for the pitch margins, fs·v̇ for a slipping slot. Each watch is
-        (guard index, function, direction of the zero crossing at a minimum); `_missed`
-        reads them after the integration.
+        stance pitch rate for the pitch margins, fs·v̇ for a slipping slot. In flight the
+        gaps' rates (`ReferenceModel.gap_rate`), θ̇1, θ̇2 and φ̇; sliding, those of the
+        rolling geometry and the rates of λ and of the re-stick margin along the flow (a
+        central difference). Each watch is (guard index, function of the full state,
+        direction of the zero crossing at a minimum); `_missed` reads them after the
+        integration.
         """
         model = self.model
         out = []
+        if mode == _FLIGHT:
+            for foot in (0, 1):
+                out.append((foot, lambda t, y, f=foot: model.gap_rate(y, f), 1.0))
+            for k, j in ((2, 4), (3, 5), (4, 6)):  # pitch margins and the roll limit
+                out.append((k, lambda t, y, j=j: y[j], 0.0))
+            return out
         if mode == _DS:
             for k, j in ((2, 4), (3, 5)):  # pitch margins of legs A and B: extrema of θ
                 out.append((k, lambda t, y, j=j: y[j], 0.0))
         else:
-            sign = 1.0 if mode in _STANCE_A else -1.0
+            geo = geometry(mode)
+            sign = 1.0 if geo in _STANCE_A else -1.0
             # g0 rises with sign·φ in every single-support state, g1 falls with it
             out.append((0, lambda t, y, s=sign: s * y[6], 1.0))
             out.append((1, lambda t, y, s=sign: s * y[6], -1.0))
-            j = 4 if mode in _STANCE_A else 5
+            j = 4 if geo in _STANCE_A else 5
             out.append((2, lambda t, y, j=j: y[j], 0.0))
+        if mode >= _SLIDE:
+            for k in (3, 4):
+
+                def rate(t, y, k=k):
+                    d = _RATE_STEP * model.derivative(y, mode)
+                    return (model.guard(y + d, mode, k) - model.guard(y - d, mode, k)) / (
+                        2.0 * _RATE_STEP
+                    )
+
+                out.append((k, rate, 1.0))
+            return out
         coulomb = model.coulomb and mode != _DS
         for k in range(_N_SLOTS):
             j = 4 + slot_index(mode, k)
@@ -595,7 +857,7 @@ class _Integrator:
                 out.append((4 + k, watch, 1.0))
         return out
 
-    def _missed(self, sol, mode, fs):
+    def _missed(self, sol, mode, fs, expand):
         """A guard that reached zero inside a step and turned back before the step's end.
 
         Each watch zero is a local minimum of its guard; one at which the guard is <= 0,
@@ -610,17 +872,17 @@ class _Integrator:
             for tm, ym in zip(te, sol.y_events[_N_GUARDS + w], strict=True):
                 if best is not None and tm >= best[0]:
                     break
-                if self.model.guard(ym, mode, k, fs) > 0.0:
+                if self.model.guard(expand(ym), mode, k, fs) > 0.0:
                     continue
                 i = int(np.searchsorted(sol.t, tm, side="left"))
                 if i == 0:
                     continue
                 t_lo = float(sol.t[i - 1])
-                if not self.model.guard(sol.y[:, i - 1], mode, k, fs) > 0.0:
+                if not self.model.guard(expand(sol.y[:, i - 1]), mode, k, fs) > 0.0:
                     continue
 
                 def g(t, k=k):
-                    return self.model.guard(sol.sol(t), mode, k, fs)
+                    return self.model.guard(expand(sol.sol(t)), mode, k, fs)
 
                 root = brentq(g, t_lo, float(tm), xtol=4 * _EPS, rtol=4 * _EPS)
                 if best is None or root < best[0]:
@@ -633,22 +895,22 @@ class _Integrator:
 
         A segment starts with a new field, or just after a switch. In double support: a foot
         whose roll acceleration points out (g0 or g1 <= 0, the more negative first) or a pitch
-        margin below 0; in single support any guard below 0 (a normal force below 0: the
-        foot lifts).
+        margin below 0; elsewhere any guard below 0 (a normal force below 0: the foot lifts;
+        a gap below 0 in flight: it touches down).
         """
         if mode == _DS and (g[0] <= 0.0 or g[1] <= 0.0):
             return 0 if g[0] <= g[1] else 1
         below = np.flatnonzero(g < 0.0)
         return int(below[0]) if below.size else -1
 
-    def _settle(self, y, mode, t, ev=None):
+    def _settle(self, y, mode, t):
         """Apply at once the transitions of the guards already violated at (t, y).
 
-        Returns (event, mode): the first event (``ev`` if given), EV_IMPACT for an impact
-        into a double support that cannot hold, or a terminal event; None when nothing was
-        violated.
+        Returns (event, mode): the first event, EV_IMPACT for an impact into a double support
+        that cannot hold, or a terminal event; None when nothing was violated.
         """
         model = self.model
+        ev = None
         for _ in range(8):
             model.derivative(y, mode, self.fs)
             k = self._violated(model.guards(y, mode, self.fs), mode)
@@ -664,51 +926,61 @@ class _Integrator:
         return core.EV_FAIL_EVENTS, mode
 
     def advance(self, y, mode, t, t_stop):
-        """Integrate from (t, y) until t_stop or the first impact / double-support switch.
+        """Integrate from (t, y) until t_stop or the first event that `stops` the call.
 
-        ``y`` is updated in place. The Coulomb friction state is set from the velocities at
-        the start (stuck where a slot's velocity is exactly zero and it can hold) and after
-        every change of contact state, and carried across the friction events in between.
-        Returns (event code, mode, t).
+        ``y`` (14) is updated in place. Each contact state integrates its own components
+        (`active`). The Coulomb friction state is set from the velocities at the start
+        (stuck where a slot's velocity is exactly zero and it can hold) and after every
+        change of contact state, and carried across the friction events in between. A flight
+        longer than ``max_flight`` ends with EV_FLIGHT_TIMEOUT. Returns (event code, mode, t).
         """
         model = self.model
         if not np.all(np.isfinite(y)):
             return core.EV_FAIL_NONFINITE, mode, t
+        if mode == _FLIGHT and not math.isfinite(self.t_lift):
+            self.t_lift = t  # a run that starts in flight
         try:
             self.fs = model.friction_state(y, mode)
             ev, mode = self._settle(y, mode, t)  # guards that the new field left violated
         except DynamicsError:
             return core.EV_FAIL_NONFINITE, mode, t
-        if ev is not None and ev not in (core.EV_EDGE, core.EV_FRICTION):
+        if ev is not None and (ev in _TERMINAL or self.stops(ev)):
             return ev, mode, t
         stalled = 0
         n_events = 0
         while t < t_stop:
+            t_end = t_stop
+            if mode == _FLIGHT:
+                t_end = min(t_stop, self.t_lift + self.max_flight)
+                if not t < t_end:
+                    return core.EV_FLIGHT_TIMEOUT, mode, t
             fs = self.fs
+            idx = active(mode)
+            expand = self._expander(idx)
             try:
                 g = model.guards(y, mode, fs)
             except DynamicsError:
                 return core.EV_FAIL_NONFINITE, mode, t
 
-            def fun(t, yy, mode=mode, fs=fs):
-                return model.derivative(yy, mode, fs)
+            def fun(t, z, mode=mode, fs=fs, idx=idx, expand=expand):
+                return model.derivative(expand(z), mode, fs)[idx]
 
             t_start = t
-            first = None if self.first_step is None else min(self.first_step, t_stop - t)
+            first = None if self.first_step is None else min(self.first_step, t_end - t)
             try:
                 sol = solve_ivp(
                     fun,
-                    (t, t_stop),
-                    y.copy(),
+                    (t, t_end),
+                    y[idx].copy(),
                     method=self.method,
                     rtol=self.rtol,
-                    atol=self.atol,
-                    events=self._events(mode, fs, t, g),
+                    atol=self.atol[idx],
+                    events=self._events(mode, fs, t, g, expand),
                     max_step=self.max_step,
                     first_step=first,
                     dense_output=True,
                 )
-                missed = None if sol.status == -1 else self._missed(sol, mode, fs)
+                missed = None if sol.status == -1 else self._missed(sol, mode, fs, expand)
             except DynamicsError:
                 return core.EV_FAIL_NONFINITE, mode, t
             self.nfev += sol.nfev
@@ -717,22 +989,24 @@ class _Integrator:
                 n = int(np.searchsorted(sol.t, missed[0], side="left"))
             self.steps += n - 1
             for i in range(1, n):
-                self._store(sol.t[i], sol.y[:, i], mode)
+                self._store(sol.t[i], expand(sol.y[:, i]), mode)
             if sol.status == -1:
-                y[:] = sol.y[:, -1]
+                y[:] = expand(sol.y[:, -1])
                 return core.EV_FAIL_STEP, mode, float(sol.t[-1])
             if missed is not None:
                 t, kev = missed
-                y[:] = sol.sol(t)
+                y[:] = expand(sol.sol(t))
                 self.steps += 1
                 self._store(t, y, mode)
             else:
-                y[:] = sol.y[:, -1]
+                y[:] = expand(sol.y[:, -1])
                 if mode == _DS:  # the yaw rate of double support follows from the constraints
                     y[7] = model.velocities(y, mode)[3]
                 if sol.status == 0:
-                    t = t_stop
-                    break
+                    t = t_end
+                    if t_end == t_stop:
+                        break
+                    continue  # the flight's time is up: EV_FLIGHT_TIMEOUT above
                 t = float(sol.t[-1])
                 # the guard that fired first (solve_ivp stops at the earliest terminal root)
                 kev = min(
@@ -746,28 +1020,62 @@ class _Integrator:
             if stalled > _MAX_STALLED_SWITCHES:
                 return core.EV_FAIL_STEPS, mode, t
             try:
-                ev, mode = self._switch(y, mode, t, kev)
+                ev, ev2, mode = self._switch(y, mode, t, kev)
             except DynamicsError:
                 return core.EV_FAIL_NONFINITE, mode, t
-            if ev not in (core.EV_EDGE, core.EV_FRICTION):
+            if ev in _TERMINAL or self.stops(ev):
                 return ev, mode, t
+            if ev2 is not None and (ev2 in _TERMINAL or self.stops(ev2)):
+                return ev2, mode, t
         return core.EV_TIME, mode, t
 
     def _switch(self, y, mode, t, kev):
-        """The event of guard ``kev`` at (t, y), and those it leaves violated; y in place."""
+        """The event of guard ``kev`` at (t, y), and the first of those it leaves violated.
+
+        y is updated in place. Returns (event, first settled event or None, mode).
+        """
         ev, mode = self._transition(y, mode, t, kev)
         if ev in _TERMINAL:
-            return ev, mode
-        ev, mode = self._settle(y, mode, t, ev)
-        if ev not in _TERMINAL:
-            self._store(t, y, mode)
-        return ev, mode
+            return ev, None, mode
+        ev2, mode = self._settle(y, mode, t)
+        if ev2 in _TERMINAL:
+            return ev2, None, mode
+        if ev == core.EV_DS_ENTER and ev2 == core.EV_DS_EXIT:
+            ev, ev2 = core.EV_IMPACT, None  # a double support that cannot hold
+        self._store(t, y, mode)
+        return ev, ev2, mode
+
+    def _note_impact(self, y_new, mode_new, lam):
+        """Keep the multipliers Λ of an impact map and their sum."""
+        self.impulse = lam
+        self.impulse_total = self.model.total(float(y_new[3]), mode_new, lam)
 
     def _transition(self, y, mode, t, kev):
         """Apply the discrete transition of guard ``kev`` at (t, y); y is updated in place."""
         model = self.model
         new_mode = mode
-        if kev >= 4:
+        geo = geometry(mode)  # the rolling geometry of a single-support or sliding state
+        if mode == _FLIGHT:
+            if kev >= 2:
+                return core.EV_FALL, mode  # a pitch or the roll limit in the air
+            # touchdown: a plastic impact onto the rolling state of the foot that touched
+            new_mode = model.landing(y, kev)
+            y_new, lam = model.impact(y, mode, new_mode)
+            y[:] = y_new
+            self._note_impact(y_new, new_mode, lam)
+            ev = core.EV_TOUCHDOWN
+        elif mode >= _SLIDE and kev == 3:
+            # λ reached zero: into flight with q, q̇ continuous
+            model.take_off(y, mode)
+            self.t_lift = t
+            new_mode, ev = _FLIGHT, core.EV_LIFTOFF
+        elif mode >= _SLIDE and kev == 4:
+            # the foot would carry load again: a plastic impact stops its slip
+            y_new, lam = model.impact(y, mode, geo)
+            y[:] = y_new
+            self._note_impact(y_new, geo, lam)
+            new_mode, ev = geo, core.EV_STICK
+        elif kev >= 4:
             # Coulomb friction: a slipping slot reached zero velocity (it sticks, with its
             # velocity exactly zero), or a stuck one can no longer be held (it slips on the
             # way the holding force would otherwise push it back)
@@ -790,25 +1098,33 @@ class _Integrator:
             else:
                 return core.EV_FALL, mode
         elif kev == 3:
-            return core.EV_LIFTOFF, mode
+            # the rolling contact's normal force reached zero: flight, or sliding unloaded
+            new_mode = model.lift_off(y, mode)
+            if new_mode == _FLIGHT:
+                self.t_lift = t
+                ev = core.EV_LIFTOFF
+            else:
+                ev = core.EV_SLIDE
         elif kev == 2:
             return core.EV_FALL, mode
         elif kev == 1:
-            if mode in (_C, _D):
+            if geo in (_C, _D):
                 return core.EV_FALL, mode
             ev = core.EV_EDGE
-            new_mode = _C if mode == _A else _D
-            y[2] = model.alpha if mode == _A else -model.alpha
-        elif mode in (_C, _D):
+            # the same foot on its sole, rolling or sliding as before
+            new_mode = mode + ((_C if geo == _A else _D) - geo)
+            y[2] = model.alpha if geo == _A else -model.alpha
+        elif geo in (_C, _D):
             ev = core.EV_EDGE
-            new_mode = _A if mode == _C else _B
-            y[2] = model.alpha if mode == _C else -model.alpha
+            new_mode = mode + ((_A if geo == _C else _B) - geo)
+            y[2] = model.alpha if geo == _C else -model.alpha
         else:
-            # stance switch at φ = 0: plastic impact onto the other foot
+            # stance switch at φ = 0: plastic impact onto the other foot (from rolling or
+            # sliding on the inner edge)
             y[2] = 0.0
             self.y_pre = y.copy()
             self.mode_pre = mode
-            target = _B if mode == _A else _A
+            target = _B if geo == _A else _A
             y_new, lam = model.impact(self.y_pre, mode, target)
             moving_in = y_new[6] < 0.0 if target == _B else y_new[6] > 0.0
             zeno = abs(y_new[6]) < self.ds_speed or t - self.t_last_impact < self.ds_interval
@@ -819,8 +1135,7 @@ class _Integrator:
                 y_new, lam = model.impact(self.y_pre, mode, _DS)
                 new_mode, ev = _DS, core.EV_DS_ENTER
             y[:] = y_new
-            self.impulse = lam
-            self.impulse_total = model.total(float(y_new[3]), new_mode, lam)
+            self._note_impact(y_new, new_mode, lam)
         if new_mode != mode:
             self.fs = model.friction_state(y, new_mode)
         mode = new_mode
@@ -835,18 +1150,37 @@ class ReferenceRobot:
 
     Args:
         integ: the `_Integrator` (its model holds the parameters, the slope and the field).
-        y: internal initial state (10,).
-        mode: initial contact state.
+        y: internal initial state (14,; a rolling or ds state may be given by its first ten
+            entries, the base slots are then 0).
+        mode: initial contact state (0..9, `core.MODE_NAMES`).
     """
 
     def __init__(self, integ: _Integrator, y, mode: int):
         """Start at t = 0 from (y, mode)."""
         self.integ = integ
-        self.y = np.array(y, dtype=float)
+        y = np.array(y, dtype=float).reshape(-1)
+        if y.shape[0] == core.N_YC and int(mode) < _FLIGHT:
+            y = np.concatenate([y, np.zeros(_N_Y - core.N_YC)])
+        if y.shape[0] != _N_Y:
+            raise ValueError(f"an internal state has {_N_Y} values, got {y.shape[0]}")
+        self.y = y
         self.mode = int(mode)
         self.t = 0.0
         #: the multipliers Λ (N·s) of the new contact(s) at every stance switch reported
         self.multipliers: list[np.ndarray] = []
+
+    @property
+    def mask(self) -> int:
+        """The `core.STOP_*` bits of the non-terminal events that end an `advance` call.
+
+        `core.STOP_DEFAULT` (stance and double-support switches) unless changed, as the
+        compiled `Stepper`'s ``mask``.
+        """
+        return self.integ.stop_mask
+
+    @mask.setter
+    def mask(self, bits: int) -> None:
+        self.integ.stop_mask = int(bits)
 
     @property
     def y_pre(self) -> np.ndarray:
@@ -859,9 +1193,10 @@ class ReferenceRobot:
         return self.integ.mode_pre
 
     def impact_detail(self) -> np.ndarray:
-        """The ground's impulse on the robot at the last stance switch (3, N·s, a copy).
+        """The ground's impulse on the robot at the last impact map (3, N·s, a copy).
 
-        The sum of the new contacts' multipliers Λ (`ReferenceModel.total`).
+        A stance switch, a touchdown or a sliding foot that sticks: the sum of the new
+        contacts' multipliers Λ (`ReferenceModel.total`).
         """
         return self.integ.impulse_total.copy()
 
@@ -902,8 +1237,9 @@ def simulate(
         schedule: field schedule (``reset``, ``command``, ``notify``).
         t_end: duration (s).
         slope: inclination β (rad).
-        y: internal initial state (10,): θ1, θ2, φ, ψ, θ̇1, θ̇2, φ̇, ψ̇, X, Y.
-        mode: initial contact state (0..4).
+        y: internal initial state (14,): θ1, θ2, φ, ψ, θ̇1, θ̇2, φ̇, ψ̇, X, Y, then Z, Ẋ, Ẏ, Ż
+            (states in flight; see `bigfoot_gym.sim.layout`).
+        mode: initial contact state (0..9).
         record: keep every accepted step (True) or only the start and the end (False).
         stall_time: end with status "stalled" after this long (s) in double support without a
             stance switch.
@@ -911,8 +1247,9 @@ def simulate(
         atol: absolute tolerance of `solve_ivp` (scaled by 1e-3 for X, Y, in metres).
         method: `solve_ivp` method ("DOP853", "RK45", ...).
         **solver_opts: the other options of `core.make_opts`: ``hmax`` (-> ``max_step``),
-            ``h0`` (-> ``first_step``), ``ds_speed``, ``ds_interval`` and ``max_events``
-            (most events in one constant-field segment) are used; ``hmin`` and ``max_steps``
+            ``h0`` (-> ``first_step``), ``ds_speed``, ``ds_interval``, ``max_events``
+            (most events in one constant-field segment) and ``max_flight`` (longest flight,
+            s; then "flight_timeout") are used; ``hmin`` and ``max_steps``
             are accepted and ignored (solve_ivp has its own controls).
 
     Returns:
@@ -945,6 +1282,7 @@ def simulate(
         opts["ds_interval"],
         record,
         opts["max_events"],
+        opts["max_flight"],
     )
     robot = ReferenceRobot(integ, y, mode)
     integ.record = True
@@ -973,11 +1311,11 @@ def simulate(
 def contact_forces(params, slope: float, Y, modes, seg, fields) -> np.ndarray:
     """Ground force on the robot (n, 3; platform frame, N) of each state, by the KKT system.
 
-    Row k of Y (n, 10) in contact state ``modes[k]`` with the field of row ``seg[k]`` of
+    Row k of Y (n, 14) in contact state ``modes[k]`` with the field of row ``seg[k]`` of
     ``fields`` (m, 3: P_m, φ_m, ψ_m); the friction state from the velocities
     (`ReferenceModel.friction_state`); in double support the total of both contacts
-    (`ReferenceModel.contact_force`). nan where the dynamics fail. The reference's form of
-    `bigfoot_gym.sim.core.contact_forces`.
+    (`ReferenceModel.contact_force`), in flight 0, sliding (0, 0, λ). nan where the
+    dynamics fail. The reference's form of `bigfoot_gym.sim.core.contact_forces`.
     """
     model = ReferenceModel(params, slope)
     F = np.full((len(Y), 3), np.nan)
