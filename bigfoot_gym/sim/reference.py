@@ -68,7 +68,14 @@ from bigfoot_gym.sim import core
 from bigfoot_gym.sim.drive import drive
 from bigfoot_gym.sim.trajectory import build
 
-__all__ = ["DynamicsError", "ReferenceModel", "ReferenceRobot", "contact_forces", "simulate"]
+__all__ = [
+    "DynamicsError",
+    "ReferenceModel",
+    "ReferenceRobot",
+    "contact_forces",
+    "make_robot",
+    "simulate",
+]
 
 # Plain-Python versions of the generated kernels (never the compiled dispatchers).
 _MASS_MATRIX = _gk.mass_matrix.py_func
@@ -1211,6 +1218,72 @@ class ReferenceRobot:
             self.multipliers.append(self.integ.impulse.copy())
         return core.EV_NAMES[ev]
 
+    def take_records(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The records (t, y (n, 14), mode) kept since the last call, and forget them.
+
+        Empty unless the integrator records (``record=True`` in `make_robot`).
+        """
+        integ = self.integ
+        out = (
+            np.array(integ.rec_t, dtype=float),
+            np.array(integ.rec_y, dtype=float).reshape(-1, _N_Y),
+            np.array(integ.rec_m, dtype=np.int64),
+        )
+        integ.rec_t, integ.rec_y, integ.rec_m = [], [], []
+        return out
+
+
+def make_robot(
+    params,
+    slope: float,
+    y,
+    mode: int,
+    *,
+    record: bool = False,
+    rtol: float = 1e-10,
+    atol: float = 1e-12,
+    method: str = "DOP853",
+    **solver_opts,
+) -> ReferenceRobot:
+    """A `ReferenceRobot` at t = 0 in (y, mode), the reference's counterpart of a `Stepper`.
+
+    Args:
+        params: `BigFootParams`.
+        slope: inclination β (rad).
+        y: internal state (14,; or 10 for a rolling or ds state).
+        mode: contact state (0..9).
+        record: keep every accepted step and event point (`ReferenceRobot.take_records`).
+        rtol: relative tolerance of `solve_ivp`.
+        atol: absolute tolerance of `solve_ivp` (scaled by 1e-3 for the base's slots).
+        method: `solve_ivp` method.
+        **solver_opts: as in `simulate`.
+
+    Raises:
+        TypeError: for an option that `core.make_opts` does not know.
+        ValueError: for ``fixed_step`` > 0 (not supported here).
+    """
+    unknown = set(solver_opts) - set(_OPT_DEFAULTS)
+    if unknown:
+        raise TypeError(f"unknown solver option(s): {', '.join(sorted(unknown))}")
+    opts = {**_OPT_DEFAULTS, **solver_opts}
+    if opts["fixed_step"] > 0.0:
+        raise ValueError("fixed_step is not supported by the scipy backend")
+    h0 = solver_opts.get("h0")  # solve_ivp chooses the first step unless it is given
+    integ = _Integrator(
+        ReferenceModel(params, slope),
+        rtol,
+        atol,
+        method,
+        opts["hmax"],
+        h0,
+        opts["ds_speed"],
+        opts["ds_interval"],
+        record,
+        opts["max_events"],
+        opts["max_flight"],
+    )
+    return ReferenceRobot(integ, y, mode)
+
 
 def simulate(
     params,
@@ -1263,28 +1336,10 @@ def simulate(
         TypeError: for an option that `core.make_opts` does not know.
         ValueError: for ``fixed_step`` > 0 (not supported here).
     """
-    unknown = set(solver_opts) - set(_OPT_DEFAULTS)
-    if unknown:
-        raise TypeError(f"unknown solver option(s): {', '.join(sorted(unknown))}")
-    opts = {**_OPT_DEFAULTS, **solver_opts}
-    if opts["fixed_step"] > 0.0:
-        raise ValueError("fixed_step is not supported by the scipy backend")
-    h0 = solver_opts.get("h0")  # solve_ivp chooses the first step unless it is given
-    model = ReferenceModel(params, slope)
-    integ = _Integrator(
-        model,
-        rtol,
-        atol,
-        method,
-        opts["hmax"],
-        h0,
-        opts["ds_speed"],
-        opts["ds_interval"],
-        record,
-        opts["max_events"],
-        opts["max_flight"],
+    robot = make_robot(
+        params, slope, y, mode, record=record, rtol=rtol, atol=atol, method=method, **solver_opts
     )
-    robot = ReferenceRobot(integ, y, mode)
+    integ, model = robot.integ, robot.integ.model
     integ.record = True
     integ._store(0.0, robot.y, robot.mode)
     integ.record = record
