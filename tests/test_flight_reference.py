@@ -39,7 +39,18 @@ FLIGHT_EVENTS = {"lift_off", "touchdown", "slide", "stick"}
 HOPS = {
     "P5-4ms": ((5.0, math.radians(-90.0), 0.0, 0.004), (0.0, 0.0, 0.0, 0.056)),
     "P4-10ms": ((4.0, math.radians(-90.0), 0.0, 0.010), (0.0, 0.0, 0.0, 0.050)),
+    # two in which a sliding foot sticks again (from other starts: see START)
+    "stick-hop": (
+        (2.563, math.radians(77.73), math.radians(48.13), 0.011569),
+        (0.0, 0.0, 0.0, 0.048431),
+    ),
+    "stick-slide": (
+        (5.671, math.radians(-21.71), math.radians(32.83), 0.016026),
+        (0.0, 0.0, 0.0, 0.043974),
+    ),
 }
+#: the start of each program other than REST: at rest with this roll φ (rad)
+START = {"stick-hop": -0.2611, "stick-slide": -0.3166}
 
 
 def _drive(robot, segs):
@@ -65,7 +76,9 @@ def _hop(name):
     flight event and edge switch."""
     stepper = Stepper(P0, rtol=RTOL, atol=ATOL)
     stepper.mask |= core.STOP_FLIGHT | core.STOP_EDGE
-    stepper.reset(REST)
+    start = list(REST)
+    start[2] = START.get(name, REST[2])
+    stepper.reset(start)
     robot = make_robot(P0, 0.0, stepper.y.copy(), stepper.mode, rtol=RTOL, atol=ATOL)
     robot.mask |= core.STOP_FLIGHT | core.STOP_EDGE
     return _drive(stepper, HOPS[name]), _drive(robot, HOPS[name])
@@ -86,7 +99,7 @@ def test_backends_take_the_same_hop(name):
     fast, ref = _hop(name)
     assert [(e[1], e[2]) for e in ref] == [(e[1], e[2]) for e in fast]
     names = {e[1] for e in fast}
-    assert {"lift_off", "touchdown"} <= names
+    assert {"lift_off", "touchdown"} <= names or {"slide", "stick"} <= names
     if name == "P4-10ms":  # touchdown, the foot slides unloaded and takes off again
         assert "slide" in names and [e[1] for e in fast].count("lift_off") >= 2
         assert any(core.MODE_SA <= e[2] <= core.MODE_SD for e in fast)
@@ -136,13 +149,15 @@ def _hop_schedule(name):
 
 @pytest.mark.parametrize("name", sorted(HOPS))
 def test_simulate_records_flight_and_sliding_modes(name):
-    kw = {"initial": REST, "rtol": RTOL, "atol": ATOL}
+    start = list(REST)
+    start[2] = START.get(name, REST[2])
+    kw = {"initial": start, "rtol": RTOL, "atol": ATOL}
     t_end = sum(s[3] for s in HOPS[name])
     fast = simulate(P0, _hop_schedule(name), t_end, **kw)
     ref = simulate(P0, _hop_schedule(name), t_end, backend="scipy", **kw)
     assert ref.status == fast.status
     assert set(ref.mode.tolist()) == set(fast.mode.tolist())
-    assert core.MODE_FLIGHT in ref.mode
+    assert np.any(ref.mode >= core.MODE_FLIGHT)
     F = ref.contact_force
     air = ref.mode == core.MODE_FLIGHT
     np.testing.assert_array_equal(F[air], 0.0)
@@ -346,3 +361,11 @@ def test_a_rolling_foot_pulled_off_takes_off_in_the_reference():
     assert robot.t == 0.0 and robot.mode == core.MODE_FLIGHT
     sim = simulate(P0, ConstantField(5.0, math.radians(-90.0), 0.0), 0.002, initial=REST)
     assert sim.mode[1] == core.MODE_FLIGHT
+
+
+@pytest.mark.parametrize("name", sorted(START))
+def test_the_sticking_programs_stick(name):
+    """The programs chosen to compare the stick rule do exercise it (in both backends)."""
+    core_run, ref_run = _hop(name)
+    assert "stick" in [e[1] for e in core_run]
+    assert "stick" in [e[1] for e in ref_run]

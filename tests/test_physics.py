@@ -26,7 +26,7 @@ def paper_hs(**kw):
 
 
 def random_state(rng, mode, p=P0):
-    """A random state y (10,) inside the region of contact state `mode`."""
+    """A random state y (14,) inside the region of contact state `mode`."""
     al = p.alpha
     y = np.zeros(core.N_Y)
     y[0:2] = rng.uniform(-0.6, 0.6, 2)
@@ -57,8 +57,10 @@ def mirror(y):
     m[[0, 1]] = y[[1, 0]]
     m[[4, 5]] = y[[5, 4]]
     m[[2, 3, 6, 7]] = -np.asarray(y)[[2, 3, 6, 7]]
-    if len(m) == 10:
+    if len(m) >= 10:
         m[9] = -y[9]
+    if len(m) == 14:
+        m[12] = -y[12]  # Ẏ
     return m
 
 
@@ -261,7 +263,7 @@ def test_rhs_mirror_symmetry_pointwise():
             b, bm = np.empty(3), np.empty(3)
             core.field_vector(0.7, fm, pm, beta, pa, b)
             core.field_vector(0.7, -fm, -pm, beta, pa, bm)
-            d1, d2 = np.empty(10), np.empty(10)
+            d1, d2 = np.empty(core.N_Y), np.empty(core.N_Y)
             assert core.rhs(y, mode, pa, beta, b, w, d1)
             assert core.rhs(mirror(y), MIRROR_MODE[mode], pa, beta, bm, w, d2)
             np.testing.assert_allclose(d2, mirror(d1), rtol=1e-10, atol=1e-10)
@@ -296,7 +298,7 @@ def test_impact_map(case):
     old, new, y = case
     pa = P0.to_array()
     w = np.empty(core.W_SIZE)
-    yp = np.empty(10)
+    yp = np.empty(core.N_Y)
     assert core.impact_project(y, old, new, pa, w, yp)
     q, qdm = q_qd(y, old)
     _, qdp = q_qd(yp, new)
@@ -324,9 +326,9 @@ def test_double_support_impact_and_rest():
     """A slow landing ends in double support: both edges at rest, φ̇ = 0, energy lost."""
     pa = P0.to_array()
     w = np.empty(core.W_SIZE)
-    y = np.zeros(10)
+    y = np.zeros(core.N_Y)
     y[[0, 1, 4, 5, 6, 7]] = [0.1, -0.1, 0.5, -0.2, -0.3, 0.4]
-    yp = np.empty(10)
+    yp = np.empty(core.N_Y)
     assert core.impact_project(y, 0, core.MODE_DS, pa, w, yp)
     assert yp[2] == 0.0 and yp[6] == 0.0
     q, qdm = q_qd(y, 0)

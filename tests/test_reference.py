@@ -30,9 +30,9 @@ FIELDS = [
 
 
 def _random_state(rng, mode, p):
-    """A state (10) with φ inside the region of ``mode`` (ds: φ = φ̇ = 0, consistent ψ̇)."""
+    """A state (14) with φ inside the region of ``mode`` (ds: φ = φ̇ = 0, consistent ψ̇)."""
     al = p.alpha
-    y = np.empty(core.N_Y)
+    y = np.zeros(core.N_Y)
     y[0:2] = rng.uniform(-1.0, 1.0, 2)
     y[3] = rng.uniform(-math.pi, math.pi)
     y[4:8] = rng.normal(0.0, 3.0, 4)
@@ -359,7 +359,7 @@ def test_coulomb_dynamics_and_holding_forces_match_core(mode, p, slope, field):
         ok, *dy = core.deriv(y, mode, pa, slope, b, w, fs)
         assert ok
         lam = w[core.W_HOLD[0] : core.W_HOLD[1]].copy()
-        d_ref = model.derivative(y, mode, fs)
+        d_ref = model.derivative(y, mode, fs)[: core.N_YC]  # a rolling state: the first ten
         _assert_close(d_ref, dy, RTOL_DYN)
         _assert_close(model.holding_forces(y, mode, fs), lam, RTOL_DYN)
         for k in range(3):

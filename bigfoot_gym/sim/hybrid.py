@@ -75,6 +75,7 @@ from bigfoot_gym.sim.layout import (
     O_RTOL,
     S_AIRTIME,
     S_H,
+    S_MODE_PRE,
     S_REJECTED,
     S_RHS,
     S_STEPS,
@@ -197,6 +198,7 @@ def transition(y, mode, kev, t, p, beta, b, opts, state, w, fs, y_pre):
             y[I_PHI] = alpha_of(p) if geo == MODE_C else -alpha_of(p)
         else:
             # stance switch at φ = 0: plastic impact
+            state[S_MODE_PRE] = mode
             y[I_PHI] = 0.0
             for i in range(N_Y):
                 y_pre[i] = y[i]

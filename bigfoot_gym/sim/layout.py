@@ -96,6 +96,7 @@ __all__ = [
     "S_H",
     "S_IMPULSE",
     "S_IMPULSE_MAX",
+    "S_MODE_PRE",
     "S_MODES",
     "S_N_MIN",
     "S_RATIO_MAX",
@@ -277,7 +278,7 @@ N_OPTS = 11
 #: smallest normal force N at the end of an accepted step of single support (N; +inf: none),
 #: the largest |F_t| / N there (−inf: none) and the contact states visited (a bitmask, bit k
 #: for state k); then the time spent in flight (s, cumulative since the reset) and the time
-#: of the last lift-off (s).
+#: of the last lift-off (s), the contact state before the last stance switch (−1: none yet).
 S_H, S_T_IMPACT, S_STEPS, S_RHS, S_REJECTED = range(5)
 S_IMPULSE = 5
 S_SWITCHES = S_IMPULSE + 3
@@ -287,7 +288,8 @@ S_RATIO_MAX = S_N_MIN + 1
 S_MODES = S_RATIO_MAX + 1
 S_AIRTIME = S_MODES + 1
 S_T_LIFT = S_AIRTIME + 1
-N_SOLVER = S_T_LIFT + 1
+S_MODE_PRE = S_T_LIFT + 1
+N_SOLVER = S_MODE_PRE + 1
 
 
 def new_solver_state() -> np.ndarray:
@@ -303,6 +305,7 @@ def new_solver_state() -> np.ndarray:
     s[S_N_MIN] = math.inf
     s[S_RATIO_MAX] = -math.inf
     s[S_T_LIFT] = -math.inf
+    s[S_MODE_PRE] = -1.0
     return s
 
 

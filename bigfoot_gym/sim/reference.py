@@ -1339,6 +1339,7 @@ def simulate(
     robot = make_robot(
         params, slope, y, mode, record=record, rtol=rtol, atol=atol, method=method, **solver_opts
     )
+    robot.mask |= core.STOP_FLIGHT  # lift-offs and touchdowns go into the events
     integ, model = robot.integ, robot.integ.model
     integ.record = True
     integ._store(0.0, robot.y, robot.mode)

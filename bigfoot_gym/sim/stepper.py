@@ -70,7 +70,8 @@ class Stepper:
     Attributes:
         y: internal state (14,): θ1, θ2, φ, ψ, θ̇1, θ̇2, φ̇, ψ̇, X, Y (X = −x, Y = −y), then
             Z, Ẋ, Ẏ, Ż (the base, states in flight; see `bigfoot_gym.sim.layout`).
-        mode: contact state (0..4 = a, b, c, d, double support).
+        mode: contact state (0..4 = a, b, c, d, double support, 5 = flight, 6..9 = sliding
+            on the geometry of a..d; `core.MODE_NAMES`).
         t: time (s).
         y_pre: state just before the last stance switch.
         solver: the carried solver state (`core.new_solver_state`; counters and step size).
@@ -139,8 +140,11 @@ class Stepper:
 
         Returns:
             The event that ended the call: "time", "impact", "double_support_enter",
-            "double_support_exit", or a terminal one ("fall", "lift_off", "non_finite",
-            "step_underflow", "too_many_steps"); "edge_switch" only with ``stop_on_edge``.
+            "double_support_exit", or a terminal one ("fall", "flight_timeout", "non_finite",
+            "step_underflow", "too_many_steps", "too_many_events"); "edge_switch" only with
+            ``stop_on_edge``; "lift_off", "touchdown", "slide", "stick" only where ``mask``
+            has `core.STOP_FLIGHT` (`simulate` sets it; the environments do not: their
+            steps fly through).
         """
         f = self._field
         f[0], f[1], f[2] = P_m, phi_m, psi_m
@@ -179,12 +183,12 @@ class Stepper:
 
     @property
     def mode_pre(self) -> int:
-        """Contact state just before the last stance switch.
+        """Contact state just before the last stance switch (−1 before the first).
 
-        A stance switch happens only from an inner edge: a when rolling down onto B (φ̇ < 0),
-        else b.
+        A stance switch happens from an inner edge, rolling (a, b) or sliding on it (slide_a,
+        slide_b).
         """
-        return core.MODE_A if self.y_pre[core.I_DPHI] < 0.0 else core.MODE_B
+        return int(self.solver[core.S_MODE_PRE])
 
     def impact_detail(self) -> np.ndarray:
         """The ground's impulse on the robot at the last stance switch (3,), a copy.
@@ -241,7 +245,7 @@ class Stepper:
         """The records kept since the last call, and forget them.
 
         Returns:
-            (t (n,) in s, y (n, 10) internal states as `y`, mode (n,) contact states), in time
+            (t (n,) in s, y (n, 14) internal states as `y`, mode (n,) contact states), in time
             order; an event appears twice at its time, before and after the switch.
         """
         self._flush()
