@@ -527,12 +527,12 @@ def advance(
             return EV_BUFFER, mode, t, nrec
         hh = min(h, t_stop - t)
         last = hh >= t_stop - t
-        ok = dp_step(y, mode, p, beta, b, hh, K, w, ynew, ytmp, fs)
+        n_act = N_YC if mode < MODE_FLIGHT else N_Y
+        ok = dp_step(y, mode, p, beta, b, hh, K, w, ynew, ytmp, fs, n_act)
         state[S_RHS] += 6
         if fixed > 0.0:
             err = 0.0 if ok else 2.0
         else:
-            n_act = N_YC if mode < MODE_FLIGHT else N_Y
             err = error_norm(y, ynew, K, hh, rtol, atol, n_act) if ok else 2.0
             if not math.isfinite(err):
                 err = 2.0

@@ -86,34 +86,38 @@ def dense(y0, K, h, theta, out):
 
 
 @njit(cache=True)
-def dp_step(y, mode, p, beta, b, h, K, w, ynew, ytmp, fs):
+def dp_step(y, mode, p, beta, b, h, K, w, ynew, ytmp, fs, n):
     """One Dormand–Prince step from y with K[0] = f(y) already set. Fills K[1..6], ynew.
 
-    Returns False if a stage evaluation failed.
+    Only the first n components are integrated (the contact state's own: `N_YC` rolling);
+    the others are carried over unchanged. Returns False if a stage evaluation failed.
     """
-    for i in range(N_Y):
+    for i in range(n, N_Y):
+        ytmp[i] = y[i]
+        ynew[i] = y[i]
+    for i in range(n):
         ytmp[i] = y[i] + h * _A21 * K[0, i]
     if not rhs_row(ytmp, mode, p, beta, b, w, K, np.int64(1), fs):
         return False
-    for i in range(N_Y):
+    for i in range(n):
         ytmp[i] = y[i] + h * (_A31 * K[0, i] + _A32 * K[1, i])
     if not rhs_row(ytmp, mode, p, beta, b, w, K, np.int64(2), fs):
         return False
-    for i in range(N_Y):
+    for i in range(n):
         ytmp[i] = y[i] + h * (_A41 * K[0, i] + _A42 * K[1, i] + _A43 * K[2, i])
     if not rhs_row(ytmp, mode, p, beta, b, w, K, np.int64(3), fs):
         return False
-    for i in range(N_Y):
+    for i in range(n):
         ytmp[i] = y[i] + h * (_A51 * K[0, i] + _A52 * K[1, i] + _A53 * K[2, i] + _A54 * K[3, i])
     if not rhs_row(ytmp, mode, p, beta, b, w, K, np.int64(4), fs):
         return False
-    for i in range(N_Y):
+    for i in range(n):
         ytmp[i] = y[i] + h * (
             _A61 * K[0, i] + _A62 * K[1, i] + _A63 * K[2, i] + _A64 * K[3, i] + _A65 * K[4, i]
         )
     if not rhs_row(ytmp, mode, p, beta, b, w, K, np.int64(5), fs):
         return False
-    for i in range(N_Y):
+    for i in range(n):
         ynew[i] = y[i] + h * (
             _B1 * K[0, i] + _B3 * K[2, i] + _B4 * K[3, i] + _B5 * K[4, i] + _B6 * K[5, i]
         )
