@@ -239,29 +239,12 @@ def guards(y, mode, p, beta, b, w, g, need_force, fs):
         return
     # the kinematic guards, written out (they are the lines of `guard_lines`; a test holds
     # the two equal): this runs at every step end and every trial point of an event
-    al = alpha_of(p)
-    rl = p[P_roll_limit]
     pl = p[P_pitch_limit]
-    phi = y[I_PHI]
     g[G_FRICTION] = 1.0
     g[G_FRICTION + 1] = 1.0
     g[G_FRICTION + 2] = 1.0
-    if mode == MODE_A:
-        g[0] = phi
-        g[1] = al - phi
-        g[2] = pl - abs(y[I_TH1])
-    elif mode == MODE_C:
-        g[0] = phi - al
-        g[1] = rl - phi
-        g[2] = pl - abs(y[I_TH1])
-    elif mode == MODE_B:
-        g[0] = -phi
-        g[1] = al + phi
-        g[2] = pl - abs(y[I_TH2])
-    elif mode == MODE_D:
-        g[0] = -phi - al
-        g[1] = rl + phi
-        g[2] = pl - abs(y[I_TH2])
+    if mode < MODE_DS:
+        _single_guards(y, mode, p, g)
     else:
         g[2] = pl - abs(y[I_TH1])
         g[3] = pl - abs(y[I_TH2])
@@ -295,22 +278,11 @@ def guards(y, mode, p, beta, b, w, g, need_force, fs):
 
 
 @njit(cache=True)
-def _free_guards(y, mode, p, beta, b, w, g, need_force):
-    """`guards` of flight and of sliding."""
-    pl = p[P_pitch_limit]
-    g[5] = 1.0
-    g[6] = 1.0
-    if mode == MODE_FLIGHT:
-        g[0] = gap(y, p, np.int64(0))
-        g[1] = gap(y, p, np.int64(1))
-        g[2] = pl - abs(y[I_TH1])
-        g[3] = pl - abs(y[I_TH2])
-        g[G_FRICTION] = p[P_roll_limit] - abs(y[I_PHI])
-        return
-    # sliding: the kinematic guards of the rolling geometry
-    st = geometry_of(mode)
+def _single_guards(y, st, p, g):
+    """The kinematic guards g0..g2 of the single-support geometry ``st`` (a..d) at y."""
     al = alpha_of(p)
     rl = p[P_roll_limit]
+    pl = p[P_pitch_limit]
     phi = y[I_PHI]
     if st == MODE_A:
         g[0] = phi
@@ -328,6 +300,23 @@ def _free_guards(y, mode, p, beta, b, w, g, need_force):
         g[0] = -phi - al
         g[1] = rl + phi
         g[2] = pl - abs(y[I_TH2])
+
+
+@njit(cache=True)
+def _free_guards(y, mode, p, beta, b, w, g, need_force):
+    """`guards` of flight and of sliding."""
+    pl = p[P_pitch_limit]
+    g[5] = 1.0
+    g[6] = 1.0
+    if mode == MODE_FLIGHT:
+        g[0] = gap(y, p, np.int64(0))
+        g[1] = gap(y, p, np.int64(1))
+        g[2] = pl - abs(y[I_TH1])
+        g[3] = pl - abs(y[I_TH2])
+        g[G_FRICTION] = p[P_roll_limit] - abs(y[I_PHI])
+        return
+    # sliding: the kinematic guards of the rolling geometry
+    _single_guards(y, geometry_of(mode), p, g)
     g[3] = 1.0
     g[G_FRICTION] = 1.0
     if need_force == 0:
