@@ -187,6 +187,7 @@ def _train(rng, n=3):
 def _run(segs, **opts):
     """The events (name, contact state after) of each constant-field segment, and its end state."""
     st = Stepper(P0, stop_on_edge=True, **opts)
+    st.mask |= core.STOP_FLIGHT  # lift-offs, touchdowns, slides and sticks are events too
     st.reset()
     t = 0.0
     out = []
@@ -226,12 +227,13 @@ def test_random_pulse_trains_give_the_same_events_with_a_hundredfold_smaller_ste
 def test_the_ground_never_pulls_in_random_pulse_trains(seed):
     """At every recorded state of single support the normal force is >= 0 (to 1e-6 m g).
 
-    A negative normal force is a missed lift-off: the ground would hold the foot down.
+    A negative normal force is a missed lift-off: the ground would hold the foot down. In
+    flight no foot's lowest point is below the ground (a missed touchdown).
     """
     rng = np.random.default_rng(2000 + seed)
     p = P0.to_array()
     w, F, b = np.empty(core.W_SIZE), np.empty(3), np.empty(3)
-    n_checked = 0
+    n_checked = n_air = 0
     for _ in range(25):
         st = Stepper(P0, stop_on_edge=True)
         st.reset()
@@ -247,12 +249,16 @@ def test_the_ground_never_pulls_in_random_pulse_trains(seed):
                 for k in range(len(T)):
                     if M[k] == core.MODE_DS:
                         continue
+                    if M[k] == core.MODE_FLIGHT:  # in the air no foot is below the ground
+                        assert min(core.gap(Y[k], p, 0), core.gap(Y[k], p, 1)) >= -1e-9
+                        n_air += 1
+                        continue
                     assert core.contact_force(Y[k], int(M[k]), p, 0.0, b, w, F)
                     assert F[2] >= -1e-6 * MG, (T[k], F[2] / MG)
                     n_checked += 1
             if ev in TERMINAL:
                 break
-    assert n_checked > 500
+    assert n_checked > 500 and n_air > 0
 
 
 @pytest.mark.parametrize("mode", range(5))
