@@ -119,6 +119,22 @@ def test_the_normal_row_is_the_gap_gradient(geometry):
 
 
 # ----------------------------------------------------------------------------- flight
+def test_the_free_base_kernel_is_the_full_mass_matrix_and_bias():
+    """`free_mass_bias` (from the single-support states' kernel) equals `mass_matrix`, `bias`."""
+    rng = np.random.default_rng(3)
+    p = P0.to_array()
+    for beta in (0.0, 0.2):
+        for _ in range(10):
+            q = np.concatenate([rng.uniform(-1, 1, 4), rng.uniform(-0.01, 0.01, 3)])
+            qd = rng.uniform(-5, 5, 7)
+            M1, h1, M2, h2 = np.empty((7, 7)), np.empty(7), np.empty((7, 7)), np.empty(7)
+            gk.free_mass_bias(q, qd, p, beta, M1, h1)
+            gk.mass_matrix(q, p, M2)
+            gk.bias(q, qd, p, beta, h2)
+            np.testing.assert_allclose(M1, M2, rtol=1e-12, atol=1e-12 * np.abs(M2).max())
+            np.testing.assert_allclose(h1, h2, rtol=1e-10, atol=1e-12 * np.abs(h2).max())
+
+
 @pytest.mark.parametrize("seed", [0, 1])
 def test_flight_conserves_energy_and_the_cyclic_momenta(seed):
     """Field and damping off, level ground: E, P_X, P_Y and L_z constant, P_Z falls as m g t.

@@ -302,6 +302,33 @@ def _render_mass_bias(d: sym.Derivation, printer: _Printer) -> str:
     return _def("mass_bias", MASS_BIAS_ARGS, doc, body)
 
 
+def _render_free_mass_bias(d: sym.Derivation) -> str:
+    """`free_mass_bias(q, qd, p, beta, M, h)`: the full M (7 x 7) and h (7) from `mass_bias`.
+
+    Flight and sliding need the whole floating base's M and h; they take them from the
+    kernel that the single-support states share rather than from separate M and h kernels.
+    """
+    named = _mass_bias_names(d)
+    body = [f"{nm} = q[{i}]" for i, nm in enumerate(("th1", "th2", "phi", "psi"))]
+    body += [f"{nm} = qd[{i}]" for i, nm in enumerate(("dth1", "dth2", "dphi", "dpsi"))]
+    body += _TRIG_LINES
+    body.append(
+        ", ".join(nm for nm, _ in named) + " = mass_bias(" + ", ".join(MASS_BIAS_ARGS) + ")"
+    )
+    have = {nm for nm, _ in named}
+    for i in range(7):
+        for j in range(7):
+            a, b = min(i, j), max(i, j)
+            body.append(f"M[{i}, {j}] = {f'M_{a}_{b}' if f'M_{a}_{b}' in have else '0.0'}")
+    for i in range(7):
+        body.append(f"h[{i}] = {f'h_{i}' if f'h_{i}' in have else '0.0'}")
+    doc = (
+        "Generated: the full mass matrix M (7 x 7) and bias h (7) of the floating base at "
+        "(q, q̇), into M and h (from `mass_bias`)."
+    )
+    return _def("free_mass_bias", ("q", "qd", "p", "beta", "M", "h"), doc, body)
+
+
 def _constraint_map(d: sym.Derivation, state: str):
     """B (7 x n) with named symbols for its non-constant entries, those entries, Ḃu (7), u.
 
@@ -565,6 +592,7 @@ def generate(path: Path = GENERATED) -> str:
     blocks.append(_dispatcher("contact_jacobian", ("q", "p"), "array"))
     blocks.append(_dispatcher("contact_jdot", ("q", "qd", "p"), "array"))
     blocks.append(_render_mass_bias(d, printer))
+    blocks.append(_render_free_mass_bias(d))
     for state in sym.STATE_NAMES:
         blocks.append(_render_system(d, state, printer))
     for state in (*sym.STATE_NAMES, "ds"):

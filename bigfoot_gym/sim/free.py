@@ -5,8 +5,9 @@ free and Lagrange's equations are the full system
 
     M(q) q̈ = f,    f = Q − h(q, q̇),
 
-with M and h the generated kernels (h holds gravity) and Q the field torques on φ, ψ (the
-paper's Q_3m, Q_4m) and the joint damping between the legs and the shaft. No rolling friction
+with M and h from the generated kernel that the single-support states share (`free_mass_bias`;
+h holds gravity) and Q the field torques on φ, ψ (the paper's Q_3m, Q_4m) and the joint
+damping between the legs and the shaft. No rolling friction
 acts: nothing rolls. A uniform field exerts no net force, so the centre of mass follows the
 parabola of gravity exactly, and with the field and the damping off the energy and the
 angular momentum about the centre of mass are conserved.
@@ -83,8 +84,7 @@ def deriv_free(y, mode, p, beta, b, w, out):
     z = w[W_FL_Z[0] : W_FL_Z[1]]
     J = w[W_FL_J[0] : W_FL_J[1]].reshape((3, 7))
     free_rates(y, mode, p, q, qd, J)
-    gk.mass_matrix(q, p, M)
-    gk.bias(q, qd, p, beta, f)
+    gk.free_mass_bias(q, qd, p, beta, M, f)  # M and h of the single-support states' kernel
     Qphi, Qpsi = magnetic_torque(y, b)
     D0, D1 = leg_damping(y, p)
     f[0] = D0 - f[0]
