@@ -393,3 +393,58 @@ def test_environment_episodes_fly_on_and_say_why_they_end():
             if term or trunc:
                 break
     assert flew >= 1 and ends >= 10
+
+
+# ----------------------------------------------------------------------------- drops
+def drop(phi, h, rates=(0.0, 0.0, 0.0, 0.0), v=(0.0, 0.0, 0.0)):
+    """A flight start (14 values): roll φ, the lower foot h (m) above the ground."""
+    q = np.zeros(7)
+    q[2] = phi
+    geometry = core.landing_state(np.array([0, 0, phi] + [0.0] * 11), P0.to_array(), 0)
+    z = gk.height(geometry, q, P0.to_array()) + h
+    return [0.0, 0.0, phi, 0.0, *rates, 0.0, 0.0, z, *v]
+
+
+def test_a_drop_falls_freely_and_lands_on_the_lower_foot():
+    """At rest 2 mm above the ground the robot falls as a stone: touchdown at √(2h/g)."""
+    h = 2e-3
+    tr = simulate(P0, None, t_end=0.05, initial=drop(0.1, h), **TIGHT)
+    assert tr.mode[0] == core.MODE_FLIGHT
+    t_down = [t for t, e in tr.events if e == "touchdown"]
+    assert t_down and t_down[0] == pytest.approx(math.sqrt(2 * h / P0.g), rel=1e-9)
+    assert tr.mode[tr.t > t_down[0]][0] == core.MODE_A  # the lower foot: A's inner edge
+    k = np.searchsorted(tr.t, t_down[0])
+    assert tr.energy[k + 1] < tr.energy[k]  # the plastic touchdown loses energy
+
+
+def test_flight_and_touchdown_converge_as_the_tolerance_tightens():
+    """A spinning drop under a field: the touchdown time and the state 20 ms later converge.
+
+    Reference: rtol 1e-12. Each hundredfold tightening shrinks both errors by at least ten.
+    """
+    from bigfoot_gym.actuation import ConstantField
+
+    start = drop(0.15, 1e-3, rates=(4.0, -3.0, 2.0, 1.0), v=(0.01, 0.0, 0.02))
+    field = ConstantField(2.0, math.radians(40.0), math.radians(30.0))
+
+    def run(rtol):
+        tr = simulate(P0, field, t_end=0.02, initial=start, rtol=rtol, atol=rtol * 1e-2)
+        names = [e[1] for e in tr.events]
+        assert names[:1] == ["touchdown"]
+        return tr.events[0][0], tr.state[-1]
+
+    t_ref, y_ref = run(1e-12)
+    errs = []
+    for rtol in (1e-4, 1e-6, 1e-8):
+        t, y = run(rtol)
+        errs.append((abs(t - t_ref), np.abs(y - y_ref).max()))
+    for (t0, y0), (t1, y1) in zip(errs, errs[1:], strict=False):
+        assert t1 < t0 / 10 and y1 < y0 / 10, errs
+    assert errs[-1][0] < 1e-11 and errs[-1][1] < 1e-6
+
+
+def test_a_flight_start_with_a_foot_in_the_ground_is_refused():
+    with pytest.raises(ValueError, match="into the ground"):
+        simulate(P0, None, t_end=0.01, initial=drop(0.1, -1e-4))
+    with pytest.raises(ValueError, match="8, 10 or 14"):
+        simulate(P0, None, t_end=0.01, initial=[0.0] * 13)

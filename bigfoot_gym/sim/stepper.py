@@ -24,22 +24,38 @@ def initial_state(initial, params: BigFootParams) -> tuple[np.ndarray, int]:
     ``initial`` is None (upright at rest in double support), or 8 values (θ1, θ2, φ, ψ,
     θ̇1, θ̇2, φ̇, ψ̇) or 10 (plus x, y in metres). The contact state follows from φ (and
     from φ̇ at φ = 0: at rest or with φ̇ = 0 that is double support, whose yaw rate is then
-    set by its kinematics).
+    set by its kinematics). 14 values (plus z, the shaft centre's height above the walking
+    surface, m, and its velocity ẋ, ẏ, ż, m/s) start in flight: a drop, say. The feet
+    must then be clear of the ground (z above the height at which the lower foot touches).
     """
     y = np.zeros(core.N_Y)
     if initial is not None:
         v = np.asarray(initial, dtype=float).reshape(-1)
-        if v.shape[0] not in (8, 10):
-            raise ValueError(f"initial must have 8 or 10 values, got {v.shape[0]}")
+        if v.shape[0] not in (8, 10, 14):
+            raise ValueError(f"initial must have 8, 10 or 14 values, got {v.shape[0]}")
         if not np.all(np.isfinite(v)):
             raise ValueError("initial state must be finite")
         y[:8] = v[:8]
-        if v.shape[0] == 10:
+        if v.shape[0] >= 10:
             y[core.I_X] = -v[8]
             y[core.I_Y] = -v[9]
+        if v.shape[0] == 14:
+            y[core.I_Z] = v[10]
+            y[core.I_DX] = -v[11]
+            y[core.I_DY] = -v[12]
+            y[core.I_DZ] = v[13]
     phi = y[core.I_PHI]
     if abs(phi) >= params.roll_limit:
         raise ValueError(f"initial roll |phi| = {abs(phi):.4g} rad is beyond roll_limit")
+    if initial is not None and v.shape[0] == 14:
+        p = params.to_array()
+        clear = min(core.gap(y, p, 0), core.gap(y, p, 1))
+        if not clear > 0.0:
+            raise ValueError(
+                f"initial z = {1e3 * v[10]:.4g} mm puts a foot {-1e3 * clear:.4g} mm into the "
+                "ground: a flight start needs both feet above it"
+            )
+        return y, core.MODE_FLIGHT
     if phi == 0.0:
         if y[core.I_DPHI] > 0.0:
             mode = core.MODE_A
