@@ -448,3 +448,17 @@ def test_a_flight_start_with_a_foot_in_the_ground_is_refused():
         simulate(P0, None, t_end=0.01, initial=drop(0.1, -1e-4))
     with pytest.raises(ValueError, match="8, 10 or 14"):
         simulate(P0, None, t_end=0.01, initial=[0.0] * 13)
+
+
+@pytest.mark.parametrize("backend", ["numba", "scipy"])
+def test_a_flat_drop_lands_in_double_support(backend):
+    """Upright (φ = 0) the two inner edges land together: one touchdown, then double support.
+
+    The second edge strikes right after the first (the Zeno rule's ds_interval), so the
+    landing ends on both edges instead of rocking from one to the other.
+    """
+    tr = simulate(P0, None, t_end=0.03, initial=drop(0.0, 1e-3), backend=backend)
+    names = [e[1] for e in tr.events]
+    assert names[0] == "touchdown"
+    assert names[1] == "double_support_enter"
+    assert "impact" not in names and tr.mode[-1] == core.MODE_DS

@@ -135,6 +135,9 @@ def transition(y, mode, kev, t, p, beta, b, opts, state, w, fs, y_pre):
         if not impact_project(y_in, mode, target, p, w, y):
             return EV_FAIL_NONFINITE, mode
         note_impulse(w, state)
+        # a touchdown counts as an impact for the Zeno rule: the other foot striking within
+        # ds_interval (a flat landing) ends in double support
+        state[S_T_IMPACT] = t
         return EV_TOUCHDOWN, target
     sliding = is_slide(mode)
     if sliding and kev == 3:  # λ reached zero: into flight

@@ -1070,6 +1070,7 @@ class _Integrator:
             y_new, lam = model.impact(y, mode, new_mode)
             y[:] = y_new
             self._note_impact(y_new, new_mode, lam)
+            self.t_last_impact = t  # a strike of the other foot right after it: double support
             ev = core.EV_TOUCHDOWN
         elif mode >= _SLIDE and kev == 3:
             # λ reached zero: into flight with q, q̇ continuous
