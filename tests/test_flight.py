@@ -462,3 +462,30 @@ def test_a_flat_drop_lands_in_double_support(backend):
     assert names[0] == "touchdown"
     assert names[1] == "double_support_enter"
     assert "impact" not in names and tr.mode[-1] == core.MODE_DS
+
+
+def test_a_sliding_foot_sticks_only_into_a_contact_that_carries_load():
+    """At every stick the rolling contact it enters presses with at least RESTICK·m g."""
+    from bigfoot_gym.sim.guards import RESTICK
+
+    p = P0.to_array()
+    b, w, F = np.empty(3), np.empty(core.W_SIZE), np.empty(3)
+    sticks = 0
+    for phi0, seg in (
+        (-0.3166, (5.671, math.radians(-21.71), math.radians(32.83), 0.016026)),
+        (-0.2611, (2.563, math.radians(77.73), math.radians(48.13), 0.011569)),
+    ):
+        st = Stepper(P0)
+        st.mask |= core.STOP_FLIGHT
+        st.reset([0.0, 0.0, phi0, 0.0, 0.0, 0.0, 0.0, 0.0])
+        ev = "time"
+        for field, t_end in ((seg[:3], seg[3]), ((0.0, 0.0, 0.0), 0.06)):
+            core.field_vector(*field, 0.0, p, b)
+            while st.t < t_end and ev not in ("fall", "non_finite", "too_many_events"):
+                ev = st.advance(t_end, *field)
+                if ev == "stick":
+                    assert core.is_rolling(st.mode)
+                    assert core.contact_force(st.y, st.mode, p, 0.0, b, w, F)
+                    assert F[2] >= RESTICK * MG * (1 - 1e-6)
+                    sticks += 1
+    assert sticks >= 2
