@@ -35,7 +35,7 @@ from numba import njit
 from bigfoot_gym._generated import kernels as gk
 from bigfoot_gym.sim.field import magnetic_torque
 from bigfoot_gym.sim.friction import leg_damping
-from bigfoot_gym.sim.kinematics import fill_rates, free_rates
+from bigfoot_gym.sim.kinematics import fill_rates, free_rates, normal_row
 from bigfoot_gym.sim.layout import (
     I_DPHI,
     I_DPSI,
@@ -143,13 +143,7 @@ def take_off(y, mode, p, w):
     """Turn a rolling or sliding state y into a flight state, in place (q, q̇ continuous)."""
     q = w[W_Q[0] : W_Q[1]]
     qd = w[W_QD[0] : W_QD[1]]
-    if mode >= MODE_FLIGHT:
-        free_rates(y, mode, p, q, qd, w[W_FL_J[0] : W_FL_J[1]].reshape((3, 7)))
-    else:
-        u = np.empty(7)
-        B = np.empty((7, 4))
-        Vs = np.empty((7, 4))
-        fill_rates(y, mode, p, q, qd, u, B, Vs)
+    fill_rates(y, mode, p, q, qd, np.empty(7), np.empty((7, 4)), np.empty((7, 4)))
     y[I_Z] = q[6]
     y[I_DX] = qd[4]
     y[I_DY] = qd[5]
@@ -176,7 +170,7 @@ def lift_off(y, mode, p, beta, b, w):
     qd = w[W_QD[0] : W_QD[1]]
     J = w[W_FL_J[0] : W_FL_J[1]].reshape((3, 7))
     jd = w[W_FL_F[0] : W_FL_F[1]]
-    gk.contact_jacobian(st, q, p, J)
+    normal_row(st, q, p, J)
     gk.contact_jdot(st, q, qd, p, jd)
     acc = jd[2]
     for j in range(7):

@@ -104,6 +104,19 @@ def enter_mode(y, mode, p):
 
 
 @njit(cache=True)
+def _plastic_onto(y, mode, target, p, w, state):
+    """The plastic impact map from ``mode`` onto the rolling state ``target``, y in place.
+
+    A touchdown or a sliding foot that sticks; its impulse is noted. False if the map failed.
+    """
+    y_in = y.copy()
+    if not impact_project(y_in, mode, target, p, w, y):
+        return False
+    note_impulse(w, state)
+    return True
+
+
+@njit(cache=True)
 def transition(y, mode, kev, t, p, beta, b, opts, state, w, fs, y_pre):
     """The transition table: what guard ``kev`` of contact state ``mode`` means at y.
 
@@ -131,10 +144,8 @@ def transition(y, mode, kev, t, p, beta, b, opts, state, w, fs, y_pre):
             return EV_FALL, mode  # a pitch or the roll limit in the air
         # touchdown: a plastic impact onto the foot that touched
         target = landing_state(y, p, kev)
-        y_in = y.copy()
-        if not impact_project(y_in, mode, target, p, w, y):
+        if not _plastic_onto(y, mode, target, p, w, state):
             return EV_FAIL_NONFINITE, mode
-        note_impulse(w, state)
         # a touchdown counts as an impact for the Zeno rule: the other foot striking within
         # ds_interval (a flat landing) ends in double support
         state[S_T_IMPACT] = t
@@ -146,10 +157,8 @@ def transition(y, mode, kev, t, p, beta, b, opts, state, w, fs, y_pre):
         return EV_LIFTOFF, MODE_FLIGHT
     if sliding and kev == G_FRICTION:  # loaded again: a plastic impact that stops the slip
         geo = geometry_of(mode)
-        y_in = y.copy()
-        if not impact_project(y_in, mode, geo, p, w, y):
+        if not _plastic_onto(y, mode, geo, p, w, state):
             return EV_FAIL_NONFINITE, mode
-        note_impulse(w, state)
         return EV_STICK, geo
     geo = geometry_of(mode)  # the rolling geometry (the mode itself unless sliding)
     ev = -1
