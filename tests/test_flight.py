@@ -118,6 +118,20 @@ def test_the_normal_row_is_the_gap_gradient(geometry):
         assert jd[2] == pytest.approx((Jp[2] - Jm[2]) @ qd / (2 * eps), rel=1e-6, abs=1e-9)
 
 
+def test_a_foots_lowest_point_is_continuous_at_the_edge_sole_switch():
+    """Z_s of the inner edge and of the curved sole agree at |φ| = α (the gap is continuous)."""
+    p = P0.to_array()
+    al = core.alpha_of(p)
+    for phi, edge, sole in ((al, core.MODE_A, core.MODE_C), (-al, core.MODE_B, core.MODE_D)):
+        q = np.zeros(7)
+        q[2] = phi
+        assert gk.height(edge, q, p) == pytest.approx(gk.height(sole, q, p), rel=1e-12)
+        # beyond α the curved sole reaches lower than the edge: it is the part that touches
+        # (inside α the sphere's lowest point is not on the foot, and the edge touches)
+        q[2] = phi * 1.1
+        assert gk.height(sole, q, p) > gk.height(edge, q, p)
+
+
 # ----------------------------------------------------------------------------- flight
 def test_the_free_base_kernel_is_the_full_mass_matrix_and_bias():
     """`free_mass_bias` (from the single-support states' kernel) equals `mass_matrix`, `bias`."""
