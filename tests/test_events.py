@@ -284,7 +284,7 @@ def test_the_kinematic_guards_are_the_references(mode):
                 kin += 1
                 ref = model.guard(y, mode, k, tuple(fs))
                 assert line_value(y, L, n) == pytest.approx(ref, abs=1e-15), k
-        assert kin == (2 if mode == core.MODE_DS else 6)
+        assert kin == (5 if mode == core.MODE_DS else 6)
 
 
 def test_a_drive_whose_events_do_not_move_the_time_ends_as_failed():

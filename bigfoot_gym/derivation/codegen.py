@@ -487,21 +487,34 @@ def _stance_parts(d: sym.Derivation, state: str, printer: _Printer):
 
 
 def _render_system(d: sym.Derivation, state: str, printer: _Printer) -> str:
-    """`sys_<state>`: the reduced system A u̇ = f of a single-support state, unsolved."""
+    """`sys_<state>`: the reduced system A u̇ = f of a contact state, unsolved.
+
+    Single support (u of size 4) returns the rows of Ẍ, Ÿ, Z̈; double support (u = (θ̇1,
+    θ̇2)) also the row of ψ̈ and ψ̇, which follow from the wheels' speeds there.
+    """
     body, Bmat, have, u, qd = _stance_parts(d, state, printer)
+    n = len(u)
+    rows = (3, 4, 5, 6) if state == "ds" else (4, 5, 6)
     body += qd
-    items = [f"A_{a}_{c}" for a in range(4) for c in range(a, 4)]
-    items += [f"f_{a}" for a in range(4)]
-    for i in (4, 5, 6):
+    items = [f"A_{a}_{c}" for a in range(n) for c in range(a, n)]
+    items += [f"f_{a}" for a in range(n)]
+    for i in rows:
         items.append(f"bu_{i}" if f"bu_{i}" in have else "0.0")
-        items += [str(Bmat[i, a]) if Bmat[i, a] != 0 else "0.0" for a in range(4)]
-    items += ["qd_4", "qd_5", "qd_6"]
+        items += [str(Bmat[i, a]) if Bmat[i, a] != 0 else "0.0" for a in range(n)]
+    items += [f"qd_{i}" for i in rows]
     body.append("return (" + ", ".join(items) + ",)")
-    doc = (
-        f"Generated: the reduced system A u̇ = f in state {state}, unsolved. Returns "
-        "(A upper triangle row by row (10), f (4), for Ẍ, Ÿ, Z̈: Ḃu and the row of B "
-        "(5 each), Ẋ, Ẏ, Ż)."
-    )
+    if state == "ds":
+        doc = (
+            "Generated: the reduced system A u̇ = f in state ds (u = (θ̇1, θ̇2)), unsolved. "
+            "Returns (A upper triangle row by row (3), f (2), for ψ̈, Ẍ, Ÿ, Z̈: Ḃu and the "
+            "row of B (3 each), ψ̇, Ẋ, Ẏ, Ż)."
+        )
+    else:
+        doc = (
+            f"Generated: the reduced system A u̇ = f in state {state}, unsolved. Returns "
+            "(A upper triangle row by row (10), f (4), for Ẍ, Ÿ, Z̈: Ḃu and the row of B "
+            "(5 each), Ẋ, Ẏ, Ż)."
+        )
     return _def(f"sys_{state}", FUSED_ARGS, doc, body)
 
 
@@ -593,7 +606,7 @@ def generate(path: Path = GENERATED) -> str:
     blocks.append(_dispatcher("contact_jdot", ("q", "qd", "p"), "array"))
     blocks.append(_render_mass_bias(d, printer))
     blocks.append(_render_free_mass_bias(d))
-    for state in sym.STATE_NAMES:
+    for state in (*sym.STATE_NAMES, "ds"):
         blocks.append(_render_system(d, state, printer))
     for state in (*sym.STATE_NAMES, "ds"):
         blocks.append(_render_dynamics(d, state, printer))

@@ -293,8 +293,8 @@ class BigFootParams:
         "coulomb",
         FRICTION_MODEL_CODES,
         "law of the rolling, roll and pivot friction: 'tanh' (sgn(v) regularised as "
-        "tanh(v/friction_eps)) or 'coulomb' (exact sgn(v) with stick-slip events in single "
-        "support; double support keeps the regularised law)",
+        "tanh(v/friction_eps)) or 'coulomb' (exact sgn(v) with stick-slip events, in single "
+        "and double support)",
     )
 
     def __post_init__(self) -> None:

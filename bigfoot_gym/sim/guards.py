@@ -24,7 +24,18 @@ from bigfoot_gym.model.params import (
 )
 from bigfoot_gym.sim.dynamics import force_from_rates
 from bigfoot_gym.sim.free import deriv_free
-from bigfoot_gym.sim.friction import deriv, deriv_tanh_raw, friction_init, slot_coef, slot_index
+from bigfoot_gym.sim.friction import (
+    DS_ALL,
+    deriv,
+    deriv_coulomb,
+    deriv_coulomb_ds,
+    deriv_tanh_raw,
+    ds_held,
+    ds_rest_margin,
+    friction_init,
+    slot_coef,
+    slot_index,
+)
 from bigfoot_gym.sim.impact import impact_project
 from bigfoot_gym.sim.kinematics import alpha_of
 from bigfoot_gym.sim.layout import (
@@ -43,6 +54,7 @@ from bigfoot_gym.sim.layout import (
     MODE_DS,
     MODE_FLIGHT,
     N_Y,
+    W_DS_FS,
     W_FORCE,
     W_HOLD,
     geometry_of,
@@ -122,6 +134,29 @@ def phi_accel_tanh(y, mode, p, beta, b, w):
 
 
 @njit(cache=True)
+def phi_accel_coulomb(y, stance, p, beta, b, w, fs):
+    """φ̈ of single support ``stance`` (a or b) at a ds state, with the static roll friction.
+
+    The exit from ds under the Coulomb law: the stance leg's pitch and ψ keep their ds
+    friction states (stuck ones held), and φ slips outwards (friction −c_r2 sgn φ̇ with φ̇
+    of the exit's sign), so the foot lifts only where the roll torque beats gravity and the
+    static roll friction. Overwrites W_QDD, W_QD, W_HOLD and the Coulomb solve's scratch.
+    """
+    fa = w[W_DS_FS[0] : W_DS_FS[1]]
+    if stance == MODE_A:
+        fa[0] = fs[0]
+        fa[1] = 1.0
+    else:
+        fa[0] = fs[1]
+        fa[1] = -1.0
+    fa[2] = fs[2]
+    r = deriv_coulomb(y, stance, p, beta, b, w, fa)
+    if not r[0] or not math.isfinite(r[7]):
+        return math.nan
+    return r[7]
+
+
+@njit(cache=True)
 def guard_lines(mode, k, p, fs, L):
     """The kinematic guard k of a contact state as lines in the state: g = min_j s_j y[i_j] + c_j.
 
@@ -156,9 +191,9 @@ def guard_lines(mode, k, p, fs, L):
         mode = geometry_of(mode)
     if k >= G_FRICTION:
         kf = k - G_FRICTION
-        if mode == MODE_DS or int(p[P_FRICTION_MODEL]) != FRICTION_COULOMB:
+        if int(p[P_FRICTION_MODEL]) != FRICTION_COULOMB:
             return -1
-        if slot_coef(p, kf) <= 0.0:
+        if slot_coef(p, kf, mode) <= 0.0:
             return -1
         if fs[kf] == 0.0:
             return 0
@@ -221,10 +256,12 @@ def guards(y, mode, p, beta, b, w, g, need_force, fs):
     a: g0 = φ (impact onto B), g1 = α − φ (-> c), g2 = pitch margin of leg A, g3 = N.
     c: g0 = φ − α (-> a), g1 = roll_limit − φ (fall), g2 = pitch margin, g3 = N.
     b, d: mirror images. ds: g0 = −φ̈ with A alone on the ground (B lifts, -> a),
-    g1 = φ̈ with B alone on the ground (A lifts, -> b), g2, g3 = pitch margins.
-    g4..g6: Coulomb friction slots (see `deriv_coulomb`): fs[k]·v_k while slipping (the
-    velocity reaches zero), c_k − |λ_k| while stuck (the holding torque reaches c_k); +1
-    with the regularised law.
+    g1 = φ̈ with B alone on the ground (A lifts, -> b), g2, g3 = pitch margins; under the
+    Coulomb law φ̈ includes the static roll friction (`phi_accel_coulomb`).
+    g4..g6: Coulomb friction slots (see `deriv_coulomb`, `deriv_coulomb_ds`): fs[k]·v_k while
+    slipping (the velocity reaches zero), c_k − |λ_k| while stuck (the holding torque
+    reaches c_k), in ds at rest with every slot stuck g4 = `ds_rest_margin`; +1 with the
+    regularised law.
     flight: g0, g1 = the gaps of feet A and B (`gap`: touchdown), g2, g3 = pitch margins of
     legs A and B, g4 = roll_limit − |φ| (both falls).
     sliding on the geometry of a..d: g0..g2 as there, g3 = λ (the normal force: into flight),
@@ -248,7 +285,9 @@ def guards(y, mode, p, beta, b, w, g, need_force, fs):
     else:
         g[2] = pl - abs(y[I_TH1])
         g[3] = pl - abs(y[I_TH2])
-        if need_force > 0:
+        if int(p[P_FRICTION_MODEL]) == FRICTION_COULOMB:
+            _ds_coulomb_guards(y, p, beta, b, w, g, need_force, fs)
+        elif need_force > 0:
             a_ = phi_accel_tanh(y, np.int64(MODE_A), p, beta, b, w)
             g[0] = -a_ if math.isfinite(a_) else 1.0
             b_ = phi_accel_tanh(y, np.int64(MODE_B), p, beta, b, w)
@@ -261,7 +300,7 @@ def guards(y, mode, p, beta, b, w, g, need_force, fs):
     coulomb = int(p[P_FRICTION_MODEL]) == FRICTION_COULOMB
     if coulomb:
         for k in range(3):
-            if fs[k] != 0.0 and slot_coef(p, k) > 0.0:
+            if fs[k] != 0.0 and slot_coef(p, k, mode) > 0.0:
                 g[G_FRICTION + k] = fs[k] * y[I_DTH1 + slot_index(mode, k)]
     if need_force == 1:
         r = deriv(y, mode, p, beta, b, w, fs)
@@ -273,8 +312,38 @@ def guards(y, mode, p, beta, b, w, g, need_force, fs):
         g[3] = F[2]
     if coulomb:
         for k in range(3):
-            if fs[k] == 0.0 and slot_coef(p, k) > 0.0 and need_force > 0:
-                g[G_FRICTION + k] = slot_coef(p, k) - abs(w[_HOLD + k])
+            if fs[k] == 0.0 and slot_coef(p, k, mode) > 0.0 and need_force > 0:
+                g[G_FRICTION + k] = slot_coef(p, k, mode) - abs(w[_HOLD + k])
+
+
+@njit(cache=True)
+def _ds_coulomb_guards(y, p, beta, b, w, g, need_force, fs):
+    """The exits g0, g1 and the friction slots g4..g6 of ds under the Coulomb law.
+
+    A slipping slot: fs·v (θ̇1, θ̇2 or ψ̇); the one stuck slot: c − |λ|; all stuck (at rest):
+    g4 = `ds_rest_margin`, g5 = g6 = +1. The exits: −φ̈ of a and φ̈ of b from
+    `phi_accel_coulomb`. The stuck slot's λ is read before the exits overwrite W_HOLD.
+    """
+    held = ds_held(p, fs)
+    for k in range(3):
+        if fs[k] != 0.0 and slot_coef(p, k, MODE_DS) > 0.0:
+            g[G_FRICTION + k] = fs[k] * y[I_DTH1 + slot_index(MODE_DS, k)]
+    if need_force == 0:
+        g[0] = 1.0
+        g[1] = 1.0
+        return
+    if held == DS_ALL:
+        g[G_FRICTION] = ds_rest_margin(y, p, beta, b)
+    elif held >= 0:
+        ok = True
+        if need_force == 1:
+            ok = deriv_coulomb_ds(y, p, beta, b, w, fs)[0]
+        if ok:
+            g[G_FRICTION + held] = slot_coef(p, held, MODE_DS) - abs(w[_HOLD + held])
+    a_ = phi_accel_coulomb(y, np.int64(MODE_A), p, beta, b, w, fs)
+    g[0] = -a_ if math.isfinite(a_) else 1.0
+    b_ = phi_accel_coulomb(y, np.int64(MODE_B), p, beta, b, w, fs)
+    g[1] = b_ if math.isfinite(b_) else 1.0
 
 
 @njit(cache=True)

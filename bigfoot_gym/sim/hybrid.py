@@ -17,7 +17,14 @@ from bigfoot_gym.sim.contacts import friction_ratio, note_impulse, note_mode, no
 from bigfoot_gym.sim.dynamics import rhs_row
 from bigfoot_gym.sim.field import field_vector
 from bigfoot_gym.sim.free import lift_off, take_off
-from bigfoot_gym.sim.friction import deriv_coulomb, friction_init, friction_release, slot_index
+from bigfoot_gym.sim.friction import (
+    deriv_coulomb,
+    ds_friction_event,
+    friction_init,
+    friction_release,
+    quiescent,
+    slot_index,
+)
 from bigfoot_gym.sim.guards import guard_lines, guards, landing_state
 from bigfoot_gym.sim.impact import impact_project
 from bigfoot_gym.sim.integrator import (
@@ -167,13 +174,16 @@ def transition(y, mode, kev, t, p, beta, b, opts, state, w, fs, y_pre):
         # Coulomb friction: a slipping coordinate reached zero velocity, or a stuck one
         # can no longer be held
         kf = kev - G_FRICTION
-        if fs[kf] != 0.0:
-            y[I_DTH1 + slot_index(mode, kf)] = 0.0
-            fs[kf] = 0.0
+        if mode == MODE_DS:
+            ds_friction_event(y, kf, p, beta, b, w, fs)
         else:
-            deriv_coulomb(y, mode, p, beta, b, w, fs)
-            fs[kf] = -1.0 if w[_HOLD + kf] > 0.0 else 1.0
-        friction_release(y, mode, p, beta, b, w, fs)
+            if fs[kf] != 0.0:
+                y[I_DTH1 + slot_index(mode, kf)] = 0.0
+                fs[kf] = 0.0
+            else:
+                deriv_coulomb(y, mode, p, beta, b, w, fs)
+                fs[kf] = -1.0 if w[_HOLD + kf] > 0.0 else 1.0
+            friction_release(y, mode, p, beta, b, w, fs)
         ev = EV_FRICTION
     elif mode == MODE_DS:
         if kev == 0:
@@ -528,6 +538,12 @@ def advance(
         if _stops(ev0, stop_mask):
             return ev0, mode, t, nrec
     while t < t_stop:
+        if quiescent(mode, p, fs):
+            # at rest with every friction slot stuck under a constant field: nothing moves
+            # until the field changes (quiescence)
+            t = t_stop
+            nrec = record(rec_t, rec_y, rec_m, nrec, t, mode, y)
+            break
         if steps >= max_steps:
             state[S_H] = h
             return EV_FAIL_STEPS, mode, t, nrec

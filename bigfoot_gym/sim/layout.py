@@ -110,6 +110,7 @@ __all__ = [
     "W_BMAP",
     "W_COM_BIAS",
     "W_COM_J",
+    "W_DS_FS",
     "W_DY",
     "W_FL_F",
     "W_FL_J",
@@ -424,6 +425,9 @@ W_FL_F = (305, 312)
 W_FL_X = (40, 47)
 W_FL_Z = (47, 54)
 W_FL_J = (54, 75)
+#: scratch of the ds exits under the Coulomb law (`bigfoot_gym.sim.guards.phi_accel_coulomb`):
+#: the single-support friction state they evaluate
+W_DS_FS = (312, 315)
 #: scratch of `contact_force` and of the guards
 W_DY = (230, 244)
 W_FORCE = (250, 253)
@@ -453,6 +457,7 @@ W_SCRATCH = {
     "energy": ("W_QD_PRE", "W_U", "W_BMAP", "W_VMAP"),
     "contact_force": ("W_DY",),
     "guards": ("W_FORCE",),
+    "phi_accel_coulomb": ("W_DS_FS",),
     "deriv_free": ("W_FL_M", "W_FL_F", "W_FL_X", "W_FL_Z", "W_FL_J"),
 }
 W_SIZE = 320
