@@ -303,3 +303,33 @@ def test_regularised_law_converges_to_coulomb():
         errs.append(abs(st.y[core.I_PSI] - psi))
     assert errs[0] > errs[1] > errs[2]
     assert errs[2] < 0.3 * errs[1] and errs[1] < 0.3 * errs[0]
+
+
+def _mirror(y):
+    m = np.array(y, dtype=float).copy()
+    m[[0, 1]] = y[[1, 0]]
+    m[[4, 5]] = y[[5, 4]]
+    m[[2, 3, 6, 7]] = -np.asarray(y)[[2, 3, 6, 7]]
+    if len(m) >= 10:
+        m[9] = -y[9]
+    return m
+
+
+def test_double_support_friction_is_mirror_symmetric():
+    """A ↔ B: the mirrored start under the mirrored field gives the mirrored run, event by event."""
+    rng = np.random.default_rng(21)
+    n_events = n_held = 0
+    for _ in range(4):
+        y = np.zeros(8)
+        y[0], y[1] = rng.uniform(-0.3, 0.3, 2)
+        y[4], y[5] = rng.normal(scale=1.5, size=2)
+        phi_m, psi_m = rng.uniform(-0.6, 0.6), rng.uniform(-math.pi, math.pi)
+        P_m = rng.uniform(0.0, 0.06)
+        st1, ev1, T1, Y1, M1 = _run(P0, (phi_m, psi_m), P_m, 0.3, y)
+        st2, ev2, T2, Y2, M2 = _run(P0, (-phi_m, -psi_m), P_m, 0.3, _mirror(y))
+        assert ev1 == ev2
+        np.testing.assert_allclose(T1, T2, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(_mirror(st1.y), st2.y, rtol=0, atol=1e-7)
+        n_events += len(T1)
+        n_held += int(np.any((Y1[:, 4] == 0.0) | (Y1[:, 5] == 0.0) | (Y1[:, 7] == 0.0)))
+    assert n_events > 20 and n_held >= 2  # runs in which a slot sticks
