@@ -296,6 +296,8 @@ def locate(y0, K, h, mode, p, beta, b, w, k, ytmp, gtmp, need_force, fs, lo, hi)
     """Earliest θ in (lo, hi] with guard k crossing zero on the dense output (Illinois).
 
     The guard is > 0 (or 0, just put on it) at lo and <= 0 at hi; [0, 1] is the whole step.
+    The θ returned always has the guard <= 0 there: an event is applied past its crossing,
+    never just before it (where a friction slot released at its threshold would still hold).
     """
     if lo == 0.0:
         guards(y0, mode, p, beta, b, w, gtmp, need_force, fs)
@@ -329,7 +331,6 @@ def locate(y0, K, h, mode, p, beta, b, w, k, ytmp, gtmp, need_force, fs, lo, hi)
             if side == -1:
                 glo *= 0.5
             side = -1
-        if abs(gm) < 1e-15:
-            hi = th
-            break
+        if gm <= 0.0 and gm > -1e-15:
+            break  # on the far side of the crossing, close enough
     return hi
