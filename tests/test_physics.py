@@ -688,3 +688,20 @@ def test_coulomb_energy_never_increases_and_sticking_happens():
     assert np.all(np.diff(tr.energy) <= 1e-10 * abs(tr.energy[0]))
     # some coordinate is held at exactly zero velocity for a while
     assert np.any(tr.state[:, 7] == 0.0) or np.any(tr.state[:, 4] == 0.0)
+
+
+def test_kernels_refuse_arrays_too_short_for_the_state():
+    """numba does not check bounds: the kernels that write a state refuse a short array."""
+    pa = P0.to_array()
+    b = np.zeros(3)
+    w = np.empty(core.W_SIZE)
+    y = np.zeros(core.N_Y)
+    short = np.full(core.N_YC + 4, 7.0)
+    guard = short.copy()
+    assert core.rhs(y, core.MODE_DS, pa, 0.0, b, w, np.empty(core.N_Y))
+    assert not core.rhs(y, core.MODE_DS, pa, 0.0, b, w, short[: core.N_YC])
+    assert not core.rhs(y[: core.N_YC], core.MODE_DS, pa, 0.0, b, w, np.empty(core.N_Y))
+    assert not core.rhs(y, core.MODE_DS, pa, 0.0, b, w[:100], np.empty(core.N_Y))
+    assert not core.impact_project(y, core.MODE_A, core.MODE_B, pa, w, short[: core.N_YC])
+    assert not core.impact_project(y[: core.N_YC], core.MODE_A, core.MODE_B, pa, w, y.copy())
+    np.testing.assert_array_equal(short, guard)  # nothing was written

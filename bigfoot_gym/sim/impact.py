@@ -21,6 +21,7 @@ from bigfoot_gym.sim.layout import (
     W_MRED,
     W_Q,
     W_QD_PRE,
+    W_SIZE,
     W_U,
     W_UPOST,
     W_VMAP,
@@ -43,7 +44,12 @@ def impact_project(y, mode_old, mode_new, p, w, y_out):
     = Σ J_cᵀ Λ_c over the new contact(s), and the contact Jacobians' last three columns (X,
     Y, Z) are the identity, so rows 4..6 of M (q̇⁺ − q̇⁻) are the total impulse Λ (N·s,
     platform frame; both edges together in double support).
+
+    y and y_out must hold N_Y entries and w W_SIZE (False otherwise: numba does not check
+    bounds, so a shorter array would be written past its end).
     """
+    if y.shape[0] < N_Y or y_out.shape[0] < N_Y or w.shape[0] < W_SIZE:
+        return False
     q = w[W_Q[0] : W_Q[1]]
     qdm = w[W_QD_PRE[0] : W_QD_PRE[1]]
     u = w[W_U[0] : W_U[1]]
