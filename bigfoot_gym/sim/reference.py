@@ -25,10 +25,12 @@ constraints. A plastic impact onto a new contact set J_new solves
 
 with Λ the impulse of the new contact(s) on the robot (N·s); the old stance foot carries none.
 
-With ``friction_model = "coulomb"`` the friction of single support is exact Coulomb friction
-on three "slots": the stance leg's pitch θ (coefficient c_r1), φ and ψ (c_r2). A slipping slot
-carries the generalized force −c_k sgn(v_k); a stuck one is one more constraint row e_kᵀ q̈ = 0
-of the saddle-point system,
+With ``friction_model = "coulomb"`` friction is exact Coulomb friction on three "slots" of
+the rolling state: in single support the stance leg's pitch θ (coefficient c_r1), φ and ψ
+(c_r2); in double support θ1, θ2 (c_r1) and ψ (c_r2), with the velocities θ̇1, θ̇2 and
+ψ̇ = k (θ̇1 − θ̇2) (k the constant of the ds velocity map, y[7] = ψ̇). A slipping slot carries
+the generalized force −c_k sgn(v_k) on its coordinate; a stuck one is one more constraint row
+e_kᵀ q̈ = 0 of the saddle-point system (the rows of E),
 
     [M  −Jᵀ  −Eᵀ] [q̈]   [Q − h ]
     [J   0    0 ] [λ ] = [−J̇ q̇ ],
@@ -37,7 +39,15 @@ of the saddle-point system,
 whose multiplier μ_k is the holding generalized force the ground supplies (N·m); it must stay
 within ±c_k. A slipping slot sticks when its velocity reaches zero (the velocity is then set to
 exactly zero) unless it cannot be held, a stuck one breaks away when |μ_k| reaches c_k, and it
-slips on with the sign −sgn(μ_k). Double support keeps the regularised law.
+slips on with the sign −sgn(μ_k). In double support at most one slot is stuck while the robot
+moves; two stuck slots hold both speeds, which is the static state with all three stuck. Its
+three rows and the five contact rows are redundant (ψ̈ = k (θ̈1 − θ̈2)), so that system is
+singular and is not solved: q̈ = 0, and of the one-parameter family of holding forces the one
+with the smallest max_k |μ_k| / c_k is taken. Which slots of zero velocity stick in ds is
+decided by enumerating the assignments (stuck, +1, −1) and keeping the consistent one
+(`ReferenceModel.ds_friction_state`); all stuck is the state where no other is consistent. A
+ds state with all slots stuck does not move while the field is constant: `advance` goes to
+its end at once. The exits of ds then account for the static roll friction (`guard`).
 
 Flight (no contact) is the full system M q̈ = Q − h, with Q the field torques and the leg
 damping (nothing rolls, so no rolling friction); an unloaded sliding foot is the same KKT
@@ -57,6 +67,7 @@ way the field schedule is applied are those of the compiled simulator (`simulate
 from __future__ import annotations
 
 import inspect
+import itertools
 import math
 
 import numpy as np
@@ -123,7 +134,11 @@ _OPT_DEFAULTS = {
 }
 
 
-_N_SLOTS = 3  # Coulomb friction slots: stance pitch, φ, ψ
+_N_SLOTS = 3  # Coulomb friction slots: stance pitch, φ, ψ (ds: θ1, θ2, ψ)
+#: Index in q of each friction slot of double support: θ1, θ2, ψ.
+_DS_SLOTS = (0, 1, 3)
+#: The friction state of double support with every slot stuck (u = 0, static).
+_ALL_STUCK = (0.0, 0.0, 0.0)
 
 
 class DynamicsError(RuntimeError):
@@ -154,13 +169,35 @@ def active(mode: int) -> np.ndarray:
 
 
 def slot_index(mode: int, k: int) -> int:
-    """Index in q (and in u = (θ̇1, θ̇2, φ̇, ψ̇)) of friction slot k in a single-support state.
+    """Index in q (and in u = (θ̇1, θ̇2, φ̇, ψ̇)) of friction slot k of a rolling state.
 
-    Slot 0 is the stance leg's pitch (θ1 on leg A, θ2 on leg B), slots 1 and 2 are φ and ψ.
+    Single support: slot 0 is the stance leg's pitch (θ1 on leg A, θ2 on leg B), slots 1 and
+    2 are φ and ψ. Double support: slots 0, 1, 2 are θ1, θ2 and ψ (q indices 0, 1, 3).
     """
+    if mode == _DS:
+        return _DS_SLOTS[k]
     if k == 0:
         return 0 if mode in (_A, _C) else 1
     return k + 1
+
+
+def _central(a, b, c) -> float:
+    """The s that minimises max_k |a_k + s b_k| / c_k (c_k > 0), by its breakpoints.
+
+    The function is convex and piecewise linear, so a minimum lies where two of the lines
+    ±(a_k + s b_k) / c_k cross (or anywhere, if all b_k are zero: then s = 0).
+    """
+    lines = []
+    for ak, bk, ck in zip(a, b, c, strict=True):
+        lines += [(ak / ck, bk / ck), (-ak / ck, -bk / ck)]
+    best, f_best = 0.0, max(abs(ak) / ck for ak, ck in zip(a, c, strict=True))
+    for (a1, b1), (a2, b2) in itertools.combinations(lines, 2):
+        if b1 != b2:
+            s = (a2 - a1) / (b1 - b2)
+            f = max(abs(ak + s * bk) / ck for ak, bk, ck in zip(a, b, c, strict=True))
+            if f < f_best:
+                best, f_best = s, f
+    return best
 
 
 class ReferenceModel:
@@ -180,10 +217,20 @@ class ReferenceModel:
         self.alpha = math.asin(params.L / params.H_B)
         self.coulomb = params.friction_model == "coulomb"
         self.slot_coef = (params.c_r1, params.c_r2, params.c_r2)
+        self.ds_slot_coef = (params.c_r1, params.c_r1, params.c_r2)
         self.b = np.zeros(3)
         self._b_key = (0.0, 0.0, 0.0)
         self._cache: dict = {}
+        self._ds_memo: tuple = (None, None)  # the last friction state of ds by the rule
         self.evaluations = 0
+
+    def coef(self, mode: int) -> tuple:
+        """The Coulomb coefficients (N·m) of the three friction slots of a rolling state.
+
+        Single support: (c_r1, c_r2, c_r2) (stance pitch, φ, ψ); ds: (c_r1, c_r1, c_r2)
+        (θ1, θ2, ψ).
+        """
+        return self.ds_slot_coef if mode == _DS else self.slot_coef
 
     # ------------------------------------------------------------------ field and forces
     def set_field(self, P_m: float, phi_m: float, psi_m: float) -> None:
@@ -214,8 +261,9 @@ class ReferenceModel:
             q: coordinates (7).
             qd: velocities (7).
             fs: None for the regularised friction law (sgn as tanh(v / ε)); else a Coulomb
-                friction state (3, see `friction_state`): slot k carries −c_k fs[k], and
-                nothing where it is stuck (fs[k] = 0; the holding force is a multiplier).
+                friction state (3, see `friction_state`): slot k carries −c_k fs[k] on its
+                coordinate (`slot_index`), and nothing where it is stuck (fs[k] = 0; the
+                holding force is a multiplier).
         """
         Q = np.empty(7)
         _MAG_FORCE(q, self._b_key, Q)
@@ -231,8 +279,9 @@ class ReferenceModel:
             Q[2] -= pr.c_r2 * math.tanh(qd[2] / eps)
             Q[3] -= pr.c_r2 * math.tanh(qd[3] / eps)
         else:
+            coef = self.coef(mode)
             for k in range(_N_SLOTS):
-                c = self.slot_coef[k]
+                c = coef[k]
                 if c > 0.0 and fs[k] != 0.0:
                     Q[slot_index(mode, k)] -= c * fs[k]
         if pr.leg_damping == "relative":
@@ -325,13 +374,23 @@ class ReferenceModel:
             qd[2:] = np.linalg.solve(J[:, 2:], -J[:, :2] @ y[4:6])
         return qd
 
+    def yaw_rate(self, y) -> float:
+        """ψ̇ of a ds state from (θ̇1, θ̇2): the value that y[7] keeps in double support.
+
+        The ψ̇ of `velocities`; with Coulomb friction exactly 0 where θ̇1 = θ̇2 (the yaw
+        slot at rest, not to roundoff).
+        """
+        if self.coulomb and y[4] == y[5]:
+            return 0.0
+        return float(self.velocities(y, _DS)[3])
+
     # ------------------------------------------------------------------ dynamics
     def _law(self, y, mode: int, fs):
         """The friction state that a call uses: None or a tuple of 3.
 
-        None with the regularised law, in ds, in flight and sliding (no Coulomb slots).
+        None with the regularised law, in flight and sliding (no Coulomb slots).
         """
-        if not self.coulomb or mode >= _DS:
+        if not self.coulomb or mode > _DS:
             return None
         if fs is None:
             return self.friction_state(y, mode)
@@ -341,12 +400,16 @@ class ReferenceModel:
         """Slots held by a constraint row: stuck (fs[k] = 0) and with c_k > 0."""
         if fs is None:
             return []
-        return [k for k in range(_N_SLOTS) if fs[k] == 0.0 and self.slot_coef[k] > 0.0]
+        coef = self.coef(mode)
+        return [k for k in range(_N_SLOTS) if fs[k] == 0.0 and coef[k] > 0.0]
 
     def _solve(self, y, mode: int, fs):
         """KKT solve with an explicit friction law (``fs``: None = regularised, else Coulomb).
 
         Returns (q, q̇, q̈, λ, μ); μ (3) holds the holding forces of the stuck slots (0 else).
+        A stuck slot's acceleration is set to exactly zero; in ds with the yaw slot stuck
+        (and not the others) θ̈1 and θ̈2 are both set to their mean, so that θ̇1 − θ̇2 stays
+        exactly zero along the flow. All three ds slots stuck: `_solve_all_stuck`.
         """
         key = (mode, fs, y.tobytes())
         hit = self._cache.get(key)
@@ -364,6 +427,10 @@ class ReferenceModel:
             _BIAS(q, qd.tolist(), self.p, self.beta, h)
             Q = self.generalized_forces(mode, q, qd, fs)
             m = J.shape[0]
+            if mode == _DS and len(stuck) == _N_SLOTS:
+                out = self._solve_all_stuck(q, qd, J, M, Q - h)
+                self._keep(key, out)
+                return out
             n = 7 + m + len(stuck)
             A = np.zeros((n, n))
             A[:7, :7] = M
@@ -387,11 +454,50 @@ class ReferenceModel:
         for i, k in enumerate(stuck):
             qdd[slot_index(mode, k)] = 0.0  # held exactly (not to roundoff)
             mu[k] = x[7 + m + i]
+        if mode == _DS and stuck == [2]:  # ψ̈ = k (θ̈1 − θ̈2) = 0: θ̈1 = θ̈2 exactly
+            qdd[0] = qdd[1] = 0.5 * (qdd[0] + qdd[1])
         out = (q, qd, qdd, x[7 : 7 + m], mu)
+        self._keep(key, out)
+        return out
+
+    def _keep(self, key, out) -> None:
+        """Put a KKT solution into the cache (first in, first out)."""
         if len(self._cache) >= _CACHE_SIZE:
             self._cache.pop(next(iter(self._cache)))
         self._cache[key] = out
-        return out
+
+    def _solve_all_stuck(self, q, qd, J, M, f):
+        """The ds KKT system with all three slots stuck; f = Q − h. Returns (q, q̇, q̈, λ, μ).
+
+        The rows θ̈1 = 0, θ̈2 = 0, ψ̈ = 0 and the five contact rows are redundant (ψ̈ =
+        k (θ̈1 − θ̈2) on the contact manifold), so the saddle-point matrix is singular and is
+        not solved. Instead q̈ has θ̈1 = θ̈2 = ψ̈ = 0 and the rest from the contact rows
+        J q̈ = −J̇ q̇ (q̈ = 0 at rest, the only state in which all three are stuck), and the
+        multipliers solve the seven equations Jᵀλ + Σ μ_k e_k = M q̈ − f, which leave one
+        direction (λ_n, μ_n) free: holding forces μ_n ∝ (k, −k, −1) on (θ1, θ2, ψ), which do
+        no work on the contact manifold, with contact forces λ_n that balance them and add
+        nothing to the total ground force. Of that line the multipliers returned minimise
+        max_k |μ_k| / c_k, so they lie within ±c_k exactly where some holding forces do.
+        """
+        qdd = np.zeros(7)
+        G = np.zeros((7, 8))
+        G[:, :5] = J.T
+        try:
+            qdd[2:] = np.linalg.solve(J[:, 2:], -self.jdot_qd(_DS, q, qd))
+            qdd[3] = 0.0  # held exactly
+            for i, j in enumerate(_DS_SLOTS):
+                G[j, 5 + i] = 1.0
+            U, S, Vt = np.linalg.svd(G)
+        except (np.linalg.LinAlgError, ValueError) as err:
+            raise DynamicsError(str(err)) from err
+        if not S[-1] > 1e-12 * S[0]:
+            raise DynamicsError("the contact and stuck rows of ds do not span the speeds")
+        x = Vt[:7].T @ ((U.T @ (M @ qdd - f)) / S)  # the least-norm solution
+        null = Vt[7]
+        x = x + _central(x[5:], null[5:], self.ds_slot_coef) * null
+        if not np.all(np.isfinite(x)):
+            raise DynamicsError("non-finite holding forces")
+        return (q, qd, qdd, x[:5], x[5:].copy())
 
     def kkt(self, y, mode: int, fs=None):
         """Solve the KKT system of a contact state at the state y.
@@ -400,8 +506,8 @@ class ReferenceModel:
             y: state (14).
             mode: contact state.
             fs: Coulomb friction state (3: +1 / −1 slipping with that sign, 0 stuck), used
-                with ``friction_model = "coulomb"`` in single support; None takes it from the
-                velocities (`friction_state`). Ignored with the regularised law.
+                with ``friction_model = "coulomb"`` in single and double support; None takes
+                it from the velocities (`friction_state`). Ignored with the regularised law.
 
         Returns:
             (q, q̇, q̈, λ): coordinates (list of 7), velocities (7), accelerations (7) and
@@ -417,7 +523,9 @@ class ReferenceModel:
         """Generalized forces μ_k (3, N·m) that hold the stuck friction slots (0 where slipping).
 
         μ_k is the multiplier of the row e_kᵀ q̈ = 0: the force the ground supplies on the
-        slot's coordinate. ``fs`` as in `kkt`; zeros with the regularised law.
+        slot's coordinate. ``fs`` as in `kkt`; zeros with the regularised law. With all three
+        ds slots stuck the holding forces are not unique; these are the ones that minimise
+        max_k |μ_k| / c_k (`_solve_all_stuck`).
         """
         return self._solve(y, mode, self._law(y, mode, fs))[4].copy()
 
@@ -425,7 +533,8 @@ class ReferenceModel:
         """Release stuck slots that cannot hold, the largest excess |μ_k| / c_k first.
 
         A released slot slips with the sign −sgn(μ_k) (the way the unheld coordinate would
-        start to move). Returns the consistent friction state (tuple of 3).
+        start to move). Returns the consistent friction state (tuple of 3) of a single-support
+        state; in double support (whose state `ds_friction_state` gives) ``fs`` as it is.
         """
         fs = [float(v) for v in fs]
         if not self.coulomb or mode == _DS or all(v != 0.0 for v in fs):
@@ -447,16 +556,138 @@ class ReferenceModel:
     def friction_state(self, y, mode: int) -> tuple:
         """Coulomb friction state (3) from the velocities, as at the start of `advance`.
 
-        Each slot slips with the sign of its velocity, or is stuck (0) where that is exactly
-        zero; then `friction_release`. (1, 1, 1) in double support (regularised law).
+        Single support: each slot slips with the sign of its velocity, or is stuck (0) where
+        that is exactly zero; then `friction_release`. Double support: `ds_friction_state`.
+        (1, 1, 1) in flight, sliding and in ds with the regularised law.
         """
-        if mode >= _DS:
+        if mode > _DS or (mode == _DS and not self.coulomb):
             return (1.0, 1.0, 1.0)
+        if mode == _DS:
+            return self.ds_friction_state(y)
         fs = []
         for k in range(_N_SLOTS):
             v = float(y[4 + slot_index(mode, k)])
             fs.append(1.0 if v > 0.0 else (-1.0 if v < 0.0 else 0.0))
         return self.friction_release(y, mode, fs)
+
+    def ds_friction_state(self, y, released=None) -> tuple:
+        """The Coulomb friction state of a ds state y: the one assignment that is consistent.
+
+        The slots θ1, θ2, ψ have the velocities y[4], y[5] and y[7] (y[7] = ψ̇, see
+        `yaw_rate`). Those with a nonzero velocity slip with its sign. Each of the others
+        (the set Z, slots with c_k > 0) is stuck, slipping with +1 or with −1; an assignment
+        holds at most one slot of Z stuck, or all three where u = (θ̇1, θ̇2) = 0. It is
+        consistent where every slipping slot of Z accelerates in the direction of its sign,
+        strictly (the slot's velocity derivative from the KKT system, `_solve`), and the
+        holding force of a stuck slot satisfies |μ_k| <= c_k. All three stuck is the state
+        exactly where no other assignment is consistent (u = 0). The enumeration solves the
+        reference's own KKT system for each assignment (`ds_assignments`). Exactly one is
+        consistent but at a threshold, where roundoff can make several or none so: of several,
+        the one with the most stuck slots is taken, then the first in the order of the slots
+        with stuck before +1 before −1; with none and a single slot of zero velocity (its
+        |μ_k| just above c_k, its slip's acceleration not yet of the slip's sign), that slot
+        slips with −sgn(μ_k), as a released slot does, in agreement with its guard.
+
+        Args:
+            y: ds state (14).
+            released: None, or (k, s): slot k, stuck until now and with zero velocity, is
+                released and slips with the sign s; the others of Z are assigned as above.
+
+        Returns:
+            The friction state (tuple of 3: +1 / −1 slipping, 0 stuck; 0 also for a slot
+            with c_k = 0 and zero velocity, which carries no force).
+        """
+        key = (y.tobytes(), self._b_key, released)
+        if self._ds_memo[0] == key:
+            return self._ds_memo[1]
+        cands = self.ds_assignments(y, released)
+        if len(cands) == 1:
+            best = cands[0][0]  # no zero-velocity slot: nothing to choose
+        else:
+            best, n_best = None, -1
+            for fs, ok in cands:
+                n_stuck = fs.count(0.0)
+                if ok and n_stuck > n_best:
+                    best, n_best = fs, n_stuck
+            if best is None:
+                fs, zero = self._ds_zero_slots(y, released)
+                if released is None and all(y[j] == 0.0 for j in (4, 5, 7)):
+                    best = _ALL_STUCK  # no slot can move: all stuck
+                elif len(zero) == 1:
+                    # one slot of zero velocity, at its break-away threshold: |μ_k| just above
+                    # c_k, and the slip's acceleration not yet of its sign (roundoff). It slips
+                    # as a released slot does, which agrees with its guard c_k − |μ_k| < 0.
+                    k = zero[0]
+                    fs[k] = 0.0
+                    mu = self._solve(y, _DS, tuple(fs))[4][k]
+                    best = self.ds_friction_state(y, (k, -1.0 if mu > 0.0 else 1.0))
+                else:  # not a state of the flow (two slots at zero velocity, u != 0)
+                    best = max(cands, key=lambda c: c[0].count(0.0))[0]
+        self._ds_memo = (key, best)
+        return best
+
+    def ds_assignments(self, y, released=None) -> list:
+        """The candidate ds friction states of `ds_friction_state` and their consistency.
+
+        Returns a list of (fs, consistent): every assignment of the zero-velocity slots with
+        at most one of them stuck (all three stuck is not listed), in the order of the slots
+        with stuck before +1 before −1; a single (fs, True) where no slot has zero velocity.
+        """
+        fs, zero = self._ds_zero_slots(y, released)
+        if not zero:
+            return [(tuple(fs), True)]
+        out = []
+        for choice in itertools.product((0.0, 1.0, -1.0), repeat=len(zero)):
+            if choice.count(0.0) > 1:
+                continue  # two stuck slots hold u: that is all three stuck
+            cand = list(fs)
+            for k, sk in zip(zero, choice, strict=True):
+                cand[k] = sk
+            cand = tuple(cand)
+            out.append((cand, self._ds_consistent(y, cand, zero)))
+        return out
+
+    def _ds_zero_slots(self, y, released):
+        """(fs, Z): the signs of the ds slot velocities (0 where zero) and the slots to assign.
+
+        Z: the slots of zero velocity and c_k > 0, less a released one (which takes its sign).
+        """
+        coef = self.ds_slot_coef
+        v = [float(y[4]), float(y[5]), float(y[7])]
+        fs = [1.0 if vk > 0.0 else (-1.0 if vk < 0.0 else 0.0) for vk in v]
+        if released is not None:
+            fs[released[0]] = float(released[1])
+        zero = [
+            k
+            for k in range(_N_SLOTS)
+            if v[k] == 0.0 and coef[k] > 0.0 and (released is None or k != released[0])
+        ]
+        return fs, zero
+
+    def _ds_consistent(self, y, fs, zero) -> bool:
+        """Whether the ds friction state fs is consistent at y for the zero-velocity slots."""
+        coef = self.ds_slot_coef
+        _, _, qdd, _, mu = self._solve(y, _DS, fs)
+        for k in zero:
+            if fs[k] == 0.0:
+                if abs(float(mu[k])) > coef[k]:
+                    return False
+            elif not fs[k] * float(qdd[_DS_SLOTS[k]]) > 0.0:
+                return False
+        return True
+
+    def ds_stick(self, y, k: int) -> None:
+        """Set the velocities of a ds state for slot k coming to rest, in place.
+
+        Slot 0 or 1: that θ̇ is 0 and y[7] follows (`yaw_rate`); the yaw slot: θ̇1 and θ̇2
+        are both their mean and y[7] = 0.
+        """
+        if k == 2:
+            y[4] = y[5] = 0.5 * (float(y[4]) + float(y[5]))
+            y[7] = 0.0
+        else:
+            y[4 + k] = 0.0
+            y[7] = self.yaw_rate(y)
 
     def derivative(self, y, mode: int, fs=None) -> np.ndarray:
         """State derivative dy/dt (14) in a contact state (layout of `core`; ``fs`` as in `kkt`).
@@ -555,10 +786,17 @@ class ReferenceModel:
 
         a: φ (impact), α − φ (-> c), pitch margin of leg A, normal force. c: φ − α (-> a),
         roll_limit − φ (fall), pitch margin, normal force. b, d mirrored. ds: −φ̈ with A's
-        contact alone (-> a), φ̈ with B's alone (-> b), pitch margins of A and B (the ds exits
-        use the regularised friction law, under which the roll friction vanishes at φ̇ = 0).
-        4..6: Coulomb friction slot k − 4 in single support: fs·v while slipping (it reaches
-        zero velocity), c − |μ| while stuck (the holding force reaches c); +1 otherwise.
+        contact alone (-> a), φ̈ with B's alone (-> b), pitch margins of A and B. With the
+        regularised law the exits are those of states a and b under it (the roll friction
+        vanishes at φ̇ = 0); with Coulomb friction they hold the static roll friction: −φ̈ of
+        state a with the friction state (fs[0], +1, fs[2]) (stance pitch θ1, φ slipping
+        against the roll, ψ; stuck slots held) and φ̈ of state b with (fs[1], −1, fs[2]),
+        both at the ds state (φ = φ̇ = 0).
+        4..6: Coulomb friction slot k − 4 (`slot_index`): fs·v while slipping (it reaches
+        zero velocity; in ds v is y[4], y[5] or y[7]), c − |μ| while stuck (the holding force
+        reaches c); +1 otherwise. In ds with all three slots stuck the state is static:
+        guard 4 is +1 where all stuck is still the friction state at y (`ds_friction_state`;
+        the field may have changed) and −1 where not, guards 5 and 6 are +1.
         ``fs`` as in `kkt`.
 
         Flight: the gaps of feet A and B (`gap`: touchdown), the pitch margins of legs A and
@@ -585,12 +823,22 @@ class ReferenceModel:
         if k >= 4:
             fs = self._law(y, mode, fs)
             kf = k - 4
-            if fs is None or not self.slot_coef[kf] > 0.0:
+            if mode == _DS and fs == _ALL_STUCK:
+                if kf > 0:
+                    return 1.0
+                return 1.0 if self.ds_friction_state(y) == _ALL_STUCK else -1.0
+            coef = self.coef(mode)
+            if fs is None or not coef[kf] > 0.0:
                 return 1.0
             if fs[kf] != 0.0:
                 return fs[kf] * float(y[4 + slot_index(mode, kf)])
-            return self.slot_coef[kf] - abs(float(self.holding_forces(y, mode, fs)[kf]))
+            return coef[kf] - abs(float(self.holding_forces(y, mode, fs)[kf]))
         if mode == _DS:
+            if k < 2 and self.coulomb:
+                fs = self._law(y, mode, fs)
+                if k == 0:
+                    return float(-self._solve(y, _A, (fs[0], 1.0, fs[2]))[2][2])
+                return float(self._solve(y, _B, (fs[1], -1.0, fs[2]))[2][2])
             if k == 0:
                 return float(-self._solve(y, _A, None)[2][2])
             if k == 1:
@@ -739,7 +987,7 @@ class _Integrator:
         if self.record:
             y = np.array(y, dtype=float)
             if mode == _DS:
-                y[7] = self.model.velocities(y, mode)[3]
+                y[7] = self.model.yaw_rate(y)
             self.rec_t.append(float(t))
             self.rec_y.append(y)
             self.rec_m.append(mode)
@@ -818,9 +1066,10 @@ class _Integrator:
         stance pitch rate for the pitch margins, fs·v̇ for a slipping slot. In flight the
         gaps' rates (`ReferenceModel.gap_rate`), θ̇1, θ̇2 and φ̇; sliding, those of the
         rolling geometry and the rates of λ and of the re-stick margin along the flow (a
-        central difference). Each watch is (guard index, function of the full state,
-        direction of the zero crossing at a minimum); `_missed` reads them after the
-        integration.
+        central difference). In single and double support with Coulomb friction, fs·v̇ of
+        each slipping slot (v̇ = θ̈1, θ̈2 or ψ̈ in ds). Each watch is (guard index, function of
+        the full state, direction of the zero crossing at a minimum); `_missed` reads them
+        after the integration.
         """
         model = self.model
         out = []
@@ -852,10 +1101,10 @@ class _Integrator:
 
                 out.append((k, rate, 1.0))
             return out
-        coulomb = model.coulomb and mode != _DS
+        coef = model.coef(mode)
         for k in range(_N_SLOTS):
             j = 4 + slot_index(mode, k)
-            if coulomb and fs[k] != 0.0 and model.slot_coef[k] > 0.0:
+            if model.coulomb and fs[k] != 0.0 and coef[k] > 0.0:
 
                 def watch(t, y, k=k, j=j):
                     # d/dt of the slip guard fs·v: rises through 0 where the guard is smallest
@@ -937,8 +1186,11 @@ class _Integrator:
 
         ``y`` (14) is updated in place. Each contact state integrates its own components
         (`active`). The Coulomb friction state is set from the velocities at the start
-        (stuck where a slot's velocity is exactly zero and it can hold) and after every
-        change of contact state, and carried across the friction events in between. A flight
+        (stuck where a slot's velocity is exactly zero and it can hold; in ds by
+        `ReferenceModel.ds_friction_state`) and after every change of contact state, and
+        carried across the friction events in between. Double support with all three slots
+        stuck is static: once the checks at a segment start have passed, the call goes to
+        t_stop at once (y unchanged, one record at t_stop) and returns EV_TIME. A flight
         longer than ``max_flight`` ends with EV_FLIGHT_TIMEOUT. Returns (event code, mode, t).
         """
         model = self.model
@@ -947,6 +1199,8 @@ class _Integrator:
         if mode == _FLIGHT and not math.isfinite(self.t_lift):
             self.t_lift = t  # a run that starts in flight
         try:
+            if mode == _DS and model.coulomb:
+                y[7] = model.yaw_rate(y)
             self.fs = model.friction_state(y, mode)
             ev, mode = self._settle(y, mode, t)  # guards that the new field left violated
         except DynamicsError:
@@ -956,6 +1210,10 @@ class _Integrator:
         stalled = 0
         n_events = 0
         while t < t_stop:
+            if mode == _DS and model.coulomb and self.fs == _ALL_STUCK:
+                t = t_stop  # static (quiescent): nothing moves until the field changes
+                self._store(t, y, mode)
+                break
             t_end = t_stop
             if mode == _FLIGHT:
                 t_end = min(t_stop, self.t_lift + self.max_flight)
@@ -1008,7 +1266,7 @@ class _Integrator:
             else:
                 y[:] = expand(sol.y[:, -1])
                 if mode == _DS:  # the yaw rate of double support follows from the constraints
-                    y[7] = model.velocities(y, mode)[3]
+                    y[7] = model.yaw_rate(y)
                 if sol.status == 0:
                     t = t_end
                     if t_end == t_stop:
@@ -1057,6 +1315,31 @@ class _Integrator:
         self.impulse = lam
         self.impulse_total = self.model.total(float(y_new[3]), mode_new, lam)
 
+    def _ds_friction_event(self, y, kf):
+        """The friction state after the event of ds friction guard 4 + kf at y (in place).
+
+        A slipping slot reached zero velocity: its velocities are set (`ds_stick`), and in a
+        state with another slot stuck all of u = (θ̇1, θ̇2) is set to zero, since the two
+        slipping slots then move together (with θ1 held, θ̇2 and ψ̇ = −k θ̇2; with θ2 held,
+        θ̇1 and ψ̇ = k θ̇1; with ψ held, θ̇1 = θ̇2) and reach zero at the same instant. A
+        stuck slot whose holding force reached c_k slips with −sgn(μ_k). All three stuck (at
+        a segment start, where that state no longer holds): the state by the rule. The new
+        state is `ReferenceModel.ds_friction_state` at the point.
+        """
+        model = self.model
+        fs = self.fs
+        if fs == _ALL_STUCK:
+            return model.ds_friction_state(y)
+        if fs[kf] != 0.0:
+            coef = model.ds_slot_coef
+            if any(fs[j] == 0.0 and coef[j] > 0.0 for j in range(_N_SLOTS) if j != kf):
+                y[4] = y[5] = y[7] = 0.0  # the other slipping slot stops with it
+            else:
+                model.ds_stick(y, kf)
+            return model.ds_friction_state(y)
+        mu = model.holding_forces(y, _DS, fs)
+        return model.ds_friction_state(y, (kf, -1.0 if mu[kf] > 0.0 else 1.0))
+
     def _transition(self, y, mode, t, kev):
         """Apply the discrete transition of guard ``kev`` at (t, y); y is updated in place."""
         model = self.model
@@ -1089,13 +1372,16 @@ class _Integrator:
             # way the holding force would otherwise push it back)
             kf = kev - 4
             fs = list(self.fs)
-            if fs[kf] != 0.0:
+            if mode == _DS:
+                self.fs = self._ds_friction_event(y, kf)
+            elif fs[kf] != 0.0:
                 y[4 + slot_index(mode, kf)] = 0.0
                 fs[kf] = 0.0
+                self.fs = model.friction_release(y, mode, fs)
             else:
                 mu = model.holding_forces(y, mode, self.fs)
                 fs[kf] = -1.0 if mu[kf] > 0.0 else 1.0
-            self.fs = model.friction_release(y, mode, fs)
+                self.fs = model.friction_release(y, mode, fs)
             self.friction_events += 1
             ev = core.EV_FRICTION
         elif mode == _DS:
