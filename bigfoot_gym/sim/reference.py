@@ -1278,6 +1278,15 @@ class _Integrator:
                     (k for k in range(_N_GUARDS) if sol.t_events[k].size),
                     key=lambda k: sol.t_events[k][0],
                 )
+            t_past = self._past(sol, t, kev, mode, fs, expand)
+            if t_past != t:
+                t = t_past
+                y[:] = expand(sol.sol(t))
+                if mode == _DS:
+                    y[7] = model.yaw_rate(y)
+                if self.record and self.rec_t:  # the event's record moves with it
+                    self.rec_t[-1] = t
+                    self.rec_y[-1] = y.copy()
             n_events += 1
             if n_events > self.max_events:
                 return core.EV_FAIL_EVENTS, mode, t
@@ -1293,6 +1302,27 @@ class _Integrator:
             if ev2 is not None and (ev2 in _TERMINAL or self.stops(ev2)):
                 return ev2, mode, t
         return core.EV_TIME, mode, t
+
+    def _past(self, sol, t, kev, mode, fs, expand) -> float:
+        """The event time moved onto the far side of its guard's zero, where the guard is <= 0.
+
+        The root of a guard comes back to within a few ulps, on either side; an event applied
+        a hair before its crossing would find, say, a friction slot released at its threshold
+        still able to hold. The time is moved forward in doubling steps from 4 ulps (at most
+        1e-9 s) until the guard on the dense output is <= 0.
+        """
+
+        def g(s):
+            return self.model.guard(expand(sol.sol(s)), mode, kev, fs)
+
+        if not g(t) > 0.0:
+            return t
+        d = 4.0 * _EPS * max(abs(t), 1e-12)
+        while d <= 1e-9:
+            if not g(t + d) > 0.0:
+                return t + d
+            d *= 2.0
+        return t
 
     def _switch(self, y, mode, t, kev):
         """The event of guard ``kev`` at (t, y), and the first of those it leaves violated.
