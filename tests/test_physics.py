@@ -700,8 +700,11 @@ def test_kernels_refuse_arrays_too_short_for_the_state():
     guard = short.copy()
     assert core.rhs(y, core.MODE_DS, pa, 0.0, b, w, np.empty(core.N_Y))
     assert not core.rhs(y, core.MODE_DS, pa, 0.0, b, w, short[: core.N_YC])
-    assert not core.rhs(y[: core.N_YC], core.MODE_DS, pa, 0.0, b, w, np.empty(core.N_Y))
+    # a rolling state may be given by its first ten entries; a flight state may not
+    assert core.rhs(y[: core.N_YC], core.MODE_DS, pa, 0.0, b, w, np.empty(core.N_Y))
+    assert not core.rhs(y[: core.N_YC], core.MODE_FLIGHT, pa, 0.0, b, w, np.empty(core.N_Y))
     assert not core.rhs(y, core.MODE_DS, pa, 0.0, b, w[:100], np.empty(core.N_Y))
     assert not core.impact_project(y, core.MODE_A, core.MODE_B, pa, w, short[: core.N_YC])
-    assert not core.impact_project(y[: core.N_YC], core.MODE_A, core.MODE_B, pa, w, y.copy())
+    assert core.impact_project(y[: core.N_YC], core.MODE_A, core.MODE_B, pa, w, y.copy())
+    assert not core.impact_project(y[: core.N_YC], core.MODE_FLIGHT, core.MODE_B, pa, w, y.copy())
     np.testing.assert_array_equal(short, guard)  # nothing was written

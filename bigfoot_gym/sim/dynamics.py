@@ -77,10 +77,12 @@ def rhs(y, mode, p, beta, b, w, dy):
     ``w`` is a work array of size W_SIZE; on return W_QDD holds q̈ and W_QD q̇.
     The reduced dynamics Bᵀ M B u̇ = Bᵀ (Q − h − M Ḃu) are the generated `dyn` kernels.
     With ``friction_model = coulomb`` the friction state is taken from the velocities
-    (`friction_init`). y and dy must hold N_Y entries and w W_SIZE (False otherwise: numba
-    does not check bounds, so a shorter array would be written past its end).
+    (`friction_init`). dy must hold N_Y entries, w W_SIZE, and y N_Y in flight and sliding
+    (N_YC suffices in a rolling state); False otherwise: numba does not check bounds, so a
+    shorter array would be read or written past its end.
     """
-    if y.shape[0] < N_Y or dy.shape[0] < N_Y or w.shape[0] < W_SIZE:
+    need = N_Y if mode >= MODE_FLIGHT else N_YC
+    if y.shape[0] < need or dy.shape[0] < N_Y or w.shape[0] < W_SIZE:
         return False
     if mode >= MODE_FLIGHT:
         return deriv_free(y, mode, p, beta, b, w, dy)

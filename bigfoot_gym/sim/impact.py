@@ -11,6 +11,7 @@ from bigfoot_gym.sim.layout import (
     I_DTH1,
     I_PHI,
     MODE_DS,
+    MODE_FLIGHT,
     N_Y,
     N_YC,
     W_BMAP,
@@ -45,10 +46,12 @@ def impact_project(y, mode_old, mode_new, p, w, y_out):
     Y, Z) are the identity, so rows 4..6 of M (q̇⁺ − q̇⁻) are the total impulse Λ (N·s,
     platform frame; both edges together in double support).
 
-    y and y_out must hold N_Y entries and w W_SIZE (False otherwise: numba does not check
-    bounds, so a shorter array would be written past its end).
+    y_out must hold N_Y entries, w W_SIZE, and y N_Y from flight or sliding (N_YC from a
+    rolling state); False otherwise: numba does not check bounds, so a shorter array would
+    be read or written past its end.
     """
-    if y.shape[0] < N_Y or y_out.shape[0] < N_Y or w.shape[0] < W_SIZE:
+    need = N_Y if mode_old >= MODE_FLIGHT else N_YC
+    if y.shape[0] < need or y_out.shape[0] < N_Y or w.shape[0] < W_SIZE:
         return False
     q = w[W_Q[0] : W_Q[1]]
     qdm = w[W_QD_PRE[0] : W_QD_PRE[1]]
