@@ -14,6 +14,15 @@ scheme record of `bigfoot_gym.actuation.pulse` at `SP_SCHEME`), ``carry`` (`N_CA
 kept between steps, `CA_*`), ``out`` (`N_OUT` per robot: the pulse's results `OUT_*` shared with
 `bigfoot_gym.actuation.pulse` ``PO_*``, the environment's entries, then the 11 base observation
 entries from `OUT_OBS`).
+
+The camera (``spec[SP_CAMERA_FPS]`` > 0): the robot is seen only at the frame times
+t_k = k / fps of the episode's clock. `env_step` then hands the pulse `camera_advance` in place
+of the integrator: it splits each integrator call at the frame times inside it, integrating to
+each (`advance` returns there with the event "time" and carries its solver state on) and
+recording the angles there into a ring of the last D = obs_delay + 2 frames kept in ``carry``
+(from `CA_FRAMES`). The observation's angles and rates are then those of the frames
+(`camera_observe`). Without a camera none of this runs: the pulse calls the integrator as
+before.
 """
 
 from __future__ import annotations
@@ -27,9 +36,11 @@ from numba import njit, prange, types
 from bigfoot_gym.actuation import pulse as ap
 from bigfoot_gym.model.params import P_roll_limit
 from bigfoot_gym.sim import calls
+from bigfoot_gym.sim.calls import advance_at
 from bigfoot_gym.sim.contacts import reset_contact_stats
 from bigfoot_gym.sim.layout import (
     EV_FALL,
+    EV_TIME,
     I_DPHI,
     I_DPSI,
     I_DTH1,
@@ -38,6 +49,7 @@ from bigfoot_gym.sim.layout import (
     I_PSI,
     I_TH1,
     I_TH2,
+    N_SOLVER,
     N_Y,
     S_AIRTIME,
     S_IMPULSE_MAX,
@@ -52,7 +64,8 @@ from bigfoot_gym.sim.layout import (
 # ----------------------------------------------------------------------------- layouts
 #: ``spec``: the scheme record (`bigfoot_gym.actuation.pulse` ``SC_*``: trigger, step timeout,
 #: t_off, episode time), max_timeouts, steering (1 when the action has the ψ_d component), then
-#: the (low, high) range of φ_m, ψ_m, P_m and P_L at SP_RANGES + 2 k (rad, rad, -, s).
+#: the (low, high) range of φ_m, ψ_m, P_m and P_L at SP_RANGES + 2 k (rad, rad, -, s), the
+#: camera's frame rate (Hz; 0: no camera) and the observation delay (frames).
 SP_SCHEME = 0
 SP_HEEL = SP_SCHEME + ap.SC_HEEL
 SP_TIMEOUT = SP_SCHEME + ap.SC_TIMEOUT
@@ -61,15 +74,29 @@ SP_EPISODE_TIME = SP_SCHEME + ap.SC_T_END
 SP_MAX_TIMEOUTS = SP_SCHEME + ap.N_SCHEME
 SP_STEERING = SP_MAX_TIMEOUTS + 1
 SP_RANGES = SP_STEERING + 1
-N_SPEC = SP_RANGES + 8
+SP_CAMERA_FPS = SP_RANGES + 8
+SP_OBS_DELAY = SP_CAMERA_FPS + 1
+N_SPEC = SP_OBS_DELAY + 1
 #: ``carry``: the pulse train (`bigfoot_gym.actuation.pulse` ``train``: the side of the next
 #: pulse (±1), then the constant pulse wave that the period trigger continues), consecutive
-#: steps without a stance switch, the steering angle ψ_d (rad).
+#: steps without a stance switch, the steering angle ψ_d (rad); N_CARRY entries in all. With a
+#: camera the frames follow (`carry_length`): the number of frames taken in the episode, then a
+#: ring of D slots of the raw angles (θ1, θ2, φ, ψ) at the frame times (rad; frame k in slot
+#: k mod D).
 CA_TRAIN = 0
 CA_NEXT_SIDE = CA_TRAIN + ap.TRAIN_SIDE
 CA_TIMEOUTS = CA_TRAIN + ap.N_TRAIN
 CA_PSI_D = CA_TIMEOUTS + 1
 N_CARRY = CA_PSI_D + 1
+CA_FRAMES = N_CARRY
+N_FRAME = 4  # entries of one frame
+#: The ``state`` of `camera_advance`: the solver state (N_SOLVER entries, as `advance` takes
+#: it), the integrator's address, the frame rate (Hz), the ring depth D, then the frames as in
+#: ``carry`` from CA_FRAMES.
+CS_ADV = N_SOLVER
+CS_FPS = CS_ADV + 1
+CS_DEPTH = CS_FPS + 1
+CS_FRAMES = CS_DEPTH + 1
 #: ``out``: the pulse's results (event, stance switch, step duration and displacement,
 #: position, heading and time at its end, the field applied), then the termination code
 #: (TERM_*), the mean speed since the episode start (m/s; 0 at t = 0), whether the episode
@@ -125,9 +152,17 @@ PULSE_INDEX = {
 }
 
 
-def carry_start() -> np.ndarray:
-    """A robot's ``carry`` at an episode start: the next pulse on A, no wave, ψ_d = 0."""
-    carry = np.zeros(N_CARRY)
+def carry_length(depth: int = 0) -> int:
+    """Length of ``carry``: N_CARRY, and with a ring of ``depth`` frames (a camera) the frames."""
+    return N_CARRY if depth == 0 else CA_FRAMES + 1 + N_FRAME * depth
+
+
+def carry_start(depth: int = 0) -> np.ndarray:
+    """A robot's ``carry`` at an episode start: the next pulse on A, no wave, ψ_d = 0, no frame.
+
+    ``depth``: the camera's ring depth D (0: no camera).
+    """
+    carry = np.zeros(carry_length(depth))
     carry[CA_NEXT_SIDE] = 1.0
     return carry
 
@@ -135,6 +170,7 @@ def carry_start() -> np.ndarray:
 # ----------------------------------------------------------------------------- calls by address
 #: The signature of `env_step`.
 STEP_SIGNATURE = calls.STEP_RESULT(
+    calls.INT,
     calls.INT,
     calls.A1,
     calls.INT,
@@ -163,6 +199,144 @@ def step_address() -> int:
 
 
 _step_at = calls.function_at(STEP_SIGNATURE)
+
+
+@functools.cache
+def camera_address() -> int:
+    """Address of the compiled `camera_advance` (what `env_step` gives the pulse with a camera).
+
+    `camera_advance` finds the integrator's address in its ``state``, as a float64: exact, as
+    an address is below 2^53.
+    """
+    if calls.advance_address() >= 1 << 53:
+        raise RuntimeError("the integrator's address does not fit a float64 exactly")
+    return calls.address_of(camera_advance, calls.ADVANCE_SIGNATURE)
+
+
+# ----------------------------------------------------------------------------- the camera
+@njit(cache=True)
+def take_frames(frames, depth, fps, t, y):
+    """Record the state y at time t as every frame due by then (t_k = k / fps ≤ t).
+
+    ``frames`` is the carry's camera part (from CA_FRAMES: the number of frames taken, then the
+    ring of ``depth`` slots); a frame time within rounding of t (1e-12 relative, at least
+    1e-12 s) counts as reached.
+    """
+    eps = 1e-12 * max(1.0, abs(t))
+    while True:
+        k = frames[0]
+        if not k / fps <= t + eps:
+            return
+        j = 1 + N_FRAME * (int(k) % depth)
+        frames[j] = y[I_TH1]
+        frames[j + 1] = y[I_TH2]
+        frames[j + 2] = y[I_PHI]
+        frames[j + 3] = y[I_PSI]
+        frames[0] = k + 1.0
+
+
+@njit(cache=True)
+def camera_advance(
+    y, mode, t, t_stop, field, beta, p, opts, state, y_pre, rec_t, rec_y, rec_m, nrec, stop_mask
+):
+    """`advance` with a camera: the integration split at every frame time before t_stop.
+
+    The arguments and results are those of `bigfoot_gym.sim.hybrid.advance`, but ``state`` is
+    the camera's (`CS_*`: the solver state, the integrator's address, the frame rate, the ring
+    depth and the frames). The integrator runs up to the next frame time (it returns there
+    with EV_TIME, its solver state carried on), the frame is recorded (`take_frames`), and it
+    goes on; a frame within rounding of t_stop is taken at t_stop. Any other event (or a full
+    recording buffer) returns at once, as from `advance`.
+    """
+    advance = advance_at(int(state[CS_ADV]))
+    fps = state[CS_FPS]
+    depth = int(state[CS_DEPTH])
+    solver = state[:N_SOLVER]
+    frames = state[CS_FRAMES:]
+    while True:
+        take_frames(frames, depth, fps, t, y)
+        t_frame = frames[0] / fps
+        at_frame = t_frame < t_stop - 1e-12 * max(1.0, abs(t_stop))
+        stop = t_frame if at_frame else t_stop
+        ev, mode, t, nrec = advance(
+            y,
+            mode,
+            t,
+            stop,
+            field,
+            beta,
+            p,
+            opts,
+            solver,
+            y_pre,
+            rec_t,
+            rec_y,
+            rec_m,
+            nrec,
+            stop_mask,
+        )
+        if ev != EV_TIME or not at_frame or t != stop:
+            take_frames(frames, depth, fps, t, y)
+            return ev, mode, t, nrec
+
+
+@njit(cache=True)
+def _frame_angle(frames, depth, k, s, i):
+    """Observation entry i (0–3) of frame k in the stance frame of s (as `observe`, unwrapped)."""
+    j = 1 + N_FRAME * (k % depth)
+    if s >= 0.0:
+        return frames[j + i]
+    if i == 0:
+        return frames[j + 1]
+    if i == 1:
+        return frames[j]
+    return -frames[j + i]
+
+
+@njit(cache=True)
+def _wrap(a):
+    """The angle a (rad) modulo 2π, in [−π, π)."""
+    return a - 2.0 * math.pi * math.floor((a + math.pi) / (2.0 * math.pi))
+
+
+@njit(cache=True)
+def camera_observe(spec, carry, mode, out):
+    """The observation's angles and rates (OUT_OBS + 0 .. 7) as the camera sees them.
+
+    Frame k = n − 1 − obs_delay of the n taken (frame 0 while k < 0): its angles in the stance
+    frame of the contact state ``mode`` (the stance of the observation, entry 8), the yaw
+    wrapped into [−π, π); the rates are the backward difference of frames k − 1 and k times
+    the frame rate (the yaw difference wrapped into [−π, π)), 0 for frame 0 (the robot starts
+    at rest).
+    """
+    fps = spec[SP_CAMERA_FPS]
+    delay = int(spec[SP_OBS_DELAY])
+    depth = delay + 2
+    frames = carry[CA_FRAMES:]
+    k = int(frames[0]) - 1 - delay
+    if k < 0:
+        k = 0
+    s = stance_of(mode)
+    o = OUT_OBS
+    for i in range(4):
+        a = _frame_angle(frames, depth, k, s, i)
+        out[o + i] = a
+        if k >= 1:
+            d = a - _frame_angle(frames, depth, k - 1, s, i)
+            if i == 3:
+                d = _wrap(d)
+            out[o + 4 + i] = d * fps
+        else:
+            out[o + 4 + i] = 0.0
+    out[o + 3] = _wrap(out[o + 3])
+
+
+@njit(cache=True)
+def camera_start(spec, carry, y, mode, out):
+    """At an episode start (t = 0): frame 0 of the state y, and the observation of it."""
+    depth = int(spec[SP_OBS_DELAY]) + 2
+    take_frames(carry[CA_FRAMES:], depth, spec[SP_CAMERA_FPS], 0.0, y)
+    camera_observe(spec, carry, mode, out)
 
 
 # ----------------------------------------------------------------------------- the step
@@ -244,6 +418,7 @@ def contacts(solver, out):
 @njit(cache=True)
 def env_step(
     adv,
+    cam,
     y,
     mode,
     t,
@@ -266,6 +441,7 @@ def env_step(
 
     Args:
         adv: `bigfoot_gym.sim.calls.advance_address()`.
+        cam: `camera_address()` where ``spec`` has a camera (unused otherwise: 0).
         y: state (14,), updated in place.
         mode: contact state at t.
         t: time (s).
@@ -277,7 +453,7 @@ def env_step(
         mask: `STOP_*` bits; impacts and double-support switches must be among them.
         spec: (N_SPEC,) the environment's constants.
         act: the action (4 or 5 values, clipped to [-1, 1] here).
-        carry: (N_CARRY,) per-robot state kept between steps, updated.
+        carry: (`carry_length`,) per-robot state kept between steps, updated.
         out: (N_OUT,) the step's results.
         rec_t: recording buffer of times (zero length: record nothing), as `advance`.
         rec_y: recording buffer of states.
@@ -291,26 +467,65 @@ def env_step(
     if not resume:
         decode_action(spec, act, carry, pulse)
         reset_contact_stats(solver, mode)
-    status, mode, t, n = ap.pulse_step(
-        adv,
-        y,
-        mode,
-        t,
-        solver,
-        y_pre,
-        p,
-        beta,
-        opts,
-        mask,
-        spec[SP_SCHEME : SP_SCHEME + ap.N_SCHEME],
-        pulse,
-        carry[CA_TRAIN : CA_TRAIN + ap.N_TRAIN],
-        out,
-        rec_t,
-        rec_y,
-        rec_m,
-        resume,
-    )
+    fps = spec[SP_CAMERA_FPS]
+    scheme = spec[SP_SCHEME : SP_SCHEME + ap.N_SCHEME]
+    train = carry[CA_TRAIN : CA_TRAIN + ap.N_TRAIN]
+    if fps > 0.0:
+        # the pulse integrates through camera_advance, with the solver state and the frames
+        depth = int(spec[SP_OBS_DELAY]) + 2
+        nf = 1 + N_FRAME * depth
+        state = np.empty(CS_FRAMES + nf)
+        state[:N_SOLVER] = solver
+        state[CS_ADV] = adv
+        state[CS_FPS] = fps
+        state[CS_DEPTH] = depth
+        state[CS_FRAMES:] = carry[CA_FRAMES : CA_FRAMES + nf]
+        status, mode, t, n = ap.pulse_step(
+            cam,
+            y,
+            mode,
+            t,
+            state,
+            y_pre,
+            p,
+            beta,
+            opts,
+            mask,
+            scheme,
+            pulse,
+            train,
+            out,
+            rec_t,
+            rec_y,
+            rec_m,
+            resume,
+        )
+        solver[:] = state[:N_SOLVER]
+        frames = carry[CA_FRAMES : CA_FRAMES + nf]
+        frames[:] = state[CS_FRAMES:]
+        if status == STEP_DONE:
+            take_frames(frames, depth, fps, t, y)  # a frame at the step's end
+    else:
+        status, mode, t, n = ap.pulse_step(
+            adv,
+            y,
+            mode,
+            t,
+            solver,
+            y_pre,
+            p,
+            beta,
+            opts,
+            mask,
+            scheme,
+            pulse,
+            train,
+            out,
+            rec_t,
+            rec_y,
+            rec_m,
+            resume,
+        )
     if status != STEP_DONE:
         return status, mode, t, n
     # termination, stall counter and observation
@@ -330,6 +545,8 @@ def env_step(
     out[OUT_TERM] = term
     contacts(solver, out)
     observe(y, mode, t, beta, 0.0 if heel else carry[CA_NEXT_SIDE], out)
+    if fps > 0.0:
+        camera_observe(spec, carry, mode, out)
     out[OUT_TIME_UP] = 1.0 if t >= spec[SP_EPISODE_TIME] - 1e-12 else 0.0
     return STEP_DONE, mode, t, 0
 
@@ -343,10 +560,12 @@ def run_step(stepper, spec, action, carry, out_row) -> None:
     """
     st = stepper
     rec_t, rec_y, rec_m = st.buffers
+    cam = camera_address() if spec[SP_CAMERA_FPS] > 0.0 else 0
     resume = False
     while True:
         status, st.mode, st.t, n = env_step(
             calls.advance_address(),
+            cam,
             st.y,
             st.mode,
             st.t,
@@ -374,11 +593,12 @@ def run_step(stepper, spec, action, carry, out_row) -> None:
 
 @njit(cache=True, parallel=True)
 def env_step_batch(
-    step, adv, Y, modes, ts, S, Y_pre, P, betas, opts, mask, spec, A, C, OUT, active
+    step, adv, cam, Y, modes, ts, S, Y_pre, P, betas, opts, mask, spec, A, C, OUT, active
 ):
     """`env_step` for every robot i with ``active[i]``, in parallel (nothing is recorded).
 
-    ``step`` is `step_address()`, ``adv`` `advance_address()`. Row i of Y, S, Y_pre, P, A, C,
+    ``step`` is `step_address()`, ``adv`` `advance_address()`, ``cam`` `camera_address()` (or 0
+    without a camera). Row i of Y, S, Y_pre, P, A, C,
     OUT and entry i of modes, ts, betas are robot i's arguments of `env_step`; ``modes`` and
     ``ts`` are updated in place.
     """
@@ -390,6 +610,7 @@ def env_step_batch(
         if active[i]:
             _, m, t, _ = pulse(
                 adv,
+                cam,
                 Y[i],
                 modes[i],
                 ts[i],
@@ -420,11 +641,23 @@ def clip_observations(out, task_obs, lo, hi, obs, clipped):
     Writes ``obs`` (n, d) float32 and ``clipped`` (n,): whether a value was outside (NaN
     becomes 0, others the nearer bound).
     """
+    noisy_observations(out, task_obs, np.empty((0, obs.shape[1])), lo, hi, obs, clipped)
+
+
+@njit(cache=True)
+def noisy_observations(out, task_obs, noise, lo, hi, obs, clipped):
+    """`clip_observations` with ``noise`` (n, d) added before the clipping.
+
+    With no rows (shape (0, d)) nothing is added (not even zeros: the signs of zeros stay).
+    """
     nb = N_OBS_BASE
+    noisy = noise.shape[0] > 0
     for i in range(out.shape[0]):
         cl = False
         for j in range(obs.shape[1]):
             v = out[i, OUT_OBS + j] if j < nb else task_obs[i, j - nb]
+            if noisy:
+                v = v + noise[i, j]
             if not (lo[j] <= v and v <= hi[j]):
                 cl = True
                 v = 0.0 if v != v else (lo[j] if v < lo[j] else hi[j])
@@ -434,7 +667,20 @@ def clip_observations(out, task_obs, lo, hi, obs, clipped):
 
 @njit(cache=True)
 def settle(
-    out, terms, task_code, task_obs, fall_penalty, lo, hi, obs, reward, code, trunc, lost, clipped
+    out,
+    terms,
+    task_code,
+    task_obs,
+    noise,
+    fall_penalty,
+    lo,
+    hi,
+    obs,
+    reward,
+    code,
+    trunc,
+    lost,
+    clipped,
 ):
     """Close n steps after the task's hooks: reward, termination, truncation, observation.
 
@@ -443,6 +689,7 @@ def settle(
         terms: tuple of (n,) task reward terms, summed in order into ``reward``.
         task_code: (n,) the task's termination codes (used where the physics ended nothing).
         task_obs: (n, k) the task's observation entries.
+        noise: (n, 11 + k) added to the observations before clipping, or (0, 11 + k): none.
         fall_penalty: subtracted where the robot fell or failed.
         lo: (11 + k,) lower observation bounds.
         hi: (11 + k,) upper observation bounds.
@@ -472,5 +719,5 @@ def settle(
             n_lost += 1
         reward[i] = r
         trunc[i] = c == TERM_NONE and out[i, OUT_TIME_UP] != 0.0
-    clip_observations(out, task_obs, lo, hi, obs, clipped)
+    noisy_observations(out, task_obs, noise, lo, hi, obs, clipped)
     return n_lost

@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import logging
 import math
+import numbers
+from collections.abc import Sequence
 from dataclasses import replace
 
 import gymnasium as gym
@@ -75,6 +77,35 @@ PULSE_COLUMNS = (
     ("pulse_length", kernels.OUT_PULSE_LENGTH),
     ("psi_d", kernels.OUT_PSI_D),
 )
+
+
+def _is_real(v) -> bool:
+    """Whether v is a real number (not a bool)."""
+    return isinstance(v, numbers.Real) and not isinstance(v, bool)
+
+
+def _noise_sigma(obs_noise, d: int) -> np.ndarray:
+    """The standard deviation (d,) of the noise on each observation entry, from ``obs_noise``.
+
+    A number is that of entries 0–7 (the measured state); a sequence gives every entry's.
+    """
+    why = (
+        f"obs_noise = {obs_noise!r} must be a finite number >= 0 (the standard deviation on "
+        f"observation entries 0-7) or a sequence of {d} of them (one per entry)"
+    )
+    sigma = np.zeros(d)
+    if _is_real(obs_noise):
+        sigma[:8] = float(obs_noise)
+    else:
+        if isinstance(obs_noise, (str, bytes)) or not isinstance(obs_noise, (Sequence, np.ndarray)):
+            raise ValueError(why)
+        values = list(obs_noise) if not isinstance(obs_noise, np.ndarray) else obs_noise.tolist()
+        if len(values) != d or not all(_is_real(v) for v in values):
+            raise ValueError(why)
+        sigma[:] = [float(v) for v in values]
+    if not (np.all(np.isfinite(sigma)) and np.all(sigma >= 0.0)):
+        raise ValueError(why)
+    return sigma
 
 
 class Motion:
@@ -152,6 +183,44 @@ class BigFootEnv(gym.Env):
     | 10 | pulse phase: next pulse side in period mode (+1/−1), 0 in heel-strike mode | – | ±1 |
     Values outside the bounds are clipped and `info["obs_clipped"]` is True.
 
+    Sensing. By default the observation is the exact state at the end of the step. The
+    prototype carries no sensors; the lab watches it with an overhead camera, which these
+    options model (all off by default):
+
+    | argument | default | meaning | unit |
+    |---|---|---|---|
+    | `camera_fps` | None | frame rate of the camera (None: no camera) | Hz |
+    | `obs_delay` | 0 | delay of entries 0 – 7 (needs `camera_fps`) | frames |
+    | `obs_noise` | 0 | standard deviation of Gaussian noise on the observation | entry's |
+
+    - `camera_fps` (a finite number > 0): the robot is seen only at the frame times
+      t_k = k / `camera_fps` of the episode's simulated clock (t = 0 at the reset: frame 0).
+      The observation of a step is built from the last frame at or before the step's end
+      instead of the state at the step's end. Entries 0 – 3 are the angles at that frame,
+      mirrored into the stance frame of entry 8 (the stance at the step's end, by which the
+      next pulse is mirrored), the yaw wrapped into [−π, π). Entries 4 – 7 are then
+      estimates, what a camera gives: the backward difference of the angles of that frame and
+      of the frame before it, times `camera_fps` (rad/s; the yaw difference wrapped into
+      [−π, π)). While no frame precedes it (at the reset, where only frame 0 exists) the
+      rates are 0: the robot starts at rest (a `reset_noise_scale` start's initial rates are
+      not seen). The integration stops at every frame time to take the frame (no
+      interpolation), which moves the motion within the solver's tolerance only. Entries
+      8 – 10 (stance, slope, pulse phase) and the task's entries are not camera
+      measurements: they are those of the step's end, as without a camera.
+    - `obs_delay` (an integer ≥ 0): entries 0 – 7 are built from the frame `obs_delay` frames
+      before the last one (and the frame before it, for the rates): the observation that the
+      camera gave `obs_delay` frames earlier, in the stance frame of entry 8. Before the
+      episode's first frames the robot is seen as at frame 0, at rest.
+    - `obs_noise`: zero-mean Gaussian noise with this standard deviation, in each entry's
+      unit, is added to the observation before the clipping, at the reset and at every step.
+      A number (≥ 0) applies to entries 0 – 7, the measured state; a sequence of the
+      observation's length (11 plus the task's entries) gives each entry its own (0: none).
+      It is drawn from the environment's `np_random` after the step (or the reset's other
+      draws): one standard normal per entry with noise, in entry order. A seed therefore
+      reproduces it; the draws also shift those of later resets (`reset_noise_scale`,
+      `domain_randomization`, the slope) against a noiseless environment. It works with and
+      without the camera.
+
     ## Rewards
     A dict of named terms times named weights; every `info["reward_<term>"]` sums to the
     reward. Task environments define them (see their docstrings). Common terms:
@@ -205,8 +274,9 @@ class BigFootEnv(gym.Env):
     ## Arguments
     `params` (BigFootParams), `trigger`, `t_off` (s), `step_timeout` (s), `slope_range_deg`,
     `action_ranges`, `fall_penalty`, `max_timeouts`, `reset_noise_scale`,
-    `domain_randomization`, `solver_opts` (dict for the integrator), `episode_time` (s), and
-    the rendering arguments below.
+    `domain_randomization`, `solver_opts` (dict for the integrator), `episode_time` (s), the
+    sensing options `camera_fps` (Hz), `obs_delay` (frames) and `obs_noise` (the
+    observation's units; see Observation Space), and the rendering arguments below.
 
     ## Rendering
     A frame (RGB uint8, 480 × 640 × 3, lengths in mm) shows the walk from above (trail of the
@@ -268,6 +338,9 @@ class BigFootEnv(gym.Env):
         render_mode: str | None = None,
         render_fps: float = 30,
         render_slowdown: float = 2.0,
+        camera_fps: float | None = None,
+        obs_delay: int = 0,
+        obs_noise: float | Sequence[float] = 0.0,
     ):
         """Build the environment; see the class docstring for the arguments."""
         if params is None:
@@ -330,6 +403,20 @@ class BigFootEnv(gym.Env):
         for k in domain_randomization or {}:
             if k not in BigFootParams.__dataclass_fields__:
                 raise ValueError(f"domain_randomization: unknown parameter {k!r}")
+        if camera_fps is not None and not (_is_real(camera_fps) and 0.0 < camera_fps < math.inf):
+            raise ValueError(
+                f"camera_fps = {camera_fps!r} must be None (no camera) or a finite number > 0 "
+                "(frames per second)"
+            )
+        if not (isinstance(obs_delay, numbers.Integral) and not isinstance(obs_delay, bool)):
+            raise ValueError(f"obs_delay = {obs_delay!r} must be an integer >= 0 (frames)")
+        if obs_delay < 0:
+            raise ValueError(f"obs_delay = {obs_delay!r} must be an integer >= 0 (frames)")
+        if obs_delay > 0 and camera_fps is None:
+            raise ValueError(
+                f"obs_delay = {obs_delay!r} counts camera frames: it needs camera_fps "
+                "(or obs_delay = 0)"
+            )
         self.params = params
         self.trigger = trigger
         self.t_off = float(t_off)
@@ -367,13 +454,22 @@ class BigFootEnv(gym.Env):
         self.observation_space = spaces.Box(lo_b, hi_b, dtype=np.float32)
         self._obs_lo = lo_b.astype(np.float64)
         self._obs_hi = hi_b.astype(np.float64)
+        # sensing: the camera, its delay, the observation noise (see Observation Space)
+        self.camera_fps = None if camera_fps is None else float(camera_fps)
+        self.obs_delay = int(obs_delay)
+        sigma = _noise_sigma(obs_noise, len(lo_b))
+        self.obs_noise = obs_noise if _is_real(obs_noise) else tuple(sigma.tolist())
+        #: per observation entry: the noise's standard deviation, and the entries that have it
+        self._noise_sigma = sigma
+        self._noise_rows = np.flatnonzero(sigma > 0.0)
+        self._camera_depth = 0 if camera_fps is None else self.obs_delay + 2
         #: termination code -> name (`bigfoot_gym.sim.kernels.TERM_NAMES`, then the task's)
         self.terminations = kernels.TERM_NAMES + tuple(self.TASK_TERMINATIONS)
         self._spec = self._make_spec()
         self._stepper: Stepper | None = None
         self.slope = 0.0
         # this environment as a batch of one: per-robot state between steps, step results
-        self._carry = np.zeros((1, kernels.N_CARRY))
+        self._carry = np.zeros((1, kernels.carry_length(self._camera_depth)))
         self._out = np.zeros((1, kernels.N_OUT))
         self._ts = self._task_state(1)
 
@@ -432,8 +528,8 @@ class BigFootEnv(gym.Env):
         self._trail = [(0.0, 0.0)]
         self._task_reset(ts, options)
         out = self._out
-        self._start_out(out[0], st.y, st.mode, self.slope)
-        obs = self._observe(ts, out)
+        self._start_out(out[0], self._carry[0], st.y, st.mode, self.slope)
+        obs = self._observe(ts, out, self._draw_obs_noise([self.np_random]))
         self._scene = None
         if self._frame_dt is not None:
             self._frames_reset()
@@ -452,7 +548,8 @@ class BigFootEnv(gym.Env):
             raise RuntimeError("call reset() before step()")
         out, ts = self._out, self._ts
         self._step_robot(st, a, self._carry[0], out[0])
-        obs, reward, code, trunc, terms, clipped = self._finish_step(ts, out)
+        noise = self._draw_obs_noise([self.np_random])
+        obs, reward, code, trunc, terms, clipped = self._finish_step(ts, out, noise)
         self._steps += 1
         row = out[0].tolist()
         self._trail.append((row[kernels.OUT_X], row[kernels.OUT_Y]))
@@ -476,21 +573,31 @@ class BigFootEnv(gym.Env):
         s[kernels.SP_STEERING] = 1.0 if self.STEERING else 0.0
         for k, name in enumerate(ACTION_NAMES):
             s[kernels.SP_RANGES + 2 * k : kernels.SP_RANGES + 2 * k + 2] = self.action_ranges[name]
+        s[kernels.SP_CAMERA_FPS] = 0.0 if self.camera_fps is None else self.camera_fps
+        s[kernels.SP_OBS_DELAY] = self.obs_delay
         return s
 
     def _carry_start(self) -> np.ndarray:
         """Per-robot step state at an episode start (`bigfoot_gym.envs._kernels.carry_start`)."""
-        return kernels.carry_start()
+        return kernels.carry_start(self._camera_depth)
 
     def _step_robot(self, st: Stepper, action: np.ndarray, carry: np.ndarray, out_row: np.ndarray):
         """One step of the robot of ``st`` (`bigfoot_gym.envs._kernels.run_step`)."""
         kernels.run_step(st, self._spec, action, carry, out_row)
 
-    def _start_out(self, out_row: np.ndarray, y: np.ndarray, mode: int, slope: float) -> None:
-        """A robot's results row at an episode start: its position, observation, no step."""
+    def _start_out(
+        self, out_row: np.ndarray, carry: np.ndarray, y: np.ndarray, mode: int, slope: float
+    ) -> None:
+        """A robot's results row at an episode start: its position, observation, no step.
+
+        With a camera, frame 0 (of y) goes into ``carry`` (`_carry_start`'s) and the
+        observation is the camera's.
+        """
         phase = 0.0 if self.trigger == "heel_strike" else 1.0
         kernels.observe(y, mode, 0.0, slope, phase, out_row)
         out_row[kernels.OUT_DT] = 0.0
+        if self._camera_depth:
+            kernels.camera_start(self._spec, carry, y, mode, out_row)
 
     def _draw_episode(self, rng: np.random.Generator, options: dict, ts: dict, i: int):
         """Model parameters, slope (rad) and initial state (8,) of robot i's next episode.
@@ -518,22 +625,41 @@ class BigFootEnv(gym.Env):
             init[[0, 1, 4, 5]] = n
         return p, slope, init
 
+    def _draw_obs_noise(self, rngs: list) -> np.ndarray:
+        """The observation noise (n, d) of n robots, robot i's drawn from ``rngs[i]``.
+
+        Each robot draws one standard normal per entry with noise, in entry order, times the
+        entry's standard deviation, so that a seed gives the same noise in the single and the
+        batched environment. Without noise: shape (0, d) and no draw.
+        """
+        d = len(self._noise_sigma)
+        rows = self._noise_rows
+        if not len(rows):
+            return np.empty((0, d))
+        noise = np.zeros((len(rngs), d))
+        sigma = self._noise_sigma[rows]
+        for i, rng in enumerate(rngs):
+            noise[i, rows] = rng.standard_normal(len(rows)) * sigma
+        return noise
+
     def _task_obs_array(self, ts: dict, m: Motion) -> np.ndarray:
         task = self._task_obs(ts, m)
         if task is None:
             return np.empty((len(m.out), 0))
         return np.ascontiguousarray(task, dtype=np.float64)
 
-    def _observe(self, ts: dict, out: np.ndarray) -> np.ndarray:
-        """Observations (n, d) float32, clipped into the bounds (at a reset)."""
+    def _observe(self, ts: dict, out: np.ndarray, noise: np.ndarray) -> np.ndarray:
+        """Observations (n, d) float32, with ``noise`` (`_draw_obs_noise`), clipped (at a reset)."""
         obs = np.empty((len(out), len(self._obs_lo)), dtype=np.float32)
         clipped = np.empty(len(out), dtype=bool)
         task = self._task_obs_array(ts, Motion(out))
-        kernels.clip_observations(out, task, self._obs_lo, self._obs_hi, obs, clipped)
+        kernels.noisy_observations(out, task, noise, self._obs_lo, self._obs_hi, obs, clipped)
         return obs
 
-    def _finish_step(self, ts: dict, out: np.ndarray):
+    def _finish_step(self, ts: dict, out: np.ndarray, noise: np.ndarray):
         """Rewards, terminations, truncations and observations of steps just integrated.
+
+        ``noise`` (`_draw_obs_noise`) is added to the observations before they are clipped.
 
         Returns:
             (obs (n, d) float32, reward (n,), termination codes (n,) int (index into
@@ -554,6 +680,7 @@ class BigFootEnv(gym.Env):
             tuple(terms.values()),
             task_code,
             task_obs,
+            noise,
             self.fall_penalty,
             self._obs_lo,
             self._obs_hi,

@@ -202,9 +202,10 @@ class MazeEnv(_ProgressTask):
     path through the free cells (a breadth-first distance field on the 8 mm grid).
 
     ## Observation Space
-    The 11 entries of `BigFootEnv`, then: the distance to the nearest wall along 8 directions
-    relative to the heading (m, up to 0.1 m), and the direction of steepest descent of the
-    distance field relative to the heading (sin, cos).
+    The 11 entries of `BigFootEnv` (with its sensing options: camera, delay, noise), then: the
+    distance to the nearest wall along 8 directions relative to the heading (m, up to 0.1 m),
+    and the direction of steepest descent of the distance field relative to the heading (sin,
+    cos).
 
     ## Rewards
     - `reward_forward = forward_weight · Δd` (mm by which the distance to the exit shrank);

@@ -107,7 +107,7 @@ class PathEnv(_ProgressTask):
     circle: ψ_d grows by 4° and 5° on alternate steps).
 
     ## Observation Space
-    The 11 entries of `BigFootEnv`, then:
+    The 11 entries of `BigFootEnv` (with its sensing options: camera, delay, noise), then:
 
     | index | observation | unit | bound |
     |---|---|---|---|

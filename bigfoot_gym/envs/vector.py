@@ -12,6 +12,10 @@ gymnasium's ``TimeLimit``), infos (``info[key]`` an array over the robots with i
 ``info["_" + key]``), and the NEXT_STEP autoreset: the step after a robot's episode ends resets
 it instead (reward 0, its reset observation and info), its action ignored.
 
+The sensing options (``camera_fps``, ``obs_delay``, ``obs_noise``) work as in the single
+environment: each robot takes its camera frames, and draws its observation noise from its own
+generator in the single environment's order, so that the observations are the same bit for bit.
+
 Differences from a SyncVectorEnv: no rendering (``render_mode`` must be None), and a NaN or
 infinite action raises ``ValueError`` before any robot moves. `bigfoot_gym.envs.sb3_vec` adapts
 these environments to Stable-Baselines3.
@@ -125,7 +129,7 @@ class BigFootVectorEnv(VectorEnv):
         self._params = [env.params] * n
         self._P = np.tile(env.params.to_array(), (n, 1))
         self._betas = np.zeros(n)
-        self._C = np.zeros((n, kernels.N_CARRY))
+        self._C = np.tile(env._carry_start(), (n, 1))
         self._OUT = np.zeros((n, kernels.N_OUT))
         self._A = np.zeros((n, env.action_space.shape[0]))
         self._ts = env._task_state(n)
@@ -185,6 +189,7 @@ class BigFootVectorEnv(VectorEnv):
         kernels.env_step_batch(
             kernels.step_address(),
             calls.advance_address(),
+            kernels.camera_address() if env.camera_fps is not None else 0,
             self._Y,
             self._modes,
             self._t,
@@ -211,7 +216,8 @@ class BigFootVectorEnv(VectorEnv):
                 ts, out = self._ts, self._OUT
             else:
                 ts, out = {k: v[rows] for k, v in self._ts.items()}, self._OUT[rows]
-            o, r, code, trunc, terms, clipped = env._finish_step(ts, out)
+            noise = env._draw_obs_noise([self._rngs[i] for i in rows.tolist()])
+            o, r, code, trunc, terms, clipped = env._finish_step(ts, out, noise)
             cols = env._info_columns(ts, out, self._betas[rows], code, terms, clipped)
             add_info_columns(infos, cols, rows, n)
             if len(rows) < n:
@@ -261,11 +267,11 @@ class BigFootVectorEnv(VectorEnv):
             self._t[i] = 0.0
             self._betas[i] = slope
             self._C[i] = env._carry_start()
-            env._start_out(self._OUT[i], self._Y[i], mode, slope)
+            env._start_out(self._OUT[i], self._C[i], self._Y[i], mode, slope)
         self._elapsed[rows] = 0
         env._task_reset(ts, options)
         out = self._OUT[rows]
-        obs = env._observe(ts, out)
+        obs = env._observe(ts, out, env._draw_obs_noise([self._rngs[i] for i in rows.tolist()]))
         cols = env._info_columns(ts, out, self._betas[rows])
         for k, v in ts.items():
             self._ts[k][rows] = v
