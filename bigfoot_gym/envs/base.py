@@ -191,7 +191,7 @@ class BigFootEnv(gym.Env):
     |---|---|---|---|
     | `camera_fps` | None | frame rate of the camera (None: no camera) | Hz |
     | `obs_delay` | 0 | delay of entries 0 – 7 (needs `camera_fps`) | frames |
-    | `obs_noise` | 0 | standard deviation of Gaussian noise on the observation | entry's |
+    | `obs_noise` | 0 | standard deviation of Gaussian noise on the observation | the entry's |
 
     - `camera_fps` (a finite number > 0): the robot is seen only at the frame times
       t_k = k / `camera_fps` of the episode's simulated clock (t = 0 at the reset: frame 0).
@@ -201,16 +201,18 @@ class BigFootEnv(gym.Env):
       next pulse is mirrored), the yaw wrapped into [−π, π). Entries 4 – 7 are then
       estimates, what a camera gives: the backward difference of the angles of that frame and
       of the frame before it, times `camera_fps` (rad/s; the yaw difference wrapped into
-      [−π, π)). While no frame precedes it (at the reset, where only frame 0 exists) the
-      rates are 0: the robot starts at rest (a `reset_noise_scale` start's initial rates are
-      not seen). The integration stops at every frame time to take the frame (no
-      interpolation), which moves the motion within the solver's tolerance only. Entries
-      8 – 10 (stance, slope, pulse phase) and the task's entries are not camera
-      measurements: they are those of the step's end, as without a camera.
+      [−π, π)), that is the mean rate over the last frame interval, about half a frame old.
+      While no frame precedes it (at the reset, where only frame 0 exists) the rates are 0:
+      the robot starts at rest (the initial rates of a `reset_noise_scale` start are not
+      seen). The integration stops at every frame time to take the frame (no interpolation),
+      which changes the motion only within the integrator's tolerance. Entries 8 – 10
+      (stance, slope, pulse phase) and the task's entries are not camera measurements: they
+      are those of the step's end, as without a camera.
     - `obs_delay` (an integer ≥ 0): entries 0 – 7 are built from the frame `obs_delay` frames
-      before the last one (and the frame before it, for the rates): the observation that the
-      camera gave `obs_delay` frames earlier, in the stance frame of entry 8. Before the
-      episode's first frames the robot is seen as at frame 0, at rest.
+      before the last one (and the frame before that one, for the rates): what the camera
+      showed `obs_delay` frames earlier, in the stance frame of entry 8. While the episode
+      has no more than `obs_delay` frames before the last, they are those of frame 0 (the
+      starting angles, rates 0).
     - `obs_noise`: zero-mean Gaussian noise with this standard deviation, in each entry's
       unit, is added to the observation before the clipping, at the reset and at every step.
       A number (≥ 0) applies to entries 0 – 7, the measured state; a sequence of the
