@@ -23,6 +23,7 @@ from bigfoot_gym._generated import kernels as gk
 from bigfoot_gym.sim import core
 from bigfoot_gym.sim import friction as fr
 from bigfoot_gym.sim.stepper import Stepper
+from tests.test_physics import mirror
 
 P0 = BigFootParams()
 assert P0.friction_model == "coulomb"
@@ -305,16 +306,6 @@ def test_regularised_law_converges_to_coulomb():
     assert errs[2] < 0.3 * errs[1] and errs[1] < 0.3 * errs[0]
 
 
-def _mirror(y):
-    m = np.array(y, dtype=float).copy()
-    m[[0, 1]] = y[[1, 0]]
-    m[[4, 5]] = y[[5, 4]]
-    m[[2, 3, 6, 7]] = -np.asarray(y)[[2, 3, 6, 7]]
-    if len(m) >= 10:
-        m[9] = -y[9]
-    return m
-
-
 def test_double_support_friction_is_mirror_symmetric():
     """A ↔ B: the mirrored start under the mirrored field gives the mirrored run, event by event."""
     rng = np.random.default_rng(21)
@@ -326,10 +317,10 @@ def test_double_support_friction_is_mirror_symmetric():
         phi_m, psi_m = rng.uniform(-0.6, 0.6), rng.uniform(-math.pi, math.pi)
         P_m = rng.uniform(0.0, 0.06)
         st1, ev1, T1, Y1, M1 = _run(P0, (phi_m, psi_m), P_m, 0.3, y)
-        st2, ev2, T2, Y2, M2 = _run(P0, (-phi_m, -psi_m), P_m, 0.3, _mirror(y))
+        st2, ev2, T2, Y2, M2 = _run(P0, (-phi_m, -psi_m), P_m, 0.3, mirror(y))
         assert ev1 == ev2
         np.testing.assert_allclose(T1, T2, rtol=0, atol=1e-9)
-        np.testing.assert_allclose(_mirror(st1.y), st2.y, rtol=0, atol=1e-7)
+        np.testing.assert_allclose(mirror(st1.y), st2.y, rtol=0, atol=1e-7)
         n_events += len(T1)
         n_held += int(np.any((Y1[:, 4] == 0.0) | (Y1[:, 5] == 0.0) | (Y1[:, 7] == 0.0)))
     assert n_events > 20 and n_held >= 2  # runs in which a slot sticks

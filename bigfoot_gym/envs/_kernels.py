@@ -470,62 +470,47 @@ def env_step(
     fps = spec[SP_CAMERA_FPS]
     scheme = spec[SP_SCHEME : SP_SCHEME + ap.N_SCHEME]
     train = carry[CA_TRAIN : CA_TRAIN + ap.N_TRAIN]
+    fn = adv
+    st = solver
+    depth = 0
+    nf = 0
     if fps > 0.0:
         # the pulse integrates through camera_advance, with the solver state and the frames
         depth = int(spec[SP_OBS_DELAY]) + 2
         nf = 1 + N_FRAME * depth
-        state = np.empty(CS_FRAMES + nf)
-        state[:N_SOLVER] = solver
-        state[CS_ADV] = adv
-        state[CS_FPS] = fps
-        state[CS_DEPTH] = depth
-        state[CS_FRAMES:] = carry[CA_FRAMES : CA_FRAMES + nf]
-        status, mode, t, n = ap.pulse_step(
-            cam,
-            y,
-            mode,
-            t,
-            state,
-            y_pre,
-            p,
-            beta,
-            opts,
-            mask,
-            scheme,
-            pulse,
-            train,
-            out,
-            rec_t,
-            rec_y,
-            rec_m,
-            resume,
-        )
-        solver[:] = state[:N_SOLVER]
+        st = np.empty(CS_FRAMES + nf)
+        st[:N_SOLVER] = solver
+        st[CS_ADV] = adv
+        st[CS_FPS] = fps
+        st[CS_DEPTH] = depth
+        st[CS_FRAMES:] = carry[CA_FRAMES : CA_FRAMES + nf]
+        fn = cam
+    status, mode, t, n = ap.pulse_step(
+        fn,
+        y,
+        mode,
+        t,
+        st,
+        y_pre,
+        p,
+        beta,
+        opts,
+        mask,
+        scheme,
+        pulse,
+        train,
+        out,
+        rec_t,
+        rec_y,
+        rec_m,
+        resume,
+    )
+    if fps > 0.0:
+        solver[:] = st[:N_SOLVER]
         frames = carry[CA_FRAMES : CA_FRAMES + nf]
-        frames[:] = state[CS_FRAMES:]
+        frames[:] = st[CS_FRAMES:]
         if status == STEP_DONE:
             take_frames(frames, depth, fps, t, y)  # a frame at the step's end
-    else:
-        status, mode, t, n = ap.pulse_step(
-            adv,
-            y,
-            mode,
-            t,
-            solver,
-            y_pre,
-            p,
-            beta,
-            opts,
-            mask,
-            scheme,
-            pulse,
-            train,
-            out,
-            rec_t,
-            rec_y,
-            rec_m,
-            resume,
-        )
     if status != STEP_DONE:
         return status, mode, t, n
     # termination, stall counter and observation
