@@ -30,7 +30,11 @@ def main() -> None:
     )
     print(core_speed.report(core2))
     env = env_speed.run()
-    print(env_speed.report(env, env_speed.random_pulses(), env_speed.uniform_random()))
+    print(
+        env_speed.report(
+            env, env_speed.random_pulses(), env_speed.uniform_random(), env_speed.camera()
+        )
+    )
     vec = vector_speed.run()
     print(vector_speed.report(vec, vector_speed.compile_times()))
     sweep = sweep_speed.run()

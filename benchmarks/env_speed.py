@@ -9,7 +9,8 @@ splits the median step into the core and the Python shell around it. Last, the c
 ``render_mode="rgb_array_list"``. Then `random_pulses`: the cost of steps under random actions
 (early training) and the share of it in long steps, most of which end in double support; and
 `uniform_random`: uniform random actions over the default ranges, the cost per step (mean) and
-the share of the time by contact state visited.
+the share of the time by contact state visited; and `camera`: the heel-strike step with the
+environment's camera on (`camera_fps`) against the same env without it, interleaved.
 """
 
 from __future__ import annotations
@@ -177,7 +178,37 @@ def uniform_random(episodes: int = 60, max_steps: int = 200, seed: int = 0) -> d
     }
 
 
-def report(r: dict, rand: dict | None = None, uni: dict | None = None) -> str:
+def camera(episodes: int = 3, rates: tuple[float, ...] = (30.0, 100.0), rounds: int = 3) -> dict:
+    """The heel-strike step with the camera at each frame rate (Hz) against no camera.
+
+    The settings take turns, ``rounds`` times ``episodes`` episodes each, and each keeps the
+    best of its rounds' medians (the reference, no camera, is measured in the same turns).
+    Returns the median step cost (µs) of each setting, its ratio to no camera and the frames
+    taken per step.
+    """
+    envs = {0.0: SpeedEnv()}
+    for fps in rates:
+        envs[fps] = SpeedEnv(camera_fps=fps)
+    a = envs[0.0].pulse_to_action(math.radians(60), math.radians(20), 10 / 22.5, 22.5e-3)
+    for env in envs.values():
+        _episodes(env, a, 1)  # warm-up
+    best = {fps: math.inf for fps in envs}
+    per_step = {}
+    for _ in range(rounds):
+        for fps, env in envs.items():
+            costs, sim_time = _episodes(env, a, episodes, seed0=1)
+            best[fps] = min(best[fps], statistics.median(costs))
+            per_step[fps] = fps * sim_time / len(costs)
+    return {
+        "median_step_us": {fps: 1e6 * v for fps, v in best.items()},
+        "ratio": {fps: best[fps] / best[0.0] for fps in envs},
+        "frames_per_step": {fps: per_step[fps] for fps in rates},
+    }
+
+
+def report(
+    r: dict, rand: dict | None = None, uni: dict | None = None, cam: dict | None = None
+) -> str:
     """One line per measurement."""
     lines = [
         f"env step: BigFoot-Speed-v0, heel-strike pulse: median {r['median_step_us']:.0f} us"
@@ -209,6 +240,18 @@ def report(r: dict, rand: dict | None = None, uni: dict | None = None) -> str:
             f"{uni['median_episode_length']:.0f} steps, ends {uni['terminations']}; time in "
             f"steps visiting each contact state: {shares}"
         )
+    if cam is not None:
+        off = cam["median_step_us"][0.0]
+        parts = [
+            f"{fps:.0f} fps {us:.0f} us ({cam['ratio'][fps]:.2f}x, "
+            f"{cam['frames_per_step'][fps]:.1f} frames a step)"
+            for fps, us in cam["median_step_us"].items()
+            if fps > 0.0
+        ]
+        lines.append(
+            f"env step with the camera (heel-strike pulse, best of rounds): off {off:.0f} us, "
+            + ", ".join(parts)
+        )
     return "\n".join(lines)
 
 
@@ -217,4 +260,6 @@ if __name__ == "__main__":
     ap.add_argument("--episodes", type=int, default=5, help="timed episodes (10 s each)")
     ap.add_argument("--render-steps", type=int, default=10, help="steps rendered (0: none)")
     args = ap.parse_args()
-    print(report(run(args.episodes, args.render_steps), random_pulses(), uniform_random()))
+    print(
+        report(run(args.episodes, args.render_steps), random_pulses(), uniform_random(), camera())
+    )

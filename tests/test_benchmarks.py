@@ -104,3 +104,13 @@ def test_env_speed_splits_the_step_once_and_reports_uniform_random_actions():
     assert sum(u["terminations"].values()) == 3
     assert all(0.0 < v <= 1.0 for v in u["time_share_by_state"].values())
     assert "uniform random" in env_speed.report(r, None, u)
+
+
+def test_env_speed_measures_the_camera_against_no_camera():
+    """The camera benchmark times each frame rate beside the env without a camera."""
+    from benchmarks import env_speed
+
+    c = env_speed.camera(episodes=1, rates=(50.0,), rounds=1)
+    assert c["ratio"][0.0] == 1.0 and c["ratio"][50.0] > 0.0
+    assert 1.0 < c["frames_per_step"][50.0] < 20.0  # about 0.13 s of robot time a step
+    assert "50 fps" in env_speed.report(env_speed.run(episodes=1, render_steps=0), cam=c)
