@@ -19,6 +19,7 @@ from bigfoot_gym import BigFootParams
 from bigfoot_gym.sim import core
 from bigfoot_gym.sim.reference import make_robot
 from bigfoot_gym.sim.stepper import Stepper
+from tests.test_flight_reference import _drive  # (t, event, mode, y, impulse) per stop
 
 P0 = BigFootParams()
 RTOL, ATOL = 1e-10, 1e-12
@@ -36,8 +37,6 @@ def _yaw_torque_per_power():
 
 
 _QPSI = _yaw_torque_per_power()
-TERMINAL = {"fall", "flight_timeout", "non_finite", "step_underflow", "too_many_steps"}
-TERMINAL |= {"too_many_events"}
 
 #: name: (initial (θ1, θ2, φ, ψ, θ̇1, θ̇2, φ̇, ψ̇), slope, [(P_m, φ_m, ψ_m, duration)])
 PROGRAMS = {
@@ -60,23 +59,6 @@ PROGRAMS = {
     # a roll torque that lifts a foot out of double support from rest
     "exit": (None, 0.0, [(0.5, *ROLL, 0.03), (0.0, 0.0, 0.0, 0.05)]),
 }
-
-
-def _drive(robot, segs):
-    """(t, event, contact state, y) at every event that ends an advance call, then the end."""
-    t = 0.0
-    out = []
-    for P_m, phi_m, psi_m, d in segs:
-        t += d
-        while True:
-            ev = robot.advance(t, P_m, phi_m, psi_m)
-            if ev == "time":
-                break
-            out.append((robot.t, ev, robot.mode, robot.y.copy()))
-            if ev in TERMINAL:
-                return out
-    out.append((robot.t, "time", robot.mode, robot.y.copy()))
-    return out
 
 
 @functools.cache
@@ -110,7 +92,7 @@ def test_the_programs_cover_the_double_support_friction_states():
     seen = set()
     for name in PROGRAMS:
         fast, _ = _program(name)
-        for _, ev, mode, y in fast:
+        for _, ev, mode, y, _ in fast:
             if mode == core.MODE_DS and ev in ("friction", "time"):
                 rest = y[core.I_DTH1] == 0.0 and y[core.I_DTH2] == 0.0
                 seen.add("rest" if rest else "moving")

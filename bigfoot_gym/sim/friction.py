@@ -410,8 +410,11 @@ def quiescent(mode, p, fs):
 
 
 @njit(cache=True)
-def _ds_system(y, p, beta, b, fs):
-    """The generated unsolved ds system (`sys_ds`) with the slipping slots' forces in Q."""
+def _ds_forces(y, p, b, fs):
+    """(Q_θ1, Q_θ2, Q_φ, Q_ψ) in ds: field, leg damping and the slipping slots' −c_k fs[k].
+
+    A stuck slot, or one without a coefficient, adds nothing.
+    """
     Qphi, Qpsi = magnetic_torque(y, b)
     Q0, Q1 = leg_damping(y, p)
     c1 = p[P_c_r1]
@@ -422,6 +425,13 @@ def _ds_system(y, p, beta, b, fs):
         Q1 -= c1 * fs[1]
     if fs[2] != 0.0 and c2 > 0.0:
         Qpsi -= c2 * fs[2]
+    return Q0, Q1, Qphi, Qpsi
+
+
+@njit(cache=True)
+def _ds_system(y, p, beta, b, fs):
+    """The generated unsolved ds system (`sys_ds`) with the slipping slots' forces in Q."""
+    Q0, Q1, Qphi, Qpsi = _ds_forces(y, p, b, fs)
     return gk.sys_ds(
         y[I_TH1],
         y[I_TH2],
@@ -438,6 +448,13 @@ def _ds_system(y, p, beta, b, fs):
         Qphi,
         Qpsi,
     )
+
+
+@njit(cache=True)
+def _yaw_gain(y, p, beta, b):
+    """(k0, k1): ψ̇ = k0 θ̇1 + k1 θ̇2 in ds, the ψ row of the ds map (from `sys_ds`)."""
+    r = _ds_system(y, p, beta, b, (1.0, 1.0, 1.0))
+    return r[6], r[7]
 
 
 @njit(cache=True)
@@ -480,12 +497,7 @@ def deriv_coulomb_ds(y, p, beta, b, w, fs):
     d1 = y[I_DTH1]
     d2 = y[I_DTH2]
     if held < 0:
-        Qphi, Qpsi = magnetic_torque(y, b)
-        Q0, Q1 = leg_damping(y, p)
-        c1 = p[P_c_r1]
-        Q0 -= c1 * fs[0]
-        Q1 -= c1 * fs[1]
-        Qpsi -= p[P_c_r2] * fs[2]
+        Q0, Q1, Qphi, Qpsi = _ds_forces(y, p, b, fs)
         rr = gk.dyn_ds(
             y[I_TH1],
             y[I_TH2],
@@ -533,7 +545,12 @@ def ds_rest_margin(y, p, beta, b):
     |f0| ≤ c_r1 + c_r2 |k|, |f1| ≤ c_r1 + c_r2 |k|, |f0 + f1| ≤ 2 c_r1 (k = (|k|, −|k|)
     in ds). Returns the smallest of the three margins: ≥ 0 holds, < 0 breaks away.
     """
-    r = _ds_system(y, p, beta, b, (0.0, 0.0, 0.0))
+    return _rest_margin(p, _ds_system(y, p, beta, b, (0.0, 0.0, 0.0)))
+
+
+@njit(cache=True)
+def _rest_margin(p, r):
+    """`ds_rest_margin` from the ds system ``r`` (`sys_ds` at rest with no slip force)."""
     c1 = p[P_c_r1]
     c2k = p[P_c_r2] * abs(r[6])
     f0 = r[3]
@@ -566,9 +583,7 @@ def ds_friction_state(y, p, beta, b, fs):
     c2 = p[P_c_r2]
     d1 = y[I_DTH1]
     d2 = y[I_DTH2]
-    r0 = _ds_system(y, p, beta, b, (1.0, 1.0, 1.0))  # for k only (no solve)
-    k0 = r0[6]
-    k1 = r0[7]
+    k0, k1 = _yaw_gain(y, p, beta, b)
     v = (d1, d2, k0 * d1 + k1 * d2)
     c = (c1, c1, c2)
     rest = d1 == 0.0 and d2 == 0.0
@@ -592,7 +607,7 @@ def ds_friction_state(y, p, beta, b, fs):
                     fs[j] = -1.0 if lam > 0.0 else 1.0
                 return
         return
-    if ds_rest_margin(y, p, beta, b) >= 0.0:
+    if _rest_margin(p, r) >= 0.0:  # r is the system at rest: every slot without force
         return  # all stuck
     n0 = (1.0, 0.0, k0)
     n1 = (0.0, 1.0, k1)
@@ -664,7 +679,7 @@ def ds_friction_event(y, kf, p, beta, b, w, fs):
         fs[kf] = -1.0 if w[_HOLD + kf] > 0.0 else 1.0
         return
     if fs[kf] != 0.0:
-        r = _ds_system(y, p, beta, b, fs)
+        k0, k1 = _yaw_gain(y, p, beta, b)
         if held >= 0:
             y[I_DTH1] = 0.0
             y[I_DTH2] = 0.0
@@ -674,7 +689,7 @@ def ds_friction_event(y, kf, p, beta, b, w, fs):
             m = 0.5 * (y[I_DTH1] + y[I_DTH2])
             y[I_DTH1] = m
             y[I_DTH2] = m
-        y[I_DPSI] = r[6] * y[I_DTH1] + r[7] * y[I_DTH2]
+        y[I_DPSI] = k0 * y[I_DTH1] + k1 * y[I_DTH2]
         if y[I_DTH1] == 0.0 and y[I_DTH2] == 0.0:
             y[I_DPSI] = 0.0
     ds_friction_state(y, p, beta, b, fs)
