@@ -347,7 +347,7 @@ def test_contact_forces_in_flight_and_sliding():
     model = ReferenceModel(P0)
     Y = np.array([_flight_state(model), _slide_state(rng, core.MODE_SB)])
     modes = np.array([core.MODE_FLIGHT, core.MODE_SB])
-    F = reference.contact_forces(P0, 0.0, Y, modes, np.zeros(2, dtype=int), np.zeros((1, 3)))
+    F = reference.contact_forces(P0, 0.0, Y, modes, np.zeros((2, 3)))
     np.testing.assert_array_equal(F[0], 0.0)
     np.testing.assert_array_equal(F[1], [0.0, 0.0, model.normal_force(Y[1], core.MODE_SB)])
 

@@ -106,10 +106,36 @@ def test_derived_geometry():
     assert q.H == pytest.approx(4e-3, rel=1e-12)
 
 
+# Fields whose ideal limit is +inf (an allowed value).
+INFINITE = [name for name in PARAM_NAMES if FIELDS[name].metadata["infinite"]]
+
+
 @pytest.mark.parametrize("name", PARAM_NAMES)
 @pytest.mark.parametrize("value", [math.nan, math.inf, -math.inf])
 def test_non_finite_rejected(name, value):
+    if value == math.inf and name in INFINITE:
+        return  # accepted: test_infinite_limit_accepted
     assert "not finite" in _bad_value_raises(name, value)
+
+
+def test_infinite_limit_accepted():
+    assert INFINITE == ["coil_cutoff_hz"]
+    for name in INFINITE:
+        p = dataclasses.replace(BigFootParams(), **{name: math.inf})
+        assert getattr(p, name) == math.inf
+        assert p.to_array()[getattr(params_module, f"P_{name}")] == math.inf
+
+
+def test_excluded_lower_bound_rejected():
+    positive = [name for name in PARAM_NAMES if FIELDS[name].metadata["positive"]]
+    assert "coil_cutoff_hz" in positive
+    for name in positive:
+        lo = FIELDS[name].metadata["min"]
+        message = _bad_value_raises(name, lo)
+        assert f"outside ({lo!r}," in message
+    with pytest.raises(ValueError, match=r"coil_cutoff_hz = -5.0 Hz is outside \(0.0, inf\]"):
+        BigFootParams(coil_cutoff_hz=-5.0)
+    assert BigFootParams(coil_cutoff_hz=5.0).coil_cutoff_hz == 5.0
 
 
 @pytest.mark.parametrize("name", PARAM_NAMES)
@@ -120,7 +146,7 @@ def test_below_min_rejected(name):
     assert "outside" in message or "must be" in message
 
 
-@pytest.mark.parametrize("name", PARAM_NAMES)
+@pytest.mark.parametrize("name", [n for n in PARAM_NAMES if n not in INFINITE])
 def test_above_max_rejected(name):
     hi = FIELDS[name].metadata["max"]
     message = _bad_value_raises(name, hi * 1.5 + 1e-3)
@@ -173,7 +199,8 @@ def test_any_value_in_bounds_accepted_and_outside_rejected(data):
     name = data.draw(st.sampled_from(INDEPENDENT))
     lo, hi = FIELDS[name].metadata["min"], FIELDS[name].metadata["max"]
     value = data.draw(st.floats(allow_nan=False, allow_infinity=False, width=64))
-    if lo <= value <= hi and (value > 0 or not name.startswith("m_")):
+    excluded = FIELDS[name].metadata["positive"] and value == lo
+    if lo <= value <= hi and (value > 0 or not name.startswith("m_")) and not excluded:
         assert getattr(BigFootParams(**{name: value}), name) == value
     else:
         with pytest.raises(ValueError, match=rf"BigFootParams\.{name} = "):
@@ -205,13 +232,24 @@ def test_describe():
     rows = BigFootParams.describe()
     assert [r["name"] for r in rows] == list(FIELDS)
     for row in rows:
-        assert set(row) == {"name", "value", "unit", "min", "max", "allowed", "provenance", "doc"}
+        assert set(row) == {
+            "name",
+            "value",
+            "unit",
+            "min",
+            "max",
+            "positive",
+            "allowed",
+            "provenance",
+            "doc",
+        }
     by_name = {r["name"]: r for r in rows}
     assert by_name["L"]["value"] == BigFootParams().L
     assert by_name["L"]["unit"] == "m"
     assert by_name["H_B"]["provenance"] == "measured"
     assert by_name["field_frame"]["allowed"] == ["platform", "space"]
     assert by_name["field_frame"]["min"] is None
+    assert by_name["coil_cutoff_hz"]["positive"] and not by_name["L"]["positive"]
     custom = BigFootParams.describe(BigFootParams(L=2e-3))
     assert {r["name"]: r["value"] for r in custom}["L"] == 2e-3
 

@@ -50,15 +50,28 @@ class GaitMetrics:
         }
 
 
-def _segment_power(tr, t0, t1, P_m, phi_m, psi_m, p, b):
-    """Sample indices in [t0, t1] and the field's power there with this segment's field."""
+def _no_field(tr, seg) -> bool:
+    """Whether segment ``seg`` has no field at all: no command, and no lagging coil field."""
+    return seg[2] == 0.0 and (tr.params.coil_cutoff_hz == math.inf or not np.any(seg[5:8]))
+
+
+def _segment_power(tr, seg, p):
+    """Sample indices in [t0, t1] of segment ``seg`` and the field's power there (W).
+
+    The field of each sample is this segment's at its time (`core.segment_fields`): the
+    command, or with a coil cut-off its lag from the coils' field at the segment start.
+    """
+    t0, t1 = seg[0], seg[1]
     idx = np.nonzero((tr.t >= t0) & (tr.t <= t1))[0]
-    if P_m == 0.0:
+    if _no_field(tr, seg):
         return idx, np.zeros(len(idx))
-    core.field_vector(P_m, phi_m, psi_m, tr.slope, p, b)
+    B = np.empty((len(idx), 3))
+    T = np.ascontiguousarray(tr.t[idx])
+    core.segment_fields(T, np.zeros(len(idx), dtype=np.int64), seg[None, :], p, tr.slope, B)
     pw = np.empty(len(idx))
     for j, k in enumerate(idx):
         s = tr.state[k]
+        b = B[j]
         qphi, qpsi = gk.mag_torque(s[2], s[3], b[0], b[1], b[2])
         pw[j] = qphi * s[6] + qpsi * s[7]
     return idx, pw
@@ -71,10 +84,9 @@ def field_power(tr) -> np.ndarray:
     where no segment covers a sample.
     """
     p = tr.params.to_array()
-    b = np.empty(3)
     out = np.full(len(tr.t), np.nan)
-    for seg in tr.field_segments:
-        idx, pw = _segment_power(tr, *seg, p, b)
+    for seg in np.asarray(tr.field_segments, dtype=float):
+        idx, pw = _segment_power(tr, seg, p)
         out[idx] = pw
     return out
 
@@ -82,13 +94,12 @@ def field_power(tr) -> np.ndarray:
 def field_work(tr) -> tuple[float, float]:
     """(net, positive) work of the field over the run (J), trapezoidal within each segment."""
     p = tr.params.to_array()
-    b = np.empty(3)
     net = 0.0
     pos = 0.0
-    for seg in tr.field_segments:
-        if seg[2] == 0.0:
+    for seg in np.asarray(tr.field_segments, dtype=float):
+        if _no_field(tr, seg):
             continue
-        idx, pw = _segment_power(tr, *seg, p, b)
+        idx, pw = _segment_power(tr, seg, p)
         if len(idx) < 2:
             continue
         dt = np.diff(tr.t[idx])

@@ -10,6 +10,7 @@ reports (exit status 1) whether the committed block differs from the generated o
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
@@ -34,6 +35,8 @@ def _number(x: float) -> str:
     """A number with `DIGITS` significant digits, in scientific notation outside [0.1, 1000)."""
     if x == 0.0:
         return "0"
+    if math.isinf(x):
+        return "∞" if x > 0 else "−∞"
     if 0.1 <= abs(x) < 1000.0:
         return f"{x:.{DIGITS}g}"
     mantissa, exponent = f"{x:.{DIGITS - 1}e}".split("e")
@@ -62,7 +65,8 @@ def parameter_table(params: BigFootParams | None = None) -> str:
     for row in BigFootParams.describe(params):
         if row["allowed"] is None:
             value = _number(row["value"])
-            admissible = f"[{_number(row['min'])}, {_number(row['max'])}]"
+            opening = "(" if row["positive"] else "["
+            admissible = f"{opening}{_number(row['min'])}, {_number(row['max'])}]"
         else:
             value = row["value"]
             admissible = " / ".join(row["allowed"])

@@ -98,9 +98,20 @@ _FRICTION_BOUNDS = (0.0, 1e-3)  # N*m or N*m*s
 
 
 def _number(
-    default: float, unit: str, doc: str, bounds: tuple[float, float], provenance: str
+    default: float,
+    unit: str,
+    doc: str,
+    bounds: tuple[float, float],
+    provenance: str,
+    *,
+    positive: bool = False,
+    infinite: bool = False,
 ) -> Any:
-    """Declare a numeric parameter field with its unit, range and provenance."""
+    """Declare a numeric parameter field with its unit, range and provenance.
+
+    ``positive``: the lower bound is excluded (the value must be > min); ``infinite``: +inf is
+    an allowed value (the field's ideal limit; the upper bound is then inf).
+    """
     lo, hi = bounds
     return field(
         default=default,
@@ -110,6 +121,8 @@ def _number(
             "min": float(lo),
             "max": float(hi),
             "provenance": provenance,
+            "positive": positive,
+            "infinite": infinite,
         },
     )
 
@@ -276,6 +289,18 @@ class BigFootParams:
         (0.1, math.pi),
         "convention",
     )
+    # Coils.
+    coil_cutoff_hz: float = _number(
+        math.inf,
+        "Hz",
+        "cut-off frequency of a first-order lag from each coil axis's commanded voltage to its "
+        "field (tau = 1/(2*pi*f_c)); inf gives ideal square pulses, as the paper's simulation; "
+        "the prototype's largest coil cuts off near 5 Hz",
+        (0.0, math.inf),
+        "convention",
+        positive=True,
+        infinite=True,
+    )
     # Formulation options.
     field_frame: str = _option(
         "platform",
@@ -361,8 +386,8 @@ class BigFootParams:
 
         Returns:
             One dict per field, in declaration order, with keys ``name``, ``value``, ``unit``,
-            ``min``, ``max`` (``None`` for options), ``allowed`` (``None`` for numeric fields),
-            ``provenance`` and ``doc``.
+            ``min``, ``max`` (``None`` for options), ``positive`` (whether min itself is
+            excluded), ``allowed`` (``None`` for numeric fields), ``provenance`` and ``doc``.
         """
         source = cls() if params is None else params
         return [
@@ -373,6 +398,7 @@ class BigFootParams:
                 "min": f.metadata.get("min"),
                 "max": f.metadata.get("max"),
                 "allowed": list(f.metadata["allowed"]) if "allowed" in f.metadata else None,
+                "positive": f.metadata.get("positive", False),
                 "provenance": f.metadata["provenance"],
                 "doc": f.metadata["doc"],
             }
@@ -443,12 +469,16 @@ def _check_number(f: dataclasses.Field, value: object) -> float:
             f"(expected {unit} within [{lo!r}, {hi!r}])"
         )
     x = float(value)
+    positive = f.metadata.get("positive", False)
+    interval = f"{'(' if positive else '['}{lo!r}, {hi!r}]"
+    if x == math.inf and f.metadata.get("infinite", False):
+        return x
     if not math.isfinite(x):
         raise ValueError(
-            f"BigFootParams.{f.name} = {x!r} {unit} is not finite (allowed range [{lo!r}, {hi!r}])"
+            f"BigFootParams.{f.name} = {x!r} {unit} is not finite (allowed range {interval})"
         )
-    if not lo <= x <= hi:
-        raise ValueError(f"BigFootParams.{f.name} = {x!r} {unit} is outside [{lo!r}, {hi!r}]")
+    if not lo <= x <= hi or (positive and x == lo):
+        raise ValueError(f"BigFootParams.{f.name} = {x!r} {unit} is outside {interval}")
     return x
 
 

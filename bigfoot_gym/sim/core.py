@@ -30,7 +30,15 @@ from bigfoot_gym.sim.dynamics import (
     energy,
     rhs,
 )
-from bigfoot_gym.sim.field import field_vector, magnetic_torque
+from bigfoot_gym.sim.field import (
+    coil_after,
+    coil_vector,
+    field_at,
+    field_record,
+    field_vector,
+    magnetic_torque,
+    segment_fields,
+)
 from bigfoot_gym.sim.free import deriv_free, lift_off, take_off
 from bigfoot_gym.sim.friction import deriv, friction_init, friction_release, slot_coef, slot_index
 from bigfoot_gym.sim.guards import gap, guards, landing_state, restick_margin
@@ -52,6 +60,8 @@ __all__ = [
     "advance",
     "alpha_of",
     "base_heights",
+    "coil_after",
+    "coil_vector",
     "contact_force",
     "contact_forces",
     "deriv",
@@ -59,6 +69,8 @@ __all__ = [
     "energies",
     "energy",
     "enter_mode",
+    "field_at",
+    "field_record",
     "field_vector",
     "fill_B",
     "fill_q",
@@ -76,6 +88,7 @@ __all__ = [
     "reset_contact_stats",
     "restick_margin",
     "rhs",
+    "segment_fields",
     "slot_coef",
     "slot_index",
     "take_off",

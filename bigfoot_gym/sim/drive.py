@@ -59,7 +59,9 @@ class DriveLog:
             sticks (where the robot stops on them), and the terminal event.
         impacts: per stance switch (t, pre (8,), post (8,), kind, mode before, mode after,
             impulse (3,), N·s).
-        segments: (t_start, t_end, P_m, φ_m, ψ_m) of every constant-field segment.
+        segments: (t_start, t_end, P_m, φ_m, ψ_m, c_x, c_y, c_z) of every segment of one
+            field command: its times (s), the command, and the coils' field at its start
+            (``robot.coil``, N·m).
     """
 
     status: str = "ok"
@@ -100,8 +102,9 @@ def drive(robot, schedule, t_end: float, *, stall_time: float = math.inf, until=
             t_stop = min(t_end, t + 1e-9)
         if robot.mode == core.MODE_DS and math.isfinite(stall_time):
             t_stop = min(t_stop, t_last_switch + stall_time + 1e-12)
+        coil = robot.coil
         ev = robot.advance(t_stop, P_m, phi_m, psi_m)
-        log.segments.append((t, robot.t, P_m, phi_m, psi_m))
+        log.segments.append((t, robot.t, P_m, phi_m, psi_m, coil[0], coil[1], coil[2]))
         frozen = frozen + 1 if robot.t == t else 0
         if frozen > MAX_FROZEN_EVENTS:
             log.status = "failed"

@@ -21,7 +21,6 @@ from bigfoot_gym.model.params import (
     P_m_B,
     P_m_C,
 )
-from bigfoot_gym.sim.field import field_vector
 from bigfoot_gym.sim.free import deriv_free
 from bigfoot_gym.sim.friction import deriv, friction_init
 from bigfoot_gym.sim.kinematics import fill_q, fill_rates
@@ -146,22 +145,16 @@ def contact_force(y, mode, p, beta, b, w, F):
 
 
 @njit(cache=True)
-def contact_forces(Y, modes, seg, fields, p, beta, F):
+def contact_forces(Y, modes, B, p, beta, F):
     """Ground force on the robot (platform frame, N) of each row of Y, into F (n, 3).
 
-    Row k is evaluated by `contact_force` in contact state ``modes[k]`` with the field of
-    segment ``seg[k]``: row ``seg[k]`` of ``fields`` (m, 3) holds its (P_m, φ_m, ψ_m). In
-    double support F is the total of both contacts. A row whose dynamics fail gets nan.
+    Row k is evaluated by `contact_force` in contact state ``modes[k]`` with the field
+    vector B[k] (platform frame, N·m; `bigfoot_gym.sim.field.segment_fields`). In double
+    support F is the total of both contacts. A row whose dynamics fail gets nan.
     """
     w = np.empty(W_SIZE)
-    b = np.empty(3)
-    last = -1
     for k in range(Y.shape[0]):
-        j = seg[k]
-        if j != last:
-            field_vector(fields[j, 0], fields[j, 1], fields[j, 2], beta, p, b)
-            last = j
-        if not contact_force(Y[k], modes[k], p, beta, b, w, F[k]):
+        if not contact_force(Y[k], modes[k], p, beta, B[k], w, F[k]):
             F[k, 0] = math.nan
             F[k, 1] = math.nan
             F[k, 2] = math.nan

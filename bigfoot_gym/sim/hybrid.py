@@ -15,7 +15,7 @@ from numba import njit
 
 from bigfoot_gym.sim.contacts import friction_ratio, note_impulse, note_mode, note_step
 from bigfoot_gym.sim.dynamics import rhs_row
-from bigfoot_gym.sim.field import field_vector
+from bigfoot_gym.sim.field import coil_after, field_at, field_record
 from bigfoot_gym.sim.free import lift_off, take_off
 from bigfoot_gym.sim.friction import (
     deriv_coulomb,
@@ -35,6 +35,7 @@ from bigfoot_gym.sim.integrator import (
     dp_step,
     error_norm,
     first_root,
+    guards_at,
     locate,
 )
 from bigfoot_gym.sim.kinematics import alpha_of
@@ -56,6 +57,7 @@ from bigfoot_gym.sim.layout import (
     EV_STICK,
     EV_TIME,
     EV_TOUCHDOWN,
+    F_TAU,
     G_FRICTION,
     I_DPHI,
     I_DTH1,
@@ -66,6 +68,7 @@ from bigfoot_gym.sim.layout import (
     MODE_D,
     MODE_DS,
     MODE_FLIGHT,
+    N_FIELD,
     N_GUARDS,
     N_Y,
     N_YC,
@@ -81,6 +84,7 @@ from bigfoot_gym.sim.layout import (
     O_MAXSTEPS,
     O_RTOL,
     S_AIRTIME,
+    S_COIL,
     S_H,
     S_MODE_PRE,
     S_REJECTED,
@@ -362,8 +366,10 @@ def _dip(g0, g1, s, gs):
 
 
 @njit(cache=True)
-def first_event(y, K, hh, mode, p, beta, b, w, fs, g0, g1, gp, sp, ytmp, gt, gm, LT, NT, a, stack):
-    """The earliest guard crossing inside the accepted step from y (size hh, stages K).
+def first_event(
+    y, K, hh, mode, p, beta, b, fld, t0, w, fs, g0, g1, gp, sp, ytmp, gt, gm, LT, NT, a, stack
+):
+    """The earliest guard crossing inside the accepted step from y at t0 (size hh, stages K).
 
     Kinematic guards (the segment's `line_table`) are polynomials in θ on the dense output,
     whose earliest root `first_root` isolates with no further right-hand side, so a crossing
@@ -373,7 +379,9 @@ def first_event(y, K, hh, mode, p, beta, b, w, fs, g0, g1, gp, sp, ytmp, gt, gm,
     third value (the previous step's start, at θ = sp = −h_prev/hh, when sp < 0; else the
     guards are evaluated at the midpoint, one right-hand side) tells whether the guard may
     dip to zero in between; if so it is evaluated at the parabola's minimum, and a value
-    <= 0 there brackets the crossing. The crossing is then refined by `locate`.
+    <= 0 there brackets the crossing. The crossing is then refined by `locate`. Under
+    lagging coils each guard value is taken under the field of its time (`guards_at`), and b
+    is left at the field of t0 + hh.
 
     Returns:
         (guard index or −1, θ of the event in (0, 1]).
@@ -407,8 +415,9 @@ def first_event(y, K, hh, mode, p, beta, b, w, fs, g0, g1, gp, sp, ytmp, gt, gm,
                 th = _dip(g0[k], g1[k], sp, gp[k])
             else:
                 if not have_mid:
-                    dense(y, K, hh, 0.5, ytmp)
-                    guards(ytmp, mode, p, beta, b, w, gm, np.int64(1), fs)
+                    guards_at(
+                        y, K, hh, 0.5, mode, p, beta, b, fld, t0, w, ytmp, gm, np.int64(1), fs
+                    )
                     have_mid = True
                 if gm[k] <= 0.0:
                     lo, hi = 0.0, 0.5
@@ -416,8 +425,7 @@ def first_event(y, K, hh, mode, p, beta, b, w, fs, g0, g1, gp, sp, ytmp, gt, gm,
                 else:
                     th = _dip(g0[k], g1[k], 0.5, gm[k])
             if th < th_ev:
-                dense(y, K, hh, th, ytmp)
-                guards(ytmp, mode, p, beta, b, w, gt, np.int64(1), fs)
+                guards_at(y, K, hh, th, mode, p, beta, b, fld, t0, w, ytmp, gt, np.int64(1), fs)
                 if gt[k] <= 0.0:
                     lo, hi = 0.0, th
         if hi > 1.0 or lo >= th_ev:
@@ -426,10 +434,12 @@ def first_event(y, K, hh, mode, p, beta, b, w, fs, g0, g1, gp, sp, ytmp, gt, gm,
             th = 0.0
         else:
             nf = 0 if n > 0 else 1
-            th = locate(y, K, hh, mode, p, beta, b, w, k, ytmp, gt, nf, fs, lo, hi)
+            th = locate(y, K, hh, mode, p, beta, b, fld, t0, w, k, ytmp, gt, nf, fs, lo, hi)
         if th < th_ev:
             th_ev = th
             kev = k
+    if fld[F_TAU] > 0.0:
+        field_at(fld, t0 + hh, b)
     return kev, th_ev
 
 
@@ -459,14 +469,57 @@ def _terminal(ev):
 def advance(
     y, mode, t, t_stop, field, beta, p, opts, state, y_pre, rec_t, rec_y, rec_m, nrec, stop_mask
 ):
-    """Advance the hybrid system with a constant field until t_stop or the first stop event.
+    """Advance the hybrid system under one field command until t_stop or the first stop event.
+
+    The coils' field starts from the one ``state`` carries (S_COIL) and follows the command
+    (at once for ideal coils, through the first-order lag of ``coil_cutoff_hz`` otherwise:
+    `bigfoot_gym.sim.field.field_record`); at the call's end ``state`` carries the coils'
+    field reached. See `integrate` for the arguments and results.
+    """
+    fld = np.empty(N_FIELD)
+    coil = state[S_COIL : S_COIL + 3]
+    t0 = t
+    field_record(field, beta, p, coil, t0, fld)
+    ev, mode, t, nrec = integrate(
+        y, mode, t, t_stop, fld, beta, p, opts, state, y_pre, rec_t, rec_y, rec_m, nrec, stop_mask
+    )
+    coil_after(field, p, coil, t - t0)
+    return ev, mode, t, nrec
+
+
+@njit(cache=True)
+def _rest_holds(y, mode, p, beta, fld, t_stop, w, fs, g):
+    """Whether the state at rest (`quiescent`) still holds at t_stop under lagging coils.
+
+    At rest the guards are affine in the field (the roll accelerations that would lift a
+    foot) or concave in it (the friction margin `ds_rest_margin`), and between two commands
+    the field moves along a straight line in field space; a guard > 0 now and at t_stop is
+    > 0 in between. Ideal coils keep the field constant: True.
+    """
+    if not fld[F_TAU] > 0.0:
+        return True
+    b = np.empty(3)
+    field_at(fld, t_stop, b)
+    guards(y, mode, p, beta, b, w, g, np.int64(2), fs)
+    for k in range(N_GUARDS):
+        if not g[k] > 0.0:
+            return False
+    return True
+
+
+@njit(cache=True)
+def integrate(
+    y, mode, t, t_stop, fld, beta, p, opts, state, y_pre, rec_t, rec_y, rec_m, nrec, stop_mask
+):
+    """Advance the hybrid system under the field of ``fld`` until t_stop or the first stop event.
 
     Args:
         y: state (14,), updated in place.
         mode: contact state at t.
         t: start time (s).
         t_stop: end time (s).
-        field: (P_m, φ_m, ψ_m): dimensionless power and field angles (rad), held constant.
+        fld: the field of the segment (`bigfoot_gym.sim.field.field_record`; `advance`
+            builds it from the command (P_m, φ_m, ψ_m) and the coils' field).
         beta: slope (rad).
         p: parameter array (`BigFootParams.to_array`).
         opts: solver options (see `make_opts`).
@@ -500,8 +553,10 @@ def advance(
     NT = np.empty(N_GUARDS, dtype=np.int64)
     a = np.empty(5)
     stack = np.empty((64, 7))
+    gq = np.empty(N_GUARDS)
     b = np.empty(3)
-    field_vector(field[0], field[1], field[2], beta, p, b)
+    field_at(fld, t, b)
+    lag = fld[F_TAU] > 0.0
     rtol, atol = opts[O_RTOL], opts[O_ATOL]
     hmax, hmin = opts[O_HMAX], opts[O_HMIN]
     fixed = opts[O_FIXED]
@@ -538,8 +593,10 @@ def advance(
         if _stops(ev0, stop_mask):
             return ev0, mode, t, nrec
     while t < t_stop:
-        if quiescent(mode, p, fs):
-            # at rest with every friction slot stuck under a constant field: nothing moves
+        if lag:
+            field_at(fld, t, b)  # after a rejected step or an event
+        if quiescent(mode, p, fs) and _rest_holds(y, mode, p, beta, fld, t_stop, w, fs, gq):
+            # at rest with every friction slot stuck, and still so at t_stop: nothing moves
             # until the field changes (quiescence)
             t = t_stop
             nrec = record(rec_t, rec_y, rec_m, nrec, t, mode, y)
@@ -556,7 +613,7 @@ def advance(
         hh = min(h, t_stop - t)
         last = hh >= t_stop - t
         n_act = N_YC if mode < MODE_FLIGHT else N_Y
-        ok = dp_step(y, mode, p, beta, b, hh, K, w, ynew, ytmp, fs, n_act)
+        ok = dp_step(y, mode, p, beta, b, fld, t, hh, K, w, ynew, ytmp, fs, n_act)
         state[S_RHS] += 6
         if fixed > 0.0:
             err = 0.0 if ok else 2.0
@@ -582,7 +639,28 @@ def advance(
         ratio = friction_ratio(w, mode)  # read now: first_event may reuse W_FORCE
         sp = -h_prev / hh if have_prev else 1.0
         kev, th_ev = first_event(
-            y, K, hh, mode, p, beta, b, w, fs, g0, g1, gp, sp, ytmp, gt, gm, LT, NT, a, stack
+            y,
+            K,
+            hh,
+            mode,
+            p,
+            beta,
+            b,
+            fld,
+            t,
+            w,
+            fs,
+            g0,
+            g1,
+            gp,
+            sp,
+            ytmp,
+            gt,
+            gm,
+            LT,
+            NT,
+            a,
+            stack,
         )
         if fixed <= 0.0:
             # PI step-size control (Gustafsson; β = 0.04 as in Hairer's DOPRI5)
@@ -616,6 +694,8 @@ def advance(
             return EV_FAIL_EVENTS, mode, t, nrec
         dense(y, K, hh, th_ev, ye)
         t = t + th_ev * hh
+        if lag:
+            field_at(fld, t, b)
         for i in range(N_Y):
             y[i] = ye[i]
         nrec = record(rec_t, rec_y, rec_m, nrec, t, mode, y)

@@ -14,8 +14,9 @@ import numpy as np
 from numba import njit
 
 from bigfoot_gym.sim.dynamics import rhs_row
+from bigfoot_gym.sim.field import field_at
 from bigfoot_gym.sim.guards import guards
-from bigfoot_gym.sim.layout import I_X, N_Y
+from bigfoot_gym.sim.layout import F_TAU, I_X, N_Y
 
 _C2, _C3, _C4, _C5 = 1.0 / 5.0, 3.0 / 10.0, 4.0 / 5.0, 8.0 / 9.0
 _A21 = 1.0 / 5.0
@@ -86,35 +87,48 @@ def dense(y0, K, h, theta, out):
 
 
 @njit(cache=True)
-def dp_step(y, mode, p, beta, b, h, K, w, ynew, ytmp, fs, n):
-    """One Dormand–Prince step from y with K[0] = f(y) already set. Fills K[1..6], ynew.
+def dp_step(y, mode, p, beta, b, fld, t, h, K, w, ynew, ytmp, fs, n):
+    """One Dormand–Prince step from y at time t with K[0] = f(t, y) already set.
 
-    Only the first n components are integrated (the contact state's own: `N_YC` rolling);
-    the others are carried over unchanged. Returns False if a stage evaluation failed.
+    Fills K[1..6] and ynew. Only the first n components are integrated (the contact state's
+    own: `N_YC` rolling); the others are carried over unchanged. Under lagging coils the
+    field b is set to each stage's time (`field_at` of the segment ``fld``) and left at
+    t + h. Returns False if a stage evaluation failed.
     """
+    lag = fld[F_TAU] > 0.0
     for i in range(n, N_Y):
         ytmp[i] = y[i]
         ynew[i] = y[i]
     for i in range(n):
         ytmp[i] = y[i] + h * _A21 * K[0, i]
+    if lag:
+        field_at(fld, t + _C2 * h, b)
     if not rhs_row(ytmp, mode, p, beta, b, w, K, np.int64(1), fs):
         return False
     for i in range(n):
         ytmp[i] = y[i] + h * (_A31 * K[0, i] + _A32 * K[1, i])
+    if lag:
+        field_at(fld, t + _C3 * h, b)
     if not rhs_row(ytmp, mode, p, beta, b, w, K, np.int64(2), fs):
         return False
     for i in range(n):
         ytmp[i] = y[i] + h * (_A41 * K[0, i] + _A42 * K[1, i] + _A43 * K[2, i])
+    if lag:
+        field_at(fld, t + _C4 * h, b)
     if not rhs_row(ytmp, mode, p, beta, b, w, K, np.int64(3), fs):
         return False
     for i in range(n):
         ytmp[i] = y[i] + h * (_A51 * K[0, i] + _A52 * K[1, i] + _A53 * K[2, i] + _A54 * K[3, i])
+    if lag:
+        field_at(fld, t + _C5 * h, b)
     if not rhs_row(ytmp, mode, p, beta, b, w, K, np.int64(4), fs):
         return False
     for i in range(n):
         ytmp[i] = y[i] + h * (
             _A61 * K[0, i] + _A62 * K[1, i] + _A63 * K[2, i] + _A64 * K[3, i] + _A65 * K[4, i]
         )
+    if lag:
+        field_at(fld, t + h, b)
     if not rhs_row(ytmp, mode, p, beta, b, w, K, np.int64(5), fs):
         return False
     for i in range(n):
@@ -292,21 +306,32 @@ def first_root(a, stack):
 
 
 @njit(cache=True)
-def locate(y0, K, h, mode, p, beta, b, w, k, ytmp, gtmp, need_force, fs, lo, hi):
+def guards_at(y0, K, h, th, mode, p, beta, b, fld, t0, w, ytmp, g, need_force, fs):
+    """The guards (into g) at θ of the step of size h from y0 at time t0 (its dense output).
+
+    Under lagging coils b is set to the field at t0 + θ h first.
+    """
+    if fld[F_TAU] > 0.0:
+        field_at(fld, t0 + th * h, b)
+    if th == 0.0:
+        guards(y0, mode, p, beta, b, w, g, need_force, fs)
+        return
+    dense(y0, K, h, th, ytmp)
+    guards(ytmp, mode, p, beta, b, w, g, need_force, fs)
+
+
+@njit(cache=True)
+def locate(y0, K, h, mode, p, beta, b, fld, t0, w, k, ytmp, gtmp, need_force, fs, lo, hi):
     """Earliest θ in (lo, hi] with guard k crossing zero on the dense output (Illinois).
 
-    The guard is > 0 (or 0, just put on it) at lo and <= 0 at hi; [0, 1] is the whole step.
+    The guard is > 0 (or 0, just put on it) at lo and <= 0 at hi; [0, 1] is the whole step,
+    which starts at time t0 (the field of the segment ``fld`` is evaluated at each θ's time).
     The θ returned always has the guard <= 0 there: an event is applied past its crossing,
     never just before it (where a friction slot released at its threshold would still hold).
     """
-    if lo == 0.0:
-        guards(y0, mode, p, beta, b, w, gtmp, need_force, fs)
-    else:
-        dense(y0, K, h, lo, ytmp)
-        guards(ytmp, mode, p, beta, b, w, gtmp, need_force, fs)
+    guards_at(y0, K, h, lo, mode, p, beta, b, fld, t0, w, ytmp, gtmp, need_force, fs)
     glo = gtmp[k]
-    dense(y0, K, h, hi, ytmp)
-    guards(ytmp, mode, p, beta, b, w, gtmp, need_force, fs)
+    guards_at(y0, K, h, hi, mode, p, beta, b, fld, t0, w, ytmp, gtmp, need_force, fs)
     ghi = gtmp[k]
     side = 0
     for _ in range(80):
@@ -318,8 +343,7 @@ def locate(y0, K, h, mode, p, beta, b, w, k, ytmp, gtmp, need_force, fs, lo, hi)
             th = 0.5 * (lo + hi)
         if not (lo < th < hi):
             th = 0.5 * (lo + hi)
-        dense(y0, K, h, th, ytmp)
-        guards(ytmp, mode, p, beta, b, w, gtmp, need_force, fs)
+        guards_at(y0, K, h, th, mode, p, beta, b, fld, t0, w, ytmp, gtmp, need_force, fs)
         gm = gtmp[k]
         if gm > 0.0:
             lo, glo = th, gm

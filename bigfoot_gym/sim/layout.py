@@ -42,6 +42,10 @@ __all__ = [
     "EV_STICK",
     "EV_TIME",
     "EV_TOUCHDOWN",
+    "F_START",
+    "F_T0",
+    "F_TARGET",
+    "F_TAU",
     "FAILURE_EVENTS",
     "G_FRICTION",
     "I_DPHI",
@@ -70,6 +74,7 @@ __all__ = [
     "MODE_SC",
     "MODE_SD",
     "N_MODES",
+    "N_FIELD",
     "N_GUARDS",
     "N_OPTS",
     "N_SOLVER",
@@ -93,6 +98,7 @@ __all__ = [
     "STOP_FRICTION",
     "STOP_IMPACT",
     "S_AIRTIME",
+    "S_COIL",
     "S_H",
     "S_IMPULSE",
     "S_IMPULSE_MAX",
@@ -279,7 +285,9 @@ N_OPTS = 11
 #: smallest normal force N at the end of an accepted step of single support (N; +inf: none),
 #: the largest |F_t| / N there (−inf: none) and the contact states visited (a bitmask, bit k
 #: for state k); then the time spent in flight (s, cumulative since the reset) and the time
-#: of the last lift-off (s), the contact state before the last stance switch (−1: none yet).
+#: of the last lift-off (s), the contact state before the last stance switch (−1: none yet);
+#: last, the field of the coils at the call's end (3 slots from S_COIL: the coils' axes, N·m,
+#: the field vector k_m P j before any rotation into the platform frame; zero: coils off).
 S_H, S_T_IMPACT, S_STEPS, S_RHS, S_REJECTED = range(5)
 S_IMPULSE = 5
 S_SWITCHES = S_IMPULSE + 3
@@ -290,7 +298,19 @@ S_MODES = S_RATIO_MAX + 1
 S_AIRTIME = S_MODES + 1
 S_T_LIFT = S_AIRTIME + 1
 S_MODE_PRE = S_T_LIFT + 1
-N_SOLVER = S_MODE_PRE + 1
+S_COIL = S_MODE_PRE + 1
+N_SOLVER = S_COIL + 3
+
+# ----------------------------------------------------------------------------- field record
+#: The field of one `advance` call (`bigfoot_gym.sim.field.field_record`): the commanded
+#: field vector in the platform frame (3 slots from F_TARGET, N·m), the field at the call's
+#: start in the platform frame (3 from F_START), the start time F_T0 (s) and the coils' time
+#: constant F_TAU (s; 0 for ideal coils, whose field is the command at once).
+F_TARGET = 0
+F_START = 3
+F_T0 = 6
+F_TAU = 7
+N_FIELD = 8
 
 
 def new_solver_state() -> np.ndarray:

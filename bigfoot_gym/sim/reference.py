@@ -246,7 +246,11 @@ class ReferenceModel:
             S = np.empty((3, 3))
             _SPACE_TO_PLATFORM(self.beta, S)
             j = S @ j
-        b = k * j
+        self.set_field_vector(k * j)
+
+    def set_field_vector(self, b) -> None:
+        """Set the field vector b (3,; platform frame, N·m) held from now on."""
+        b = np.array(b, dtype=float)
         key = tuple(b.tolist())
         if key != self._b_key:
             self._cache.clear()
@@ -1492,6 +1496,16 @@ class ReferenceRobot:
         self.t = 0.0
         #: the multipliers Λ (N·s) of the new contact(s) at every stance switch reported
         self.multipliers: list[np.ndarray] = []
+        self._coil = np.zeros(3)
+
+    @property
+    def coil(self) -> np.ndarray:
+        """The coils' field now (3,; the coils' axes, N·m), a copy; zero at the start.
+
+        The field vector k_m P j_m of the last command, before any rotation into the
+        platform frame, as the compiled `Stepper`'s ``coil``.
+        """
+        return self._coil.copy()
 
     @property
     def mask(self) -> int:
@@ -1530,6 +1544,9 @@ class ReferenceRobot:
         A stance switch keeps its multipliers Λ in `multipliers`.
         """
         self.integ.model.set_field(P_m, phi_m, psi_m)
+        cm = math.cos(phi_m)
+        k = self.integ.model.params.k_m * P_m
+        self._coil = k * np.array([-cm * math.sin(psi_m), cm * math.cos(psi_m), math.sin(phi_m)])
         ev, self.mode, self.t = self.integ.advance(self.y, self.mode, self.t, t_stop)
         if ev in (core.EV_IMPACT, core.EV_DS_ENTER):
             self.multipliers.append(self.integ.impulse.copy())
@@ -1681,23 +1698,20 @@ def simulate(
     return build(log, (T, Yall, Mall), params, float(slope), stats, energy, backend="scipy")
 
 
-def contact_forces(params, slope: float, Y, modes, seg, fields) -> np.ndarray:
+def contact_forces(params, slope: float, Y, modes, B) -> np.ndarray:
     """Ground force on the robot (n, 3; platform frame, N) of each state, by the KKT system.
 
-    Row k of Y (n, 14) in contact state ``modes[k]`` with the field of row ``seg[k]`` of
-    ``fields`` (m, 3: P_m, φ_m, ψ_m); the friction state from the velocities
-    (`ReferenceModel.friction_state`); in double support the total of both contacts
-    (`ReferenceModel.contact_force`), in flight 0, sliding (0, 0, λ). nan where the
-    dynamics fail. The reference's form of `bigfoot_gym.sim.core.contact_forces`.
+    Row k of Y (n, 14) in contact state ``modes[k]`` with the field vector B[k] (platform
+    frame, N·m); the friction state from the velocities (`ReferenceModel.friction_state`);
+    in double support the total of both contacts (`ReferenceModel.contact_force`), in flight
+    0, sliding (0, 0, λ). nan where the dynamics fail. The reference's form of
+    `bigfoot_gym.sim.core.contact_forces`.
     """
     model = ReferenceModel(params, slope)
     F = np.full((len(Y), 3), np.nan)
-    last = -1
+    B = np.asarray(B, dtype=float)
     for k in range(len(Y)):
-        j = int(seg[k])
-        if j != last:
-            model.set_field(*(float(v) for v in fields[j]))
-            last = j
+        model.set_field_vector(B[k])
         try:
             F[k] = model.contact_force(Y[k], int(modes[k]))
         except DynamicsError:

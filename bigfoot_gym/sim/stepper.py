@@ -206,6 +206,15 @@ class Stepper:
         """
         return int(self.solver[core.S_MODE_PRE])
 
+    @property
+    def coil(self) -> np.ndarray:
+        """The coils' field now (3,), a copy: the field vector k_m P j in the coils' axes (N·m).
+
+        With ideal coils (``coil_cutoff_hz = inf``) the last command; with a cut-off it lags
+        the commands (`bigfoot_gym.sim.field`); zero after `reset` (coils off).
+        """
+        return self.solver[core.S_COIL : core.S_COIL + 3].copy()
+
     def impact_detail(self) -> np.ndarray:
         """The ground's impulse on the robot at the last stance switch (3,), a copy.
 

@@ -71,7 +71,9 @@ class Trajectory:
         reason: human-readable detail of the status.
         params, slope: the inputs.
         stats: solver counters (steps, rhs evaluations).
-        field_segments: (n, 5) segments of constant field: t_start, t_end (s), P_m, φ_m, ψ_m (rad).
+        field_segments: (n, 8) segments of one field command: t_start, t_end (s), P_m, φ_m,
+            ψ_m (rad), and the coils' field at the start (3, the coils' axes, N·m); `field`
+            holds the field vector per sample.
         backend: "numba" (the compiled core) or "scipy" (the reference) made it; the contact
             forces below are evaluated by the same backend.
         base: (N, 4) the internal base slots Z (m), Ẋ, Ẏ, Ż (m/s) of each sample, states in
@@ -79,9 +81,9 @@ class Trajectory:
             Ẋ = −ẋ); see `z` and `airborne` for what a user reads.
 
     Contact forces (computed on first access from the recorded states, by the backend's own
-    dynamics, with the field of each sample's segment, `segment_of_samples`: at a field
-    switch the state before it has the old field and the state an event left there, such as
-    the state right after a stance switch, the new one):
+    dynamics, with the field of each sample, `field`: that of its segment, `segment_of_samples`;
+    at a field switch the state before it has the old field and the state an event left
+    there, such as the state right after a stance switch, the new one):
 
     - `contact_force` (N, 3): the ground's force on the robot (newtons; platform frame, Z
       along the surface normal; in double support the total of both edges);
@@ -140,20 +142,31 @@ class Trajectory:
         return out
 
     @cached_property
+    def field(self) -> np.ndarray:
+        """The field vector on the magnets per sample (N, 3; platform frame, N·m).
+
+        k_m P j_m of each sample's segment (`segment_of_samples`), lagging the command where
+        the coils have a cut-off (`bigfoot_gym.sim.field.segment_fields`).
+        """
+        seg = self.field_segments
+        if seg is None or len(seg) == 0:
+            seg = np.array([[0.0, np.inf, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]])
+        seg = np.ascontiguousarray(seg, dtype=float)
+        index = segment_of_samples(self.t, seg[:, 1])
+        B = np.empty((len(self.t), 3))
+        core.segment_fields(self.t, index, seg, self.params.to_array(), self.slope, B)
+        return B
+
+    @cached_property
     def contact_force(self) -> np.ndarray:
         """Ground force on the robot per sample (N, 3), in newtons; see the class docstring."""
         y = self.internal_states()
-        seg = self.field_segments
-        if seg is None or len(seg) == 0:
-            seg = np.array([[0.0, np.inf, 0.0, 0.0, 0.0]])
-        index = segment_of_samples(self.t, seg[:, 1])
-        fields = np.ascontiguousarray(seg[:, 2:5])
         if self.backend == "scipy":
             from bigfoot_gym.sim import reference
 
-            return reference.contact_forces(self.params, self.slope, y, self.mode, index, fields)
+            return reference.contact_forces(self.params, self.slope, y, self.mode, self.field)
         F = np.empty((len(self.t), 3))
-        core.contact_forces(y, self.mode, index, fields, self.params.to_array(), self.slope, F)
+        core.contact_forces(y, self.mode, self.field, self.params.to_array(), self.slope, F)
         return F
 
     @property
@@ -252,7 +265,7 @@ def build(
         params=params,
         slope=slope,
         stats=stats,
-        field_segments=np.array(log.segments, dtype=float).reshape(-1, 5),
+        field_segments=np.array(log.segments, dtype=float).reshape(-1, 8),
         backend=backend,
         base=Y[:, core.N_YC :].copy() if Y.shape[1] == core.N_Y else None,
     )
