@@ -13,6 +13,7 @@ import math
 import numpy as np
 from numba import njit
 
+from bigfoot_gym.model.params import P_k_m
 from bigfoot_gym.sim.contacts import friction_ratio, note_impulse, note_mode, note_step
 from bigfoot_gym.sim.dynamics import rhs_row
 from bigfoot_gym.sim.field import coil_after, field_at, field_record
@@ -57,6 +58,9 @@ from bigfoot_gym.sim.layout import (
     EV_STICK,
     EV_TIME,
     EV_TOUCHDOWN,
+    F_START,
+    F_T0,
+    F_TARGET,
     F_TAU,
     G_FRICTION,
     I_DPHI,
@@ -488,6 +492,25 @@ def advance(
 
 
 @njit(cache=True)
+def _lag_step(fld, t, p):
+    """The largest step (s) at t that resolves the lagging field's transient.
+
+    τ while the field still moves (by more than 1e-12 of k_m, the field at P_m = 1), else
+    no limit (inf). The field is smooth on the scale τ; a step much longer than τ across
+    its start would sample it at a few stages only, and the error estimate does not see
+    what it misses.
+    """
+    tau = fld[F_TAU]
+    e = math.exp(-(t - fld[F_T0]) / tau)
+    move = 0.0
+    for i in range(3):
+        move = max(move, abs(fld[F_START + i] - fld[F_TARGET + i]))
+    if move * e > 1e-12 * p[P_k_m]:
+        return tau
+    return math.inf
+
+
+@njit(cache=True)
 def _rest_holds(y, mode, p, beta, fld, t_stop, w, fs, g):
     """Whether the state at rest (`quiescent`) still holds at t_stop under lagging coils.
 
@@ -612,6 +635,11 @@ def integrate(
             return EV_BUFFER, mode, t, nrec
         hh = min(h, t_stop - t)
         last = hh >= t_stop - t
+        if lag:
+            h_lag = _lag_step(fld, t, p)
+            if hh > h_lag:
+                hh = h_lag
+                last = False
         n_act = N_YC if mode < MODE_FLIGHT else N_Y
         ok = dp_step(y, mode, p, beta, b, fld, t, hh, K, w, ynew, ytmp, fs, n_act)
         state[S_RHS] += 6
