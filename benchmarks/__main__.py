@@ -32,7 +32,11 @@ def main() -> None:
     env = env_speed.run()
     print(
         env_speed.report(
-            env, env_speed.random_pulses(), env_speed.uniform_random(), env_speed.camera()
+            env,
+            env_speed.random_pulses(),
+            env_speed.uniform_random(),
+            env_speed.camera(),
+            env_speed.profiles(),
         )
     )
     vec = vector_speed.run()

@@ -9,8 +9,9 @@ splits the median step into the core and the Python shell around it. Last, the c
 ``render_mode="rgb_array_list"``. Then `random_pulses`: the cost of steps under random actions
 (early training) and the share of it in long steps, most of which end in double support; and
 `uniform_random`: uniform random actions over the default ranges, the cost per step (mean) and
-the share of the time by contact state visited; and `camera`: the heel-strike step with the
-environment's camera on (`camera_fps`) against the same env without it, interleaved.
+the share of the time by contact state visited; `camera`: the heel-strike step with the
+environment's camera on (`camera_fps`) against the same env without it, interleaved; and
+`profiles`: the heel-strike step under the "prototype" model profile against the "paper" one.
 """
 
 from __future__ import annotations
@@ -206,8 +207,44 @@ def camera(episodes: int = 3, rates: tuple[float, ...] = (30.0, 100.0), rounds: 
     }
 
 
+#: The heel-strike pulse each profile is timed with (φ_m, ψ_m in degrees, P_m, P_L in s): the
+#: paper's 22.5 ms pulse, and for the prototype's 5 Hz coils (which the 22.5 ms pulse does not
+#: lift) a 100 ms pulse at P_m = 1 that walks (about 43 mm/s).
+PROFILE_PULSES = {"paper": (60.0, 20.0, 10 / 22.5, 22.5e-3), "prototype": (60.0, 20.0, 1.0, 0.1)}
+
+
+def profiles(episodes: int = 3, rounds: int = 3) -> dict:
+    """The heel-strike step under each model profile, in turns (best of the rounds' medians).
+
+    Returns the median step cost (µs), the simulated time per step (ms) and the cost per
+    simulated second (ms/s) of each profile, and the ratio of the prototype's to the paper's.
+    """
+    envs, actions = {}, {}
+    for name, (phi, psi, P_m, PL) in PROFILE_PULSES.items():
+        envs[name] = SpeedEnv(profile=name)
+        actions[name] = envs[name].pulse_to_action(math.radians(phi), math.radians(psi), P_m, PL)
+        _episodes(envs[name], actions[name], 1)  # warm-up
+    best = dict.fromkeys(envs, math.inf)
+    sim_per_step = {}
+    for _ in range(rounds):
+        for name, env in envs.items():
+            costs, sim_time = _episodes(env, actions[name], episodes, seed0=1)
+            best[name] = min(best[name], statistics.median(costs))
+            sim_per_step[name] = sim_time / len(costs)
+    return {
+        "median_step_us": {k: 1e6 * v for k, v in best.items()},
+        "sim_ms_per_step": {k: 1e3 * v for k, v in sim_per_step.items()},
+        "ms_per_sim_s": {k: 1e3 * best[k] / sim_per_step[k] for k in envs},
+        "ratio": best["prototype"] / best["paper"],
+    }
+
+
 def report(
-    r: dict, rand: dict | None = None, uni: dict | None = None, cam: dict | None = None
+    r: dict,
+    rand: dict | None = None,
+    uni: dict | None = None,
+    cam: dict | None = None,
+    prof: dict | None = None,
 ) -> str:
     """One line per measurement."""
     lines = [
@@ -252,6 +289,17 @@ def report(
             f"env step with the camera (heel-strike pulse, best of rounds): off {off:.0f} us, "
             + ", ".join(parts)
         )
+    if prof is not None:
+        parts = [
+            f"{k} {us:.0f} us ({prof['sim_ms_per_step'][k]:.0f} ms of robot time a step, "
+            f"{prof['ms_per_sim_s'][k]:.1f} ms per simulated s)"
+            for k, us in prof["median_step_us"].items()
+        ]
+        lines.append(
+            "env step by profile (heel-strike, best of rounds; the prototype's 5 Hz coils with "
+            f"a 100 ms P_m 1 pulse): {', '.join(parts)}; prototype / paper "
+            f"{prof['ratio']:.2f}x (target: prototype <= 400 us)"
+        )
     return "\n".join(lines)
 
 
@@ -261,5 +309,11 @@ if __name__ == "__main__":
     ap.add_argument("--render-steps", type=int, default=10, help="steps rendered (0: none)")
     args = ap.parse_args()
     print(
-        report(run(args.episodes, args.render_steps), random_pulses(), uniform_random(), camera())
+        report(
+            run(args.episodes, args.render_steps),
+            random_pulses(),
+            uniform_random(),
+            camera(),
+            profiles(),
+        )
     )

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from collections.abc import Sequence
 from importlib.metadata import entry_points
@@ -20,7 +21,7 @@ from bigfoot_gym import __version__
 from bigfoot_gym.actuation import paper
 from bigfoot_gym.analysis.executor import add_executor_options
 from bigfoot_gym.argtypes import integer, real
-from bigfoot_gym.model.params import BigFootParams
+from bigfoot_gym.model.params import PROFILE_NAMES, PROFILES, BigFootParams
 
 PROG = "bigfoot"
 EXIT_USAGE = 2
@@ -47,25 +48,59 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _cmd_params(args: argparse.Namespace) -> int:
-    """Print the model parameters (defaults, SI units) as a table or as JSON."""
-    rows = BigFootParams.describe()
+    """Print the model parameters of a profile (SI units) as a table or as JSON.
+
+    A field whose value the profile sets differently from the paper's carries the note of
+    where that value comes from (``profile_note``; None for the paper's values).
+    """
+    notes = {k: note for k, (_, note) in PROFILES[args.profile].items()}
+    rows = BigFootParams.describe(BigFootParams.profile(args.profile))
+    for row in rows:
+        row["profile_note"] = notes.get(row["name"])
     if args.json:
-        print(json.dumps(rows, indent=2))
+        # JSON has no infinity: an ideal limit (coil_cutoff_hz = inf) is written "inf"
+        print(json.dumps([_finite_json(row) for row in rows], indent=2, allow_nan=False))
         return 0
     table = [("name", "value", "unit", "range / allowed", "provenance", "description")]
     for row in rows:
         if row["allowed"] is None:
             value = f"{row['value']:.6g}"
-            admissible = f"[{row['min']:.6g}, {row['max']:.6g}]"
+            opening = "(" if row["positive"] else "["
+            admissible = f"{opening}{row['min']:.6g}, {row['max']:.6g}]"
         else:
             value = row["value"]
             admissible = " | ".join(row["allowed"])
-        table.append((row["name"], value, row["unit"], admissible, row["provenance"], row["doc"]))
+        provenance = row["provenance"] if row["profile_note"] is None else args.profile
+        table.append((row["name"], value, row["unit"], admissible, provenance, row["doc"]))
     widths = [max(len(line[i]) for line in table) for i in range(len(table[0]) - 1)]
     for line in table:
         cells = [cell.ljust(width) for cell, width in zip(line[:-1], widths)]
         print("  ".join([*cells, line[-1]]))
+    if notes:
+        print(f"\nprofile {args.profile!r}: the values that differ from the paper's profile")
+        for name, note in notes.items():
+            print(f"  {name}: {note}")
     return 0
+
+
+def _finite_json(row: dict) -> dict:
+    """The row with every infinite float written as the string "inf" (or "-inf")."""
+    return {
+        k: (("inf" if v > 0 else "-inf") if isinstance(v, float) and math.isinf(v) else v)
+        for k, v in row.items()
+    }
+
+
+def _add_profile_option(p: argparse.ArgumentParser) -> None:
+    """``--profile``: the model profile (`BigFootParams.profile`)."""
+    p.add_argument(
+        "--profile",
+        choices=list(PROFILE_NAMES),
+        default="paper",
+        help="model profile: paper (the paper's model as calibrated: no slip, ideal pulses) or "
+        "prototype (the lab's hardware: coils with a 5 Hz cut-off, lab-fixed field; "
+        "`bigfoot params --profile prototype` lists it) (default: %(default)s)",
+    )
 
 
 # --------------------------------------------------------------------------------------------
@@ -239,6 +274,7 @@ def _build_parser(argv: Sequence[str] | None = None) -> _Parser:
         "params", help="print the model parameters with units, ranges and provenance (SI)"
     )
     params.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    _add_profile_option(params)
     params.set_defaults(handler=_cmd_params)
 
     simulate = commands.add_parser(
@@ -264,6 +300,7 @@ def _build_parser(argv: Sequence[str] | None = None) -> _Parser:
         metavar="S",
         help="simulated time in s, > 0 (default: %(default)s)",
     )
+    _add_profile_option(simulate)
     simulate.set_defaults(handler=_cmd_simulate)
 
     sweep = commands.add_parser(
@@ -308,6 +345,7 @@ def _build_parser(argv: Sequence[str] | None = None) -> _Parser:
         help="append each finished setting to FILE (JSON lines); a rerun skips the settings "
         "already there",
     )
+    _add_profile_option(sweep)
     sweep.set_defaults(handler=_cmd_sweep)
 
     calibrate = commands.add_parser(
@@ -379,6 +417,7 @@ def _build_parser(argv: Sequence[str] | None = None) -> _Parser:
         help="a small version for a smoke test: a reduced grid and short runs (minutes -> s)",
     )
     add_executor_options(reproduce)
+    _add_profile_option(reproduce)
     reproduce.add_argument("--quiet", action="store_true", help="no progress bar")
     reproduce.add_argument("--json", action="store_true", help="print a JSON summary")
     reproduce.set_defaults(handler=_cmd_reproduce)

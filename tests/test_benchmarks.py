@@ -114,3 +114,16 @@ def test_env_speed_measures_the_camera_against_no_camera():
     assert c["ratio"][0.0] == 1.0 and c["ratio"][50.0] > 0.0
     assert 1.0 < c["frames_per_step"][50.0] < 20.0  # about 0.13 s of robot time a step
     assert "50 fps" in env_speed.report(env_speed.run(episodes=1, render_steps=0), cam=c)
+
+
+def test_env_speed_measures_the_prototype_profile_against_the_paper():
+    """The profile benchmark times a walking heel-strike step under each profile."""
+    from benchmarks import env_speed
+
+    c = env_speed.profiles(episodes=1, rounds=1)
+    assert set(c["median_step_us"]) == {"paper", "prototype"}
+    assert c["ratio"] > 0.0
+    # both walk: the paper's steps last about 0.13 s, the prototype's 100 ms pulses longer
+    assert 100.0 < c["sim_ms_per_step"]["paper"] < 200.0
+    assert c["sim_ms_per_step"]["prototype"] > c["sim_ms_per_step"]["paper"]
+    assert "prototype / paper" in env_speed.report(env_speed.run(1, 0), prof=c)

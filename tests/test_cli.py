@@ -1,6 +1,7 @@
 """Tests of the ``bigfoot`` command line that do not need the simulator."""
 
 import json
+import math
 import subprocess
 import sys
 import types
@@ -38,11 +39,43 @@ def fake_simulator(monkeypatch):
     return fake
 
 
+def _strict_json(text):
+    """json.loads that refuses the non-standard Infinity / NaN tokens."""
+
+    def refuse(token):
+        raise ValueError(f"non-standard JSON token {token}")
+
+    return json.loads(text, parse_constant=refuse)
+
+
 def test_params_json(capsys):
     assert main(["params", "--json"]) == 0
-    rows = json.loads(capsys.readouterr().out)
-    assert rows == json.loads(json.dumps(BigFootParams.describe()))
+    rows = _strict_json(capsys.readouterr().out)
+    want = BigFootParams.describe()
+    assert [r["name"] for r in rows] == [r["name"] for r in want]
+    for got, row in zip(rows, want, strict=True):
+        assert got["profile_note"] is None
+        for k, v in row.items():
+            assert got[k] == ("inf" if v == math.inf else v), (row["name"], k)
     assert {r["name"] for r in rows} >= {"m_A", "L", "H_B", "k_m", "field_frame"}
+
+
+def test_params_of_the_prototype_profile(capsys):
+    """`bigfoot params --profile prototype` lists that set, and says where each of its
+    values that differ from the paper's comes from."""
+    assert main(["params", "--profile", "prototype", "--json"]) == 0
+    rows = {r["name"]: r for r in _strict_json(capsys.readouterr().out)}
+    proto = BigFootParams.profile("prototype")
+    assert rows["coil_cutoff_hz"]["value"] == proto.coil_cutoff_hz == 5.0
+    assert rows["field_frame"]["value"] == "space"
+    assert "5 Hz" in rows["coil_cutoff_hz"]["profile_note"]
+    assert rows["L"]["profile_note"] is None and rows["L"]["value"] == proto.L
+    assert main(["params", "--profile", "prototype"]) == 0
+    out = capsys.readouterr().out
+    assert "profile 'prototype'" in out and "coil_cutoff_hz: measured" in out
+    assert "(0, inf]" in out
+    assert main(["params", "--profile", "lab"]) == 2
+    assert "'lab'" in capsys.readouterr().err
 
 
 def test_params_table(capsys):

@@ -242,3 +242,48 @@ def test_environments_carry_the_coils_field_across_steps_and_reset_it():
     for kw in ({}, {"camera_fps": 30.0}):
         seen, _ = _compare("BigFoot-Speed-v0", n=3, steps=12, params=_lag(20.0), **kw)
         assert seen is not None
+
+
+def test_return_maps_refuse_lagging_coils():
+    """The Poincaré and stroboscopic maps hold the robot's state only: with lagging coils the
+    coils' field would be state too, so they refuse (and the gait analysis reports no
+    multipliers instead of another system's)."""
+    from bigfoot_gym.actuation import ConstantPulseWave
+    from bigfoot_gym.analysis.poincare import PoincareMap, StroboscopicMap
+    from bigfoot_gym.analysis.walk import heel_strike_floquet, wave_floquet
+
+    lag = _lag(50.0)
+    with pytest.raises(ValueError, match="coil_cutoff_hz = 50 Hz"):
+        PoincareMap(_hs(), lag)
+    wave = ConstantPulseWave(60 * DEG, 20 * DEG, 22.5e-3, 10e-3, 0.06)
+    with pytest.raises(ValueError, match="ideal coils"):
+        StroboscopicMap(wave, lag)
+    tr = simulate(lag, _hs(), t_end=1.0)
+    assert len(tr.impacts) > 4
+    assert heel_strike_floquet(lag, _hs(), tr, 0.0) is None
+    assert wave_floquet(lag, wave, tr, 0.0) is None
+    PoincareMap(_hs(), P0)  # ideal coils: fine
+
+
+@pytest.mark.parametrize("frame", ["platform", "space"])
+def test_a_lagging_run_is_mirror_symmetric(frame):
+    """A ↔ B: the mirrored start under the mirrored commands (φ_m, ψ_m → −φ_m, −ψ_m), with the
+    coils' field lagging through both, is the mirror image, on a slope too."""
+    from tests.test_physics import MIRROR_MODE, mirror
+
+    p = dataclasses.replace(_lag(10.0), field_frame=frame)
+    y0 = np.zeros(core.N_Y)
+    y0[core.I_TH1], y0[core.I_TH2], y0[core.I_PHI], y0[core.I_DPHI] = 0.1, -0.05, 0.08, -0.3
+    cmds = [(0.02, (0.6, 50 * DEG, 25 * DEG)), (0.05, (0.0, 0.0, 0.0)), (0.08, (0.8, 70 * DEG, 0))]
+    ends = []
+    for sign, y, mode in ((1.0, y0, core.MODE_A), (-1.0, mirror(y0), core.MODE_B)):
+        st = Stepper(p, slope=0.03)
+        st.set_state(y, mode)
+        for t_stop, (P_m, fm, pm) in cmds:
+            while st.t < t_stop:
+                ev = st.advance(t_stop, P_m, sign * fm, sign * pm)
+                assert ev not in ("fall", "non_finite")
+        ends.append((st.y.copy(), st.mode))
+    (ya, ma), (yb, mb) = ends
+    assert MIRROR_MODE.get(ma, ma) == mb
+    np.testing.assert_allclose(mirror(ya), yb, rtol=1e-7, atol=1e-9)

@@ -298,6 +298,7 @@ def test_a_drive_whose_events_do_not_move_the_time_ends_as_failed():
         mode = core.MODE_A
         mode_pre = core.MODE_A
         t = 0.01
+        coil = np.zeros(3)
         calls = 0
 
         def advance(self, t_stop, P_m, phi_m, psi_m):

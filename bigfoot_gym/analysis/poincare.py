@@ -80,6 +80,24 @@ class Return:
     status: str
 
 
+def require_ideal_coils(params: BigFootParams) -> None:
+    """Refuse lagging coils: the maps' state is the robot's alone.
+
+    With ``coil_cutoff_hz`` finite the coils' field at a section is part of the state from
+    one stride (or wave period) to the next, and the maps here start every evaluation with
+    the coils off; their fixed points and multipliers would be those of another system.
+
+    Raises:
+        ValueError: ``params.coil_cutoff_hz`` is finite.
+    """
+    if math.isfinite(params.coil_cutoff_hz):
+        raise ValueError(
+            f"coil_cutoff_hz = {params.coil_cutoff_hz:g} Hz: the coils' field is part of the "
+            "state between strides, which the return maps do not hold; their fixed points and "
+            "Floquet multipliers need ideal coils (coil_cutoff_hz = inf)"
+        )
+
+
 @dataclass
 class PoincareMap:
     """The stride-to-stride map ξ_k -> ξ_{k+1} of a heel-strike scheme.
@@ -99,7 +117,8 @@ class PoincareMap:
     solver_opts: dict = field(default_factory=lambda: {"rtol": 1e-10, "atol": 1e-12})
 
     def __post_init__(self):
-        """Build the stepper."""
+        """Build the stepper (ideal coils only: `require_ideal_coils`)."""
+        require_ideal_coils(self.params)
         self._stepper = Stepper(self.params, self.slope, **self.solver_opts)
 
     def __call__(self, xi: np.ndarray) -> Return:
@@ -304,7 +323,8 @@ class StroboscopicMap:
     solver_opts: dict = field(default_factory=lambda: {"rtol": 1e-10, "atol": 1e-12})
 
     def __post_init__(self):
-        """Build the stepper."""
+        """Build the stepper (ideal coils only: `require_ideal_coils`)."""
+        require_ideal_coils(self.params)
         self._stepper = Stepper(self.params, self.slope, **self.solver_opts)
 
     def __call__(self, s: np.ndarray) -> Return:

@@ -244,11 +244,19 @@ def write(study: dict, figures: list[Path], path: Path) -> Path:
         " (quick settings: a reduced grid and short runs, not the study)" if study["quick"] else ""
     )
     wall = study["wall"]
+    profile = study["config"].get("profile", "paper")
+    if profile == "paper":
+        source = "the package's default parameters (`bigfoot params`)"
+    else:
+        source = (
+            f"the parameters of the {profile!r} profile (`bigfoot params --profile {profile}`), "
+            "not the paper's"
+        )
     lines = [
         "# Reproduction of the paper's simulation study" + quick,
         "",
-        "Written by `bigfoot reproduce` from its own runs of the model with the package's default "
-        "parameters (`bigfoot params`). Units: ms, degrees, mm, mm/s. Wall time on "
+        f"Written by `bigfoot reproduce` from its own runs of the model with {source}. "
+        "Units: ms, degrees, mm, mm/s. Wall time on "
         f"{study['jobs']} worker processes: targets {wall['targets_s']:.0f} s, grid "
         f"{wall['grid_s']:.0f} s ({len(study['grid']) - wall.get('grid_resumed', 0)} of "
         f"{len(study['grid'])} ladders run, the rest resumed from grid.jsonl), the rest "

@@ -92,6 +92,8 @@ class StudyConfig:
     frequency_stop_ms: float = 300.0
     frequency_ratio: float = 1.1
     experiment_slope_limit_deg: float = 15.0
+    #: the model profile (`BigFootParams.profile`); the paper's study is that of "paper"
+    profile: str = "paper"
 
 
 QUICK = StudyConfig(
@@ -131,6 +133,7 @@ def grid_tasks(cfg: StudyConfig) -> list[dict]:
                         "paper_floquet": scheme == "heel-strike",
                         "warmup_pulse_length_ms": warmup_ms,
                         "warmup_duration_s": cfg.warmup_s,
+                        "profile": cfg.profile,
                     }
                 )
     return tasks
@@ -395,7 +398,7 @@ def run_study(
     """
     out.mkdir(parents=True, exist_ok=True)
     executor = jobs if not isinstance(jobs, (int, type(None))) else LocalExecutor(jobs)
-    params = BigFootParams()
+    params = BigFootParams.profile(cfg.profile)
     wall = {}
     t0 = time.perf_counter()
     if cfg == QUICK:
@@ -435,13 +438,20 @@ def run(args) -> int:
 
     if args.jobs is not None and args.jobs < 1:
         raise ValueError(f"--jobs {args.jobs} must be >= 1")
-    default_out = args.out is None and not args.quick
-    out = Path(args.out or ("reproduction-quick" if args.quick else "docs/reproduction"))
+    paper_profile = args.profile == "paper"
+    default_out = args.out is None and not args.quick and paper_profile
+    suffix = "" if paper_profile else f"-{args.profile}"
+    if args.out:
+        out = Path(args.out)
+    elif args.quick:
+        out = Path("reproduction-quick" + suffix)
+    else:
+        out = Path("docs/reproduction" if paper_profile else "reproduction" + suffix)
     if args.report:
         report_path = Path(args.report)
     else:
         report_path = Path("docs/REPRODUCTION.md") if default_out else out / "REPRODUCTION.md"
-    cfg = QUICK if args.quick else StudyConfig()
+    cfg = replace(QUICK if args.quick else StudyConfig(), profile=args.profile)
     t0 = time.perf_counter()
     study = run_study(out, cfg, from_args(args), quiet=args.quiet)
     files = figures.write_all(study, out)

@@ -34,7 +34,7 @@ def task_initial(task: dict, params: BigFootParams):
 
 def ladder_task(task: dict) -> dict:
     """One grid setting (paper units in and out); runs in a worker process."""
-    params = BigFootParams()
+    params = BigFootParams.profile(task.get("profile", "paper"))
     deg = math.radians
     initial = task_initial(task, params)
     lad = slope_ladder(
@@ -74,6 +74,7 @@ def _tasks(args) -> list[dict]:
             "floquet": not args.no_floquet,
             "warmup_pulse_length_ms": args.warmup_pulse_length,
             "warmup_duration_s": args.warmup_duration,
+            "profile": args.profile,
         }
         for pl, pa in grid
     ]

@@ -66,9 +66,12 @@ def classify_run(tr):
 
 
 def heel_strike_floquet(params, scheme: HeelStrike, tr, slope: float):
-    """Fixed point and Floquet multipliers of a heel-strike gait, from its last return."""
+    """Fixed point and Floquet multipliers of a heel-strike gait, from its last return.
+
+    None when there is none, or with lagging coils (`poincare.require_ideal_coils`).
+    """
     xi, _ = section_returns(tr)
-    if len(xi) == 0:
+    if len(xi) == 0 or math.isfinite(params.coil_cutoff_hz):
         return None
     pm = PoincareMap(scheme, params, slope)
     try:
@@ -81,8 +84,11 @@ def heel_strike_floquet(params, scheme: HeelStrike, tr, slope: float):
 def wave_floquet(params, scheme: ConstantPulseWave, tr, slope: float):
     """Periodic state and multipliers of the constant pulse wave's period map.
 
-    Newton starts from the run's last wave-period start; None when it does not converge.
+    Newton starts from the run's last wave-period start; None when it does not converge,
+    or with lagging coils (`poincare.require_ideal_coils`).
     """
+    if math.isfinite(params.coil_cutoff_hz):
+        return None
     T = scheme.period
     k = np.floor((tr.t[-1] - scheme.t0) / T + 1e-9)
     while k > 0:
@@ -194,7 +200,7 @@ def run(args) -> int:
     if args.t_off < 0.0:
         raise ValueError(f"--t-off {args.t_off:g} ms must be >= 0 ms")
     t0 = time.perf_counter()
-    params = BigFootParams()
+    params = BigFootParams.profile(getattr(args, "profile", "paper"))
     setting = setting_from_args(args)
     initial = initial_from_args(args, params, setting)
     summary = walk(
@@ -216,6 +222,7 @@ def run(args) -> int:
         "t_off_ms": args.t_off if args.scheme == "constant-pulse-wave" else None,
         "slope_deg": args.slope,
         "warmup_pulse_length_ms": args.warmup_pulse_length,
+        "profile": args.profile,
         **summary,
         "wall_s": wall,
     }
@@ -226,7 +233,7 @@ def run(args) -> int:
     print(
         f"{scheme}: phi_m {args.phi_m:g} deg, psi_m {args.psi_m:g} deg, "
         f"P_L {args.pulse_length:g} ms, P_Area {args.pulse_area:g} ms (P_m {out['P_m']:.3g}), "
-        f"slope {args.slope:g} deg, {args.duration:g} s from "
+        f"slope {args.slope:g} deg, {args.duration:g} s, profile {args.profile}, from "
         + ("rest" if initial is None else f"a {args.warmup_pulse_length:g} ms gait")
     )
     print(f"status {out['status']} ({out['reason']}); gait {out['gait']}")

@@ -23,11 +23,13 @@ from gymnasium import spaces
 
 from bigfoot_gym.actuation.paper import T_OFF
 from bigfoot_gym.envs import _kernels as kernels
-from bigfoot_gym.model.params import BigFootParams
+from bigfoot_gym.model.params import OPTION_NAMES, PROFILE_NAMES, BigFootParams
 from bigfoot_gym.sim import core
 from bigfoot_gym.sim.drive import STATUS
 from bigfoot_gym.sim.stepper import Stepper
 
+#: Key of the per-robot state that holds each episode's observation-noise factor.
+NOISE_SCALE = "_noise_scale"
 _log = logging.getLogger(__name__)
 DEG = math.pi / 180.0
 #: Default physical ranges of the action components (SI: rad, rad, -, s).
@@ -231,7 +233,9 @@ class BigFootEnv(gym.Env):
     ## Starting State
     Upright at rest in double support, with uniform noise of half-width `reset_noise_scale`
     (rad, rad/s) on the leg angles and rates. `domain_randomization` (dict: field name ->
-    (low, high) relative factors) rescales model parameters at every reset from `np_random`.
+    (low, high) relative factors, 0 <= low <= high) rescales model parameters at every reset
+    from `np_random` (e.g. `coil_cutoff_hz` of the "prototype" profile); the key "obs_noise"
+    rescales the observation noise's standard deviations for the episode.
 
     ## Episode End
     Termination (`info["termination"]`): "fell", "failed" (numerical, or a flight that did
@@ -274,8 +278,11 @@ class BigFootEnv(gym.Env):
     these keys.
 
     ## Arguments
-    `params` (BigFootParams), `trigger`, `t_off` (s), `step_timeout` (s), `slope_range_deg`,
-    `action_ranges`, `fall_penalty`, `max_timeouts`, `reset_noise_scale`,
+    `profile` ("paper", the default: the paper's model as calibrated, with no slip and
+    ideal square pulses; or "prototype": the lab's hardware, with coils of a 5 Hz cut-off and
+    a lab-fixed field; `BigFootParams.profile`, `bigfoot params --profile prototype`),
+    `params` (BigFootParams; instead of a profile), `trigger`, `t_off` (s), `step_timeout` (s),
+    `slope_range_deg`, `action_ranges`, `fall_penalty`, `max_timeouts`, `reset_noise_scale`,
     `domain_randomization`, `solver_opts` (dict for the integrator), `episode_time` (s), the
     sensing options `camera_fps` (Hz), `obs_delay` (frames) and `obs_noise` (the
     observation's units; see Observation Space), and the rendering arguments below.
@@ -343,10 +350,19 @@ class BigFootEnv(gym.Env):
         camera_fps: float | None = None,
         obs_delay: int = 0,
         obs_noise: float | Sequence[float] = 0.0,
+        profile: str = "paper",
     ):
         """Build the environment; see the class docstring for the arguments."""
+        if not isinstance(profile, str) or profile not in PROFILE_NAMES:
+            known = ", ".join(repr(k) for k in PROFILE_NAMES)
+            raise ValueError(f"profile = {profile!r} is not one of {known}")
         if params is None:
-            params = BigFootParams()
+            params = BigFootParams.profile(profile)
+        elif profile != "paper":
+            raise ValueError(
+                f"give params or profile = {profile!r}, not both (a profile is a set of params: "
+                f"BigFootParams.profile({profile!r}, ...) changes it)"
+            )
         if not isinstance(params, BigFootParams):
             raise ValueError("params must be a BigFootParams")
         if trigger not in ("heel_strike", "period"):
@@ -402,9 +418,24 @@ class BigFootEnv(gym.Env):
             except ValueError as e:
                 self._no_display = str(e)
                 _log.warning("%s; %s shows nothing", e, type(self).__name__)
-        for k in domain_randomization or {}:
-            if k not in BigFootParams.__dataclass_fields__:
-                raise ValueError(f"domain_randomization: unknown parameter {k!r}")
+        for k, v in (domain_randomization or {}).items():
+            if k not in BigFootParams.__dataclass_fields__ and k != "obs_noise":
+                raise ValueError(
+                    f"domain_randomization: unknown parameter {k!r} (a BigFootParams field "
+                    "or 'obs_noise')"
+                )
+            if k in OPTION_NAMES:
+                raise ValueError(f"domain_randomization: {k!r} is an option, not a number")
+            try:
+                a, b = (float(x) for x in v)
+            except (TypeError, ValueError):
+                raise ValueError(
+                    f"domain_randomization[{k!r}] = {v!r} must be a pair (low, high) of factors"
+                ) from None
+            if not (math.isfinite(a) and math.isfinite(b) and 0.0 <= a <= b):
+                raise ValueError(
+                    f"domain_randomization[{k!r}] = {v!r} must be factors 0 <= low <= high, finite"
+                )
         if camera_fps is not None and not (_is_real(camera_fps) and 0.0 < camera_fps < math.inf):
             raise ValueError(
                 f"camera_fps = {camera_fps!r} must be None (no camera) or a finite number > 0 "
@@ -420,6 +451,7 @@ class BigFootEnv(gym.Env):
                 "(or obs_delay = 0)"
             )
         self.params = params
+        self.profile = profile
         self.trigger = trigger
         self.t_off = float(t_off)
         self.step_timeout = float(step_timeout)
@@ -473,7 +505,7 @@ class BigFootEnv(gym.Env):
         # this environment as a batch of one: per-robot state between steps, step results
         self._carry = np.zeros((1, kernels.carry_length(self._camera_depth)))
         self._out = np.zeros((1, kernels.N_OUT))
-        self._ts = self._task_state(1)
+        self._ts = self._state(1)
 
     # ------------------------------------------------------------------ spaces and helpers
     def _obs_bounds(self):
@@ -531,7 +563,7 @@ class BigFootEnv(gym.Env):
         self._task_reset(ts, options)
         out = self._out
         self._start_out(out[0], self._carry[0], st.y, st.mode, self.slope)
-        obs = self._observe(ts, out, self._draw_obs_noise([self.np_random]))
+        obs = self._observe(ts, out, self._draw_obs_noise([self.np_random], ts[NOISE_SCALE]))
         self._scene = None
         if self._frame_dt is not None:
             self._frames_reset()
@@ -550,7 +582,7 @@ class BigFootEnv(gym.Env):
             raise RuntimeError("call reset() before step()")
         out, ts = self._out, self._ts
         self._step_robot(st, a, self._carry[0], out[0])
-        noise = self._draw_obs_noise([self.np_random])
+        noise = self._draw_obs_noise([self.np_random], ts[NOISE_SCALE])
         obs, reward, code, trunc, terms, clipped = self._finish_step(ts, out, noise)
         self._steps += 1
         row = out[0].tolist()
@@ -612,8 +644,13 @@ class BigFootEnv(gym.Env):
         if self.domain_randomization:
             changes = {}
             for k, (a, b) in self.domain_randomization.items():
-                changes[k] = getattr(p, k) * float(rng.uniform(a, b))
-            p = replace(p, **changes)
+                factor = float(rng.uniform(a, b))
+                if k == "obs_noise":
+                    ts[NOISE_SCALE][i] = factor
+                else:
+                    changes[k] = getattr(p, k) * factor
+            if changes:
+                p = replace(p, **changes)
         if "slope" in options:
             sl = float(options["slope"])
             if not (math.isfinite(sl) and abs(sl) <= 30.0):
@@ -627,12 +664,13 @@ class BigFootEnv(gym.Env):
             init[[0, 1, 4, 5]] = n
         return p, slope, init
 
-    def _draw_obs_noise(self, rngs: list) -> np.ndarray:
+    def _draw_obs_noise(self, rngs: list, scale: np.ndarray) -> np.ndarray:
         """The observation noise (n, d) of n robots, robot i's drawn from ``rngs[i]``.
 
         Each robot draws one standard normal per entry with noise, in entry order, times the
-        entry's standard deviation, so that a seed gives the same noise in the single and the
-        batched environment. Without noise: shape (0, d) and no draw.
+        entry's standard deviation and the robot's episode factor ``scale[i]`` (1, or drawn
+        by `domain_randomization` of "obs_noise"), so that a seed gives the same noise in the
+        single and the batched environment. Without noise: shape (0, d) and no draw.
         """
         d = len(self._noise_sigma)
         rows = self._noise_rows
@@ -641,8 +679,17 @@ class BigFootEnv(gym.Env):
         noise = np.zeros((len(rngs), d))
         sigma = self._noise_sigma[rows]
         for i, rng in enumerate(rngs):
-            noise[i, rows] = rng.standard_normal(len(rows)) * sigma
+            noise[i, rows] = rng.standard_normal(len(rows)) * (sigma * scale[i])
         return noise
+
+    def _state(self, n: int) -> dict:
+        """The per-robot state of n robots.
+
+        The task's (`_task_state`) and each episode's observation-noise factor (`NOISE_SCALE`).
+        """
+        ts = self._task_state(n)
+        ts[NOISE_SCALE] = np.ones(n)
+        return ts
 
     def _task_obs_array(self, ts: dict, m: Motion) -> np.ndarray:
         task = self._task_obs(ts, m)

@@ -32,7 +32,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from bigfoot_gym.envs import _kernels as kernels
-from bigfoot_gym.envs.base import BigFootEnv
+from bigfoot_gym.envs.base import NOISE_SCALE, BigFootEnv
 from bigfoot_gym.envs.maze import MazeEnv
 from bigfoot_gym.envs.paths import PathEnv
 from bigfoot_gym.envs.tasks import SpeedEnv, UphillEnv
@@ -132,7 +132,7 @@ class BigFootVectorEnv(VectorEnv):
         self._C = np.tile(env._carry_start(), (n, 1))
         self._OUT = np.zeros((n, kernels.N_OUT))
         self._A = np.zeros((n, env.action_space.shape[0]))
-        self._ts = env._task_state(n)
+        self._ts = env._state(n)
         self._rngs: list[np.random.Generator | None] = [None] * n
         self._elapsed = np.zeros(n, dtype=np.int64)
         self._autoreset = np.zeros(n, dtype=bool)
@@ -216,7 +216,7 @@ class BigFootVectorEnv(VectorEnv):
                 ts, out = self._ts, self._OUT
             else:
                 ts, out = {k: v[rows] for k, v in self._ts.items()}, self._OUT[rows]
-            noise = env._draw_obs_noise([self._rngs[i] for i in rows.tolist()])
+            noise = env._draw_obs_noise([self._rngs[i] for i in rows.tolist()], ts[NOISE_SCALE])
             o, r, code, trunc, terms, clipped = env._finish_step(ts, out, noise)
             cols = env._info_columns(ts, out, self._betas[rows], code, terms, clipped)
             add_info_columns(infos, cols, rows, n)
@@ -271,7 +271,8 @@ class BigFootVectorEnv(VectorEnv):
         self._elapsed[rows] = 0
         env._task_reset(ts, options)
         out = self._OUT[rows]
-        obs = env._observe(ts, out, env._draw_obs_noise([self._rngs[i] for i in rows.tolist()]))
+        noise = env._draw_obs_noise([self._rngs[i] for i in rows.tolist()], ts[NOISE_SCALE])
+        obs = env._observe(ts, out, noise)
         cols = env._info_columns(ts, out, self._betas[rows])
         for k, v in ts.items():
             self._ts[k][rows] = v

@@ -46,6 +46,8 @@ __all__ = [
     "N_PARAMS",
     "OPTION_NAMES",
     "PARAM_NAMES",
+    "PROFILES",
+    "PROFILE_NAMES",
     "PROVENANCES",
 ]  # and every index constant P_<name>, generated below from the dataclass
 
@@ -378,6 +380,32 @@ class BigFootParams:
         return np.array(values, dtype=np.float64)
 
     @classmethod
+    def profile(cls, name: str = "paper", **changes: Any) -> BigFootParams:
+        """The parameters of a model profile, with optional further changes.
+
+        ``"paper"`` is the paper's model as calibrated here (no slip, ideal square pulses, the
+        field in the platform frame): the defaults. ``"prototype"`` is the hardware as the lab
+        has it: the differences are listed in `PROFILES`, each with its provenance (and in
+        ``docs/model.md``, "Model profiles").
+
+        Args:
+            name: one of `PROFILE_NAMES`.
+            **changes: fields to set on top of the profile (validated as any field).
+
+        Raises:
+            ValueError: an unknown profile name (the message lists the known ones), or a
+                change that is not a valid field value.
+        """
+        if not isinstance(name, str) or name not in PROFILES:
+            known = ", ".join(repr(k) for k in PROFILES)
+            raise ValueError(f"profile = {name!r} is not one of {known}")
+        values = {field_name: value for field_name, (value, _) in PROFILES[name].items()}
+        unknown = [k for k in changes if k not in _FIELDS]
+        if unknown:
+            raise ValueError(f"BigFootParams.profile: unknown field(s) {', '.join(unknown)}")
+        return cls(**{**values, **changes})
+
+    @classmethod
     def describe(cls, params: BigFootParams | None = None) -> list[dict[str, Any]]:
         """List every field with its value, unit, range, provenance and description.
 
@@ -407,6 +435,27 @@ class BigFootParams:
 
 
 _FIELDS = {f.name: f for f in dataclasses.fields(BigFootParams)}
+
+#: The model profiles: name -> {field: (value, provenance of the value)} for every field that
+#: differs from the paper's profile (the defaults). `BigFootParams.profile` builds them.
+PROFILES: dict[str, dict[str, tuple[Any, str]]] = {
+    "paper": {},
+    "prototype": {
+        "coil_cutoff_hz": (
+            5.0,
+            "measured: the paper reports a cut-off near 5 Hz for its largest Helmholtz coil "
+            "(the y coil, 46 cm across), the reason the experiments used 300 ms pulses; the "
+            "smaller x and z coils are faster, so one cut-off of 5 Hz is the slowest axis",
+        ),
+        "field_frame": (
+            "space",
+            "measured: the prototype's coils are fixed to the lab; its slopes are 3D-printed ramps "
+            "hooked onto the bottom coil, so the field does not tilt with the walking surface",
+        ),
+    },
+}
+#: The profile names `BigFootParams.profile` knows.
+PROFILE_NAMES: tuple[str, ...] = tuple(PROFILES)
 
 #: Names of the numeric fields, in declaration order (= their index in ``to_array()``).
 PARAM_NAMES: tuple[str, ...] = tuple(

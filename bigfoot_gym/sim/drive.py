@@ -11,7 +11,8 @@ reference (`bigfoot_gym.sim.reference.ReferenceRobot`):
 - ``y_pre``, ``mode_pre``: the state and contact state just before the last stance switch;
 - ``impact_detail()``: the impulse of the ground on the robot at the last stance switch
   (3,): platform-frame components (N·s), the total of both edges for an impact into double
-  support.
+  support;
+- ``coil``: the coils' field now (3,; the coils' axes, N·m), which the segments record.
 
 The schedule protocol is `bigfoot_gym.sim.schedule`.
 """
