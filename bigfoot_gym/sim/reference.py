@@ -62,6 +62,21 @@ ten state components, flight all fourteen, sliding twelve (Z and Ż follow from 
 The continuous phases are integrated by `scipy.integrate.solve_ivp` with its terminal event
 functions for the guards, restarting at every event. The guards, the switching rules and the
 way the field schedule is applied are those of the compiled simulator (`simulate`).
+
+The coils. With ``coil_cutoff_hz = inf`` (ideal square pulses) the field is the command,
+held constant through each `ReferenceRobot.advance` call. With a finite cut-off f_c each coil
+axis lags its command, τ ċ = c_cmd − c (τ = 1/(2π f_c)), with c = k_m P j_m in the coils'
+axes (the platform frame, or the lab frame with ``field_frame = "space"``, where the field on
+the magnets is b = S(β) c). The reference does not use a closed form for it: c is three more
+states of the integrated vector (and the field's work W, dW/dt = Q_φ φ̇ + Q_ψ ψ̇, a fourth),
+and every evaluation (the dynamics at each stage, the guards as event functions, the
+watches, the checks for missed crossings, the transitions) sets the model's field vector from
+the c of its own time. c starts at zero (coils off) and is carried from call to call
+(`ReferenceRobot.coil`). The static state of ds (all slots stuck) does not jump to the end of
+its call while the coils' field still moves: it integrates c alone with the state's guards as
+events, so that a field that grows past the lift or break-away threshold releases the robot
+where that guard crosses, and it jumps only once c is within a tiny tolerance of the command
+(`_Integrator._rest`).
 """
 
 from __future__ import annotations
@@ -127,6 +142,9 @@ RESTICK = 1e-2
 #: of sliding along the flow (the watches for their minima).
 _RATE_STEP = 1e-7
 _EPS = float(np.finfo(float).eps)
+#: Under lagging coils the static state of ds jumps to the end of its call only once every
+#: coil axis is this close to its command, in units of k_m (the dimensionless field P j).
+_COIL_SETTLED = 1e-13
 
 # Solver options of `core.make_opts` and their defaults (the names `simulate` passes on).
 _OPT_DEFAULTS = {
@@ -249,13 +267,29 @@ class ReferenceModel:
         self.set_field_vector(k * j)
 
     def set_field_vector(self, b) -> None:
-        """Set the field vector b (3,; platform frame, N·m) held from now on."""
+        """Set the field vector b (3,; platform frame, N·m) held from now on.
+
+        Under lagging coils the integrator sets it from the coils' field of the time at
+        every evaluation (`_Integrator._use_coil`).
+        """
         b = np.array(b, dtype=float)
         key = tuple(b.tolist())
         if key != self._b_key:
             self._cache.clear()
         self.b = b
         self._b_key = key
+
+    def field_power(self, y, mode: int, fs=None) -> float:
+        """Power of the field on the robot (W): its generalized forces times q̇.
+
+        Q_φ φ̇ + Q_ψ ψ̇ of the magnetic torques (the field does no work on θ1, θ2, X, Y, Z)
+        with the field vector now set and the velocities of the contact state (``fs`` as in
+        `kkt`).
+        """
+        q, qd, _, _ = self.kkt(y, mode, fs)
+        Q = np.empty(7)
+        _MAG_FORCE(q, self._b_key, Q)
+        return float(Q @ qd)
 
     def generalized_forces(self, mode: int, q, qd, fs=None) -> np.ndarray:
         """Applied generalized forces Q (7): magnetic torque, friction, leg damping.
@@ -943,7 +977,14 @@ class ReferenceModel:
 
 # ---------------------------------------------------------------------------------- driver
 class _Integrator:
-    """Hybrid integration with `solve_ivp`, one constant field per `advance` call."""
+    """Hybrid integration with `solve_ivp`, one field command per `advance` call.
+
+    With ideal coils (``coil_cutoff_hz = inf``) the field is the command, constant within a
+    call. With a cut-off the coils' field c (the coils' axes, N·m) is three more states of
+    the integration, τ ċ = c_cmd − c, carried from call to call (`coil`), and every
+    evaluation takes the platform-frame field S c of its own time (`_use_coil`); a fourth
+    state integrates the field's work (`work`).
+    """
 
     def __init__(
         self,
@@ -986,6 +1027,93 @@ class _Integrator:
         self.mode_pre = -1
         self.fs = (1.0, 1.0, 1.0)  # Coulomb friction state within one `advance` call
         self.friction_events = 0
+        pr = model.params
+        fc = pr.coil_cutoff_hz
+        #: the coils' time constant τ = 1 / (2π f_c) (s); 0 for ideal coils
+        self.tau = 0.0 if fc == math.inf else 1.0 / (2.0 * math.pi * fc)
+        self.lag = self.tau > 0.0
+        #: the coils' field now (3, the coils' axes, N·m); zero: coils off
+        self.coil = np.zeros(3)
+        self.c_cmd = np.zeros(3)  # the command k_m P_m j_m in the coils' axes (N·m)
+        #: the field's work on the robot since the start (J), integrated under lagging coils
+        self.work = 0.0 if self.lag else math.nan
+        self._c_now = self.coil.copy()  # the coils' field of the model's field vector
+        self._S = None  # the rotation from the coils' axes into the platform frame (lab coils)
+        if pr.field_frame == "space":
+            self._S = np.empty((3, 3))
+            _SPACE_TO_PLATFORM(model.beta, self._S)
+        # the coils' states are the dimensionless field P j times k_m: atol per unit of P
+        self.atol_coil = np.full(3, atol * pr.k_m)
+        # the work state in J: atol times a work scale m g L (the potential energy per radian)
+        self.atol_work = atol * pr.m_total * pr.g * pr.L
+
+    # ------------------------------------------------------------------ the coils
+    def command(self, P_m: float, phi_m: float, psi_m: float) -> None:
+        """Take the field command of the next `advance` call.
+
+        Ideal coils: the model's field is the command at once (`ReferenceModel.set_field`)
+        and `coil` is k_m P_m j_m. Lagging coils: the command is the coils' target c_cmd,
+        and the model's field stays that of the coils' field now.
+        """
+        cm = math.cos(phi_m)
+        k = self.model.params.k_m * P_m
+        c = k * np.array([-cm * math.sin(psi_m), cm * math.cos(psi_m), math.sin(phi_m)])
+        self.c_cmd = c
+        if not self.lag:
+            self.model.set_field(P_m, phi_m, psi_m)
+            self.coil = c.copy()
+            return
+        self._use_coil(self.coil)
+
+    def _use_coil(self, c) -> None:
+        """Set the model's field vector to that of the coils' field c (3, their axes)."""
+        c = np.array(c[:3], dtype=float)
+        self._c_now = c
+        self.model.set_field_vector(c if self._S is None else self._S @ c)
+
+    def _coil_rate(self, c) -> np.ndarray:
+        """ċ = (c_cmd − c) / τ of the coils' field c (N·m/s)."""
+        return (self.c_cmd - c) / self.tau
+
+    def _commit(self, z, n: int) -> None:
+        """Take the coils' field and the work increment from the integrated vector z.
+
+        z holds the contact state's n components, then c (3) and the work since the start of
+        its integration (1); the model's field is set to that of c.
+        """
+        self.coil = np.array(z[n : n + 3], dtype=float)
+        self.work += float(z[n + 3])
+        self._use_coil(self.coil)
+
+    def _lag_expander(self, idx):
+        """`_expander` of the integrated vector under lagging coils: z = (y[idx], c, W).
+
+        The full state it returns comes with the model's field set to that of z's coils'
+        field, so that whatever is evaluated at it sees the field of its time.
+        """
+        base = self._expander(idx)
+        n = idx.size
+
+        def expand(z):
+            self._use_coil(z[n : n + 3])
+            return base(z[:n])
+
+        return expand
+
+    def _coast(self, t, t_stop) -> None:
+        """Integrate the coils' field alone from t to t_stop (no events); into `coil`."""
+        if not t_stop > t:
+            return
+        sol = solve_ivp(
+            lambda s, c: self._coil_rate(c),
+            (t, t_stop),
+            self.coil.copy(),
+            method=self.method,
+            rtol=self.rtol,
+            atol=self.atol_coil,
+        )
+        self.coil = sol.y[:, -1].copy()
+        self._use_coil(self.coil)
 
     def _store(self, t, y, mode):
         if self.record:
@@ -1029,7 +1157,7 @@ class _Integrator:
 
         return expand
 
-    def _events(self, mode, fs, t0, g0, expand):
+    def _events(self, mode, fs, t0, g0, expand, watches=True):
         """The terminal guards 0..6, then the watches of `_watches` (non-terminal).
 
         ``g0`` are the guards at the start t0. One that is exactly 0 there (the state was
@@ -1037,6 +1165,7 @@ class _Integrator:
         step below 0 and its root is sought after t0 (solve_ivp's root finder would otherwise
         return t0 itself, even where the guard rose and came back within the first step).
         The functions take the integrated components (``expand`` gives the full state).
+        ``watches=False`` leaves the watches out.
         """
         model = self.model
         events = []
@@ -1050,7 +1179,7 @@ class _Integrator:
             ev.terminal = True
             ev.direction = -1.0
             events.append(ev)
-        for _, fun, direction in self._watches(mode, fs):
+        for _, fun, direction in self._watches(mode, fs) if watches else ():
 
             def watch(t, z, fun=fun):
                 return fun(t, expand(z))
@@ -1099,6 +1228,8 @@ class _Integrator:
 
                 def rate(t, y, k=k):
                     d = _RATE_STEP * model.derivative(y, mode)
+                    if self.lag:  # the field moves along the flow too
+                        return self._lag_rate(y, d, mode, k)
                     return (model.guard(y + d, mode, k) - model.guard(y - d, mode, k)) / (
                         2.0 * _RATE_STEP
                     )
@@ -1116,6 +1247,21 @@ class _Integrator:
 
                 out.append((4 + k, watch, 1.0))
         return out
+
+    def _lag_rate(self, y, d, mode, k) -> float:
+        """The central difference of guard k along the flow (step d of y) under lagging coils.
+
+        The coils' field of the model's field vector moves with the state, by ±_RATE_STEP ċ;
+        the model's field is left as it was.
+        """
+        c = self._c_now
+        dc = _RATE_STEP * self._coil_rate(c)
+        self._use_coil(c + dc)
+        g_hi = self.model.guard(y + d, mode, k)
+        self._use_coil(c - dc)
+        g_lo = self.model.guard(y - d, mode, k)
+        self._use_coil(c)
+        return (g_hi - g_lo) / (2.0 * _RATE_STEP)
 
     def _missed(self, sol, mode, fs, expand):
         """A guard that reached zero inside a step and turned back before the step's end.
@@ -1189,15 +1335,22 @@ class _Integrator:
         """Integrate from (t, y) until t_stop or the first event that `stops` the call.
 
         ``y`` (14) is updated in place. Each contact state integrates its own components
-        (`active`). The Coulomb friction state is set from the velocities at the start
-        (stuck where a slot's velocity is exactly zero and it can hold; in ds by
+        (`active`); under lagging coils the coils' field and the field's work are integrated
+        with them (the vector (y[active], c, W)), from the carried `coil`, toward the
+        command given to `command`. The Coulomb friction state is set from the velocities
+        at the start (stuck where a slot's velocity is exactly zero and it can hold; in ds by
         `ReferenceModel.ds_friction_state`) and after every change of contact state, and
         carried across the friction events in between. Double support with all three slots
-        stuck is static: once the checks at a segment start have passed, the call goes to
-        t_stop at once (y unchanged, one record at t_stop) and returns EV_TIME. A flight
-        longer than ``max_flight`` ends with EV_FLIGHT_TIMEOUT. Returns (event code, mode, t).
+        stuck is static: with ideal coils, once the checks at a segment start have passed,
+        the call goes to t_stop at once (y unchanged, one record at t_stop) and returns
+        EV_TIME; under lagging coils the rest is integrated as the coils' field moves
+        (`_rest`). A flight longer than ``max_flight`` ends with EV_FLIGHT_TIMEOUT. Returns
+        (event code, mode, t).
         """
         model = self.model
+        lag = self.lag
+        if lag:
+            self._use_coil(self.coil)
         if not np.all(np.isfinite(y)):
             return core.EV_FAIL_NONFINITE, mode, t
         if mode == _FLIGHT and not math.isfinite(self.t_lift):
@@ -1214,83 +1367,125 @@ class _Integrator:
         stalled = 0
         n_events = 0
         while t < t_stop:
+            if lag:
+                self._use_coil(self.coil)  # the field of the time t
             if mode == _DS and model.coulomb and self.fs == _ALL_STUCK:
-                t = t_stop  # static (quiescent): nothing moves until the field changes
-                self._store(t, y, mode)
-                break
-            t_end = t_stop
-            if mode == _FLIGHT:
-                t_end = min(t_stop, self.t_lift + self.max_flight)
-                if not t < t_end:
-                    return core.EV_FLIGHT_TIMEOUT, mode, t
-            fs = self.fs
-            idx = active(mode)
-            expand = self._expander(idx)
-            try:
-                g = model.guards(y, mode, fs)
-            except DynamicsError:
-                return core.EV_FAIL_NONFINITE, mode, t
-
-            def fun(t, z, mode=mode, fs=fs, idx=idx, expand=expand):
-                return model.derivative(expand(z), mode, fs)[idx]
-
-            t_start = t
-            first = None if self.first_step is None else min(self.first_step, t_end - t)
-            try:
-                sol = solve_ivp(
-                    fun,
-                    (t, t_end),
-                    y[idx].copy(),
-                    method=self.method,
-                    rtol=self.rtol,
-                    atol=self.atol[idx],
-                    events=self._events(mode, fs, t, g, expand),
-                    max_step=self.max_step,
-                    first_step=first,
-                    dense_output=True,
-                )
-                missed = None if sol.status == -1 else self._missed(sol, mode, fs, expand)
-            except DynamicsError:
-                return core.EV_FAIL_NONFINITE, mode, t
-            self.nfev += sol.nfev
-            n = sol.t.size
-            if missed is not None:  # the solution past the missed crossing is discarded
-                n = int(np.searchsorted(sol.t, missed[0], side="left"))
-            self.steps += n - 1
-            for i in range(1, n):
-                self._store(sol.t[i], expand(sol.y[:, i]), mode)
-            if sol.status == -1:
-                y[:] = expand(sol.y[:, -1])
-                return core.EV_FAIL_STEP, mode, float(sol.t[-1])
-            if missed is not None:
-                t, kev = missed
-                y[:] = expand(sol.sol(t))
-                self.steps += 1
-                self._store(t, y, mode)
+                if not lag:
+                    t = t_stop  # static (quiescent): nothing moves until the field changes
+                    self._store(t, y, mode)
+                    break
+                t_start = t
+                try:
+                    rest = self._rest(y, mode, t, t_stop)
+                except DynamicsError:
+                    return core.EV_FAIL_NONFINITE, mode, t
+                if rest is None:
+                    t = t_stop  # the rest held to the end of the call
+                    break
+                t, kev = rest
             else:
-                y[:] = expand(sol.y[:, -1])
-                if mode == _DS:  # the yaw rate of double support follows from the constraints
-                    y[7] = model.yaw_rate(y)
-                if sol.status == 0:
-                    t = t_end
-                    if t_end == t_stop:
-                        break
-                    continue  # the flight's time is up: EV_FLIGHT_TIMEOUT above
-                t = float(sol.t[-1])
-                # the guard that fired first (solve_ivp stops at the earliest terminal root)
-                kev = min(
-                    (k for k in range(_N_GUARDS) if sol.t_events[k].size),
-                    key=lambda k: sol.t_events[k][0],
-                )
-            t_past = self._past(sol, t, kev, mode, fs, expand)
-            if t_past != t:
-                t = t_past
-                y[:] = expand(sol.sol(t))
-                if mode == _DS:
-                    y[7] = model.yaw_rate(y)
-                if self.record and self.rec_t:  # the event's record moves with it
-                    self.rec_t[-1] = t
-                    self.rec_y[-1] = y.copy()
+                t_end = t_stop
+                if mode == _FLIGHT:
+                    t_end = min(t_stop, self.t_lift + self.max_flight)
+                    if not t < t_end:
+                        return core.EV_FLIGHT_TIMEOUT, mode, t
+                fs = self.fs
+                idx = active(mode)
+                n_act = idx.size
+                z0 = y[idx].copy()
+                atol = self.atol[idx]
+                if lag:
+                    expand = self._lag_expander(idx)
+                    z0 = np.concatenate([z0, self.coil, [0.0]])
+                    atol = np.concatenate([atol, self.atol_coil, [self.atol_work]])
+                else:
+                    expand = self._expander(idx)
+                try:
+                    g = model.guards(y, mode, fs)
+                except DynamicsError:
+                    return core.EV_FAIL_NONFINITE, mode, t
+
+                if lag:
+
+                    def fun(t, z, mode=mode, fs=fs, idx=idx, expand=expand, n=n_act):
+                        y_t = expand(z)  # the model's field is that of z's coils
+                        dz = np.empty(n + 4)
+                        dz[:n] = model.derivative(y_t, mode, fs)[idx]
+                        dz[n : n + 3] = self._coil_rate(z[n : n + 3])
+                        dz[n + 3] = model.field_power(y_t, mode, fs)
+                        return dz
+
+                else:
+
+                    def fun(t, z, mode=mode, fs=fs, idx=idx, expand=expand):
+                        return model.derivative(expand(z), mode, fs)[idx]
+
+                t_start = t
+                first = None if self.first_step is None else min(self.first_step, t_end - t)
+                try:
+                    sol = solve_ivp(
+                        fun,
+                        (t, t_end),
+                        z0,
+                        method=self.method,
+                        rtol=self.rtol,
+                        atol=atol,
+                        events=self._events(mode, fs, t, g, expand),
+                        max_step=self.max_step,
+                        first_step=first,
+                        dense_output=True,
+                    )
+                    missed = None if sol.status == -1 else self._missed(sol, mode, fs, expand)
+                except DynamicsError:
+                    return core.EV_FAIL_NONFINITE, mode, t
+                self.nfev += sol.nfev
+                n = sol.t.size
+                if missed is not None:  # the solution past the missed crossing is discarded
+                    n = int(np.searchsorted(sol.t, missed[0], side="left"))
+                self.steps += n - 1
+                for i in range(1, n):
+                    self._store(sol.t[i], expand(sol.y[:, i]), mode)
+                if sol.status == -1:
+                    y[:] = expand(sol.y[:, -1])
+                    if lag:
+                        self._commit(sol.y[:, -1], n_act)
+                    return core.EV_FAIL_STEP, mode, float(sol.t[-1])
+                if missed is not None:
+                    t, kev = missed
+                    z_t = sol.sol(t)
+                    y[:] = expand(z_t)
+                    self.steps += 1
+                    self._store(t, y, mode)
+                else:
+                    z_t = sol.y[:, -1]
+                    y[:] = expand(z_t)
+                    if mode == _DS:  # the yaw rate of ds follows from the constraints
+                        y[7] = model.yaw_rate(y)
+                    if sol.status == 0:
+                        t = t_end
+                        if lag:
+                            self._commit(z_t, n_act)
+                        if t_end == t_stop:
+                            break
+                        continue  # the flight's time is up: EV_FLIGHT_TIMEOUT above
+                    t = float(sol.t[-1])
+                    # the guard that fired first (solve_ivp stops at the earliest terminal root)
+                    kev = min(
+                        (k for k in range(_N_GUARDS) if sol.t_events[k].size),
+                        key=lambda k: sol.t_events[k][0],
+                    )
+                t_past = self._past(sol, t, kev, mode, fs, expand)
+                if t_past != t:
+                    t = t_past
+                    z_t = sol.sol(t)
+                    y[:] = expand(z_t)
+                    if mode == _DS:
+                        y[7] = model.yaw_rate(y)
+                    if self.record and self.rec_t:  # the event's record moves with it
+                        self.rec_t[-1] = t
+                        self.rec_y[-1] = y.copy()
+                if lag:
+                    self._commit(z_t, n_act)  # the event's transitions see the field of t
             n_events += 1
             if n_events > self.max_events:
                 return core.EV_FAIL_EVENTS, mode, t
@@ -1306,6 +1501,90 @@ class _Integrator:
             if ev2 is not None and (ev2 in _TERMINAL or self.stops(ev2)):
                 return ev2, mode, t
         return core.EV_TIME, mode, t
+
+    def _rest(self, y, mode, t, t_stop):
+        """The static ds state (all slots stuck, at rest) under lagging coils, from t.
+
+        The quiescence rule of the reference: the robot does not move (q̇ = 0, q̈ = 0), so
+        only the coils' field is integrated (three states, τ ċ = c_cmd − c), with the seven
+        guards of the static state as terminal events under the field of their time: the
+        exits (roll accelerations of a and b), the pitch margins and guard 4, which reads
+        −1 once all stuck is no longer the friction state (`ReferenceModel.guard`). A field
+        that grows past the lift or break-away threshold releases the robot where that
+        guard crosses. There is no jump to t_stop while the field still moves: only once
+        every coil axis is within `_COIL_SETTLED` k_m of its command (the dimensionless
+        field P j within 1e-13 of the command; a further terminal event) does the rest count
+        as holding to t_stop, where the coils' field is then integrated alone (`_coast`).
+        The guards are evaluated at step ends; along the coils' path (a straight segment in
+        field space, traversed monotonically) the exits are monotone and the static set is
+        convex, so a guard does not dip below zero and back within a step.
+
+        Returns:
+            None when the rest held to t_stop (`coil` is the coils' field at t_stop, one
+            record at t_stop and the steps' ends), else (t, guard index) of the event, past
+            its zero (`_past`), with `coil` at that time and a record there.
+        """
+        model = self.model
+        fs = self.fs
+        cmd = self.c_cmd
+        tol = _COIL_SETTLED * model.params.k_m
+        y_rest = y.copy()
+
+        def expand(z):
+            self._use_coil(z)
+            return y_rest
+
+        def settled(s, z):
+            return float(np.max(np.abs(z[:3] - cmd))) - tol
+
+        if not settled(t, self.coil) > 0.0:
+            self._coast(t, t_stop)
+            self._store(t_stop, y, mode)
+            return None
+        self._use_coil(self.coil)
+        g = model.guards(y, mode, fs)
+        events = self._events(mode, fs, t, g, expand, watches=False)
+        settled.terminal = True
+        settled.direction = -1.0
+        events.append(settled)
+        sol = solve_ivp(
+            lambda s, c: self._coil_rate(c),
+            (t, t_stop),
+            self.coil.copy(),
+            method=self.method,
+            rtol=self.rtol,
+            atol=self.atol_coil,
+            events=events,
+            max_step=self.max_step,
+            dense_output=True,
+        )
+        if sol.status == -1:
+            raise DynamicsError(f"the coils' field could not be integrated: {sol.message}")
+        self.steps += sol.t.size - 1
+        for i in range(1, sol.t.size):
+            self._store(sol.t[i], y, mode)
+        t_new = float(sol.t[-1])
+        if sol.status == 0:
+            self.coil = sol.y[:, -1].copy()
+            self._use_coil(self.coil)
+            return None
+        kev = min(
+            (k for k in range(_N_GUARDS + 1) if sol.t_events[k].size),
+            key=lambda k: sol.t_events[k][0],
+        )
+        if kev == _N_GUARDS:  # the field has settled: the rest holds to t_stop
+            self.coil = sol.y[:, -1].copy()
+            if t_stop > t_new:
+                self._coast(t_new, t_stop)
+                self._store(t_stop, y, mode)
+            self._use_coil(self.coil)
+            return None
+        t_past = self._past(sol, t_new, kev, mode, fs, expand)
+        self.coil = sol.sol(t_past).copy() if t_past != t_new else sol.y[:, -1].copy()
+        self._use_coil(self.coil)
+        if t_past != t_new and sol.t.size > 1 and self.record:  # the event's record moves
+            self.rec_t[-1] = t_past
+        return t_past, kev
 
     def _past(self, sol, t, kev, mode, fs, expand) -> float:
         """The event time moved onto the far side of its guard's zero, where the guard is <= 0.
@@ -1496,16 +1775,25 @@ class ReferenceRobot:
         self.t = 0.0
         #: the multipliers Λ (N·s) of the new contact(s) at every stance switch reported
         self.multipliers: list[np.ndarray] = []
-        self._coil = np.zeros(3)
 
     @property
     def coil(self) -> np.ndarray:
         """The coils' field now (3,; the coils' axes, N·m), a copy; zero at the start.
 
-        The field vector k_m P j_m of the last command, before any rotation into the
-        platform frame, as the compiled `Stepper`'s ``coil``.
+        The field vector k_m P j before any rotation into the platform frame, as the
+        compiled `Stepper`'s ``coil``: with ideal coils the last command; with a cut-off the
+        integrated first-order lag of the commands, carried from call to call.
         """
-        return self._coil.copy()
+        return self.integ.coil.copy()
+
+    @property
+    def field_work(self) -> float:
+        """The work of the field on the robot since the start (J); nan with ideal coils.
+
+        Integrated with the motion under lagging coils (dW/dt = Q_φ φ̇ + Q_ψ ψ̇ with the
+        field of the time, `ReferenceModel.field_power`); impacts take no work from it.
+        """
+        return self.integ.work
 
     @property
     def mask(self) -> int:
@@ -1539,14 +1827,13 @@ class ReferenceRobot:
         return self.integ.impulse_total.copy()
 
     def advance(self, t_stop: float, P_m: float, phi_m: float, psi_m: float) -> str:
-        """Integrate with the field held until ``t_stop`` or the first switch; the event name.
+        """Integrate under one field command until ``t_stop`` or the first switch; the event name.
 
-        A stance switch keeps its multipliers Λ in `multipliers`.
+        With ideal coils the field is the command, held; with a cut-off the coils' field
+        follows it from `coil` through the first-order lag. A stance switch keeps its
+        multipliers Λ in `multipliers`.
         """
-        self.integ.model.set_field(P_m, phi_m, psi_m)
-        cm = math.cos(phi_m)
-        k = self.integ.model.params.k_m * P_m
-        self._coil = k * np.array([-cm * math.sin(psi_m), cm * math.cos(psi_m), math.sin(phi_m)])
+        self.integ.command(P_m, phi_m, psi_m)
         ev, self.mode, self.t = self.integ.advance(self.y, self.mode, self.t, t_stop)
         if ev in (core.EV_IMPACT, core.EV_DS_ENTER):
             self.multipliers.append(self.integ.impulse.copy())
@@ -1581,6 +1868,8 @@ def make_robot(
 ) -> ReferenceRobot:
     """A `ReferenceRobot` at t = 0 in (y, mode), the reference's counterpart of a `Stepper`.
 
+    Its coils are off (`ReferenceRobot.coil` zero) at the start.
+
     Args:
         params: `BigFootParams`.
         slope: inclination β (rad).
@@ -1588,7 +1877,9 @@ def make_robot(
         mode: contact state (0..9).
         record: keep every accepted step and event point (`ReferenceRobot.take_records`).
         rtol: relative tolerance of `solve_ivp`.
-        atol: absolute tolerance of `solve_ivp` (scaled by 1e-3 for the base's slots).
+        atol: absolute tolerance of `solve_ivp` (scaled by 1e-3 for the base's slots; under
+            lagging coils by k_m for the coils' field, N·m, and by m g L for the field's
+            work, J).
         method: `solve_ivp` method.
         **solver_opts: as in `simulate`.
 
@@ -1637,7 +1928,9 @@ def simulate(
     """Simulate with the reference formulation; same inputs and result as the compiled backend.
 
     Called by `bigfoot_gym.sim.simulate.simulate` with ``backend="scipy"`` after it has
-    validated the inputs and built the internal initial state.
+    validated the inputs and built the internal initial state. Under lagging coils (a finite
+    ``coil_cutoff_hz``) the coils' field is integrated with the motion from zero and carried
+    across the schedule's commands; the segments record it at their starts.
 
     Args:
         params: `BigFootParams`.
