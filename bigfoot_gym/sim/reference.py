@@ -81,6 +81,7 @@ where that guard crosses, and it jumps only once c is within a tiny tolerance of
 
 from __future__ import annotations
 
+import functools
 import inspect
 import itertools
 import math
@@ -1593,19 +1594,41 @@ class _Integrator:
         a hair before its crossing would find, say, a friction slot released at its threshold
         still able to hold. The time is moved forward in doubling steps from 4 ulps (at most
         1e-9 s) until the guard on the dense output is <= 0.
+
+        Under lagging coils a threshold is often reached by the field alone, from rest, and
+        the state the event leaves is decided afresh from the velocities (at the next call as
+        well), so the time is moved until the guard is < 0 (a holding force of exactly c_k
+        still holds), and for an exit from double support with Coulomb friction until the
+        single-support state from the velocities also lets its roll slot slip out (its
+        holding force and the exit guard are two solves, whose zeros differ by roundoff).
         """
+        if self.lag:
+            past = functools.partial(self._beyond, sol, kev, mode, fs, expand)
+        else:
 
-        def g(s):
-            return self.model.guard(expand(sol.sol(s)), mode, kev, fs)
+            def past(s):
+                return not self.model.guard(expand(sol.sol(s)), mode, kev, fs) > 0.0
 
-        if not g(t) > 0.0:
+        if past(t):
             return t
         d = 4.0 * _EPS * max(abs(t), 1e-12)
         while d <= 1e-9:
-            if not g(t + d) > 0.0:
+            if past(t + d):
                 return t + d
             d *= 2.0
         return t
+
+    def _beyond(self, sol, kev, mode, fs, expand, s) -> bool:
+        """Whether the event of guard ``kev`` is robustly past at time s (`_past`, lag)."""
+        model = self.model
+        y = np.array(expand(sol.sol(s)), dtype=float)
+        if not model.guard(y, mode, kev, fs) < 0.0:
+            return False
+        if mode == _DS and kev < 2 and model.coulomb:
+            y[7] = model.yaw_rate(y)
+            side = 1.0 if kev == 0 else -1.0
+            return model.friction_state(y, _A if kev == 0 else _B)[1] == side
+        return True
 
     def _switch(self, y, mode, t, kev):
         """The event of guard ``kev`` at (t, y), and the first of those it leaves violated.
