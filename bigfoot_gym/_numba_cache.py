@@ -16,14 +16,22 @@ from pathlib import Path
 _ROOT = Path(__file__).resolve().parent
 #: The folders whose modules hold numba kernels that call each other.
 KERNEL_DIRS = ("_generated", "model", "sim", "actuation", "envs")
+#: Modules of those folders that no kernel reads: the scipy reference backend (plain numpy,
+#: imported by no kernel module); editing it leaves the compiled kernels valid.
+NOT_KERNEL_SOURCES = ("sim/reference.py",)
 _STAMP = "bigfoot_kernels.stamp"
 
 
 def sources_hash() -> str:
-    """SHA-256 of the Python sources of `KERNEL_DIRS` (names and contents)."""
+    """SHA-256 of the Python sources of `KERNEL_DIRS` (names and contents).
+
+    `NOT_KERNEL_SOURCES` are left out.
+    """
     h = hashlib.sha256()
     for d in KERNEL_DIRS:
         for path in sorted((_ROOT / d).glob("*.py")):
+            if f"{d}/{path.name}" in NOT_KERNEL_SOURCES:
+                continue
             h.update(f"{d}/{path.name}\0".encode())
             h.update(path.read_bytes())
     return h.hexdigest()

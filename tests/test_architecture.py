@@ -149,6 +149,36 @@ def test_a_changed_kernel_source_clears_the_cached_kernels(tmp_path, monkeypatch
     (tmp_path / "sim" / "k.py").write_text("x = 2\n")  # a callee in another folder changed
     assert _numba_cache.check()
     assert not cached.exists()
+    cached.write_text("")
+    (tmp_path / "sim" / "reference.py").write_text("x = 3\n")  # no kernel reads it
+    assert not _numba_cache.check()
+    assert cached.exists()
+
+
+def test_the_sources_left_out_of_the_kernel_hash_hold_no_kernel_and_no_kernel_imports_them():
+    """What `_numba_cache.NOT_KERNEL_SOURCES` leaves out cannot make a cached kernel stale."""
+    import ast
+
+    from bigfoot_gym import _numba_cache
+
+    root = _numba_cache._ROOT
+    for rel in _numba_cache.NOT_KERNEL_SOURCES:
+        text = (root / rel).read_text()
+        assert "njit" not in text and "numba" not in text, rel
+        name = "bigfoot_gym." + rel[:-3].replace("/", ".")
+        for d in _numba_cache.KERNEL_DIRS:
+            for path in (root / d).glob("*.py"):
+                if f"{d}/{path.name}" == rel or "njit" not in path.read_text():
+                    continue
+                tree = ast.parse(path.read_text())
+                for node in ast.walk(tree):
+                    if isinstance(node, ast.ImportFrom) and node.module:
+                        mods = [node.module] + [f"{node.module}.{a.name}" for a in node.names]
+                    elif isinstance(node, ast.Import):
+                        mods = [a.name for a in node.names]
+                    else:
+                        continue
+                    assert name not in mods, (path, name)
 
 
 # ----------------------------------------------------------------------- the paper's constants

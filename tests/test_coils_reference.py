@@ -301,12 +301,12 @@ def _merge_ties(events):
 @pytest.mark.parametrize("name", sorted(LAG_PROGRAMS))
 def test_friction_events_under_lag_agree_with_core(name, fc):
     """Stopping at every friction event and contact switch: the same sequence, times and
-    states on both backends (a friction stop repeated at its threshold within 1e-9 s folded
-    into one), and the same coils' field at the end. The reference itself never repeats one:
-    its events are applied past a threshold the field reaches from rest."""
+    states on both backends, and the same coils' field at the end. Neither repeats a friction
+    stop at its threshold within 1e-9 s: both apply an event past a threshold the field
+    reaches from rest (where the friction state is decided again)."""
     fast, ref, coil_fast, coil_ref = _lag_program(name, fc)
     assert _merge_ties(ref) == ref
-    fast = _merge_ties(fast)
+    assert _merge_ties(fast) == fast  # the core applies a friction event past its zero too
     assert [(e[1], e[2]) for e in ref] == [(e[1], e[2]) for e in fast]
     if name == "exit":
         assert ref[0][1] == "double_support_exit" and ref[0][0] > 5e-3  # delayed by the lag

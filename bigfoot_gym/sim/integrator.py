@@ -16,7 +16,7 @@ from numba import njit
 from bigfoot_gym.sim.dynamics import rhs_row
 from bigfoot_gym.sim.field import field_at
 from bigfoot_gym.sim.guards import guards
-from bigfoot_gym.sim.layout import F_TAU, I_X, N_Y
+from bigfoot_gym.sim.layout import F_TAU, G_FRICTION, I_X, N_Y
 
 _C2, _C3, _C4, _C5 = 1.0 / 5.0, 3.0 / 10.0, 4.0 / 5.0, 8.0 / 9.0
 _A21 = 1.0 / 5.0
@@ -357,4 +357,17 @@ def locate(y0, K, h, mode, p, beta, b, fld, t0, w, k, ytmp, gtmp, need_force, fs
             side = -1
         if gm <= 0.0 and gm > -1e-15:
             break  # on the far side of the crossing, close enough
+    if need_force > 0 and ghi == 0.0 and k >= G_FRICTION:
+        # a friction guard exactly on zero (a margin that a lagging field brings to its
+        # threshold, say): the event is applied where it is past zero, a little later, so
+        # that a slot is not released at its threshold, where it would still hold
+        d = max(1e-15, hi - lo)
+        for _ in range(40):
+            th = min(1.0, hi + d)
+            guards_at(y0, K, h, th, mode, p, beta, b, fld, t0, w, ytmp, gtmp, need_force, fs)
+            if gtmp[k] < 0.0:
+                return th
+            if gtmp[k] > 0.0 or th == 1.0:
+                break  # back above zero (a touch), or the step's end: keep the zero
+            d *= 2.0
     return hi
