@@ -138,7 +138,11 @@ def test_a_changed_kernel_source_clears_the_cached_kernels(tmp_path, monkeypatch
     monkeypatch.setattr(_numba_cache, "_ROOT", tmp_path)
     for d in _numba_cache.KERNEL_DIRS:
         (tmp_path / d / "__pycache__").mkdir(parents=True)
-        (tmp_path / d / "k.py").write_text("x = 1\n")
+        (tmp_path / d / "k.py").write_text("@njit\ndef f():\n    return 1\n")
+    kernel = "from bigfoot_gym.sim.c import X\n@njit\ndef g(): ...\n"
+    (tmp_path / "envs" / "k.py").write_text(kernel)
+    (tmp_path / "sim" / "c.py").write_text("X = 1\n")  # constants a kernel compiles in
+    (tmp_path / "sim" / "ref.py").write_text("import numpy\n")  # read by no kernel
     cached = tmp_path / "envs" / "__pycache__" / "k.f-1.py311.nbi"
     cached.write_text("")
     assert _numba_cache.check()  # no stamp yet: cleared and stamped
@@ -146,39 +150,32 @@ def test_a_changed_kernel_source_clears_the_cached_kernels(tmp_path, monkeypatch
     cached.write_text("")
     assert not _numba_cache.check()  # same sources: kept
     assert cached.exists()
-    (tmp_path / "sim" / "k.py").write_text("x = 2\n")  # a callee in another folder changed
+    (tmp_path / "sim" / "k.py").write_text("@njit\ndef f():\n    return 2\n")  # another folder
     assert _numba_cache.check()
     assert not cached.exists()
     cached.write_text("")
-    (tmp_path / "sim" / "reference.py").write_text("x = 3\n")  # no kernel reads it
+    (tmp_path / "sim" / "c.py").write_text("X = 2\n")  # an imported constant changed
+    assert _numba_cache.check()
+    assert not cached.exists()
+    cached.write_text("")
+    (tmp_path / "sim" / "ref.py").write_text("import scipy\n")  # no kernel reads it
     assert not _numba_cache.check()
     assert cached.exists()
 
 
-def test_the_sources_left_out_of_the_kernel_hash_hold_no_kernel_and_no_kernel_imports_them():
-    """What `_numba_cache.NOT_KERNEL_SOURCES` leaves out cannot make a cached kernel stale."""
-    import ast
-
+def test_the_kernel_sources_are_the_kernels_and_what_they_import():
+    """What the kernel hash covers: the modules with kernels and every module they import
+    (the parameter indices, the layout, the generated code), not the scipy reference or the
+    drivers that only call kernels."""
     from bigfoot_gym import _numba_cache
 
+    ks = set(_numba_cache.kernel_sources())
+    assert {"model/params.py", "sim/layout.py", "_generated/kernels.py", "sim/field.py"} <= ks
+    assert {"sim/hybrid.py", "envs/_kernels.py", "actuation/pulse.py"} <= ks
+    assert not {"sim/reference.py", "sim/simulate.py", "sim/trajectory.py"} & ks
     root = _numba_cache._ROOT
-    for rel in _numba_cache.NOT_KERNEL_SOURCES:
-        text = (root / rel).read_text()
-        assert "njit" not in text and "numba" not in text, rel
-        name = "bigfoot_gym." + rel[:-3].replace("/", ".")
-        for d in _numba_cache.KERNEL_DIRS:
-            for path in (root / d).glob("*.py"):
-                if f"{d}/{path.name}" == rel or "njit" not in path.read_text():
-                    continue
-                tree = ast.parse(path.read_text())
-                for node in ast.walk(tree):
-                    if isinstance(node, ast.ImportFrom) and node.module:
-                        mods = [node.module] + [f"{node.module}.{a.name}" for a in node.names]
-                    elif isinstance(node, ast.Import):
-                        mods = [a.name for a in node.names]
-                    else:
-                        continue
-                    assert name not in mods, (path, name)
+    for rel in ("sim/reference.py", "sim/simulate.py", "sim/trajectory.py"):
+        assert "@njit" not in (root / rel).read_text(), rel
 
 
 # ----------------------------------------------------------------------- the paper's constants

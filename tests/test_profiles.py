@@ -163,3 +163,17 @@ def test_the_side_by_side_comparison_runs_each_profile():
     lines = table.splitlines()
     assert lines[0] == "| quantity | `paper` | `prototype` |"
     assert all(line.count("|") == 4 for line in lines)
+
+
+def test_simulate_takes_a_profile():
+    from bigfoot_gym import simulate
+    from bigfoot_gym.actuation import HeelStrike
+
+    hs = HeelStrike(60 * DEG, 20 * DEG, 22.5e-3, 10e-3)
+    tr = simulate(None, hs, t_end=0.3, profile="prototype")
+    assert tr.params == BigFootParams.profile("prototype") and len(tr.impacts) == 0
+    assert len(simulate(None, hs, t_end=0.3, profile="paper").impacts) > 0
+    with pytest.raises(ValueError, match="not both"):
+        simulate(BigFootParams(), hs, t_end=0.1, profile="paper")
+    with pytest.raises(ValueError, match="not one of"):
+        simulate(None, hs, t_end=0.1, profile="lab")

@@ -34,12 +34,13 @@ def simulate(
     backend: str = "numba",
     record: bool = True,
     stall_time: float = math.inf,
+    profile: str | None = None,
     **solver_opts,
 ) -> Trajectory:
     """Simulate the robot from ``initial`` for ``t_end`` seconds under ``schedule``.
 
     Args:
-        params: model parameters (default `BigFootParams()`).
+        params: model parameters (default `BigFootParams()`, or the profile's).
         schedule: field command over time (see `bigfoot_gym.actuation.schedules`);
             None means no field.
         t_end: duration (s).
@@ -50,11 +51,17 @@ def simulate(
         record: keep every step (True) or only events and the end point (False).
         stall_time: end with status "stalled" after this long (s) in double support with
             no stance switch.
+        profile: a model profile's name instead of ``params`` ("paper", "prototype":
+            `BigFootParams.profile`).
         **solver_opts: passed to `core.make_opts` (rtol, atol, hmax, fixed_step, ...).
 
     Returns:
         The `Trajectory`.
     """
+    if profile is not None:
+        if params is not None:
+            raise ValueError(f"give params or profile = {profile!r}, not both")
+        params = BigFootParams.profile(profile)
     if params is None:
         params = BigFootParams()
     if not isinstance(params, BigFootParams):
