@@ -1101,18 +1101,23 @@ class _Integrator:
 
         return expand
 
-    def _coast(self, t, t_stop) -> None:
-        """Integrate the coils' field alone from t to t_stop (no events); into `coil`."""
-        if not t_stop > t:
-            return
-        sol = solve_ivp(
+    def _coil_ivp(self, t, t_stop, **kwargs):
+        """`solve_ivp` of the coils' field alone from `coil` at t toward t_stop."""
+        return solve_ivp(
             lambda s, c: self._coil_rate(c),
             (t, t_stop),
             self.coil.copy(),
             method=self.method,
             rtol=self.rtol,
             atol=self.atol_coil,
+            **kwargs,
         )
+
+    def _coast(self, t, t_stop) -> None:
+        """Integrate the coils' field alone from t to t_stop (no events); into `coil`."""
+        if not t_stop > t:
+            return
+        sol = self._coil_ivp(t, t_stop)
         self.coil = sol.y[:, -1].copy()
         self._use_coil(self.coil)
 
@@ -1548,13 +1553,9 @@ class _Integrator:
         settled.terminal = True
         settled.direction = -1.0
         events.append(settled)
-        sol = solve_ivp(
-            lambda s, c: self._coil_rate(c),
-            (t, t_stop),
-            self.coil.copy(),
-            method=self.method,
-            rtol=self.rtol,
-            atol=self.atol_coil,
+        sol = self._coil_ivp(
+            t,
+            t_stop,
             events=events,
             max_step=self.max_step,
             dense_output=True,
