@@ -244,25 +244,43 @@ def test_environments_carry_the_coils_field_across_steps_and_reset_it():
         assert seen is not None
 
 
-def test_return_maps_refuse_lagging_coils():
-    """The Poincaré and stroboscopic maps hold the robot's state only: with lagging coils the
-    coils' field would be state too, so they refuse (and the gait analysis reports no
-    multipliers instead of another system's)."""
+def test_return_maps_carry_the_coils_field():
+    """With lagging coils the maps' state holds the coils' field at the section: the
+    prototype's stable 100 ms heel-strike gait has a fixed point whose coils' part is what
+    the walk's own sections converge to, and its multipliers are those of a 10-component map;
+    as the cut-off rises they tend to the ideal coils' ones."""
     from bigfoot_gym.actuation import ConstantPulseWave
-    from bigfoot_gym.analysis.poincare import PoincareMap, StroboscopicMap
-    from bigfoot_gym.analysis.walk import heel_strike_floquet, wave_floquet
+    from bigfoot_gym.analysis.poincare import PoincareMap, StroboscopicMap, floquet_paper
+    from bigfoot_gym.analysis.walk import coil_at_start, heel_strike_floquet, wave_floquet
 
-    lag = _lag(50.0)
-    with pytest.raises(ValueError, match="coil_cutoff_hz = 50 Hz"):
-        PoincareMap(_hs(), lag)
-    wave = ConstantPulseWave(60 * DEG, 20 * DEG, 22.5e-3, 10e-3, 0.06)
+    proto = BigFootParams.profile("prototype")
+    hs = HeelStrike(60 * DEG, 20 * DEG, 0.1, 0.1)
+    tr = simulate(proto, hs, t_end=10.0)
+    fp = heel_strike_floquet(proto, HeelStrike(60 * DEG, 20 * DEG, 0.1, 0.1), tr, 0.0)
+    assert fp is not None and fp.converged and len(fp.xi) == 10 and len(fp.multipliers) == 10
+    assert fp.max_multiplier < 1.0
+    coil = fp.xi[7:] * proto.k_m
+    assert np.abs(coil).max() > 1e-2 * proto.k_m  # the last pulse's field has not died out
+    last = tr.impacts.t[np.nonzero(tr.impacts.mode_after == core.MODE_B)[0][-1]]
+    np.testing.assert_allclose(coil_at_start(tr, last), coil, rtol=1e-5, atol=1e-9 * proto.k_m)
+    pm = PoincareMap(HeelStrike(60 * DEG, 20 * DEG, 0.1, 0.1), proto)
+    with pytest.raises(ValueError, match="10 components"):
+        pm(fp.xi[:7])
     with pytest.raises(ValueError, match="ideal coils"):
-        StroboscopicMap(wave, lag)
-    tr = simulate(lag, _hs(), t_end=1.0)
-    assert len(tr.impacts) > 4
-    assert heel_strike_floquet(lag, _hs(), tr, 0.0) is None
-    assert wave_floquet(lag, wave, tr, 0.0) is None
-    PoincareMap(_hs(), P0)  # ideal coils: fine
+        floquet_paper(pm, fp.xi)
+    # the wave's period map: 11 components
+    wave = ConstantPulseWave(60 * DEG, 20 * DEG, 0.3, 0.3, 0.06)
+    trw = simulate(proto, wave, t_end=10.0)
+    fpw = wave_floquet(proto, ConstantPulseWave(60 * DEG, 20 * DEG, 0.3, 0.3, 0.06), trw, 0.0)
+    assert fpw is not None and fpw.converged and len(fpw.xi) == 11
+    assert StroboscopicMap(wave, proto).dim == 11
+    # fast coils: the robot's multipliers tend to the ideal ones, the coils' decay to 0
+    tr0 = simulate(P0, _hs(), t_end=5.0)
+    ideal = heel_strike_floquet(P0, _hs(), tr0, 0.0)
+    fast = heel_strike_floquet(_lag(1e4), _hs(), simulate(_lag(1e4), _hs(), t_end=5.0), 0.0)
+    top = np.sort(np.abs(fast.multipliers))[::-1]
+    np.testing.assert_allclose(top[:7], np.sort(np.abs(ideal.multipliers))[::-1], atol=1e-3)
+    assert np.all(top[7:] < 1e-6)
 
 
 @pytest.mark.parametrize("frame", ["platform", "space"])

@@ -7,6 +7,10 @@ pulse starts exactly there, so the map is autonomous. One return is one stride (
 Section coordinates ξ = (θ1, θ2, ψ, θ̇1, θ̇2, φ̇, ψ̇) (rad, rad/s): the paper's state without φ,
 which is 0 on the section. Positions x, y are cyclic and not part of ξ.
 
+With lagging coils (``coil_cutoff_hz`` finite) the coils' field at the section is state as
+well: the maps then carry it, as three more components (divided by k_m), and their Jacobians
+and multipliers are those of the robot with its coils.
+
 Floquet multipliers are the eigenvalues of the Jacobian of the map at a fixed point; stability
 means every |λ| < 1 (we use |λ|, as the paper's algorithm does, not |Re λ|). Two estimates:
 
@@ -66,7 +70,8 @@ class Return:
     """One application of the Poincaré map.
 
     Attributes:
-        xi: the section state after one stride (None if the gait did not return).
+        xi: the section state after one stride (None if the gait did not return), with the
+            coils' field when they lag (`PoincareMap.dim`).
         time: stride duration (s). dx, dy: displacement of the shaft centre over the stride (m).
         steps: stance switches in the stride (2 for a regular stride).
         status: "ok" or why no return came ("fell", "no return", "failed").
@@ -80,22 +85,14 @@ class Return:
     status: str
 
 
-def require_ideal_coils(params: BigFootParams) -> None:
-    """Refuse lagging coils: the maps' state is the robot's alone.
+def lagging(params: BigFootParams) -> bool:
+    """Whether the coils lag (``coil_cutoff_hz`` finite): the maps' state then holds them too."""
+    return math.isfinite(params.coil_cutoff_hz)
 
-    With ``coil_cutoff_hz`` finite the coils' field at a section is part of the state from
-    one stride (or wave period) to the next, and the maps here start every evaluation with
-    the coils off; their fixed points and multipliers would be those of another system.
 
-    Raises:
-        ValueError: ``params.coil_cutoff_hz`` is finite.
-    """
-    if math.isfinite(params.coil_cutoff_hz):
-        raise ValueError(
-            f"coil_cutoff_hz = {params.coil_cutoff_hz:g} Hz: the coils' field is part of the "
-            "state between strides, which the return maps do not hold; their fixed points and "
-            "Floquet multipliers need ideal coils (coil_cutoff_hz = inf)"
-        )
+def _coil_part(params: BigFootParams, stepper: Stepper) -> np.ndarray:
+    """The coils' field of the map's state: ``stepper.coil`` / k_m (the dimensionless P j)."""
+    return stepper.coil / params.k_m
 
 
 @dataclass
@@ -108,6 +105,10 @@ class PoincareMap:
         params: model parameters. slope: β (rad).
         t_max: longest stride (s) before the return counts as lost.
         solver_opts: passed to `Stepper` (rtol, atol, ...).
+
+    With lagging coils (``coil_cutoff_hz`` finite) the coils' field at the section is state
+    too, carried from stride to stride: the map's state then has 10 components (`dim`), ξ and
+    the coils' field divided by k_m (the dimensionless P j_m in the coils' axes).
     """
 
     scheme: object
@@ -117,26 +118,37 @@ class PoincareMap:
     solver_opts: dict = field(default_factory=lambda: {"rtol": 1e-10, "atol": 1e-12})
 
     def __post_init__(self):
-        """Build the stepper (ideal coils only: `require_ideal_coils`)."""
-        require_ideal_coils(self.params)
+        """Build the stepper."""
         self._stepper = Stepper(self.params, self.slope, **self.solver_opts)
+        self.lag = lagging(self.params)
+        #: the map's dimension: ξ (7), and the coils' field (3 more) with lagging coils
+        self.dim = 10 if self.lag else 7
 
     def __call__(self, xi: np.ndarray) -> Return:
-        """Integrate one stride from the section state ξ."""
+        """Integrate one stride from the section state ξ (and the coils' field, `dim`)."""
         st = self._stepper
-        y0 = from_section(xi)
-        if not np.all(np.isfinite(y0)):
+        x = np.asarray(xi, dtype=float).reshape(-1)
+        if x.shape != (self.dim,):
+            raise ValueError(
+                f"a section state of this map has {self.dim} components, got {x.shape[0]}"
+            )
+        y0 = from_section(x[:7])
+        if not np.all(np.isfinite(x)):
             return Return(None, 0.0, 0.0, 0.0, 0, "failed")
         if not y0[core.I_DPHI] < 0.0:
             raise ValueError("on the section φ̇ must be < 0 (the robot rolls onto leg B)")
-        st.set_state(y0, core.MODE_B, 0.0)
+        coil = self.params.k_m * x[7:] if self.lag else None
+        st.set_state(y0, core.MODE_B, 0.0, coil)
         sched = self.scheme
         sched.reset()
         sched.notify("impact", 0.0, st.y, st.mode)
         log = drive(st, sched, self.t_max, until=_back_on_the_section)
         if log.status == "stopped":
             x, y = -float(st.y[core.I_X]), -float(st.y[core.I_Y])
-            return Return(to_section(st.y), st.t, x, y, log.steps, "ok")
+            xi_new = to_section(st.y)
+            if self.lag:
+                xi_new = np.concatenate([xi_new, _coil_part(self.params, st)])
+            return Return(xi_new, st.t, x, y, log.steps, "ok")
         status = "no return" if log.status == "ok" else log.status
         return Return(None, st.t, 0.0, 0.0, log.steps, status)
 
@@ -277,6 +289,11 @@ def floquet_paper(
     S(t_f) is the return of the perturbed state and S* the fixed point, as printed; the sign
     of the columns does not change the eigenvalues' moduli.
     """
+    if getattr(pmap, "lag", False):
+        raise ValueError(
+            "floquet_paper is the paper's algorithm on its 7-component section: it needs ideal "
+            "coils (with lagging ones the map's state holds the coils' field too; use floquet)"
+        )
     xi_star = np.asarray(xi_star, dtype=float)
     zero = tuple(int(n) for n in np.nonzero(xi_star == 0.0)[0])
     maxima = []
@@ -315,6 +332,9 @@ class StroboscopicMap:
         params: model parameters.
         slope: β (rad).
         solver_opts: passed to `Stepper`.
+
+    With lagging coils the state has 11 components (`dim`): the paper's 8 and the coils'
+    field at phase 0 divided by k_m.
     """
 
     scheme: object
@@ -323,25 +343,31 @@ class StroboscopicMap:
     solver_opts: dict = field(default_factory=lambda: {"rtol": 1e-10, "atol": 1e-12})
 
     def __post_init__(self):
-        """Build the stepper (ideal coils only: `require_ideal_coils`)."""
-        require_ideal_coils(self.params)
+        """Build the stepper."""
         self._stepper = Stepper(self.params, self.slope, **self.solver_opts)
+        self.lag = lagging(self.params)
+        #: the map's dimension: the paper's 8, and the coils' field (3 more) when they lag
+        self.dim = 11 if self.lag else 8
 
     def __call__(self, s: np.ndarray) -> Return:
-        """Integrate one wave period from the 8-component state s (at phase 0)."""
+        """Integrate one wave period from the state s (at phase 0; `dim` components)."""
         st = self._stepper
         s = np.asarray(s, dtype=float).reshape(-1)
-        if s.shape != (8,):
-            raise ValueError(f"a wave-period state has 8 components, got {s.shape[0]}")
+        if s.shape != (self.dim,):
+            raise ValueError(f"a wave-period state has {self.dim} components, got {s.shape[0]}")
         if not np.all(np.isfinite(s)):
             return Return(None, 0.0, 0.0, 0.0, 0, "failed")
-        st.reset(s, t=self.scheme.t0)
+        coil = self.params.k_m * s[8:] if self.lag else None
+        st.reset(s[:8], t=self.scheme.t0, coil=coil)
         T = self.scheme.period
         t_end = self.scheme.t0 + T
         log = drive(st, self.scheme, t_end)
         if log.status != "ok":
             return Return(None, st.t - self.scheme.t0, 0.0, 0.0, log.steps, log.status)
-        return Return(st.state, T, st.x, st.lateral, log.steps, "ok")
+        s_new = st.state
+        if self.lag:
+            s_new = np.concatenate([s_new, _coil_part(self.params, st)])
+        return Return(s_new, T, st.x, st.lateral, log.steps, "ok")
 
     def jacobian(self, s: np.ndarray, delta: float = 1e-6) -> np.ndarray:
         """∂P/∂s by central differences (see `_central_jacobian`)."""

@@ -135,7 +135,7 @@ def slope_ladder(
             fresh = make_scheme(scheme, setting)
             if scheme == "heel-strike":
                 fp = heel_strike_floquet(params, fresh, tr, slope)
-                if fp is not None and paper_floquet:
+                if fp is not None and paper_floquet and not math.isfinite(params.coil_cutoff_hz):
                     pm = PoincareMap(fresh, params, slope)
                     paper = floquet_paper(pm, fp.xi).average
                     paper = paper if math.isfinite(paper) else None

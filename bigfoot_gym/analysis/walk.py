@@ -65,17 +65,43 @@ def classify_run(tr):
     return classify(xi, x, status)
 
 
+def coil_at_start(tr, t: float) -> np.ndarray:
+    """The coils' field (3,; the coils' axes, N·m) at time t of a run, where a segment starts.
+
+    Every field command of the run records the coils' field at its start
+    (`Trajectory.field_segments`); a section (a stance switch, a wave period's start) begins
+    one.
+
+    Raises:
+        ValueError: no segment starts at t.
+    """
+    seg = tr.field_segments
+    rows = np.nonzero(np.abs(seg[:, 0] - t) <= 1e-12 * max(1.0, abs(t)))[0]
+    if not len(rows):
+        raise ValueError(f"no field command starts at t = {t!r} s")
+    return np.array(seg[rows[0], 5:8], dtype=float)
+
+
 def heel_strike_floquet(params, scheme: HeelStrike, tr, slope: float):
     """Fixed point and Floquet multipliers of a heel-strike gait, from its last return.
 
-    None when there is none, or with lagging coils (`poincare.require_ideal_coils`).
+    With lagging coils the start holds the coils' field at that return too (`coil_at_start`).
+    None when there is no return or Newton does not converge.
     """
     xi, _ = section_returns(tr)
-    if len(xi) == 0 or math.isfinite(params.coil_cutoff_hz):
+    if len(xi) == 0:
         return None
     pm = PoincareMap(scheme, params, slope)
+    x0 = xi[-1]
+    if pm.lag:
+        k = np.nonzero(tr.impacts.mode_after == core.MODE_B)[0][-1]
+        try:
+            c = coil_at_start(tr, tr.impacts.t[k])
+        except ValueError:  # the run ended at that switch
+            return None
+        x0 = np.concatenate([x0, c / params.k_m])
     try:
-        fp = find_fixed_point(pm, xi[-1], tol=1e-8)
+        fp = find_fixed_point(pm, x0, tol=1e-8)
     except ArithmeticError:
         return None
     return fp if fp.converged else None
@@ -84,11 +110,9 @@ def heel_strike_floquet(params, scheme: HeelStrike, tr, slope: float):
 def wave_floquet(params, scheme: ConstantPulseWave, tr, slope: float):
     """Periodic state and multipliers of the constant pulse wave's period map.
 
-    Newton starts from the run's last wave-period start; None when it does not converge,
-    or with lagging coils (`poincare.require_ideal_coils`).
+    Newton starts from the run's last wave-period start (with the coils' field there when
+    they lag, `coil_at_start`); None when it does not converge.
     """
-    if math.isfinite(params.coil_cutoff_hz):
-        return None
     T = scheme.period
     k = np.floor((tr.t[-1] - scheme.t0) / T + 1e-9)
     while k > 0:
@@ -101,6 +125,11 @@ def wave_floquet(params, scheme: ConstantPulseWave, tr, slope: float):
     else:
         return None
     smap = StroboscopicMap(scheme, params, slope)
+    if smap.lag:
+        try:
+            s0 = np.concatenate([s0, coil_at_start(tr, t_k) / params.k_m])
+        except ValueError:  # the run ended at that period's start
+            return None
     try:
         fp = find_periodic_state(smap, s0, tol=1e-8)
     except ArithmeticError:

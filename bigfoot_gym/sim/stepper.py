@@ -126,16 +126,20 @@ class Stepper:
         self.mode = core.MODE_DS
         self.t = 0.0
 
-    def reset(self, initial=None, t: float = 0.0) -> None:
-        """Start from ``initial`` (see `simulate.initial_state`; None = upright at rest)."""
-        y, mode = initial_state(initial, self.params)
-        self.set_state(y, mode, t)
+    def reset(self, initial=None, t: float = 0.0, coil=None) -> None:
+        """Start from ``initial`` (see `simulate.initial_state`; None = upright at rest).
 
-    def set_state(self, y: np.ndarray, mode: int, t: float = 0.0) -> None:
+        ``coil``: the coils' field at the start (3,; the coils' axes, N·m; None: off).
+        """
+        y, mode = initial_state(initial, self.params)
+        self.set_state(y, mode, t, coil)
+
+    def set_state(self, y: np.ndarray, mode: int, t: float = 0.0, coil=None) -> None:
         """Start from the internal state y (14,) in contact state ``mode`` at time t (s).
 
         A state of a rolling contact state may also be given by its first ten entries (the
-        base slots are then 0). The solver memory and the records are cleared.
+        base slots are then 0). The solver memory and the records are cleared; the coils
+        start with the field ``coil`` (3,; the coils' axes, N·m; None: off).
         """
         y = np.array(y, dtype=float).reshape(-1)
         if y.shape[0] == core.N_YC and int(mode) < core.MODE_FLIGHT:
@@ -146,6 +150,11 @@ class Stepper:
         self.mode = int(mode)
         self.t = float(t)
         self.solver[:] = core.new_solver_state()
+        if coil is not None:
+            c = np.asarray(coil, dtype=float).reshape(-1)
+            if c.shape != (3,) or not np.all(np.isfinite(c)):
+                raise ValueError(f"coil must be 3 finite values (N·m), got {coil!r}")
+            self.solver[core.S_COIL : core.S_COIL + 3] = c
         self._chunks.clear()
         self._pending = 0
 
