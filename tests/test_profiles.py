@@ -159,6 +159,8 @@ def test_the_side_by_side_comparison_runs_each_profile():
     assert list(rows) == ["paper", "prototype"]
     assert rows["paper"]["reference_from_rest"]["steps"] > 0
     assert rows["prototype"]["reference_from_rest"]["steps"] == 0
+    assert rows["prototype"]["long_pulse"]["steps"] > 0  # 100 ms pulses: 5 Hz coils drive them
+    assert "max_floquet" in rows["paper"]["long_pulse"]
     table = profiles.markdown(rows)
     lines = table.splitlines()
     assert lines[0] == "| quantity | `paper` | `prototype` |"

@@ -2,9 +2,10 @@
 
 `compare` runs, for each profile, the three calibration targets under the calibration's own
 protocol (`bigfoot_gym.analysis.calibrate.evaluate_targets`), the paper's reference heel-strike
-gait from rest, and the prototype experiment's constant pulse wave (P_m = 0.33, 300 ms pulses,
-60 ms off) from rest; `markdown` writes the table that ``docs/model.md`` shows ("Model
-profiles"). ``python -m bigfoot_gym.analysis.profiles`` prints it (about a minute).
+gait from rest, the prototype experiment's constant pulse wave (P_m = 0.33, 300 ms pulses,
+60 ms off) from rest, and a heel-strike gait of 100 ms pulses at P_m = 1 (one that 5 Hz coils
+drive) with its largest Floquet multiplier; `markdown` writes the table that ``docs/model.md``
+shows ("Model profiles"). ``python -m bigfoot_gym.analysis.profiles`` prints it (about a minute).
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from bigfoot_gym.actuation.paper import (
 from bigfoot_gym.actuation.schemes import make_scheme
 from bigfoot_gym.analysis.calibrate import evaluate_targets
 from bigfoot_gym.analysis.metrics import gait_metrics
+from bigfoot_gym.analysis.walk import heel_strike_floquet
 from bigfoot_gym.model.params import PROFILE_NAMES, BigFootParams
 from bigfoot_gym.sim.simulate import simulate
 
@@ -35,11 +37,27 @@ EXPERIMENT_SETTING = PulseSetting(
 )
 
 
-def _run(params: BigFootParams, scheme: str, setting: PulseSetting, duration: float) -> dict:
-    """One run from rest: status, steps and mean speed (mm/s)."""
+#: A heel-strike gait that 5 Hz coils can drive: 100 ms pulses at P_m = 1.
+LONG_PULSE_SETTING = PulseSetting(PHI_M, PSI_M, 0.1, 0.1)
+
+
+def _run(
+    params: BigFootParams, scheme: str, setting: PulseSetting, duration: float, floquet=False
+) -> dict:
+    """One run from rest: status, steps and mean speed (mm/s).
+
+    With ``floquet``, also the largest Floquet multiplier of the heel-strike gait it settles
+    into (None: no fixed point).
+    """
     tr = simulate(params, make_scheme(scheme, setting), t_end=duration)
     m = gait_metrics(tr, duration)
-    return {"status": tr.status, "steps": m.steps, "velocity_mm_s": 1e3 * m.velocity}
+    out = {"status": tr.status, "steps": m.steps, "velocity_mm_s": 1e3 * m.velocity}
+    if floquet:
+        fp = None
+        if tr.status == "ok" and m.steps >= 4:
+            fp = heel_strike_floquet(params, make_scheme(scheme, setting), tr, 0.0)
+        out["max_floquet"] = None if fp is None else fp.max_multiplier
+    return out
 
 
 def compare(
@@ -75,6 +93,7 @@ def compare(
                 replace(REFERENCE, t_off=T_OFF),
                 duration,
             ),
+            "long_pulse": _run(params, "heel-strike", LONG_PULSE_SETTING, duration, floquet=True),
         }
     return out
 
@@ -118,6 +137,11 @@ def markdown(rows: dict[str, dict]) -> str:
     row(
         "experiment: pulse wave 300 ms, P_m 0.33, 60 ms off, from rest (mm/s)",
         run_cell("experiment_from_rest"),
+    )
+    row("heel strike 100 ms, P_m 1, from rest (mm/s)", run_cell("long_pulse"))
+    row(
+        "its largest Floquet multiplier",
+        lambda r: _num(r["long_pulse"]["max_floquet"], ".3f"),
     )
     return "\n".join(lines) + "\n"
 
