@@ -80,6 +80,8 @@ def run(episodes: int = 5, render_steps: int = 10) -> dict:
             core_costs.append(core_time[0])
             if term or trunc:
                 break
+    # the integrator's share, against the steps of the same (timed) pass
+    out["median_timed_step_us"] = 1e6 * statistics.median(step_costs)
     out["median_core_us"] = 1e6 * statistics.median(core_costs)
     out["median_shell_us"] = 1e6 * statistics.median(
         [s - c for s, c in zip(step_costs, core_costs, strict=True)]

@@ -98,7 +98,9 @@ def test_env_speed_splits_the_step_once_and_reports_uniform_random_actions():
     from benchmarks import env_speed
 
     r = env_speed.run(episodes=2, render_steps=0)
-    assert 0.0 < r["median_core_us"] <= r["median_step_us"]
+    # each step's integrator time is within that step, so its median is too (the first,
+    # untimed pass's median_step_us is another run of the machine, and may be faster)
+    assert 0.0 < r["median_core_us"] <= r["median_timed_step_us"]
     assert r["median_shell_us"] >= 0.0
     u = env_speed.uniform_random(episodes=3, max_steps=5)
     assert sum(u["terminations"].values()) == 3
