@@ -229,7 +229,8 @@ def run(args) -> int:
     if args.t_off < 0.0:
         raise ValueError(f"--t-off {args.t_off:g} ms must be >= 0 ms")
     t0 = time.perf_counter()
-    params = BigFootParams.profile(getattr(args, "profile", "paper"))
+    profile = getattr(args, "profile", "paper")
+    params = BigFootParams.profile(profile)
     setting = setting_from_args(args)
     initial = initial_from_args(args, params, setting)
     summary = walk(
@@ -251,7 +252,7 @@ def run(args) -> int:
         "t_off_ms": args.t_off if args.scheme == "constant-pulse-wave" else None,
         "slope_deg": args.slope,
         "warmup_pulse_length_ms": args.warmup_pulse_length,
-        "profile": args.profile,
+        "profile": profile,
         **summary,
         "wall_s": wall,
     }
@@ -262,7 +263,7 @@ def run(args) -> int:
     print(
         f"{scheme}: phi_m {args.phi_m:g} deg, psi_m {args.psi_m:g} deg, "
         f"P_L {args.pulse_length:g} ms, P_Area {args.pulse_area:g} ms (P_m {out['P_m']:.3g}), "
-        f"slope {args.slope:g} deg, {args.duration:g} s, profile {args.profile}, from "
+        f"slope {args.slope:g} deg, {args.duration:g} s, profile {profile}, from "
         + ("rest" if initial is None else f"a {args.warmup_pulse_length:g} ms gait")
     )
     print(f"status {out['status']} ({out['reason']}); gait {out['gait']}")

@@ -23,7 +23,7 @@ from gymnasium import spaces
 
 from bigfoot_gym.actuation.paper import T_OFF
 from bigfoot_gym.envs import _kernels as kernels
-from bigfoot_gym.model.params import OPTION_NAMES, PROFILE_NAMES, BigFootParams
+from bigfoot_gym.model.params import OPTION_NAMES, BigFootParams
 from bigfoot_gym.sim import core
 from bigfoot_gym.sim.drive import STATUS
 from bigfoot_gym.sim.stepper import Stepper
@@ -353,11 +353,9 @@ class BigFootEnv(gym.Env):
         profile: str = "paper",
     ):
         """Build the environment; see the class docstring for the arguments."""
-        if not isinstance(profile, str) or profile not in PROFILE_NAMES:
-            known = ", ".join(repr(k) for k in PROFILE_NAMES)
-            raise ValueError(f"profile = {profile!r} is not one of {known}")
+        of_profile = BigFootParams.profile(profile)  # refuses an unknown name
         if params is None:
-            params = BigFootParams.profile(profile)
+            params = of_profile
         elif profile != "paper":
             raise ValueError(
                 f"give params or profile = {profile!r}, not both (a profile is a set of params: "

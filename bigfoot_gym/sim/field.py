@@ -19,18 +19,25 @@ from bigfoot_gym.sim.layout import F_START, F_T0, F_TARGET, F_TAU, I_PHI, I_PSI,
 
 
 @njit(cache=True)
+def field_direction(phi_m, psi_m):
+    """The field direction j_m in the coils' axes.
+
+    j_m = (−cos φ_m sin ψ_m, cos φ_m cos ψ_m, sin φ_m), the y-axis of the paper's field frame
+    R_x(φ_m) R_z(ψ_m).
+    """
+    cm = math.cos(phi_m)
+    return -cm * math.sin(psi_m), cm * math.cos(psi_m), math.sin(phi_m)
+
+
+@njit(cache=True)
 def field_vector(P_m, phi_m, psi_m, beta, p, b):
     """B = k_m P_m j_m in platform coordinates (N·m).
 
-    j_m = (−cos φ_m sin ψ_m, cos φ_m cos ψ_m, sin φ_m) is the y-axis of the paper's field
-    frame R_x(φ_m) R_z(ψ_m). With ``field_frame = space`` these are lab (space-frame)
-    components, rotated into the platform frame by the slope.
+    j_m is `field_direction`. With ``field_frame = space`` its components are lab
+    (space-frame) ones, rotated into the platform frame by the slope.
     """
     k = p[P_k_m] * P_m
-    cm = math.cos(phi_m)
-    jx = -cm * math.sin(psi_m)
-    jy = cm * math.cos(psi_m)
-    jz = math.sin(phi_m)
+    jx, jy, jz = field_direction(phi_m, psi_m)
     if int(p[P_FIELD_FRAME]) == FIELD_FRAME_SPACE:
         S = np.empty((3, 3))
         gk.field_space_to_platform(beta, S)
@@ -59,10 +66,10 @@ def coil_vector(P_m, phi_m, psi_m, p, c):
     (``space``); `coils_to_platform` rotates them into the platform frame.
     """
     k = p[P_k_m] * P_m
-    cm = math.cos(phi_m)
-    c[0] = -k * cm * math.sin(psi_m)
-    c[1] = k * cm * math.cos(psi_m)
-    c[2] = k * math.sin(phi_m)
+    jx, jy, jz = field_direction(phi_m, psi_m)
+    c[0] = k * jx
+    c[1] = k * jy
+    c[2] = k * jz
 
 
 @njit(cache=True)

@@ -384,8 +384,8 @@ def first_event(
     guards are evaluated at the midpoint, one right-hand side) tells whether the guard may
     dip to zero in between; if so it is evaluated at the parabola's minimum, and a value
     <= 0 there brackets the crossing. The crossing is then refined by `locate`. Under
-    lagging coils each guard value is taken under the field of its time (`guards_at`), and b
-    is left at the field of t0 + hh.
+    lagging coils each guard value is taken under the field of its time (`guards_at`); b is
+    then left at the last of those times (`integrate` sets it again before using it).
 
     Returns:
         (guard index or −1, θ of the event in (0, 1]).
@@ -442,8 +442,6 @@ def first_event(
         if th < th_ev:
             th_ev = th
             kev = k
-    if fld[F_TAU] > 0.0:
-        field_at(fld, t0 + hh, b)
     return kev, th_ev
 
 
