@@ -287,7 +287,7 @@ def test_sliding_is_frictionless_and_presses_exactly_when_flight_would_sink(geom
         yf = y.copy()
         yf[core.I_Z], yf[core.I_DZ] = q[6], qd[6]
         dy = np.empty(core.N_Y)
-        assert core.deriv_free(yf, core.MODE_FLIGHT, p, 0.0, b, w, dy)
+        assert core.deriv_free(yf, core.MODE_FLIGHT, p, 0.0, b, w, dy, np.zeros(3))
         qdd = w[core.W_QDD[0] : core.W_QDD[1]].copy()
         J, jd = np.empty((3, 7)), np.empty(3)
         gk.contact_jacobian(geometry, q, p, J)

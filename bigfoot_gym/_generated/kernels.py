@@ -9,7 +9,7 @@ import math
 from numba import njit
 
 SOURCE_HASH = '8557f93ad56cecb701ffba5f44f672b03872252d16e5764f8a7327f2082981b8'
-N_PARAMS = 25
+N_PARAMS = 26
 
 @njit(cache=True)
 def mass_matrix(q, p, out):

@@ -20,14 +20,22 @@ from bigfoot_gym.model.params import (
     P_m_A,
     P_m_B,
     P_m_C,
+    P_mu,
 )
-from bigfoot_gym.sim.free import deriv_free
+from bigfoot_gym.sim.free import (
+    consistent_slip,
+    contact_operator,
+    deriv_free,
+    slip_speed,
+    tangential_accel,
+)
 from bigfoot_gym.sim.friction import deriv, friction_init
 from bigfoot_gym.sim.kinematics import fill_q, fill_rates
 from bigfoot_gym.sim.layout import (
     MODE_FLIGHT,
     N_Y,
     N_YC,
+    SLIP_STOP,
     W_BMAP,
     W_COM_BIAS,
     W_COM_J,
@@ -39,6 +47,7 @@ from bigfoot_gym.sim.layout import (
     W_SIZE,
     W_U,
     W_VMAP,
+    geometry_of,
 )
 
 _QDD = W_QDD[0]
@@ -51,7 +60,7 @@ def rhs_row(y, mode, p, beta, b, w, K, row, fs):
     In a rolling contact state the slots it does not integrate (Z, Ẋ, Ẏ, Ż) get 0.
     """
     if mode >= MODE_FLIGHT:
-        return deriv_free(y, mode, p, beta, b, w, K[row])
+        return deriv_free(y, mode, p, beta, b, w, K[row], fs)
     for i in range(N_YC, N_Y):
         K[row, i] = 0.0
     r = deriv(y, mode, p, beta, b, w, fs)
@@ -76,18 +85,22 @@ def rhs(y, mode, p, beta, b, w, dy):
     ``w`` is a work array of size W_SIZE; on return W_QDD holds q̈ and W_QD q̇.
     The reduced dynamics Bᵀ M B u̇ = Bᵀ (Q − h − M Ḃu) are the generated `dyn` kernels.
     With ``friction_model = coulomb`` the friction state is taken from the velocities
-    (`friction_init`). dy must hold N_Y entries, w W_SIZE, and y N_Y in flight and sliding
+    (`friction_init`); a slide with a finite ``mu`` starts its reference direction
+    (`slip_start`). dy must hold N_Y entries, w W_SIZE, and y N_Y in flight and sliding
     (N_YC suffices in a rolling state); False otherwise: numba does not check bounds, so a
     shorter array would be read or written past its end.
     """
     need = N_Y if mode >= MODE_FLIGHT else N_YC
     if y.shape[0] < need or dy.shape[0] < N_Y or w.shape[0] < W_SIZE:
         return False
+    fs = np.empty(3)
     if mode >= MODE_FLIGHT:
-        return deriv_free(y, mode, p, beta, b, w, dy)
+        fs[:] = 0.0
+        if mode > MODE_FLIGHT and p[P_mu] < math.inf:
+            slip_start(y, mode, p, beta, b, w, fs)
+        return deriv_free(y, mode, p, beta, b, w, dy, fs)
     for i in range(N_YC, N_Y):
         dy[i] = 0.0
-    fs = np.empty(3)
     friction_init(y, mode, p, beta, b, w, fs)
     r = deriv(y, mode, p, beta, b, w, fs)
     dy[0] = r[1]
@@ -106,6 +119,57 @@ def rhs(y, mode, p, beta, b, w, dy):
         if not math.isfinite(dy[i]):
             return False
     return True
+
+
+@njit(cache=True)
+def slip_start(y, mode, p, beta, b, w, fs):
+    """The reference direction s0 of a slide starting at y, into (fs[0], fs[1]); fs[2] its phase.
+
+    A foot that already slips (|v_t| > SLIP_STOP) slips on along v_t (fs[2] = 0: under
+    way). A slide that starts from rolling (v_t = 0 up to roundoff; fs[2] = 1: starting)
+    slips where the slide is consistent, `free.consistent_slip` (its tangential acceleration
+    along s0), from the guess s0 = −F_t / |F_t|, F_t the tangential force that the rolling
+    contact of the same geometry needs at y (the answer on the cone's edge). Where the rolling
+    contact needs no
+    tangential force, the direction of the frictionless slide's tangential acceleration; (1,
+    0) where that is 0 too. Overwrites the scratch and result regions of w.
+    """
+    v, vx, vy = slip_speed(y, mode, p, w)
+    if v > SLIP_STOP:
+        fs[0] = vx / v
+        fs[1] = vy / v
+        fs[2] = 0.0
+        return
+    fs[2] = 1.0
+    st = geometry_of(mode)
+    yr = y.copy()
+    fr = np.empty(3)
+    friction_init(yr, st, p, beta, b, w, fr)
+    r = deriv(yr, st, p, beta, b, w, fr)
+    if r[0]:
+        F = np.empty(3)
+        force_from_rates(p, beta, w, F)
+        ft = math.sqrt(F[0] * F[0] + F[1] * F[1])
+        if ft > 0.0 and math.isfinite(ft):
+            sx = -F[0] / ft
+            sy = -F[1] / ft
+            W = np.empty((3, 3))
+            a0 = np.empty(3)
+            if contact_operator(y, mode, p, beta, b, w, W, a0):
+                sx, sy, _ = consistent_slip(W, a0, p[P_mu], sx, sy)
+            fs[0] = sx
+            fs[1] = sy
+            return
+    p0 = p.copy()
+    p0[P_mu] = 0.0
+    ax, ay = tangential_accel(y, mode, p0, beta, b, w, fs)
+    a = math.sqrt(ax * ax + ay * ay)
+    if a > 0.0:
+        fs[0] = ax / a
+        fs[1] = ay / a
+    else:
+        fs[0] = 1.0
+        fs[1] = 0.0
 
 
 @njit(cache=True)

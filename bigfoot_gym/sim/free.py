@@ -33,6 +33,7 @@ import numpy as np
 from numba import njit
 
 from bigfoot_gym._generated import kernels as gk
+from bigfoot_gym.model.params import P_mu
 from bigfoot_gym.sim.field import magnetic_torque
 from bigfoot_gym.sim.friction import leg_damping
 from bigfoot_gym.sim.kinematics import fill_rates, free_rates, normal_row
@@ -54,6 +55,8 @@ from bigfoot_gym.sim.layout import (
     MODE_FLIGHT,
     MODE_SA,
     N_Y,
+    SLIP_ANGLE,
+    SLIP_STOP,
     W_FL_F,
     W_FL_J,
     W_FL_M,
@@ -66,15 +69,19 @@ from bigfoot_gym.sim.layout import (
 from bigfoot_gym.sim.linalg import cholesky_apply, cholesky_factor
 
 _QDD = W_QDD[0]
+_TAN_SLIP = math.tan(SLIP_ANGLE)
 
 
 @njit(cache=True)
-def deriv_free(y, mode, p, beta, b, w, out):
+def deriv_free(y, mode, p, beta, b, w, out, fs):
     """Write f(y) of flight or sliding into ``out`` (N_Y); False on failure.
 
     Leaves q̈, q̇, q in W_QDD, W_QD, W_Q (for `dynamics.force_from_rates`: the ground force
-    is then 0 in flight and (0, 0, λ) sliding, which tests/test_flight.py checks). The slots
-    that the state does not integrate (Z, Ż sliding) get 0.
+    is then 0 in flight, (0, 0, λ) sliding without friction, which tests/test_flight.py
+    checks, and (−μ λ s0, λ) sliding with a finite ``mu``). The slots that the state does not
+    integrate (Z, Ż sliding) get 0. Sliding with a finite ``mu``, (fs[0], fs[1]) is the
+    slide's reference direction s0 (`slip_start`); False also where the contact problem has
+    no solution (J_n M⁻¹ Gᵀ <= 0: the Painlevé case).
     """
     q = w[W_Q[0] : W_Q[1]]
     qd = w[W_QD[0] : W_QD[1]]
@@ -100,6 +107,12 @@ def deriv_free(y, mode, p, beta, b, w, out):
         # one normal constraint (the Jacobian is already in J from free_rates)
         for j in range(7):
             z[j] = J[2, j]
+        mu = p[P_mu]
+        if mu < math.inf:
+            # kinetic friction −μ λ s0 along the slide's reference direction: the constraint
+            # force is Gᵀ λ with G = J_n − μ (s0_x J_x + s0_y J_y)
+            for j in range(7):
+                z[j] -= mu * (fs[0] * J[0, j] + fs[1] * J[1, j])
         cholesky_apply(M, z, 7, z)
         jd = w[W_FL_F[0] : W_FL_F[1]]  # f is no longer needed: reuse it for J̇ q̇
         gk.contact_jdot(mode - MODE_SA, q, qd, p, jd)
@@ -139,6 +152,187 @@ def deriv_free(y, mode, p, beta, b, w, out):
 
 
 @njit(cache=True)
+def slip_velocity(J, qd):
+    """The slip v_t = J_t q̇ (m/s, platform x, y) of the contact whose Jacobian is J (3 x 7)."""
+    vx = 0.0
+    vy = 0.0
+    for j in range(7):
+        vx += J[0, j] * qd[j]
+        vy += J[1, j] * qd[j]
+    return vx, vy
+
+
+@njit(cache=True)
+def tangential_accel(y, mode, p, beta, b, w, fs):
+    """The contact point's tangential acceleration J_t q̈ + J̇_t q̇ of a slide at y (nan: failed)."""
+    dy = np.empty(N_Y)
+    if not deriv_free(y, mode, p, beta, b, w, dy, fs):
+        return math.nan, math.nan
+    q = w[W_Q[0] : W_Q[1]]
+    qd = w[W_QD[0] : W_QD[1]]
+    J = w[W_FL_J[0] : W_FL_J[1]].reshape((3, 7))
+    jd = w[W_FL_F[0] : W_FL_F[1]]
+    normal_row(mode, q, p, J)
+    gk.contact_jdot(mode - MODE_SA, q, qd, p, jd)
+    ax = jd[0]
+    ay = jd[1]
+    for j in range(7):
+        ax += J[0, j] * w[_QDD + j]
+        ay += J[1, j] * w[_QDD + j]
+    return ax, ay
+
+
+@njit(cache=True)
+def contact_operator(y, mode, p, beta, b, w, W, a0):
+    """The contact's Delassus operator W = J M⁻¹ Jᵀ (3 x 3) and free acceleration a0 (3).
+
+    a0 = J M⁻¹ f + J̇ q̇ is the contact point's acceleration with no contact force (f as in
+    `deriv_free`); a contact force F adds W F. False if the mass matrix is not positive.
+    Overwrites the scratch region of `deriv_free` and W_Q, W_QD.
+    """
+    q = w[W_Q[0] : W_Q[1]]
+    qd = w[W_QD[0] : W_QD[1]]
+    M = w[W_FL_M[0] : W_FL_M[1]].reshape((7, 7))
+    f = w[W_FL_F[0] : W_FL_F[1]]
+    x = w[W_FL_X[0] : W_FL_X[1]]
+    J = w[W_FL_J[0] : W_FL_J[1]].reshape((3, 7))
+    free_rates(y, mode, p, q, qd, J)
+    gk.free_mass_bias(q, qd, p, beta, M, f)
+    Qphi, Qpsi = magnetic_torque(y, b)
+    D0, D1 = leg_damping(y, p)
+    f[0] = D0 - f[0]
+    f[1] = D1 - f[1]
+    f[2] = Qphi - f[2]
+    f[3] = Qpsi - f[3]
+    for i in range(4, 7):
+        f[i] = -f[i]
+    if not cholesky_factor(M, 7):
+        return False
+    cholesky_apply(M, f, 7, x)
+    jd = np.empty(3)
+    gk.contact_jdot(mode - MODE_SA, q, qd, p, jd)
+    z = np.empty(7)
+    for r in range(3):
+        a = jd[r]
+        for j in range(7):
+            a += J[r, j] * x[j]
+        a0[r] = a
+    for c in range(3):
+        for j in range(7):
+            z[j] = J[c, j]
+        cholesky_apply(M, z, 7, z)
+        for r in range(3):
+            s = 0.0
+            for j in range(7):
+                s += J[r, j] * z[j]
+            W[r, c] = s
+    return True
+
+
+@njit(cache=True)
+def _slide_accel(W, a0, mu, sx, sy):
+    """(λ, a_t) of the slide with kinetic friction along (sx, sy): λ nan where none exists."""
+    den = W[2, 2] - mu * (W[2, 0] * sx + W[2, 1] * sy)
+    if not den > 0.0:
+        return math.nan, 0.0, 0.0
+    lam = -a0[2] / den
+    ax = a0[0] + lam * (W[0, 2] - mu * (W[0, 0] * sx + W[0, 1] * sy))
+    ay = a0[1] + lam * (W[1, 2] - mu * (W[1, 0] * sx + W[1, 1] * sy))
+    return lam, ax, ay
+
+
+@njit(cache=True)
+def _turn(W, a0, mu, th):
+    """a_t × s of the slide along s = (cos θ, sin θ), its a_t · s and λ."""
+    sx = math.cos(th)
+    sy = math.sin(th)
+    lam, ax, ay = _slide_accel(W, a0, mu, sx, sy)
+    return ax * sy - ay * sx, ax * sx + ay * sy, lam
+
+
+@njit(cache=True)
+def consistent_slip(W, a0, mu, gx, gy):
+    """The direction s in which a contact at rest starts to slide, nearest the guess (gx, gy).
+
+    The slide with kinetic friction −μ λ s has the normal force λ(s) = −a0_n / (W_nn − μ
+    W_n·s) and the tangential acceleration a_t(s) = a0_t + λ (W_tn − μ W_tt s) (W = J M⁻¹ Jᵀ,
+    a0 the free contact acceleration, `contact_operator`); it is consistent where a_t(s) =
+    α s with α > 0 and λ > 0. The roots of a_t × s on the circle are bracketed on 72 angles
+    and bisected; of the consistent ones the one nearest the guess is returned as (s_x, s_y,
+    True). (gx, gy, False) where there is none: neither rolling nor sliding is consistent
+    (a frictional paradox of the strongly coupled contact).
+    """
+    n = 72
+    best = -2.0
+    bx = gx
+    by = gy
+    th0 = math.atan2(gy, gx)
+    c0, _, _ = _turn(W, a0, mu, th0)
+    for k in range(1, n + 1):
+        th1 = th0 + 2.0 * math.pi * k / n
+        c1, _, _ = _turn(W, a0, mu, th1)
+        if (c0 <= 0.0) != (c1 <= 0.0) or c1 == 0.0:
+            lo = th1 - 2.0 * math.pi / n
+            hi = th1
+            clo = c0
+            for _ in range(60):
+                mid = 0.5 * (lo + hi)
+                cm, _, _ = _turn(W, a0, mu, mid)
+                if (cm <= 0.0) == (clo <= 0.0):
+                    lo = mid
+                    clo = cm
+                else:
+                    hi = mid
+            th = 0.5 * (lo + hi)
+            _, along, lam = _turn(W, a0, mu, th)
+            if along > 0.0 and lam > 0.0:
+                sx = math.cos(th)
+                sy = math.sin(th)
+                near = sx * gx + sy * gy
+                if near > best:
+                    best = near
+                    bx = sx
+                    by = sy
+        c0 = c1
+    return bx, by, best > -2.0
+
+
+@njit(cache=True)
+def slip_guards(y, mode, p, w, fs, g):
+    """The slip guards g4..g6 of a slide with friction (m/s; see `guards.guards`).
+
+    g4 = v_t · s0: the slip along the reference direction s0 stops. While the slide starts
+    (fs[2] = 1), g6 = SLIP_STOP − |v_t|: the slip is under way (g5 = +1); after that
+    (fs[2] = 0), g5 = tan(SLIP_ANGLE) v_t · s0 − |v_t × s0|: the slip turns SLIP_ANGLE away
+    from s0 (g6 = +1).
+    """
+    q = w[W_Q[0] : W_Q[1]]
+    qd = w[W_QD[0] : W_QD[1]]
+    J = w[W_FL_J[0] : W_FL_J[1]].reshape((3, 7))
+    free_rates(y, mode, p, q, qd, J)
+    vx, vy = slip_velocity(J, qd)
+    along = vx * fs[0] + vy * fs[1]
+    g[4] = along
+    if fs[2] != 0.0:
+        g[5] = 1.0
+        g[6] = SLIP_STOP - math.sqrt(vx * vx + vy * vy)
+    else:
+        g[5] = _TAN_SLIP * along - abs(vx * fs[1] - vy * fs[0])
+        g[6] = 1.0
+
+
+@njit(cache=True)
+def slip_speed(y, mode, p, w):
+    """|v_t| (m/s) of a slide at y, and the slip (v_x, v_y)."""
+    q = w[W_Q[0] : W_Q[1]]
+    qd = w[W_QD[0] : W_QD[1]]
+    J = w[W_FL_J[0] : W_FL_J[1]].reshape((3, 7))
+    free_rates(y, mode, p, q, qd, J)
+    vx, vy = slip_velocity(J, qd)
+    return math.sqrt(vx * vx + vy * vy), vx, vy
+
+
+@njit(cache=True)
 def take_off(y, mode, p, w):
     """Turn a rolling or sliding state y into a flight state, in place (q, q̇ continuous)."""
     q = w[W_Q[0] : W_Q[1]]
@@ -164,7 +358,7 @@ def lift_off(y, mode, p, beta, b, w):
     yf = y.copy()
     take_off(yf, mode, p, w)
     dy = np.empty(N_Y)
-    if not deriv_free(yf, np.int64(MODE_FLIGHT), p, beta, b, w, dy):
+    if not deriv_free(yf, np.int64(MODE_FLIGHT), p, beta, b, w, dy, np.zeros(3)):
         return -1
     q = w[W_Q[0] : W_Q[1]]
     qd = w[W_QD[0] : W_QD[1]]

@@ -19,11 +19,12 @@ from bigfoot_gym.model.params import (
     P_m_A,
     P_m_B,
     P_m_C,
+    P_mu,
     P_pitch_limit,
     P_roll_limit,
 )
 from bigfoot_gym.sim.dynamics import force_from_rates
-from bigfoot_gym.sim.free import deriv_free
+from bigfoot_gym.sim.free import deriv_free, slip_guards
 from bigfoot_gym.sim.friction import (
     DS_ALL,
     deriv,
@@ -39,6 +40,7 @@ from bigfoot_gym.sim.friction import (
 from bigfoot_gym.sim.impact import impact_project
 from bigfoot_gym.sim.kinematics import alpha_of
 from bigfoot_gym.sim.layout import (
+    G_CONE,
     G_FRICTION,
     I_DTH1,
     I_PHI,
@@ -170,6 +172,9 @@ def guard_lines(mode, k, p, fs, L):
     exactly (`integrator.first_root`). `guards` writes the same lines out for speed;
     `tests/test_events.py` holds the two equal in every state.
     """
+    if k == G_CONE:
+        # the friction cone of a rolling single-support contact depends on its force
+        return 0 if mode < MODE_DS and p[P_mu] < math.inf else -1
     if mode == MODE_FLIGHT:
         if k < 2 or k > G_FRICTION:
             return 0 if k < 2 else -1  # the feet's gaps are not lines in the state
@@ -183,8 +188,10 @@ def guard_lines(mode, k, p, fs, L):
             return 2
         pitch = I_TH1 if k == 2 else I_TH2
         return _pitch_lines(pitch, p, L)
-    if mode > MODE_FLIGHT:  # sliding: the rolling geometry's lines, λ and the re-stick
+    if mode > MODE_FLIGHT:  # sliding: the rolling geometry's lines, λ, the re-stick or slip
         if k == 3 or k == G_FRICTION:
+            return 0
+        if k <= G_FRICTION + 2 and p[P_mu] < math.inf:
             return 0
         if k > G_FRICTION:
             return -1
@@ -265,14 +272,18 @@ def guards(y, mode, p, beta, b, w, g, need_force, fs):
     flight: g0, g1 = the gaps of feet A and B (`gap`: touchdown), g2, g3 = pitch margins of
     legs A and B, g4 = roll_limit − |φ| (both falls).
     sliding on the geometry of a..d: g0..g2 as there, g3 = λ (the normal force: into flight),
-    g4 = `restick_margin` (the foot sticks again).
+    g4 = `restick_margin` (the foot sticks again) with ``mu = inf``; with a finite ``mu``
+    g4 = the slip along the slide's reference direction v_t · s0 (it stops), g5 its turn
+    margin, g6 the start margin (`free.slip_guards`).
+    g7: μ N − |F_t| of a rolling single-support contact with a finite ``mu`` (the friction
+    cone: it starts to slide); +1 elsewhere.
     The kinematic guards are the lines of `guard_lines` (written out here for speed).
     ``need_force``: 0 skips the force-based guards (they are then +1), 1 computes them,
     2 takes q̈ from the `rhs` call at y that the caller has just made (single support,
     sliding).
     """
     if mode >= MODE_FLIGHT:
-        _free_guards(y, mode, p, beta, b, w, g, need_force)
+        _free_guards(y, mode, p, beta, b, w, g, need_force, fs)
         return
     # the kinematic guards, written out (they are the lines of `guard_lines`; a test holds
     # the two equal): this runs at every step end and every trial point of an event
@@ -280,6 +291,7 @@ def guards(y, mode, p, beta, b, w, g, need_force, fs):
     g[G_FRICTION] = 1.0
     g[G_FRICTION + 1] = 1.0
     g[G_FRICTION + 2] = 1.0
+    g[G_CONE] = 1.0
     if mode < MODE_DS:
         _single_guards(y, mode, p, g)
     else:
@@ -310,6 +322,9 @@ def guards(y, mode, p, beta, b, w, g, need_force, fs):
         F = w[W_FORCE[0] : W_FORCE[1]]
         force_from_rates(p, beta, w, F)
         g[3] = F[2]
+        mu = p[P_mu]
+        if mu < math.inf:
+            g[G_CONE] = mu * F[2] - math.sqrt(F[0] * F[0] + F[1] * F[1])
     if coulomb:
         for k in range(3):
             if fs[k] == 0.0 and slot_coef(p, k, mode) > 0.0 and need_force > 0:
@@ -372,11 +387,12 @@ def _single_guards(y, st, p, g):
 
 
 @njit(cache=True)
-def _free_guards(y, mode, p, beta, b, w, g, need_force):
+def _free_guards(y, mode, p, beta, b, w, g, need_force, fs):
     """`guards` of flight and of sliding."""
     pl = p[P_pitch_limit]
     g[5] = 1.0
     g[6] = 1.0
+    g[G_CONE] = 1.0
     if mode == MODE_FLIGHT:
         g[0] = gap(y, p, np.int64(0))
         g[1] = gap(y, p, np.int64(1))
@@ -388,14 +404,21 @@ def _free_guards(y, mode, p, beta, b, w, g, need_force):
     _single_guards(y, geometry_of(mode), p, g)
     g[3] = 1.0
     g[G_FRICTION] = 1.0
-    if need_force == 0:
-        return
+    friction = p[P_mu] < math.inf
     if need_force == 1:
         dy = np.empty(N_Y)
-        if not deriv_free(y, mode, p, beta, b, w, dy):
-            return
-    F = w[W_FORCE[0] : W_FORCE[1]]
-    force_from_rates(p, beta, w, F)
-    g[3] = F[2]
+        if not deriv_free(y, mode, p, beta, b, w, dy, fs):
+            need_force = 0
+    if need_force > 0:
+        F = w[W_FORCE[0] : W_FORCE[1]]
+        force_from_rates(p, beta, w, F)
+        g[3] = F[2]
+    if friction:
+        # kinetic friction: the slip along its reference direction stops, gets under way or
+        # turns
+        slip_guards(y, mode, p, w, fs, g)
+        return
+    if need_force == 0:
+        return
     m = restick_margin(y, mode, p, beta, b, w)
     g[G_FRICTION] = m if math.isfinite(m) else 1.0

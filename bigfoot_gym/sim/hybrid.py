@@ -13,11 +13,11 @@ import math
 import numpy as np
 from numba import njit
 
-from bigfoot_gym.model.params import P_k_m
+from bigfoot_gym.model.params import P_k_m, P_mu
 from bigfoot_gym.sim.contacts import friction_ratio, note_impulse, note_mode, note_step
-from bigfoot_gym.sim.dynamics import rhs_row
+from bigfoot_gym.sim.dynamics import rhs_row, slip_start
 from bigfoot_gym.sim.field import coil_after, field_at, field_record
-from bigfoot_gym.sim.free import lift_off, take_off
+from bigfoot_gym.sim.free import lift_off, slip_speed, take_off
 from bigfoot_gym.sim.friction import (
     deriv_coulomb,
     ds_friction_event,
@@ -27,7 +27,7 @@ from bigfoot_gym.sim.friction import (
     slot_index,
 )
 from bigfoot_gym.sim.guards import guard_lines, guards, landing_state
-from bigfoot_gym.sim.impact import impact_project
+from bigfoot_gym.sim.impact import impact_project, outside_cone, sliding_impact
 from bigfoot_gym.sim.integrator import (
     ON_GUARD,
     dense,
@@ -62,16 +62,23 @@ from bigfoot_gym.sim.layout import (
     F_T0,
     F_TARGET,
     F_TAU,
+    G_CONE,
     G_FRICTION,
     I_DPHI,
     I_DTH1,
+    I_DX,
+    I_DY,
+    I_DZ,
     I_PHI,
+    I_Z,
+    MAX_STICKS,
     MODE_A,
     MODE_B,
     MODE_C,
     MODE_D,
     MODE_DS,
     MODE_FLIGHT,
+    MODE_SA,
     N_FIELD,
     N_GUARDS,
     N_Y,
@@ -93,9 +100,14 @@ from bigfoot_gym.sim.layout import (
     S_MODE_PRE,
     S_REJECTED,
     S_RHS,
+    S_SLIP,
     S_STEPS,
+    S_STICKS,
     S_T_IMPACT,
     S_T_LIFT,
+    S_T_STICK,
+    SLIP_STOP,
+    STICK_CHATTER,
     STOP_DS,
     STOP_EDGE,
     STOP_FLIGHT,
@@ -119,16 +131,39 @@ def enter_mode(y, mode, p):
 
 
 @njit(cache=True)
-def _plastic_onto(y, mode, target, p, w, state):
+def _plastic_onto(y, mode, target, p, w, state, cone):
     """The plastic impact map from ``mode`` onto the rolling state ``target``, y in place.
 
-    A touchdown or a sliding foot that sticks; its impulse is noted. False if the map failed.
+    A touchdown or a sliding foot that sticks; its impulse is noted. With ``cone`` and a
+    finite ``mu``, an impulse outside the friction cone is replaced by the sliding impact
+    (`impact.sliding_impact`) and the foot slides on. Returns the new contact state, or −1
+    if the map failed.
     """
     y_in = y.copy()
     if not impact_project(y_in, mode, target, p, w, y):
-        return False
+        return -1
+    new_mode = target
+    if cone and outside_cone(p, w):
+        if not sliding_impact(y_in, mode, target, p, w, y):
+            return -1
+        new_mode = MODE_SA + target
     note_impulse(w, state)
-    return True
+    return new_mode
+
+
+@njit(cache=True)
+def _to_slide(y, mode, p, w):
+    """A rolling single-support state y starts to slide on its geometry, in place.
+
+    q, q̇ continuous: Ẋ, Ẏ become states (the rolling state's rates), Z and Ż slots 0.
+    """
+    yf = y.copy()
+    take_off(yf, mode, p, w)
+    y[I_DX] = yf[I_DX]
+    y[I_DY] = yf[I_DY]
+    y[I_Z] = 0.0
+    y[I_DZ] = 0.0
+    return MODE_SA + mode
 
 
 @njit(cache=True)
@@ -157,9 +192,9 @@ def transition(y, mode, kev, t, p, beta, b, opts, state, w, fs, y_pre):
     if mode == MODE_FLIGHT:
         if kev >= 2:
             return EV_FALL, mode  # a pitch or the roll limit in the air
-        # touchdown: a plastic impact onto the foot that touched
-        target = landing_state(y, p, kev)
-        if not _plastic_onto(y, mode, target, p, w, state):
+        # touchdown: a plastic impact onto the foot that touched (sliding outside the cone)
+        target = _plastic_onto(y, mode, landing_state(y, p, kev), p, w, state, True)
+        if target < 0:
             return EV_FAIL_NONFINITE, mode
         # a touchdown counts as an impact for the Zeno rule: the other foot striking within
         # ds_interval (a flat landing) ends in double support
@@ -170,14 +205,37 @@ def transition(y, mode, kev, t, p, beta, b, opts, state, w, fs, y_pre):
         take_off(y, mode, p, w)
         state[S_T_LIFT] = t
         return EV_LIFTOFF, MODE_FLIGHT
-    if sliding and kev == G_FRICTION:  # loaded again: a plastic impact that stops the slip
+    if sliding and kev >= G_FRICTION and kev <= G_FRICTION + 2:
+        # frictionless: loaded again; with friction: the slip along s0 stopped or turned, or
+        # got under way. A plastic impact stops what is left of a slip below SLIP_STOP, else
+        # s0 follows the slip
+        if p[P_mu] < math.inf:
+            v, vx, vy = slip_speed(y, mode, p, w)
+            if v > SLIP_STOP or (kev == G_FRICTION + 2 and v > 0.0):
+                fs[0] = vx / v
+                fs[1] = vy / v
+                fs[2] = 0.0
+                state[S_SLIP] = fs[0]
+                state[S_SLIP + 1] = fs[1]
+                state[S_SLIP + 2] = 0.0
+                return EV_FRICTION, mode
+            if t - state[S_T_STICK] <= STICK_CHATTER:
+                state[S_STICKS] += 1.0
+                if state[S_STICKS] > MAX_STICKS:
+                    return EV_FAIL_EVENTS, mode  # stick and slip at once, again and again
+            else:
+                state[S_STICKS] = 0.0
+            state[S_T_STICK] = t
         geo = geometry_of(mode)
-        if not _plastic_onto(y, mode, geo, p, w, state):
+        if _plastic_onto(y, mode, geo, p, w, state, False) < 0:
             return EV_FAIL_NONFINITE, mode
         return EV_STICK, geo
     geo = geometry_of(mode)  # the rolling geometry (the mode itself unless sliding)
     ev = -1
     new_mode = mode
+    if kev == G_CONE:
+        # the rolling contact's force left the friction cone: the foot slides
+        return EV_SLIDE, _to_slide(y, mode, p, w)
     if kev >= G_FRICTION:
         # Coulomb friction: a slipping coordinate reached zero velocity, or a stuck one
         # can no longer be held
@@ -243,6 +301,11 @@ def transition(y, mode, kev, t, p, beta, b, opts, state, w, fs, y_pre):
             if moving_in and not zeno:
                 new_mode = target
                 ev = EV_IMPACT
+                if outside_cone(p, w):
+                    # the sticking impulse leaves the friction cone: the new foot slides
+                    if not sliding_impact(y_pre, mode, target, p, w, y):
+                        return EV_FAIL_NONFINITE, mode
+                    new_mode = MODE_SA + target
             else:
                 if not impact_project(y_pre, mode, np.int64(MODE_DS), p, w, y):
                     return EV_FAIL_NONFINITE, mode
@@ -264,7 +327,7 @@ def line_table(mode, p, fs, LT, NT):
 
 
 @njit(cache=True)
-def violated(g, mode, NT):
+def violated(g, mode, NT, p):
     """The guard that is already past its event at a segment start, or −1.
 
     A segment starts at the start of `advance` (a new field), and after every transition.
@@ -273,7 +336,8 @@ def violated(g, mode, NT):
     support a foot whose roll acceleration points out of it (g0 or g1 <= 0; the more negative
     first) or a pitch margin below 0; in single support any guard below 0 (a normal force
     below 0 lifts the foot). A guard exactly at 0 is left to the step (`first_event`): it
-    counts where it goes on below 0.
+    counts where it goes on below 0. The slip guards of a slide with friction are left to
+    the step too: they start at 0, up to roundoff.
     """
     if mode == MODE_DS:
         if g[0] <= 0.0 or g[1] <= 0.0:
@@ -282,8 +346,11 @@ def violated(g, mode, NT):
             if g[k] < 0.0:
                 return k
         return -1
+    slipping = is_slide(mode) and p[P_mu] < math.inf
     for k in range(N_GUARDS):
         if g[k] < 0.0 and NT[k] >= 0:
+            if slipping and k >= G_FRICTION and k <= G_FRICTION + 2:
+                continue  # the slip guards start at 0 (up to roundoff) as the slide starts
             return k
     return -1
 
@@ -298,6 +365,7 @@ def begin_segment(y, old_mode, mode, p, beta, b, state, w, fs, K, g, LT, NT):
     """
     if mode != old_mode:
         friction_init(y, mode, p, beta, b, w, fs)
+        _slip_begin(y, mode, p, beta, b, w, fs, state)
     enter_mode(y, mode, p)
     if not rhs_row(y, mode, p, beta, b, w, K, np.int64(0), fs):
         return False
@@ -305,6 +373,21 @@ def begin_segment(y, old_mode, mode, p, beta, b, state, w, fs, K, g, LT, NT):
     guards(y, mode, p, beta, b, w, g, np.int64(2), fs)
     line_table(mode, p, fs, LT, NT)
     return True
+
+
+@njit(cache=True)
+def _slip_begin(y, mode, p, beta, b, w, fs, state):
+    """A slide with a finite ``mu`` starts: its reference direction into fs and ``state``.
+
+    Every other state clears the carried direction (S_SLIP).
+    """
+    if is_slide(mode) and p[P_mu] < math.inf:
+        slip_start(y, mode, p, beta, b, w, fs)
+        for i in range(3):
+            state[S_SLIP + i] = fs[i]
+    else:
+        for i in range(3):
+            state[S_SLIP + i] = 0.0
 
 
 @njit(cache=True)
@@ -332,7 +415,7 @@ def settle(y, mode, t, p, beta, b, opts, state, w, fs, y_pre, K, g, LT, NT):
     """
     first = np.int64(-1)
     for _ in range(8):
-        kv = violated(g, mode, NT)
+        kv = violated(g, mode, NT, p)
         if kv < 0:
             return first, mode
         ev, new_mode = transition(y, mode, kv, t, p, beta, b, opts, state, w, fs, y_pre)
@@ -599,6 +682,11 @@ def integrate(
         state[S_T_LIFT] = t  # a run that starts in the air: its flight starts now
     fs = np.empty(3)
     friction_init(y, mode, p, beta, b, w, fs)
+    if is_slide(mode) and p[P_mu] < math.inf and (state[S_SLIP] != 0.0 or state[S_SLIP + 1] != 0.0):
+        for i in range(3):  # a slide goes on along its reference direction
+            fs[i] = state[S_SLIP + i]
+    else:
+        _slip_begin(y, mode, p, beta, b, w, fs, state)
     if not rhs_row(y, mode, p, beta, b, w, K, np.int64(0), fs):
         return EV_FAIL_NONFINITE, mode, t, nrec
     state[S_RHS] += 1
@@ -729,7 +817,7 @@ def integrate(
         if ev == EV_FAIL_NONFINITE:
             return EV_FAIL_NONFINITE, mode, t, nrec
         state[S_H] = h
-        if ev == EV_FALL:
+        if ev == EV_FALL or ev == EV_FAIL_EVENTS:
             return ev, mode, t, nrec
         ok = begin_segment(y, mode, new_mode, p, beta, b, state, w, fs, K, g0, LT, NT)
         mode = new_mode

@@ -1,20 +1,32 @@
-"""The plastic impact map of a stance switch (zero restitution, no slip)."""
+"""The plastic impact maps: zero restitution, sticking (no slip) or sliding on the cone's edge."""
 
 from __future__ import annotations
 
+import math
+
+import numpy as np
 from numba import njit
 
 from bigfoot_gym._generated import kernels as gk
+from bigfoot_gym.model.params import P_mu
 from bigfoot_gym.sim.kinematics import fill_B, fill_q, fill_rates
 from bigfoot_gym.sim.layout import (
     I_DPHI,
     I_DTH1,
+    I_DX,
+    I_DY,
+    I_DZ,
     I_PHI,
+    I_Z,
     MODE_DS,
     MODE_FLIGHT,
+    MODE_SA,
     N_Y,
     N_YC,
     W_BMAP,
+    W_FL_J,
+    W_FL_M,
+    W_FL_Z,
     W_FRED,
     W_IMPULSE,
     W_MASS,
@@ -27,7 +39,7 @@ from bigfoot_gym.sim.layout import (
     W_UPOST,
     W_VMAP,
 )
-from bigfoot_gym.sim.linalg import cholesky_solve
+from bigfoot_gym.sim.linalg import cholesky_apply, cholesky_factor, cholesky_solve
 
 
 @njit(cache=True)
@@ -110,3 +122,88 @@ def impact_project(y, mode_old, mode_new, p, w, y_out):
             s += M[4 + k, j] * v
         lam[k] = s
     return True
+
+
+@njit(cache=True)
+def outside_cone(p, w):
+    """Whether the impulse in W_IMPULSE leaves the friction cone |Λ_t| <= μ Λ_n (finite ``mu``)."""
+    mu = p[P_mu]
+    if not mu < math.inf:
+        return False
+    lam = w[W_IMPULSE[0] : W_IMPULSE[1]]
+    return math.sqrt(lam[0] * lam[0] + lam[1] * lam[1]) > mu * lam[2]
+
+
+@njit(cache=True)
+def sliding_impact(y, mode_old, target, p, w, y_out):
+    """The plastic impact onto foot geometry ``target`` (a..d) that slides on the cone's edge.
+
+    Call it right after `impact_project` onto ``target`` whose impulse Λ left the cone
+    (`outside_cone`): Λ stays in W_IMPULSE on entry. The normal velocity of the new contact
+    goes to zero (plastic) and the tangential impulse lies on the cone's edge along the
+    sticking impulse's direction d = Λ_t / |Λ_t|: with G = J_n + μ (d_x J_x + d_y J_y) of the
+    target's contact Jacobian J at the impact's configuration,
+
+        Λ_n = −J_n q̇⁻ / (J_n M⁻¹ Gᵀ),    q̇⁺ = q̇⁻ + M⁻¹ Gᵀ Λ_n,
+
+    and the impulse Λ_n (μ d_x, μ d_y, 1) replaces Λ in W_IMPULSE. y_out receives the
+    sliding state on the target geometry (mode MODE_SA + target: Ẋ, Ẏ are states, Z and Ż
+    slots 0). Returns False if the map failed (J_n M⁻¹ Gᵀ <= 0 or a non-finite result).
+    """
+    mu = p[P_mu]
+    lam = w[W_IMPULSE[0] : W_IMPULSE[1]]
+    lt = math.sqrt(lam[0] * lam[0] + lam[1] * lam[1])
+    if not lt > 0.0:
+        return False
+    dx = lam[0] / lt
+    dy = lam[1] / lt
+    q = np.empty(7)
+    qdm = np.empty(7)
+    fill_rates(
+        y,
+        mode_old,
+        p,
+        q,
+        qdm,
+        w[W_U[0] : W_U[1]],
+        w[W_BMAP[0] : W_BMAP[1]].reshape((7, 4)),
+        w[W_VMAP[0] : W_VMAP[1]].reshape((7, 4)),
+    )
+    for i in range(N_YC):
+        y_out[i] = y[i]
+    for i in range(N_YC, N_Y):
+        y_out[i] = 0.0
+    slide = MODE_SA + target
+    fill_q(y_out, slide, p, q)
+    M = w[W_FL_M[0] : W_FL_M[1]].reshape((7, 7))
+    J = w[W_FL_J[0] : W_FL_J[1]].reshape((3, 7))
+    z = w[W_FL_Z[0] : W_FL_Z[1]]
+    gk.mass_matrix(q, p, M)
+    gk.contact_jacobian(target, q, p, J)
+    for j in range(7):
+        z[j] = J[2, j] + mu * (dx * J[0, j] + dy * J[1, j])
+    if not cholesky_factor(M, 7):
+        return False
+    cholesky_apply(M, z, 7, z)
+    c = 0.0
+    vn = 0.0
+    for j in range(7):
+        c += J[2, j] * z[j]
+        vn += J[2, j] * qdm[j]
+    if not c > 0.0:
+        return False
+    ln = max(0.0, -vn / c)
+    s = 0.0
+    for j in range(7):
+        qdm[j] += ln * z[j]
+        s += qdm[j]
+    for i in range(4):
+        y_out[I_DTH1 + i] = qdm[i]
+    y_out[I_DX] = qdm[4]
+    y_out[I_DY] = qdm[5]
+    y_out[I_Z] = 0.0
+    y_out[I_DZ] = 0.0
+    lam[0] = mu * dx * ln
+    lam[1] = mu * dy * ln
+    lam[2] = ln
+    return math.isfinite(s)

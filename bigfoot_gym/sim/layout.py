@@ -24,6 +24,14 @@ import numpy as np
 from numba import njit
 
 __all__ = [
+    "MAX_STICKS",
+    "STICK_CHATTER",
+    "S_STICKS",
+    "S_T_STICK",
+    "SLIP_STOP",
+    "SLIP_ANGLE",
+    "S_SLIP",
+    "G_CONE",
     "EV_BUFFER",
     "EV_DS_ENTER",
     "EV_DS_EXIT",
@@ -266,9 +274,31 @@ STOP_DEFAULT = STOP_IMPACT | STOP_DS
 
 # ----------------------------------------------------------------------------- guards
 #: Guard slots (see `bigfoot_gym.sim.guards.guards`): 0..3 geometric and force guards of the
-#: contact state, 4..6 the Coulomb friction slots.
-N_GUARDS = 7
+#: contact state, 4..6 the Coulomb friction slots (sliding: slot 4 is the re-stick or the
+#: slip's stop, slot 5 the slip's turn), 7 the friction cone of a rolling single-support
+#: contact (finite ``mu``).
+N_GUARDS = 8
 G_FRICTION = 4
+G_CONE = 7
+
+# ----------------------------------------------------------------------------- sliding
+#: Sliding with a finite friction coefficient, the kinetic friction −μ N s0 acts along the
+#: slide's reference direction s0, held fixed between events; when the slip v_t turns more
+#: than SLIP_ANGLE (rad) away from s0, s0 turns to v_t's direction (an event). Friction along
+#: v_t itself would be stiff: for the 0.3 g robot the slip's direction relaxes within
+#: ~0.1 µs (an eigenvalue near −1e7 /s), far below the steps of the gait.
+SLIP_ANGLE = 1e-3
+#: When the slip along s0 reaches zero, or the slip turns by SLIP_ANGLE, the foot sticks if
+#: |v_t| <= SLIP_STOP (m/s; the plastic tangential impact then removes the rest);
+#: otherwise s0 turns to v_t's direction and the slide goes on. A slide that starts from
+#: rolling keeps the s0 it started with (`dynamics.slip_start`) until |v_t| reaches
+#: SLIP_STOP; s0 then turns to v_t's direction.
+SLIP_STOP = 1e-6
+#: Sticks of a sliding foot that come within STICK_CHATTER (s) of each other, more than
+#: MAX_STICKS times in a row, end the run (EV_FAIL_EVENTS): stick and slip both fail to hold
+#: there (a frictional paradox), and the run would make no progress.
+STICK_CHATTER = 1e-9
+MAX_STICKS = 50
 
 # ----------------------------------------------------------------------------- solver options
 # Solver options array (`opts`), all SI.
@@ -286,8 +316,12 @@ N_OPTS = 11
 #: the largest |F_t| / N there (−inf: none) and the contact states visited (a bitmask, bit k
 #: for state k); then the time spent in flight (s, cumulative since the reset) and the time
 #: of the last lift-off (s), the contact state before the last stance switch (−1: none yet);
-#: last, the field of the coils at the call's end (3 slots from S_COIL: the coils' axes, N·m,
-#: the field vector k_m P j before any rotation into the platform frame; zero: coils off).
+#: then the field of the coils at the call's end (3 slots from S_COIL: the coils' axes, N·m,
+#: the field vector k_m P j before any rotation into the platform frame; zero: coils off);
+#: last, the reference direction s0 of a slide under way and its phase (3 slots from S_SLIP:
+#: platform x, y, then 1 while the slip starts, 0 under way; zero: none, a slide entered
+#: afresh sets it); the time of the last stick of a sliding foot (s) and how many sticks came
+#: within STICK_CHATTER of the one before (`hybrid.transition`).
 S_H, S_T_IMPACT, S_STEPS, S_RHS, S_REJECTED = range(5)
 S_IMPULSE = 5
 S_SWITCHES = S_IMPULSE + 3
@@ -299,7 +333,10 @@ S_AIRTIME = S_MODES + 1
 S_T_LIFT = S_AIRTIME + 1
 S_MODE_PRE = S_T_LIFT + 1
 S_COIL = S_MODE_PRE + 1
-N_SOLVER = S_COIL + 3
+S_SLIP = S_COIL + 3
+S_T_STICK = S_SLIP + 3
+S_STICKS = S_T_STICK + 1
+N_SOLVER = S_STICKS + 1
 
 # ----------------------------------------------------------------------------- field record
 #: The field of one `advance` call (`bigfoot_gym.sim.field.field_record`): the commanded
@@ -327,6 +364,7 @@ def new_solver_state() -> np.ndarray:
     s[S_RATIO_MAX] = -math.inf
     s[S_T_LIFT] = -math.inf
     s[S_MODE_PRE] = -1.0
+    s[S_T_STICK] = -math.inf
     return s
 
 
@@ -479,5 +517,6 @@ W_SCRATCH = {
     "guards": ("W_FORCE",),
     "phi_accel_coulomb": ("W_DS_FS",),
     "deriv_free": ("W_FL_M", "W_FL_F", "W_FL_X", "W_FL_Z", "W_FL_J"),
+    "sliding_impact": ("W_U", "W_BMAP", "W_VMAP", "W_FL_M", "W_FL_Z", "W_FL_J"),
 }
 W_SIZE = 320
