@@ -73,6 +73,29 @@ _TAN_SLIP = math.tan(SLIP_ANGLE)
 
 
 @njit(cache=True)
+def _free_accel(y, mode, p, beta, b, q, qd, J, M, f, x):
+    """q, q̇ (and J sliding) of y; M factored, f = Q − h and x = M⁻¹ f with no contact force.
+
+    Q: the field torques and the joint damping (no rolling friction: nothing rolls). False if
+    M is not positive definite.
+    """
+    free_rates(y, mode, p, q, qd, J)
+    gk.free_mass_bias(q, qd, p, beta, M, f)  # M and h of the single-support states' kernel
+    Qphi, Qpsi = magnetic_torque(y, b)
+    D0, D1 = leg_damping(y, p)
+    f[0] = D0 - f[0]
+    f[1] = D1 - f[1]
+    f[2] = Qphi - f[2]
+    f[3] = Qpsi - f[3]
+    for i in range(4, 7):
+        f[i] = -f[i]
+    if not cholesky_factor(M, 7):
+        return False
+    cholesky_apply(M, f, 7, x)
+    return True
+
+
+@njit(cache=True)
 def deriv_free(y, mode, p, beta, b, w, out, fs):
     """Write f(y) of flight or sliding into ``out`` (N_Y); False on failure.
 
@@ -90,19 +113,8 @@ def deriv_free(y, mode, p, beta, b, w, out, fs):
     x = w[W_FL_X[0] : W_FL_X[1]]
     z = w[W_FL_Z[0] : W_FL_Z[1]]
     J = w[W_FL_J[0] : W_FL_J[1]].reshape((3, 7))
-    free_rates(y, mode, p, q, qd, J)
-    gk.free_mass_bias(q, qd, p, beta, M, f)  # M and h of the single-support states' kernel
-    Qphi, Qpsi = magnetic_torque(y, b)
-    D0, D1 = leg_damping(y, p)
-    f[0] = D0 - f[0]
-    f[1] = D1 - f[1]
-    f[2] = Qphi - f[2]
-    f[3] = Qpsi - f[3]
-    for i in range(4, 7):
-        f[i] = -f[i]
-    if not cholesky_factor(M, 7):
+    if not _free_accel(y, mode, p, beta, b, q, qd, J, M, f, x):
         return False
-    cholesky_apply(M, f, 7, x)
     if mode != MODE_FLIGHT:
         # one normal constraint (the Jacobian is already in J from free_rates)
         for j in range(7):
@@ -196,19 +208,8 @@ def contact_operator(y, mode, p, beta, b, w, W, a0):
     f = w[W_FL_F[0] : W_FL_F[1]]
     x = w[W_FL_X[0] : W_FL_X[1]]
     J = w[W_FL_J[0] : W_FL_J[1]].reshape((3, 7))
-    free_rates(y, mode, p, q, qd, J)
-    gk.free_mass_bias(q, qd, p, beta, M, f)
-    Qphi, Qpsi = magnetic_torque(y, b)
-    D0, D1 = leg_damping(y, p)
-    f[0] = D0 - f[0]
-    f[1] = D1 - f[1]
-    f[2] = Qphi - f[2]
-    f[3] = Qpsi - f[3]
-    for i in range(4, 7):
-        f[i] = -f[i]
-    if not cholesky_factor(M, 7):
+    if not _free_accel(y, mode, p, beta, b, q, qd, J, M, f, x):
         return False
-    cholesky_apply(M, f, 7, x)
     jd = np.empty(3)
     gk.contact_jdot(mode - MODE_SA, q, qd, p, jd)
     z = np.empty(7)
