@@ -212,3 +212,27 @@ def test_slip_episodes_are_mirror_symmetric():
     scale = np.abs(Y2).max(axis=0) + 1e-12
     err = np.abs(np.array([_mirror(y) for y in Y1]) - Y2) / scale
     assert err.max() <= 1e-6
+
+
+def test_a_slip_episode_converges_as_the_tolerance_tightens():
+    """Event times and the final state of a slide on a slope converge with rtol (1e-6 .. 1e-12)."""
+    _, F = _at_rest_on_one_foot(math.inf)
+    mu = 0.9 * math.hypot(F[0], F[1]) / F[2]
+    y0 = np.zeros(8)
+    y0[2] = 1e-3
+    runs = {}
+    for rtol in (1e-6, 1e-8, 1e-10, 1e-12):
+        tr = simulate(
+            _with(mu), None, t_end=0.02, slope=0.3, initial=y0, rtol=rtol, atol=1e-2 * rtol
+        )
+        runs[rtol] = (np.array([e[0] for e in tr.events]), [e[1] for e in tr.events], tr.final)
+    t_ref, names, y_ref = runs[1e-12]
+    assert names[0] == "slide" and "impact" in names
+    errors = []
+    for rtol in (1e-6, 1e-8, 1e-10):
+        t_ev, n, y = runs[rtol]
+        assert n == names
+        errors.append((np.abs(t_ev - t_ref).max(), np.abs(y - y_ref).max()))
+    errors = np.array(errors)
+    assert np.all(np.diff(errors, axis=0) < 0.0)  # both shrink at every tightening
+    assert errors[-1, 0] < 1e-10 and errors[-1, 1] < 1e-8
