@@ -362,13 +362,21 @@ def test_a_hop_and_its_landing_are_mirror_symmetric():
     """The mirrored start under the mirrored field flies, lands and walks the mirror image."""
     t1 = hop(4.0, 10e-3, **TIGHT)
     t2 = hop(4.0, 10e-3, mirrored=True, **TIGHT)
-    assert [e[1] for e in t1.events] == [e[1] for e in t2.events]
     assert "lift_off" in [e[1] for e in t1.events]
+    assert_mirror_images(t1, t2)
+
+
+def assert_mirror_images(t1, t2):
+    """Two trajectories are A <-> B mirror images: events, contact states and states.
+
+    The same events at the same times (to 1e-9 s), the mirrored contact states, and each
+    state component within 1e-6 of its own scale over the run (roundoff differs between the
+    mirror images, and the integrator's step choices with it).
+    """
+    assert [e[1] for e in t1.events] == [e[1] for e in t2.events]
     np.testing.assert_allclose([e[0] for e in t1.events], [e[0] for e in t2.events], atol=1e-9)
     assert [MIRROR_MODE[int(m)] for m in t1.mode] == [int(m) for m in t2.mode]
     Y1, Y2 = t1.internal_states(), t2.internal_states()
-    # each component within 1e-6 of its own scale over the run (roundoff differs between
-    # the mirror images, and the integrator's step choices with it)
     scale = np.abs(Y2).max(axis=0) + 1e-12
     err = np.abs(np.array([mirror(y) for y in Y1]) - Y2) / scale
     assert err.max() <= 1e-6

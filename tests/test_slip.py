@@ -19,6 +19,7 @@ from bigfoot_gym.actuation import HeelStrike
 from bigfoot_gym.sim import core
 from bigfoot_gym.sim.free import slip_speed
 from bigfoot_gym.sim.stepper import Stepper
+from tests.test_flight import assert_mirror_images
 
 P0 = BigFootParams()
 SLIDES = tuple(range(core.MODE_SA, core.MODE_SA + 4))
@@ -177,20 +178,6 @@ def test_a_stick_slip_paradox_ends_the_run_with_a_reason():
     assert "events" in tr.reason
 
 
-MIRROR_MODE = {0: 1, 1: 0, 2: 3, 3: 2, 4: 4, 5: 5, 6: 7, 7: 6, 8: 9, 9: 8}
-
-
-def _mirror(y):
-    """A <-> B mirror image of an internal state (reflection y -> -y of the platform frame)."""
-    m = y.copy()
-    m[[0, 1]] = y[[1, 0]]
-    m[[4, 5]] = y[[5, 4]]
-    m[[2, 3, 6, 7]] = -y[[2, 3, 6, 7]]
-    m[core.I_Y] = -y[core.I_Y]
-    m[core.I_DY] = -y[core.I_DY]
-    return m
-
-
 def test_slip_episodes_are_mirror_symmetric():
     """The mirrored start (leg B, −φ) on the same slope slides and sticks in the mirror image."""
     _, F = _at_rest_on_one_foot(math.inf)
@@ -203,15 +190,8 @@ def test_slip_episodes_are_mirror_symmetric():
             simulate(_with(mu), None, t_end=0.02, slope=0.3, initial=y0, rtol=1e-10, atol=1e-12)
         )
     t1, t2 = runs
-    names = [e[1] for e in t1.events]
-    assert names == [e[1] for e in t2.events]
-    assert "slide" in names
-    np.testing.assert_allclose([e[0] for e in t1.events], [e[0] for e in t2.events], atol=1e-9)
-    assert [MIRROR_MODE[int(m)] for m in t1.mode] == [int(m) for m in t2.mode]
-    Y1, Y2 = t1.internal_states(), t2.internal_states()
-    scale = np.abs(Y2).max(axis=0) + 1e-12
-    err = np.abs(np.array([_mirror(y) for y in Y1]) - Y2) / scale
-    assert err.max() <= 1e-6
+    assert "slide" in [e[1] for e in t1.events]
+    assert_mirror_images(t1, t2)
 
 
 def test_a_slip_episode_converges_as_the_tolerance_tightens():
