@@ -119,7 +119,7 @@ def test_non_finite_rejected(name, value):
 
 
 def test_infinite_limit_accepted():
-    assert INFINITE == ["coil_cutoff_hz"]
+    assert INFINITE == ["coil_cutoff_hz", "mu"]
     for name in INFINITE:
         p = dataclasses.replace(BigFootParams(), **{name: math.inf})
         assert getattr(p, name) == math.inf
@@ -128,7 +128,7 @@ def test_infinite_limit_accepted():
 
 def test_excluded_lower_bound_rejected():
     positive = [name for name in PARAM_NAMES if FIELDS[name].metadata["positive"]]
-    assert "coil_cutoff_hz" in positive
+    assert "coil_cutoff_hz" in positive and "mu" in positive
     for name in positive:
         lo = FIELDS[name].metadata["min"]
         message = _bad_value_raises(name, lo)

@@ -303,6 +303,18 @@ class BigFootParams:
         positive=True,
         infinite=True,
     )
+    # Contact friction.
+    mu: float = _number(
+        math.inf,
+        "1",
+        "Coulomb friction coefficient between foot and platform: a single-support contact "
+        "slides when its tangential force leaves the cone |F_t| <= mu*N (kinetic friction "
+        "-mu*N along the slip); inf is the paper's no-slip rolling contact",
+        (0.0, math.inf),
+        "convention",
+        positive=True,
+        infinite=True,
+    )
     # Formulation options.
     field_frame: str = _option(
         "platform",

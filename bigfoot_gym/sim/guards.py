@@ -39,6 +39,7 @@ from bigfoot_gym.sim.friction import (
 from bigfoot_gym.sim.impact import impact_project
 from bigfoot_gym.sim.kinematics import alpha_of
 from bigfoot_gym.sim.layout import (
+    G_CONE,
     G_FRICTION,
     I_DTH1,
     I_PHI,
@@ -170,6 +171,8 @@ def guard_lines(mode, k, p, fs, L):
     exactly (`integrator.first_root`). `guards` writes the same lines out for speed;
     `tests/test_events.py` holds the two equal in every state.
     """
+    if k == G_CONE:
+        return -1
     if mode == MODE_FLIGHT:
         if k < 2 or k > G_FRICTION:
             return 0 if k < 2 else -1  # the feet's gaps are not lines in the state
@@ -280,6 +283,7 @@ def guards(y, mode, p, beta, b, w, g, need_force, fs):
     g[G_FRICTION] = 1.0
     g[G_FRICTION + 1] = 1.0
     g[G_FRICTION + 2] = 1.0
+    g[G_CONE] = 1.0
     if mode < MODE_DS:
         _single_guards(y, mode, p, g)
     else:
@@ -377,6 +381,7 @@ def _free_guards(y, mode, p, beta, b, w, g, need_force):
     pl = p[P_pitch_limit]
     g[5] = 1.0
     g[6] = 1.0
+    g[G_CONE] = 1.0
     if mode == MODE_FLIGHT:
         g[0] = gap(y, p, np.int64(0))
         g[1] = gap(y, p, np.int64(1))

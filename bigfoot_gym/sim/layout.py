@@ -24,6 +24,10 @@ import numpy as np
 from numba import njit
 
 __all__ = [
+    "SLIP_STOP",
+    "SLIP_EPS",
+    "S_SLIP",
+    "G_CONE",
     "EV_BUFFER",
     "EV_DS_ENTER",
     "EV_DS_EXIT",
@@ -266,9 +270,22 @@ STOP_DEFAULT = STOP_IMPACT | STOP_DS
 
 # ----------------------------------------------------------------------------- guards
 #: Guard slots (see `bigfoot_gym.sim.guards.guards`): 0..3 geometric and force guards of the
-#: contact state, 4..6 the Coulomb friction slots.
-N_GUARDS = 7
+#: contact state, 4..6 the Coulomb friction slots (sliding: slot 4 is the re-stick or the
+#: slip's stop), 7 the friction cone of a rolling single-support contact (finite ``mu``).
+N_GUARDS = 8
 G_FRICTION = 4
+G_CONE = 7
+
+# ----------------------------------------------------------------------------- sliding
+#: Sliding with a finite friction coefficient, the kinetic friction −μ N ŝ acts along
+#: ŝ = (v_t + SLIP_EPS s0) / |v_t + SLIP_EPS s0| (m/s), v_t the contact point's slip
+#: velocity and s0 the slide's reference direction: the direction of v_t once it is far above
+#: SLIP_EPS, s0 itself at v_t = 0 (where the slide starts).
+SLIP_EPS = 1e-9
+#: When the slip along s0 reaches zero, the foot sticks if |v_t| <= SLIP_STOP (m/s; the
+#: plastic tangential impact then removes the rest); otherwise s0 turns to v_t's direction
+#: and the slide goes on.
+SLIP_STOP = 1e-6
 
 # ----------------------------------------------------------------------------- solver options
 # Solver options array (`opts`), all SI.
@@ -286,8 +303,10 @@ N_OPTS = 11
 #: the largest |F_t| / N there (−inf: none) and the contact states visited (a bitmask, bit k
 #: for state k); then the time spent in flight (s, cumulative since the reset) and the time
 #: of the last lift-off (s), the contact state before the last stance switch (−1: none yet);
-#: last, the field of the coils at the call's end (3 slots from S_COIL: the coils' axes, N·m,
-#: the field vector k_m P j before any rotation into the platform frame; zero: coils off).
+#: then the field of the coils at the call's end (3 slots from S_COIL: the coils' axes, N·m,
+#: the field vector k_m P j before any rotation into the platform frame; zero: coils off);
+#: last, the reference direction s0 of a slide under way (2 slots from S_SLIP, platform x, y;
+#: zero: none, a slide entered afresh sets it).
 S_H, S_T_IMPACT, S_STEPS, S_RHS, S_REJECTED = range(5)
 S_IMPULSE = 5
 S_SWITCHES = S_IMPULSE + 3
@@ -299,7 +318,8 @@ S_AIRTIME = S_MODES + 1
 S_T_LIFT = S_AIRTIME + 1
 S_MODE_PRE = S_T_LIFT + 1
 S_COIL = S_MODE_PRE + 1
-N_SOLVER = S_COIL + 3
+S_SLIP = S_COIL + 3
+N_SOLVER = S_SLIP + 2
 
 # ----------------------------------------------------------------------------- field record
 #: The field of one `advance` call (`bigfoot_gym.sim.field.field_record`): the commanded

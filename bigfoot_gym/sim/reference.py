@@ -843,6 +843,8 @@ class ReferenceModel:
         the normal force λ (-> flight) and `restick_margin` (-> stick).
         """
         pr = self.params
+        if k == core.G_CONE:
+            return 1.0
         if mode == _FLIGHT:
             if k < 2:
                 return self.gap(y, k)
