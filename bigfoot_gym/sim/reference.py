@@ -118,6 +118,7 @@ _HEIGHT = tuple(getattr(_gk, f"height_{s}").py_func for s in "abcd")
 _A, _B, _C, _D, _DS = core.MODE_A, core.MODE_B, core.MODE_C, core.MODE_D, core.MODE_DS
 _FLIGHT = core.MODE_FLIGHT
 _SLIDE = core.MODE_SA  # sliding on the geometry of a..d: _SLIDE + 0..3
+_G_CONE = core.G_CONE  # guard slot of the friction cone of rolling single support
 _STANCE_A = (_A, _C, _DS)
 _STANCE_B = (_B, _D, _DS)
 _N_Y = core.N_Y
@@ -143,6 +144,11 @@ RESTICK = 1e-2
 #: of sliding along the flow (the watches for their minima).
 _RATE_STEP = 1e-7
 _EPS = float(np.finfo(float).eps)
+#: The start rule of a slide's reference direction s0 from rest: at most this many fixed-point
+#: iterations on the direction of the contact point's tangential acceleration, ended when
+#: the direction moves by less than `_START_TOL`.
+_START_ITERATIONS = 50
+_START_TOL = 1e-12
 #: Under lagging coils the static state of ds jumps to the end of its call only once every
 #: coil axis is this close to its command, in units of k_m (the dimensionless field P j).
 _COIL_SETTLED = 1e-13
@@ -235,6 +241,11 @@ class ReferenceModel:
         self.beta = float(slope)
         self.alpha = math.asin(params.L / params.H_B)
         self.coulomb = params.friction_model == "coulomb"
+        #: the foot's Coulomb coefficient μ; the friction cone and the kinetic friction of
+        #: sliding act only where it is finite (μ = inf: the no-slip contact, frictionless
+        #: unloaded sliding)
+        self.mu = float(params.mu)
+        self.cone = math.isfinite(self.mu)
         self.slot_coef = (params.c_r1, params.c_r2, params.c_r2)
         self.ds_slot_coef = (params.c_r1, params.c_r1, params.c_r2)
         self.b = np.zeros(3)
@@ -425,10 +436,16 @@ class ReferenceModel:
 
     # ------------------------------------------------------------------ dynamics
     def _law(self, y, mode: int, fs):
-        """The friction state that a call uses: None or a tuple of 3.
+        """The friction state that a call uses: None, a tuple of 3 or, sliding, of 2.
 
-        None with the regularised law, in flight and sliding (no Coulomb slots).
+        None with the regularised law, in flight and sliding with μ = inf (no Coulomb
+        slots). Sliding with a finite μ: the slide's reference direction s0 (2,), ``fs`` where
+        it is a nonzero pair, else by the start rule (`slide_start`).
         """
+        if mode >= _SLIDE and self.cone:
+            if fs is not None and len(fs) == 2 and (fs[0] != 0.0 or fs[1] != 0.0):
+                return (float(fs[0]), float(fs[1]))
+            return self.slide_start(y, mode)
         if not self.coulomb or mode > _DS:
             return None
         if fs is None:
@@ -455,6 +472,10 @@ class ReferenceModel:
         if hit is not None:
             return hit
         self.evaluations += 1
+        if mode >= _SLIDE and self.cone:
+            out = self._solve_slide(y, mode, fs)
+            self._keep(key, out)
+            return out
         stuck = self._stuck(mode, fs)
         try:
             q = self.coordinates(y, mode)
@@ -597,8 +618,11 @@ class ReferenceModel:
 
         Single support: each slot slips with the sign of its velocity, or is stuck (0) where
         that is exactly zero; then `friction_release`. Double support: `ds_friction_state`.
-        (1, 1, 1) in flight, sliding and in ds with the regularised law.
+        (1, 1, 1) in flight, sliding with μ = inf and in ds with the regularised law; sliding
+        with a finite μ the reference direction s0 of the start rule (`slide_start`).
         """
+        if mode >= _SLIDE and self.cone:
+            return self.slide_start(y, mode)
         if mode > _DS or (mode == _DS and not self.coulomb):
             return (1.0, 1.0, 1.0)
         if mode == _DS:
@@ -761,8 +785,16 @@ class ReferenceModel:
 
         In double support the five multipliers are A's three components and B's along i1 and
         k (B's lateral component is not determined separately and is counted in A's).
-        ``fs`` as in `kkt`.
+        Sliding with a finite μ: (−μ λ ŝ, λ), the kinetic friction along the slip
+        (`friction_direction`). ``fs`` as in `kkt` (sliding: s0, by default the start rule).
         """
+        if mode >= _SLIDE and self.cone:
+            s0 = self._law(y, mode, fs)
+            q, qd, _, lam = self.kkt(y, mode, s0)
+            J = self.contact_jacobian(geometry(mode), q)
+            sx, sy = self.friction_direction(self.slip(J, qd), s0)
+            lam = float(lam[0])
+            return np.array([-self.mu * lam * sx, -self.mu * lam * sy, lam])
         q, _, _, lam = self.kkt(y, mode, fs)
         return self.total(q[3], mode, lam)
 
@@ -821,7 +853,7 @@ class ReferenceModel:
 
     # ------------------------------------------------------------------ guards and energy
     def guard(self, y, mode: int, k: int, fs=None) -> float:
-        """Guard k (0..6) of the contact state; an event is a fall from > 0 to <= 0.
+        """Guard k (0..7) of the contact state; an event is a fall from > 0 to <= 0.
 
         a: φ (impact), α − φ (-> c), pitch margin of leg A, normal force. c: φ − α (-> a),
         roll_limit − φ (fall), pitch margin, normal force. b, d mirrored. ds: −φ̈ with A's
@@ -840,11 +872,20 @@ class ReferenceModel:
 
         Flight: the gaps of feet A and B (`gap`: touchdown), the pitch margins of legs A and
         B, roll_limit − |φ| (falls). Sliding on a geometry: guards 0..2 of its rolling state,
-        the normal force λ (-> flight) and `restick_margin` (-> stick).
+        the normal force λ (-> flight) and, with μ = inf, `restick_margin` (-> stick); with a
+        finite μ guard 4 is the slip along the slide's reference direction, v_t · s0 (``fs``
+        is s0 there: it reaches zero where the slip stops, or turns away from s0).
+
+        7 (`core.G_CONE`): the friction cone of a rolling single-support contact with a finite
+        μ, μ F_z − |F_t| of its contact force F (-> sliding); +1 elsewhere (ds, flight,
+        sliding, μ = inf).
         """
         pr = self.params
-        if k == core.G_CONE:
-            return 1.0
+        if k == _G_CONE:
+            if not self.cone or mode >= _DS:
+                return 1.0
+            lam = self.kkt(y, mode, fs)[3]
+            return self.mu * float(lam[2]) - math.hypot(float(lam[0]), float(lam[1]))
         if mode == _FLIGHT:
             if k < 2:
                 return self.gap(y, k)
@@ -857,8 +898,12 @@ class ReferenceModel:
             if k < 3:
                 return self.guard(y, geometry(mode), k)  # kinematic: reads the angles only
             if k == 3:
-                return self.normal_force(y, mode)
+                return self.normal_force(y, mode, fs)
             if k == 4:
+                if self.cone:
+                    s0 = self._law(y, mode, fs)
+                    vt = self.slip_velocity(y, mode)
+                    return float(vt[0]) * s0[0] + float(vt[1]) * s0[1]
                 return self.restick_margin(y, mode)
             return 1.0
         if k >= 4:
@@ -966,8 +1011,278 @@ class ReferenceModel:
         N = self.normal_force(y_r, st, self.friction_state(y_r, st))
         return RESTICK * self.params.m_total * self.params.g - N
 
+    # ------------------------------------------------------------------ the friction cone
+    def contact_jacobian(self, geo: int, q) -> np.ndarray:
+        """The full 3×7 contact Jacobian of geometry ``geo`` (a..d): rows J_x, J_y, J_n."""
+        J = np.empty((3, 7))
+        _JACOBIAN[geo](q, self.p, J)
+        return J
+
+    def contact_jdot(self, geo: int, q, qd) -> np.ndarray:
+        """J̇ q̇ (3) of the full contact Jacobian of geometry ``geo``."""
+        out = np.empty(3)
+        _JDOT[geo](q, qd.tolist(), self.p, out)
+        return out
+
+    @staticmethod
+    def slip(J, qd) -> np.ndarray:
+        """v_t = J_t q̇ (2, m/s): the slip velocity of the material contact point."""
+        return J[:2] @ qd
+
+    def slip_velocity(self, y, mode: int) -> np.ndarray:
+        """v_t (2, m/s) of a sliding (or rolling: zero) state: J_t q̇ of its geometry."""
+        q = self.coordinates(y, mode)
+        qd = self.velocities(y, mode, q)
+        return self.slip(self.contact_jacobian(geometry(mode), q), qd)
+
+    @staticmethod
+    def friction_direction(vt, s0) -> tuple:
+        """ŝ = (v_t + SLIP_EPS s0) / |v_t + SLIP_EPS s0|: the direction of the slip (unit).
+
+        s0 where the sum vanishes (which only a v_t of exactly −SLIP_EPS s0 does).
+        """
+        x = float(vt[0]) + core.SLIP_EPS * s0[0]
+        z = float(vt[1]) + core.SLIP_EPS * s0[1]
+        n = math.hypot(x, z)
+        if not n > 0.0:
+            return (float(s0[0]), float(s0[1]))
+        return (x / n, z / n)
+
+    def _slide_parts(self, y, mode: int):
+        """(q, q̇, M, f = Q − h, J (3×7), J̇ q̇ (3)) of a sliding state."""
+        q = self.coordinates(y, mode)
+        qd = self.velocities(y, mode, q)
+        geo = geometry(mode)
+        M = np.empty((7, 7))
+        h = np.empty(7)
+        _MASS_MATRIX(q, self.p, M)
+        _BIAS(q, qd.tolist(), self.p, self.beta, h)
+        f = self.generalized_forces(mode, q, qd) - h
+        return q, qd, M, f, self.contact_jacobian(geo, q), self.contact_jdot(geo, q, qd)
+
+    def _slide_accel(self, M, f, J, jd, s_hat, mu: float):
+        """(q̈, λ) of a slide with the kinetic friction −μ λ ŝ (ŝ = ``s_hat``, a unit 2-vector).
+
+        M q̈ − Gᵀ λ = f with G = J_n − μ (ŝ_x J_x + ŝ_y J_y), and J_n q̈ = −J̇_n q̇: with
+        a = M⁻¹ f and b = M⁻¹ Gᵀ, λ = −(J̇_n q̇ + J_n a) / (J_n b) and q̈ = a + b λ.
+
+        Raises:
+            DynamicsError: J_n M⁻¹ Gᵀ <= 0, where the contact problem has no solution
+                (Painlevé), or a singular or non-finite system.
+        """
+        G = J[2] - mu * (s_hat[0] * J[0] + s_hat[1] * J[1])
+        try:
+            X = np.linalg.solve(M, np.column_stack([f, G]))
+        except (np.linalg.LinAlgError, ValueError) as err:
+            raise DynamicsError(str(err)) from err
+        w = float(J[2] @ X[:, 1])
+        if not w > 0.0:
+            raise DynamicsError(
+                f"no solution of the sliding contact (Painlevé): J_n M⁻¹ Gᵀ = {w:.3g} <= 0"
+            )
+        lam = -(float(jd[2]) + float(J[2] @ X[:, 0])) / w
+        qdd = X[:, 0] + lam * X[:, 1]
+        if not (math.isfinite(lam) and np.all(np.isfinite(qdd))):
+            raise DynamicsError("non-finite accelerations")
+        return qdd, lam
+
+    def _solve_slide(self, y, mode: int, s0):
+        """`_solve` of a slide with a finite μ and reference direction s0: (q, q̇, q̈, [λ], 0).
+
+        The friction acts along ŝ (`friction_direction`) of the slip v_t at y.
+        """
+        try:
+            q, qd, M, f, J, jd = self._slide_parts(y, mode)
+        except (ValueError, ZeroDivisionError) as err:
+            raise DynamicsError(str(err)) from err
+        s_hat = self.friction_direction(self.slip(J, qd), s0)
+        qdd, lam = self._slide_accel(M, f, J, jd, s_hat, self.mu)
+        return (q, qd, qdd, np.array([lam]), np.zeros(_N_SLOTS))
+
+    def slide_start(self, y, mode: int) -> tuple:
+        """The start rule of a slide's reference direction s0 (2,; a unit vector) at y.
+
+        Where the foot slips (|v_t| > 0), v_t / |v_t|. From rest (v_t = 0): the direction of
+        the contact point's tangential acceleration a_t = J_t q̈ + J̇_t q̇ of the
+        frictionless slide, then at most `_START_ITERATIONS` times the direction of a_t of
+        the slide whose friction acts along that direction exactly (ŝ := s), until it moves
+        by less than `_START_TOL` (that direction is taken); an a_t of zero keeps the current
+        direction, a frictionless a_t of zero gives (1, 0).
+
+        Its fixed point is the consistent slide, a_t = k s with k > 0. The iteration reaches
+        it only where the friction changes a_t by less than the frictionless a_t does (it
+        turns the direction back and forth where the cone is exceeded by less than about
+        twice: at a cone guard's crossing, where k starts from 0, always); where it has not
+        converged after the iterations, the fixed point is solved for directly
+        (`_consistent_direction`).
+
+        Raises:
+            DynamicsError: as `_slide_accel` (a Painlevé state on the way).
+        """
+        try:
+            _, qd, M, f, J, jd = self._slide_parts(y, mode)
+        except (ValueError, ZeroDivisionError) as err:
+            raise DynamicsError(str(err)) from err
+        vt = self.slip(J, qd)
+        n = math.hypot(float(vt[0]), float(vt[1]))
+        if n > 0.0:
+            return (float(vt[0]) / n, float(vt[1]) / n)
+
+        def acc(s_hat, mu):
+            qdd, _ = self._slide_accel(M, f, J, jd, s_hat, mu)
+            return J[:2] @ qdd + jd[:2]
+
+        a = acc((1.0, 0.0), 0.0)
+        na = math.hypot(float(a[0]), float(a[1]))
+        if not na > 0.0:
+            return (1.0, 0.0)
+        s = (float(a[0]) / na, float(a[1]) / na)
+        for _ in range(_START_ITERATIONS):
+            a = acc(s, self.mu)
+            na = math.hypot(float(a[0]), float(a[1]))
+            if not na > 0.0:
+                break
+            s_new = (float(a[0]) / na, float(a[1]) / na)
+            if math.hypot(s_new[0] - s[0], s_new[1] - s[1]) < _START_TOL:
+                return s_new
+            s = s_new
+        else:
+            return self._consistent_direction(M, f, J, jd, s)
+        return s
+
+    def _consistent_direction(self, M, f, J, jd, s) -> tuple:
+        """The direction s of a slide from rest with a_t = k s, k >= 0, solved directly.
+
+        With a tangential force F_t on the contact and the normal row held, a_t = a0 + W F_t
+        and λ = λ0 + lᵀ F_t (W = the 2×2 Schur complement of J M⁻¹ Jᵀ, symmetric positive
+        definite; a0, λ0 the frictionless slide). The kinetic friction F_t = −μ λ s gives
+        λ = λ0 / (1 + μ lᵀ s) and a0 = (k I + c W) s with c = μ λ: for a fixed c,
+        |(k I + c W)⁻¹ a0| falls with k, so the one k >= 0 with |s| = 1 is found by
+        bisection (k = 0 where |(c W)⁻¹ a0| <= 1: the friction can hold, s = the direction
+        of W⁻¹ a0, against the rolling contact's tangential force); c is updated from the new
+        s until s moves by less than `_START_TOL` (at most `_START_ITERATIONS` times). ``s``:
+        the first guess.
+        """
+        try:
+            X = np.linalg.solve(M, np.column_stack([f, J.T]))
+        except (np.linalg.LinAlgError, ValueError) as err:
+            raise DynamicsError(str(err)) from err
+        A = J @ X[:, 1:]  # J M⁻¹ Jᵀ (3×3)
+        b = J @ X[:, 0] + jd  # the contact accelerations of f alone
+        lam0 = -float(b[2]) / float(A[2, 2])
+        a0 = b[:2] + A[:2, 2] * lam0  # the frictionless a_t
+        l_vec = -A[2, :2] / A[2, 2]
+        W = A[:2, :2] + np.outer(A[:2, 2], l_vec)
+        W = 0.5 * (W + W.T)
+        norm_a0 = math.hypot(float(a0[0]), float(a0[1]))
+        if not norm_a0 > 0.0:
+            return (1.0, 0.0)
+        eye = np.eye(2)
+        s = np.array(s, dtype=float)
+        for _ in range(_START_ITERATIONS):
+            den = 1.0 + self.mu * float(l_vec @ s)
+            if not den > 0.0:
+                raise DynamicsError("no solution of the sliding contact (Painlevé)")
+            c = self.mu * lam0 / den
+            if not c > 0.0:  # no load: no friction, the frictionless direction
+                s_new = a0 / norm_a0
+            else:
+
+                def excess(k, c=c):
+                    x = np.linalg.solve(k * eye + c * W, a0)
+                    return math.hypot(float(x[0]), float(x[1])) - 1.0
+
+                if excess(0.0) <= 0.0:
+                    x = np.linalg.solve(W, a0)
+                else:
+                    k = brentq(excess, 0.0, norm_a0, xtol=1e-15 * norm_a0, rtol=4 * _EPS)
+                    x = np.linalg.solve(k * eye + c * W, a0)
+                s_new = x / math.hypot(float(x[0]), float(x[1]))
+            if math.hypot(*(s_new - s)) < _START_TOL:
+                s = s_new
+                break
+            s = s_new
+        if not np.all(np.isfinite(s)):
+            raise DynamicsError("non-finite slide direction")
+        return (float(s[0]), float(s[1]))
+
+    def slide_from_rolling(self, y, mode: int) -> int:
+        """Turn a rolling single-support state into the slide of its geometry, in place.
+
+        q, q̇ continuous: Ẋ, Ẏ of the rolling velocity map, set so that the slip v_t = J_t q̇
+        of the slide is exactly zero (the rolling contact point does not slip); Z, Ż slots 0.
+        Returns the slide's contact state.
+        """
+        slide = _SLIDE + geometry(mode)
+        q = self.coordinates(y, mode)
+        qd = self.velocities(y, mode, q)
+        y[10] = 0.0
+        y[13] = 0.0
+        y[11:13] = qd[4:6]
+        self.hold_slip(y, slide)
+        return slide
+
+    def hold_slip(self, y, mode: int) -> None:
+        """Set Ẋ, Ẏ of a sliding state so that its slip v_t is zero (to the last bit), in place.
+
+        The base columns of J_t are the identity, so v_t moves one for one with Ẋ, Ẏ; a few
+        corrections remove the roundoff of the rolling velocity map.
+        """
+        for _ in range(4):
+            vt = self.slip_velocity(y, mode)
+            if vt[0] == 0.0 and vt[1] == 0.0:
+                return
+            y[11:13] -= vt
+
+    def in_cone(self, lam) -> bool:
+        """Whether a force or impulse (3, platform frame) lies in the cone |λ_t| <= μ λ_z."""
+        return math.hypot(float(lam[0]), float(lam[1])) <= self.mu * float(lam[2])
+
+    def sliding_impact(self, y_pre, mode_old: int, target: int, lam_stick):
+        """The sliding plastic impact onto single-support state ``target`` (a..d).
+
+        Replaces a sticking impact whose impulse ``lam_stick`` (3) leaves the cone: with
+        d = Λ_t / |Λ_t| of the sticking impulse, at the q of the impact and with the
+        target's contact Jacobian J, G = J_n + μ (d_x J_x + d_y J_y), Λ_n = −(J_n q̇⁻) /
+        (J_n M⁻¹ Gᵀ) and q̇⁺ = q̇⁻ + M⁻¹ Gᵀ Λ_n; the impulse on the robot is
+        Λ_n (μ d_x, μ d_y, 1). q̇⁻ is that of ``mode_old``.
+
+        Returns:
+            (y⁺, Λ (3), slide mode): the post-impact state of the slide on the target's
+            geometry (Ẋ, Ẏ from q̇⁺, Z and Ż slots 0) and the impulse (N·s).
+
+        Raises:
+            DynamicsError: J_n M⁻¹ Gᵀ <= 0 or a non-finite result.
+        """
+        slide = _SLIDE + geometry(target)
+        try:
+            q = self.coordinates(y_pre, mode_old)
+            qdm = self.velocities(y_pre, mode_old, q)
+            y_out = np.array(y_pre, dtype=float)
+            y_out[10:] = 0.0
+            q = self.coordinates(y_out, target)
+            M = np.empty((7, 7))
+            _MASS_MATRIX(q, self.p, M)
+            J = self.contact_jacobian(geometry(target), q)
+            lt = math.hypot(float(lam_stick[0]), float(lam_stick[1]))
+            dx, dy = float(lam_stick[0]) / lt, float(lam_stick[1]) / lt
+            G = J[2] + self.mu * (dx * J[0] + dy * J[1])
+            b = np.linalg.solve(M, G)
+        except (np.linalg.LinAlgError, ValueError, ZeroDivisionError) as err:
+            raise DynamicsError(str(err)) from err
+        w = float(J[2] @ b)
+        if not w > 0.0:
+            raise DynamicsError(f"no sliding impact (Painlevé): J_n M⁻¹ Gᵀ = {w:.3g} <= 0")
+        lam_n = -float(J[2] @ qdm) / w
+        qdp = qdm + lam_n * b
+        if not (math.isfinite(lam_n) and np.all(np.isfinite(qdp))):
+            raise DynamicsError("non-finite sliding impact")
+        y_out[4:8] = qdp[:4]
+        y_out[11:13] = qdp[4:6]
+        return y_out, np.array([self.mu * dx * lam_n, self.mu * dy * lam_n, lam_n]), slide
+
     def guards(self, y, mode: int, fs=None) -> np.ndarray:
-        """All seven guard values (see `guard`)."""
+        """All the guard values (`core.N_GUARDS`; see `guard`)."""
         fs = self._law(y, mode, fs)
         return np.array([self.guard(y, mode, k, fs) for k in range(_N_GUARDS)])
 
@@ -1029,6 +1344,9 @@ class _Integrator:
         self.impulse_total = np.full(3, np.nan)  # their sum (3, platform frame)
         self.mode_pre = -1
         self.fs = (1.0, 1.0, 1.0)  # Coulomb friction state within one `advance` call
+        #: the reference direction s0 of a slide carried into the next `advance` call (a
+        #: finite μ; (0, 0): none, the start rule sets it). Sliding, ``fs`` is s0.
+        self.slip = (0.0, 0.0)
         self.friction_events = 0
         pr = model.params
         fc = pr.coil_cutoff_hz
@@ -1207,7 +1525,8 @@ class _Integrator:
         stance pitch rate for the pitch margins, fs·v̇ for a slipping slot. In flight the
         gaps' rates (`ReferenceModel.gap_rate`), θ̇1, θ̇2 and φ̇; sliding, those of the
         rolling geometry and the rates of λ and of the re-stick margin along the flow (a
-        central difference). In single and double support with Coulomb friction, fs·v̇ of
+        central difference; with a finite μ guard 4 is the slip v_t · s0). In single and
+        double support with Coulomb friction, fs·v̇ of
         each slipping slot (v̇ = θ̈1, θ̈2 or ψ̈ in ds). Each watch is (guard index, function of
         the full state, direction of the zero crossing at a minimum); `_missed` reads them
         after the integration.
@@ -1235,10 +1554,10 @@ class _Integrator:
             for k in (3, 4):
 
                 def rate(t, y, k=k):
-                    d = _RATE_STEP * model.derivative(y, mode)
+                    d = _RATE_STEP * model.derivative(y, mode, fs)
                     if self.lag:  # the field moves along the flow too
-                        return self._lag_rate(y, d, mode, k)
-                    return (model.guard(y + d, mode, k) - model.guard(y - d, mode, k)) / (
+                        return self._lag_rate(y, d, mode, k, fs)
+                    return (model.guard(y + d, mode, k, fs) - model.guard(y - d, mode, k, fs)) / (
                         2.0 * _RATE_STEP
                     )
 
@@ -1256,7 +1575,7 @@ class _Integrator:
                 out.append((4 + k, watch, 1.0))
         return out
 
-    def _lag_rate(self, y, d, mode, k) -> float:
+    def _lag_rate(self, y, d, mode, k, fs=None) -> float:
         """The central difference of guard k along the flow (step d of y) under lagging coils.
 
         The coils' field of the model's field vector moves with the state, by ±_RATE_STEP ċ;
@@ -1265,9 +1584,9 @@ class _Integrator:
         c = self._c_now
         dc = _RATE_STEP * self._coil_rate(c)
         self._use_coil(c + dc)
-        g_hi = self.model.guard(y + d, mode, k)
+        g_hi = self.model.guard(y + d, mode, k, fs)
         self._use_coil(c - dc)
-        g_lo = self.model.guard(y - d, mode, k)
+        g_lo = self.model.guard(y - d, mode, k, fs)
         self._use_coil(c)
         return (g_hi - g_lo) / (2.0 * _RATE_STEP)
 
@@ -1366,7 +1685,7 @@ class _Integrator:
         try:
             if mode == _DS and model.coulomb:
                 y[7] = model.yaw_rate(y)
-            self.fs = model.friction_state(y, mode)
+            self.fs = self._initial_state(y, mode)
             ev, mode = self._settle(y, mode, t)  # guards that the new field left violated
         except DynamicsError:
             return core.EV_FAIL_NONFINITE, mode, t
@@ -1510,6 +1829,18 @@ class _Integrator:
                 return ev2, mode, t
         return core.EV_TIME, mode, t
 
+    def _initial_state(self, y, mode) -> tuple:
+        """The friction state at the start of a call: sliding with a finite μ the carried s0.
+
+        A slide with no carried s0 ((0, 0)) takes it by the start rule
+        (`ReferenceModel.slide_start`); every other state its friction state from the
+        velocities (`ReferenceModel.friction_state`).
+        """
+        s0 = self.slip
+        if mode >= _SLIDE and self.model.cone and (s0[0] != 0.0 or s0[1] != 0.0):
+            return (float(s0[0]), float(s0[1]))
+        return self.model.friction_state(y, mode)
+
     def _rest(self, y, mode, t, t_stop):
         """The static ds state (all slots stuck, at rest) under lagging coils, from t.
 
@@ -1649,6 +1980,20 @@ class _Integrator:
         self._store(t, y, mode)
         return ev, ev2, mode
 
+    def _cone_impact(self, y_pre, mode, target, y_new, lam):
+        """The sticking impact (y_new, lam) onto single support ``target``, or the sliding one.
+
+        With a finite μ and a sticking impulse outside the cone, `ReferenceModel.
+        sliding_impact` from (y_pre, mode) replaces it and the slide's s0 is set by the
+        start rule (the direction of the slip after the impact). Returns (y⁺, Λ, new
+        contact state, s0 or None).
+        """
+        model = self.model
+        if not model.cone or model.in_cone(lam):
+            return y_new, lam, target, None
+        y_new, lam, slide = model.sliding_impact(y_pre, mode, target, lam)
+        return y_new, lam, slide, model.slide_start(y_new, slide)
+
     def _note_impact(self, y_new, mode_new, lam):
         """Keep the multipliers Λ of an impact map and their sum."""
         self.impulse = lam
@@ -1680,9 +2025,18 @@ class _Integrator:
         return model.ds_friction_state(y, (kf, -1.0 if mu[kf] > 0.0 else 1.0))
 
     def _transition(self, y, mode, t, kev):
-        """Apply the discrete transition of guard ``kev`` at (t, y); y is updated in place."""
+        """Apply the discrete transition of guard ``kev`` at (t, y); y is updated in place.
+
+        With a finite μ: the cone guard of rolling single support starts the slide of its
+        geometry (from rest: v_t = 0, s0 by the start rule); the slip guard of a slide sticks
+        the foot (|v_t| <= SLIP_STOP: a plastic impact onto its rolling state) or turns s0 to
+        the slip's direction (EV_FRICTION); a touchdown or stance switch onto single support
+        whose sticking impulse leaves the cone is a sliding impact (`_cone_impact`). A slide
+        that goes on through an edge switch keeps its s0.
+        """
         model = self.model
         new_mode = mode
+        slip = None  # a slide's s0 that this transition sets
         geo = geometry(mode)  # the rolling geometry of a single-support or sliding state
         if mode == _FLIGHT:
             if kev >= 2:
@@ -1690,8 +2044,10 @@ class _Integrator:
             # touchdown: a plastic impact onto the rolling state of the foot that touched
             new_mode = model.landing(y, kev)
             y_new, lam = model.impact(y, mode, new_mode)
+            target = new_mode
+            y_new, lam, new_mode, slip = self._cone_impact(y, mode, target, y_new, lam)
             y[:] = y_new
-            self._note_impact(y_new, new_mode, lam)
+            self._note_impact(y_new, target, lam)
             self.t_last_impact = t  # a strike of the other foot right after it: double support
             ev = core.EV_TOUCHDOWN
         elif mode >= _SLIDE and kev == 3:
@@ -1699,12 +2055,30 @@ class _Integrator:
             model.take_off(y, mode)
             self.t_lift = t
             new_mode, ev = _FLIGHT, core.EV_LIFTOFF
+        elif mode >= _SLIDE and kev == 4 and model.cone:
+            # the slip along s0 reached zero: the foot sticks, or the slip turned
+            vt = model.slip_velocity(y, mode)
+            speed = math.hypot(float(vt[0]), float(vt[1]))
+            if speed <= core.SLIP_STOP:
+                y_new, lam = model.impact(y, mode, geo)
+                y[:] = y_new
+                self._note_impact(y_new, geo, lam)
+                new_mode, ev = geo, core.EV_STICK
+            else:
+                slip = (float(vt[0]) / speed, float(vt[1]) / speed)
+                self.friction_events += 1
+                ev = core.EV_FRICTION
         elif mode >= _SLIDE and kev == 4:
             # the foot would carry load again: a plastic impact stops its slip
             y_new, lam = model.impact(y, mode, geo)
             y[:] = y_new
             self._note_impact(y_new, geo, lam)
             new_mode, ev = geo, core.EV_STICK
+        elif kev == _G_CONE:
+            # the rolling contact's force left the friction cone: it slides from rest
+            new_mode = model.slide_from_rolling(y, mode)
+            slip = model.slide_start(y, new_mode)
+            ev = core.EV_SLIDE
         elif kev >= 4:
             # Coulomb friction: a slipping slot reached zero velocity (it sticks, with its
             # velocity exactly zero), or a stuck one can no longer be held (it slips on the
@@ -1737,6 +2111,8 @@ class _Integrator:
                 self.t_lift = t
                 ev = core.EV_LIFTOFF
             else:
+                if model.cone:  # the slide starts from rest: no slip from roundoff
+                    model.hold_slip(y, new_mode)
                 ev = core.EV_SLIDE
         elif kev == 2:
             return core.EV_FALL, mode
@@ -1764,12 +2140,15 @@ class _Integrator:
             self.t_last_impact = t
             if moving_in and not zeno:
                 new_mode, ev = target, core.EV_IMPACT
+                y_new, lam, new_mode, slip = self._cone_impact(self.y_pre, mode, target, y_new, lam)
             else:
                 y_new, lam = model.impact(self.y_pre, mode, _DS)
                 new_mode, ev = _DS, core.EV_DS_ENTER
             y[:] = y_new
-            self._note_impact(y_new, new_mode, lam)
-        if new_mode != mode:
+            self._note_impact(y_new, new_mode if new_mode < _SLIDE else target, lam)
+        if slip is not None:
+            self.fs = slip
+        elif new_mode != mode and not (model.cone and mode >= _SLIDE and new_mode >= _SLIDE):
             self.fs = model.friction_state(y, new_mode)
         mode = new_mode
         if mode == _DS:
@@ -1801,6 +2180,10 @@ class ReferenceRobot:
         self.t = 0.0
         #: the multipliers Λ (N·s) of the new contact(s) at every stance switch reported
         self.multipliers: list[np.ndarray] = []
+        #: the reference direction s0 (2,) of the slide under way at the end of the last
+        #: call, carried into the next (a finite μ); zero: none (a slide entered afresh, or a
+        #: call that starts sliding with no s0, takes it by the start rule)
+        self.slip = np.zeros(2)
 
     @property
     def coil(self) -> np.ndarray:
@@ -1857,12 +2240,19 @@ class ReferenceRobot:
 
         With ideal coils the field is the command, held; with a cut-off the coils' field
         follows it from `coil` through the first-order lag. A stance switch keeps its
-        multipliers Λ in `multipliers`.
+        multipliers Λ in `multipliers`. With a finite μ a slide's reference direction s0 is
+        carried from call to call in `slip` (cleared where the call ends off a slide).
         """
-        self.integ.command(P_m, phi_m, psi_m)
-        ev, self.mode, self.t = self.integ.advance(self.y, self.mode, self.t, t_stop)
+        integ = self.integ
+        integ.command(P_m, phi_m, psi_m)
+        integ.slip = (float(self.slip[0]), float(self.slip[1]))
+        ev, self.mode, self.t = integ.advance(self.y, self.mode, self.t, t_stop)
+        if integ.model.cone and self.mode >= _SLIDE and len(integ.fs) == 2:
+            self.slip = np.array(integ.fs, dtype=float)
+        else:
+            self.slip = np.zeros(2)
         if ev in (core.EV_IMPACT, core.EV_DS_ENTER):
-            self.multipliers.append(self.integ.impulse.copy())
+            self.multipliers.append(integ.impulse.copy())
         return core.EV_NAMES[ev]
 
     def take_records(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -2023,8 +2413,9 @@ def contact_forces(params, slope: float, Y, modes, B) -> np.ndarray:
     Row k of Y (n, 14) in contact state ``modes[k]`` with the field vector B[k] (platform
     frame, N·m); the friction state from the velocities (`ReferenceModel.friction_state`);
     in double support the total of both contacts (`ReferenceModel.contact_force`), in flight
-    0, sliding (0, 0, λ). nan where the dynamics fail. The reference's form of
-    `bigfoot_gym.sim.core.contact_forces`.
+    0, sliding (0, 0, λ) with μ = inf and (−μ λ ŝ, λ) with a finite μ (ŝ of the state's slip
+    and of s0 by the start rule: the slip's direction wherever the foot slips). nan where the
+    dynamics fail. The reference's form of `bigfoot_gym.sim.core.contact_forces`.
     """
     model = ReferenceModel(params, slope)
     F = np.full((len(Y), 3), np.nan)
