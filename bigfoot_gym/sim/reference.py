@@ -59,6 +59,18 @@ state) when that rolling state would carry load again; a foot whose gap closes i
 touches down (a plastic impact onto its rolling state). Rolling states integrate the first
 ten state components, flight all fourteen, sliding twelve (Z and Ż follow from the contact).
 
+With a finite Coulomb coefficient μ (``params.mu``; inf, the default, is the no-slip contact
+and changes nothing) a rolling single-support contact slides when its force leaves the cone
+|F_t| <= μ F_z (guard `core.G_CONE`). The slide on the same geometry carries the kinetic
+friction −μ λ ŝ along the slip: M q̈ − Gᵀ λ = Q − h, J_n q̈ = −J̇_n q̇ with G = J_n −
+μ ŝᵀ J_t, ŝ = (v_t + SLIP_EPS s0) / |v_t + SLIP_EPS s0|, v_t = J_t q̇ the slip and s0 the
+slide's reference direction (set when the slide starts, `ReferenceModel.slide_start`; carried
+across calls by `ReferenceRobot.slip`); J_n M⁻¹ Gᵀ <= 0 has no solution (Painlevé: a
+`DynamicsError`). Its guard 4 is v_t · s0: where it reaches zero the foot sticks (|v_t| <=
+SLIP_STOP: a plastic impact onto the rolling state) or s0 turns to the slip's direction. A
+stance switch or touchdown onto single support whose sticking impulse leaves the cone is a
+sliding impact instead (`ReferenceModel.sliding_impact`), onto the slide of the target.
+
 The continuous phases are integrated by `scipy.integrate.solve_ivp` with its terminal event
 functions for the guards, restarting at every event. The guards, the switching rules and the
 way the field schedule is applied are those of the compiled simulator (`simulate`).
@@ -2370,7 +2382,8 @@ def simulate(
 
     Returns:
         A `Trajectory`; ``stats`` holds ``steps``, ``rhs_evaluations`` (KKT solves),
-        ``friction_events`` (Coulomb stick and break-away events) and ``impulse``: per stance
+        ``friction_events`` (Coulomb stick and break-away events, and with a finite μ the
+        turns of a slide's reference direction) and ``impulse``: per stance
         switch, the impulse Λ (N·s) of the new contact(s) (3 components in the platform frame
         for an impact, 5 rows for double support: A's three, B's along i1 and k; their sums
         are ``impacts.impulse``).
