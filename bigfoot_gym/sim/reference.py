@@ -62,14 +62,20 @@ ten state components, flight all fourteen, sliding twelve (Z and Ż follow from 
 With a finite Coulomb coefficient μ (``params.mu``; inf, the default, is the no-slip contact
 and changes nothing) a rolling single-support contact slides when its force leaves the cone
 |F_t| <= μ F_z (guard `core.G_CONE`). The slide on the same geometry carries the kinetic
-friction −μ λ ŝ along the slip: M q̈ − Gᵀ λ = Q − h, J_n q̈ = −J̇_n q̇ with G = J_n −
-μ ŝᵀ J_t, ŝ = (v_t + SLIP_EPS s0) / |v_t + SLIP_EPS s0|, v_t = J_t q̇ the slip and s0 the
-slide's reference direction (set when the slide starts, `ReferenceModel.slide_start`; carried
-across calls by `ReferenceRobot.slip`); J_n M⁻¹ Gᵀ <= 0 has no solution (Painlevé: a
-`DynamicsError`). Its guard 4 is v_t · s0: where it reaches zero the foot sticks (|v_t| <=
-SLIP_STOP: a plastic impact onto the rolling state) or s0 turns to the slip's direction. A
-stance switch or touchdown onto single support whose sticking impulse leaves the cone is a
-sliding impact instead (`ReferenceModel.sliding_impact`), onto the slide of the target.
+friction −μ λ s0 along the slide's reference direction s0 exactly: M q̈ − Gᵀ λ = Q − h,
+J_n q̈ = −J̇_n q̇ with G = J_n − μ s0ᵀ J_t; J_n M⁻¹ Gᵀ <= 0 has no solution (Painlevé: a
+`DynamicsError`). s0 is held between events and carried across calls with its phase
+(`ReferenceRobot.slip`: s0_x, s0_y, phase; phase 1 while a slide that started from rest has
+|v_t| <= SLIP_STOP, 0 once it is under way). A slide's state is set by the start rule
+(`ReferenceModel.slide_start`): the slip's direction where |v_t| > SLIP_STOP, else the
+consistent slide nearest the force the rolling contact lacked (`ReferenceModel.
+consistent_direction`). Its guards 4..6 are the slip along s0 (v_t · s0), the turn margin
+tan(SLIP_ANGLE) v_t · s0 − |v_t × s0| (under way) and the start margin SLIP_STOP − |v_t|
+(starting); where one reaches zero the slide re-aims (s0 := v_t / |v_t|, under way) or, with
+|v_t| <= SLIP_STOP, the foot sticks (a plastic impact onto the rolling state; more than
+MAX_STICKS sticks within STICK_CHATTER of each other end the run, EV_FAIL_EVENTS). A stance
+switch or touchdown onto single support whose sticking impulse leaves the cone is a sliding
+impact instead (`ReferenceModel.sliding_impact`), onto the slide of the target.
 
 The continuous phases are integrated by `scipy.integrate.solve_ivp` with its terminal event
 functions for the guards, restarting at every event. The guards, the switching rules and the
@@ -156,11 +162,12 @@ RESTICK = 1e-2
 #: of sliding along the flow (the watches for their minima).
 _RATE_STEP = 1e-7
 _EPS = float(np.finfo(float).eps)
-#: The start rule of a slide's reference direction s0 from rest: at most this many fixed-point
-#: iterations on the direction of the contact point's tangential acceleration, ended when
-#: the direction moves by less than `_START_TOL`.
-_START_ITERATIONS = 50
-_START_TOL = 1e-12
+#: The start rule of a slide from rest: the consistent directions are bracketed on this many
+#: equal angles of the circle and each bracket bisected this many times.
+_START_ANGLES = 72
+_START_BISECTIONS = 60
+#: tan(SLIP_ANGLE): the turn margin of a slide under way, tan(SLIP_ANGLE) v_t · s0 − |v_t × s0|.
+_TAN_SLIP = math.tan(core.SLIP_ANGLE)
 #: Under lagging coils the static state of ds jumps to the end of its call only once every
 #: coil axis is this close to its command, in units of k_m (the dimensionless field P j).
 _COIL_SETTLED = 1e-13
@@ -448,15 +455,17 @@ class ReferenceModel:
 
     # ------------------------------------------------------------------ dynamics
     def _law(self, y, mode: int, fs):
-        """The friction state that a call uses: None, a tuple of 3 or, sliding, of 2.
+        """The friction state that a call uses: None or a tuple of 3.
 
         None with the regularised law, in flight and sliding with μ = inf (no Coulomb
-        slots). Sliding with a finite μ: the slide's reference direction s0 (2,), ``fs`` where
-        it is a nonzero pair, else by the start rule (`slide_start`).
+        slots). Sliding with a finite μ: the slide's state (s0_x, s0_y, phase), ``fs`` where
+        its s0 is nonzero (a pair is s0 under way: phase 0), else by the start rule
+        (`slide_start`).
         """
         if mode >= _SLIDE and self.cone:
-            if fs is not None and len(fs) == 2 and (fs[0] != 0.0 or fs[1] != 0.0):
-                return (float(fs[0]), float(fs[1]))
+            if fs is not None and len(fs) in (2, 3) and (fs[0] != 0.0 or fs[1] != 0.0):
+                phase = float(fs[2]) if len(fs) == 3 else 0.0
+                return (float(fs[0]), float(fs[1]), phase)
             return self.slide_start(y, mode)
         if not self.coulomb or mode > _DS:
             return None
@@ -631,7 +640,7 @@ class ReferenceModel:
         Single support: each slot slips with the sign of its velocity, or is stuck (0) where
         that is exactly zero; then `friction_release`. Double support: `ds_friction_state`.
         (1, 1, 1) in flight, sliding with μ = inf and in ds with the regularised law; sliding
-        with a finite μ the reference direction s0 of the start rule (`slide_start`).
+        with a finite μ the slide's state (s0_x, s0_y, phase) of the start rule (`slide_start`).
         """
         if mode >= _SLIDE and self.cone:
             return self.slide_start(y, mode)
@@ -797,16 +806,14 @@ class ReferenceModel:
 
         In double support the five multipliers are A's three components and B's along i1 and
         k (B's lateral component is not determined separately and is counted in A's).
-        Sliding with a finite μ: (−μ λ ŝ, λ), the kinetic friction along the slip
-        (`friction_direction`). ``fs`` as in `kkt` (sliding: s0, by default the start rule).
+        Sliding with a finite μ: (−μ λ s0, λ), the kinetic friction along the slide's
+        reference direction. ``fs`` as in `kkt` (sliding: the slide's state, by default the
+        start rule's: s0 = v_t / |v_t| wherever |v_t| > SLIP_STOP).
         """
         if mode >= _SLIDE and self.cone:
             s0 = self._law(y, mode, fs)
-            q, qd, _, lam = self.kkt(y, mode, s0)
-            J = self.contact_jacobian(geometry(mode), q)
-            sx, sy = self.friction_direction(self.slip(J, qd), s0)
-            lam = float(lam[0])
-            return np.array([-self.mu * lam * sx, -self.mu * lam * sy, lam])
+            lam = float(self.kkt(y, mode, s0)[3][0])
+            return np.array([-self.mu * lam * s0[0], -self.mu * lam * s0[1], lam])
         q, _, _, lam = self.kkt(y, mode, fs)
         return self.total(q[3], mode, lam)
 
@@ -884,9 +891,13 @@ class ReferenceModel:
 
         Flight: the gaps of feet A and B (`gap`: touchdown), the pitch margins of legs A and
         B, roll_limit − |φ| (falls). Sliding on a geometry: guards 0..2 of its rolling state,
-        the normal force λ (-> flight) and, with μ = inf, `restick_margin` (-> stick); with a
-        finite μ guard 4 is the slip along the slide's reference direction, v_t · s0 (``fs``
-        is s0 there: it reaches zero where the slip stops, or turns away from s0).
+        the normal force λ (-> flight) and, with μ = inf, `restick_margin` (-> stick), guards 5
+        and 6 +1; with a finite μ (``fs`` is the slide's state (s0_x, s0_y, phase) there) the
+        slip guards: 4 is the slip along the slide's reference direction, v_t · s0 (the slip
+        stops); 5 is +1 while the slide starts (phase 1), and under way (phase 0) the turn
+        margin tan(SLIP_ANGLE) v_t · s0 − |v_t × s0| (the slip turns SLIP_ANGLE away from s0;
+        v_t × s0 = v_x s0_y − v_y s0_x); 6 is the start margin SLIP_STOP − |v_t| while the
+        slide starts (the slip gets under way) and +1 under way (`slip_guards`).
 
         7 (`core.G_CONE`): the friction cone of a rolling single-support contact with a finite
         μ, μ F_z − |F_t| of its contact force F (-> sliding); +1 elsewhere (ds, flight,
@@ -911,11 +922,9 @@ class ReferenceModel:
                 return self.guard(y, geometry(mode), k)  # kinematic: reads the angles only
             if k == 3:
                 return self.normal_force(y, mode, fs)
+            if self.cone:
+                return self.slip_guards(y, mode, self._law(y, mode, fs))[k - 4]
             if k == 4:
-                if self.cone:
-                    s0 = self._law(y, mode, fs)
-                    vt = self.slip_velocity(y, mode)
-                    return float(vt[0]) * s0[0] + float(vt[1]) * s0[1]
                 return self.restick_margin(y, mode)
             return 1.0
         if k >= 4:
@@ -1047,18 +1056,19 @@ class ReferenceModel:
         qd = self.velocities(y, mode, q)
         return self.slip(self.contact_jacobian(geometry(mode), q), qd)
 
-    @staticmethod
-    def friction_direction(vt, s0) -> tuple:
-        """ŝ = (v_t + SLIP_EPS s0) / |v_t + SLIP_EPS s0|: the direction of the slip (unit).
+    def slip_guards(self, y, mode: int, fs) -> tuple:
+        """The slip guards (g4, g5, g6) of a slide with a finite μ in the state ``fs``.
 
-        s0 where the sum vanishes (which only a v_t of exactly −SLIP_EPS s0 does).
+        ``fs`` = (s0_x, s0_y, phase). g4 = v_t · s0; starting (phase != 0): g5 = +1, g6 =
+        SLIP_STOP − |v_t|; under way (phase 0): g5 = tan(SLIP_ANGLE) v_t · s0 − |v_t × s0|,
+        g6 = +1.
         """
-        x = float(vt[0]) + core.SLIP_EPS * s0[0]
-        z = float(vt[1]) + core.SLIP_EPS * s0[1]
-        n = math.hypot(x, z)
-        if not n > 0.0:
-            return (float(s0[0]), float(s0[1]))
-        return (x / n, z / n)
+        vt = self.slip_velocity(y, mode)
+        vx, vy = float(vt[0]), float(vt[1])
+        along = vx * fs[0] + vy * fs[1]
+        if fs[2] != 0.0:
+            return along, 1.0, core.SLIP_STOP - math.hypot(vx, vy)
+        return along, _TAN_SLIP * along - abs(vx * fs[1] - vy * fs[0]), 1.0
 
     def _slide_parts(self, y, mode: int):
         """(q, q̇, M, f = Q − h, J (3×7), J̇ q̇ (3)) of a sliding state."""
@@ -1101,32 +1111,26 @@ class ReferenceModel:
     def _solve_slide(self, y, mode: int, s0):
         """`_solve` of a slide with a finite μ and reference direction s0: (q, q̇, q̈, [λ], 0).
 
-        The friction acts along ŝ (`friction_direction`) of the slip v_t at y.
+        The friction acts along s0 exactly (``s0`` = the slide's state; its phase is not used).
         """
         try:
             q, qd, M, f, J, jd = self._slide_parts(y, mode)
         except (ValueError, ZeroDivisionError) as err:
             raise DynamicsError(str(err)) from err
-        s_hat = self.friction_direction(self.slip(J, qd), s0)
-        qdd, lam = self._slide_accel(M, f, J, jd, s_hat, self.mu)
+        qdd, lam = self._slide_accel(M, f, J, jd, (s0[0], s0[1]), self.mu)
         return (q, qd, qdd, np.array([lam]), np.zeros(_N_SLOTS))
 
     def slide_start(self, y, mode: int) -> tuple:
-        """The start rule of a slide's reference direction s0 (2,; a unit vector) at y.
+        """The start rule of a slide at y: its state (s0_x, s0_y, phase), s0 a unit vector.
 
-        Where the foot slips (|v_t| > 0), v_t / |v_t|. From rest (v_t = 0): the direction of
-        the contact point's tangential acceleration a_t = J_t q̈ + J̇_t q̇ of the
-        frictionless slide, then at most `_START_ITERATIONS` times the direction of a_t of
-        the slide whose friction acts along that direction exactly (ŝ := s), until it moves
-        by less than `_START_TOL` (that direction is taken); an a_t of zero keeps the current
-        direction, a frictionless a_t of zero gives (1, 0).
-
-        Its fixed point is the consistent slide, a_t = k s with k > 0. The iteration reaches
-        it only where the friction changes a_t by less than the frictionless a_t does (it
-        turns the direction back and forth where the cone is exceeded by less than about
-        twice: at a cone guard's crossing, where k starts from 0, always); where it has not
-        converged after the iterations, the fixed point is solved for directly
-        (`_consistent_direction`).
+        Where the foot slips (|v_t| > SLIP_STOP): s0 = v_t / |v_t|, under way (phase 0).
+        Otherwise the slide starts (phase 1) from the rolling contact of the same geometry at
+        the same q and speeds u (its friction state from the velocities): where its force F
+        has a tangential part, s0 is the consistent slide nearest the guess −F_t / |F_t|, the
+        direction of the force that the rolling contact lacked (`consistent_direction`; the
+        guess itself where no slide is consistent); where F_t = 0 or the rolling dynamics
+        fail, the direction of the frictionless slide's tangential acceleration J_t q̈ +
+        J̇_t q̇, and (1, 0) where that is zero too.
 
         Raises:
             DynamicsError: as `_slide_accel` (a Painlevé state on the way).
@@ -1136,87 +1140,93 @@ class ReferenceModel:
         except (ValueError, ZeroDivisionError) as err:
             raise DynamicsError(str(err)) from err
         vt = self.slip(J, qd)
-        n = math.hypot(float(vt[0]), float(vt[1]))
-        if n > 0.0:
-            return (float(vt[0]) / n, float(vt[1]) / n)
-
-        def acc(s_hat, mu):
-            qdd, _ = self._slide_accel(M, f, J, jd, s_hat, mu)
-            return J[:2] @ qdd + jd[:2]
-
-        a = acc((1.0, 0.0), 0.0)
+        vx, vy = float(vt[0]), float(vt[1])
+        v = math.hypot(vx, vy)
+        if v > core.SLIP_STOP:
+            return (vx / v, vy / v, 0.0)
+        try:
+            F = self.contact_force(y, geometry(mode))  # the rolling contact at the same q, u
+            ft = math.hypot(float(F[0]), float(F[1]))
+        except DynamicsError:
+            ft = math.nan
+        if ft > 0.0 and math.isfinite(ft):
+            guess = (-float(F[0]) / ft, -float(F[1]) / ft)
+            try:
+                sx, sy = self.consistent_direction(M, f, J, jd, guess)
+            except DynamicsError:
+                sx, sy = guess
+            return (sx, sy, 1.0)
+        qdd, _ = self._slide_accel(M, f, J, jd, (1.0, 0.0), 0.0)
+        a = J[:2] @ qdd + jd[:2]
         na = math.hypot(float(a[0]), float(a[1]))
         if not na > 0.0:
-            return (1.0, 0.0)
-        s = (float(a[0]) / na, float(a[1]) / na)
-        for _ in range(_START_ITERATIONS):
-            a = acc(s, self.mu)
-            na = math.hypot(float(a[0]), float(a[1]))
-            if not na > 0.0:
-                break
-            s_new = (float(a[0]) / na, float(a[1]) / na)
-            if math.hypot(s_new[0] - s[0], s_new[1] - s[1]) < _START_TOL:
-                return s_new
-            s = s_new
-        else:
-            return self._consistent_direction(M, f, J, jd, s)
-        return s
+            return (1.0, 0.0, 1.0)
+        return (float(a[0]) / na, float(a[1]) / na, 1.0)
 
-    def _consistent_direction(self, M, f, J, jd, s) -> tuple:
-        """The direction s of a slide from rest with a_t = k s, k >= 0, solved directly.
+    def consistent_direction(self, M, f, J, jd, guess) -> tuple:
+        """The direction s in which a contact at rest starts to slide, nearest ``guess``.
 
-        With a tangential force F_t on the contact and the normal row held, a_t = a0 + W F_t
-        and λ = λ0 + lᵀ F_t (W = the 2×2 Schur complement of J M⁻¹ Jᵀ, symmetric positive
-        definite; a0, λ0 the frictionless slide). The kinetic friction F_t = −μ λ s gives
-        λ = λ0 / (1 + μ lᵀ s) and a0 = (k I + c W) s with c = μ λ: for a fixed c,
-        |(k I + c W)⁻¹ a0| falls with k, so the one k >= 0 with |s| = 1 is found by
-        bisection (k = 0 where |(c W)⁻¹ a0| <= 1: the friction can hold, s = the direction
-        of W⁻¹ a0, against the rolling contact's tangential force); c is updated from the new
-        s until s moves by less than `_START_TOL` (at most `_START_ITERATIONS` times). ``s``:
-        the first guess.
+        The slide with the kinetic friction −μ λ s of the KKT system M q̈ − Gᵀ λ = f,
+        J_n q̈ = −J̇_n q̇ (G = J_n − μ s_x J_x − μ s_y J_y) is linear in s through the
+        contact's operator W = J M⁻¹ Jᵀ (3×3) and its free acceleration a0 = J M⁻¹ f + J̇ q̇:
+        λ(s) = −a0_n / (W_nn − μ W_n·s) (none where the denominator is <= 0: then a_t is
+        taken as 0) and a_t(s) = a0_t + λ (W_tn − μ W_tt s). The slide is consistent where
+        a_t(s) = α s with α > 0 and λ > 0. The roots of a_t × s = a_x s_y − a_y s_x on the
+        circle are bracketed on `_START_ANGLES` equal angles from the guess's angle (a
+        bracket where the sign, <= 0 or > 0, changes, or the value at its upper end is 0) and
+        bisected `_START_BISECTIONS` times; of the consistent ones (a_t · s > 0 and λ > 0 at
+        the bracket's midpoint) the one with the largest s · guess is returned, and ``guess``
+        where there is none (no slide is consistent: a frictional paradox).
+
+        Raises:
+            DynamicsError: a singular mass matrix.
         """
         try:
             X = np.linalg.solve(M, np.column_stack([f, J.T]))
         except (np.linalg.LinAlgError, ValueError) as err:
             raise DynamicsError(str(err)) from err
-        A = J @ X[:, 1:]  # J M⁻¹ Jᵀ (3×3)
-        b = J @ X[:, 0] + jd  # the contact accelerations of f alone
-        lam0 = -float(b[2]) / float(A[2, 2])
-        a0 = b[:2] + A[:2, 2] * lam0  # the frictionless a_t
-        l_vec = -A[2, :2] / A[2, 2]
-        W = A[:2, :2] + np.outer(A[:2, 2], l_vec)
-        W = 0.5 * (W + W.T)
-        norm_a0 = math.hypot(float(a0[0]), float(a0[1]))
-        if not norm_a0 > 0.0:
-            return (1.0, 0.0)
-        eye = np.eye(2)
-        s = np.array(s, dtype=float)
-        for _ in range(_START_ITERATIONS):
-            den = 1.0 + self.mu * float(l_vec @ s)
+        W = (J @ X[:, 1:]).tolist()
+        a0 = (J @ X[:, 0] + jd).tolist()
+        mu = self.mu
+
+        def turn(th):
+            """(a_t × s, a_t · s, λ) of the slide along s = (cos θ, sin θ)."""
+            sx, sy = math.cos(th), math.sin(th)
+            den = W[2][2] - mu * (W[2][0] * sx + W[2][1] * sy)
             if not den > 0.0:
-                raise DynamicsError("no solution of the sliding contact (Painlevé)")
-            c = self.mu * lam0 / den
-            if not c > 0.0:  # no load: no friction, the frictionless direction
-                s_new = a0 / norm_a0
-            else:
+                return 0.0, 0.0, math.nan
+            lam = -a0[2] / den
+            ax = a0[0] + lam * (W[0][2] - mu * (W[0][0] * sx + W[0][1] * sy))
+            ay = a0[1] + lam * (W[1][2] - mu * (W[1][0] * sx + W[1][1] * sy))
+            return ax * sy - ay * sx, ax * sx + ay * sy, lam
 
-                def excess(k, c=c):
-                    x = np.linalg.solve(k * eye + c * W, a0)
-                    return math.hypot(float(x[0]), float(x[1])) - 1.0
-
-                if excess(0.0) <= 0.0:
-                    x = np.linalg.solve(W, a0)
-                else:
-                    k = brentq(excess, 0.0, norm_a0, xtol=1e-15 * norm_a0, rtol=4 * _EPS)
-                    x = np.linalg.solve(k * eye + c * W, a0)
-                s_new = x / math.hypot(float(x[0]), float(x[1]))
-            if math.hypot(*(s_new - s)) < _START_TOL:
-                s = s_new
-                break
-            s = s_new
-        if not np.all(np.isfinite(s)):
-            raise DynamicsError("non-finite slide direction")
-        return (float(s[0]), float(s[1]))
+        gx, gy = float(guess[0]), float(guess[1])
+        n = _START_ANGLES
+        step = 2.0 * math.pi / n
+        th0 = math.atan2(gy, gx)
+        best, best_s = -2.0, (gx, gy)
+        c0 = turn(th0)[0]
+        for k in range(1, n + 1):
+            th1 = th0 + 2.0 * math.pi * k / n
+            c1 = turn(th1)[0]
+            if (c0 <= 0.0) != (c1 <= 0.0) or c1 == 0.0:
+                lo, hi, c_lo = th1 - step, th1, c0
+                for _ in range(_START_BISECTIONS):
+                    mid = 0.5 * (lo + hi)
+                    c_mid = turn(mid)[0]
+                    if (c_mid <= 0.0) == (c_lo <= 0.0):
+                        lo, c_lo = mid, c_mid
+                    else:
+                        hi = mid
+                th = 0.5 * (lo + hi)
+                _, along, lam = turn(th)
+                if along > 0.0 and lam > 0.0:
+                    sx, sy = math.cos(th), math.sin(th)
+                    near = sx * gx + sy * gy
+                    if near > best:
+                        best, best_s = near, (sx, sy)
+            c0 = c1
+        return best_s
 
     def slide_from_rolling(self, y, mode: int) -> int:
         """Turn a rolling single-support state into the slide of its geometry, in place.
