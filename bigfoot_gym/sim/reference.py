@@ -1366,9 +1366,13 @@ class _Integrator:
         self.impulse_total = np.full(3, np.nan)  # their sum (3, platform frame)
         self.mode_pre = -1
         self.fs = (1.0, 1.0, 1.0)  # Coulomb friction state within one `advance` call
-        #: the reference direction s0 of a slide carried into the next `advance` call (a
-        #: finite μ; (0, 0): none, the start rule sets it). Sliding, ``fs`` is s0.
-        self.slip = (0.0, 0.0)
+        #: the state (s0_x, s0_y, phase) of a slide carried into the next `advance` call (a
+        #: finite μ; s0 = (0, 0): none, the start rule sets it). Sliding, ``fs`` is this state.
+        self.slip = (0.0, 0.0, 0.0)
+        #: the time of the last stick of a sliding foot (s; −inf: none) and how many sticks in
+        #: a row came within STICK_CHATTER of the one before (carried across calls)
+        self.t_stick = -math.inf
+        self.sticks = 0
         self.friction_events = 0
         pr = model.params
         fc = pr.coil_cutoff_hz
@@ -1547,11 +1551,15 @@ class _Integrator:
         stance pitch rate for the pitch margins, fs·v̇ for a slipping slot. In flight the
         gaps' rates (`ReferenceModel.gap_rate`), θ̇1, θ̇2 and φ̇; sliding, those of the
         rolling geometry and the rates of λ and of the re-stick margin along the flow (a
-        central difference; with a finite μ guard 4 is the slip v_t · s0). In single and
-        double support with Coulomb friction, fs·v̇ of
-        each slipping slot (v̇ = θ̈1, θ̈2 or ψ̈ in ds). Each watch is (guard index, function of
-        the full state, direction of the zero crossing at a minimum); `_missed` reads them
-        after the integration.
+        central difference; with a finite μ guard 4 is the slip v_t · s0). With a finite μ the
+        slip guard of the slide's phase is watched too, through smooth functions with the
+        same minima, since the guard itself has a kink where a slide starts or re-aims (the
+        central difference there reads the wrong sign): under way the two branches
+        tan(SLIP_ANGLE) v_t · s0 ∓ v_t × s0 of the turn margin (guard 5 is the smaller),
+        while it starts −|v_t|² (guard 6 = SLIP_STOP − |v_t| falls with |v_t|). In single and
+        double support with Coulomb friction, fs·v̇ of each slipping slot (v̇ = θ̈1, θ̈2 or ψ̈
+        in ds). Each watch is (guard index, function of the full state, direction of the zero
+        crossing at a minimum); `_missed` reads them after the integration.
         """
         model = self.model
         out = []
@@ -1573,15 +1581,31 @@ class _Integrator:
             j = 4 if geo in _STANCE_A else 5
             out.append((2, lambda t, y, j=j: y[j], 0.0))
         if mode >= _SLIDE:
-            for k in (3, 4):
+            # λ and guard 4 (the re-stick margin, or the slip along s0)
+            funs = [(k, lambda y, k=k: model.guard(y, mode, k, fs)) for k in (3, 4)]
+            if model.cone and fs[2] == 0.0:  # the two branches of the turn margin
+                for sign in (1.0, -1.0):
 
-                def rate(t, y, k=k):
+                    def branch(y, sign=sign):
+                        vx, vy = (float(v) for v in model.slip_velocity(y, mode))
+                        along = vx * fs[0] + vy * fs[1]
+                        return _TAN_SLIP * along - sign * (vx * fs[1] - vy * fs[0])
+
+                    funs.append((5, branch))
+            elif model.cone:  # the slip's speed while the slide starts
+
+                def speed(y):
+                    vx, vy = (float(v) for v in model.slip_velocity(y, mode))
+                    return -(vx * vx + vy * vy)
+
+                funs.append((6, speed))
+            for k, fun in funs:
+
+                def rate(t, y, fun=fun):
                     d = _RATE_STEP * model.derivative(y, mode, fs)
                     if self.lag:  # the field moves along the flow too
-                        return self._lag_rate(y, d, mode, k, fs)
-                    return (model.guard(y + d, mode, k, fs) - model.guard(y - d, mode, k, fs)) / (
-                        2.0 * _RATE_STEP
-                    )
+                        return self._lag_rate(y, d, fun)
+                    return (fun(y + d) - fun(y - d)) / (2.0 * _RATE_STEP)
 
                 out.append((k, rate, 1.0))
             return out
@@ -1597,18 +1621,18 @@ class _Integrator:
                 out.append((4 + k, watch, 1.0))
         return out
 
-    def _lag_rate(self, y, d, mode, k, fs=None) -> float:
-        """The central difference of guard k along the flow (step d of y) under lagging coils.
+    def _lag_rate(self, y, d, fun) -> float:
+        """The central difference of ``fun`` along the flow (step d of y) under lagging coils.
 
-        The coils' field of the model's field vector moves with the state, by ±_RATE_STEP ċ;
-        the model's field is left as it was.
+        ``fun`` is a function of the full state. The coils' field of the model's field vector
+        moves with the state, by ±_RATE_STEP ċ; the model's field is left as it was.
         """
         c = self._c_now
         dc = _RATE_STEP * self._coil_rate(c)
         self._use_coil(c + dc)
-        g_hi = self.model.guard(y + d, mode, k, fs)
+        g_hi = fun(y + d)
         self._use_coil(c - dc)
-        g_lo = self.model.guard(y - d, mode, k, fs)
+        g_lo = fun(y - d)
         self._use_coil(c)
         return (g_hi - g_lo) / (2.0 * _RATE_STEP)
 
@@ -1651,11 +1675,16 @@ class _Integrator:
         A segment starts with a new field, or just after a switch. In double support: a foot
         whose roll acceleration points out (g0 or g1 <= 0, the more negative first) or a pitch
         margin below 0; elsewhere any guard below 0 (a normal force below 0: the foot lifts;
-        a gap below 0 in flight: it touches down).
+        a gap below 0 in flight: it touches down). The slip guards 4..6 of a slide with a
+        finite μ are left to the integration: they start at 0, up to roundoff, as the slide
+        starts or re-aims, and count only where they cross zero within a step.
         """
         if mode == _DS and (g[0] <= 0.0 or g[1] <= 0.0):
             return 0 if g[0] <= g[1] else 1
-        below = np.flatnonzero(g < 0.0)
+        below = g < 0.0
+        if mode >= _SLIDE and self.model.cone:
+            below[4:7] = False
+        below = np.flatnonzero(below)
         return int(below[0]) if below.size else -1
 
     def _settle(self, y, mode, t):
@@ -1852,15 +1881,15 @@ class _Integrator:
         return core.EV_TIME, mode, t
 
     def _initial_state(self, y, mode) -> tuple:
-        """The friction state at the start of a call: sliding with a finite μ the carried s0.
+        """The friction state at the start of a call: sliding with a finite μ the carried one.
 
-        A slide with no carried s0 ((0, 0)) takes it by the start rule
-        (`ReferenceModel.slide_start`); every other state its friction state from the
-        velocities (`ReferenceModel.friction_state`).
+        A slide goes on in the carried state (s0_x, s0_y, phase) `slip`; with no carried s0
+        ((0, 0)) it takes its state by the start rule (`ReferenceModel.slide_start`); every
+        other state its friction state from the velocities (`ReferenceModel.friction_state`).
         """
         s0 = self.slip
         if mode >= _SLIDE and self.model.cone and (s0[0] != 0.0 or s0[1] != 0.0):
-            return (float(s0[0]), float(s0[1]))
+            return (float(s0[0]), float(s0[1]), float(s0[2]))
         return self.model.friction_state(y, mode)
 
     def _rest(self, y, mode, t, t_stop):
@@ -2006,9 +2035,9 @@ class _Integrator:
         """The sticking impact (y_new, lam) onto single support ``target``, or the sliding one.
 
         With a finite μ and a sticking impulse outside the cone, `ReferenceModel.
-        sliding_impact` from (y_pre, mode) replaces it and the slide's s0 is set by the
-        start rule (the direction of the slip after the impact). Returns (y⁺, Λ, new
-        contact state, s0 or None).
+        sliding_impact` from (y_pre, mode) replaces it and the slide's state is set by the
+        start rule (the direction of the slip after the impact where it exceeds SLIP_STOP).
+        Returns (y⁺, Λ, new contact state, the slide's state or None).
         """
         model = self.model
         if not model.cone or model.in_cone(lam):
@@ -2050,11 +2079,15 @@ class _Integrator:
         """Apply the discrete transition of guard ``kev`` at (t, y); y is updated in place.
 
         With a finite μ: the cone guard of rolling single support starts the slide of its
-        geometry (from rest: v_t = 0, s0 by the start rule); the slip guard of a slide sticks
-        the foot (|v_t| <= SLIP_STOP: a plastic impact onto its rolling state) or turns s0 to
-        the slip's direction (EV_FRICTION); a touchdown or stance switch onto single support
-        whose sticking impulse leaves the cone is a sliding impact (`_cone_impact`). A slide
-        that goes on through an edge switch keeps its s0.
+        geometry (from rest: v_t = 0, its state by the start rule); a slip guard (4, 5 or 6)
+        of a slide turns s0 to the slip's direction, under way (EV_FRICTION, the same
+        contact state), where |v_t| > SLIP_STOP or the start margin (6) fired with any slip,
+        and else sticks the foot (a plastic impact onto its rolling state, EV_STICK; the
+        sticks are counted, and more than MAX_STICKS in a row, each within STICK_CHATTER of
+        the one before, end the run with EV_FAIL_EVENTS); a touchdown or stance switch onto
+        single support whose sticking impulse leaves the cone is a sliding impact
+        (`_cone_impact`). Every new slide state (an edge switch of a slide too) takes its
+        state by the start rule.
         """
         model = self.model
         new_mode = mode
@@ -2077,19 +2110,27 @@ class _Integrator:
             model.take_off(y, mode)
             self.t_lift = t
             new_mode, ev = _FLIGHT, core.EV_LIFTOFF
-        elif mode >= _SLIDE and kev == 4 and model.cone:
-            # the slip along s0 reached zero: the foot sticks, or the slip turned
+        elif mode >= _SLIDE and 4 <= kev <= 6 and model.cone:
+            # the slip along s0 stopped, the slip turned away from s0, or it got under way:
+            # s0 follows the slip, or a plastic impact stops what is left of it
             vt = model.slip_velocity(y, mode)
             speed = math.hypot(float(vt[0]), float(vt[1]))
-            if speed <= core.SLIP_STOP:
+            if speed > core.SLIP_STOP or (kev == 6 and speed > 0.0):
+                slip = (float(vt[0]) / speed, float(vt[1]) / speed, 0.0)
+                self.friction_events += 1
+                ev = core.EV_FRICTION
+            else:
+                if t - self.t_stick <= core.STICK_CHATTER:
+                    self.sticks += 1
+                    if self.sticks > core.MAX_STICKS:
+                        return core.EV_FAIL_EVENTS, mode  # stick and slip at once, again
+                else:
+                    self.sticks = 0
+                self.t_stick = t
                 y_new, lam = model.impact(y, mode, geo)
                 y[:] = y_new
                 self._note_impact(y_new, geo, lam)
                 new_mode, ev = geo, core.EV_STICK
-            else:
-                slip = (float(vt[0]) / speed, float(vt[1]) / speed)
-                self.friction_events += 1
-                ev = core.EV_FRICTION
         elif mode >= _SLIDE and kev == 4:
             # the foot would carry load again: a plastic impact stops its slip
             y_new, lam = model.impact(y, mode, geo)
@@ -2170,7 +2211,7 @@ class _Integrator:
             self._note_impact(y_new, new_mode if new_mode < _SLIDE else target, lam)
         if slip is not None:
             self.fs = slip
-        elif new_mode != mode and not (model.cone and mode >= _SLIDE and new_mode >= _SLIDE):
+        elif new_mode != mode:
             self.fs = model.friction_state(y, new_mode)
         mode = new_mode
         if mode == _DS:
@@ -2202,10 +2243,11 @@ class ReferenceRobot:
         self.t = 0.0
         #: the multipliers Λ (N·s) of the new contact(s) at every stance switch reported
         self.multipliers: list[np.ndarray] = []
-        #: the reference direction s0 (2,) of the slide under way at the end of the last
-        #: call, carried into the next (a finite μ); zero: none (a slide entered afresh, or a
-        #: call that starts sliding with no s0, takes it by the start rule)
-        self.slip = np.zeros(2)
+        #: the state (s0_x, s0_y, phase) (3,) of the slide under way at the end of the last
+        #: call, carried into the next (a finite μ): its reference direction s0 and its phase
+        #: (1 while it starts, 0 under way); zero: none (a slide entered afresh, or a call
+        #: that starts sliding with no s0, takes it by the start rule)
+        self.slip = np.zeros(3)
 
     @property
     def coil(self) -> np.ndarray:
@@ -2262,17 +2304,19 @@ class ReferenceRobot:
 
         With ideal coils the field is the command, held; with a cut-off the coils' field
         follows it from `coil` through the first-order lag. A stance switch keeps its
-        multipliers Λ in `multipliers`. With a finite μ a slide's reference direction s0 is
-        carried from call to call in `slip` (cleared where the call ends off a slide).
+        multipliers Λ in `multipliers`. With a finite μ a slide's state (s0 and its phase) is
+        carried from call to call in `slip` (cleared where the call ends off a slide; a slip
+        of two values is s0 under way).
         """
         integ = self.integ
         integ.command(P_m, phi_m, psi_m)
-        integ.slip = (float(self.slip[0]), float(self.slip[1]))
+        s = [float(v) for v in np.asarray(self.slip, dtype=float).reshape(-1)]
+        integ.slip = (s[0], s[1], s[2] if len(s) > 2 else 0.0)
         ev, self.mode, self.t = integ.advance(self.y, self.mode, self.t, t_stop)
-        if integ.model.cone and self.mode >= _SLIDE and len(integ.fs) == 2:
+        if integ.model.cone and self.mode >= _SLIDE:
             self.slip = np.array(integ.fs, dtype=float)
         else:
-            self.slip = np.zeros(2)
+            self.slip = np.zeros(3)
         if ev in (core.EV_IMPACT, core.EV_DS_ENTER):
             self.multipliers.append(integ.impulse.copy())
         return core.EV_NAMES[ev]
@@ -2436,9 +2480,9 @@ def contact_forces(params, slope: float, Y, modes, B) -> np.ndarray:
     Row k of Y (n, 14) in contact state ``modes[k]`` with the field vector B[k] (platform
     frame, N·m); the friction state from the velocities (`ReferenceModel.friction_state`);
     in double support the total of both contacts (`ReferenceModel.contact_force`), in flight
-    0, sliding (0, 0, λ) with μ = inf and (−μ λ ŝ, λ) with a finite μ (ŝ of the state's slip
-    and of s0 by the start rule: the slip's direction wherever the foot slips). nan where the
-    dynamics fail. The reference's form of `bigfoot_gym.sim.core.contact_forces`.
+    0, sliding (0, 0, λ) with μ = inf and (−μ λ s0, λ) with a finite μ (s0 of the start rule
+    at the state: the slip's direction wherever |v_t| > SLIP_STOP). nan where the dynamics
+    fail. The reference's form of `bigfoot_gym.sim.core.contact_forces`.
     """
     model = ReferenceModel(params, slope)
     F = np.full((len(Y), 3), np.nan)
