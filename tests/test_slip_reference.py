@@ -1,13 +1,18 @@
 """The friction cone with sliding (a finite ``mu``) in the reference backend alone.
 
-A rolling single-support contact whose force leaves the cone |F_t| <= μ N slides, the kinetic
-friction −μ N ŝ acts along the slip, a slide whose slip stops sticks, and an impact whose
-sticking impulse leaves the cone slides. Here, on `bigfoot_gym.sim.reference` only: μ = inf
-changes nothing and a wide cone never slides; a slope too steep for the cone slides downhill at
-once and a wide one rolls on; the friction dissipates (the energy falls by its work); the
-contact force stays in the cone and on its surface while sliding; impacts respect the cone;
-the slip episodes are mirror symmetric; a decelerating slide sticks inside the cone; a Painlevé
-state fails loudly; the start rule's direction is the consistent one; and the slide's direction
+A rolling single-support contact whose force leaves the cone |F_t| <= μ N slides; the kinetic
+friction −μ N s0 acts along the slide's reference direction s0, which starts in the consistent
+direction nearest the force the rolling contact lacked (phase "starting"), turns to the slip's
+direction once |v_t| reaches SLIP_STOP (phase "under way") and whenever the slip turns
+SLIP_ANGLE away from it; a slide whose slip stops sticks; an impact whose sticking impulse
+leaves the cone slides. Here, on `bigfoot_gym.sim.reference` only: μ = inf changes nothing and
+a wide cone never slides; a slope too steep for the cone slides downhill at once and a wide one
+rolls on; a contact at rest that needs more than μ slides against the force it lacked; the
+friction dissipates (it opposes the slip to within SLIP_ANGLE, the energy falls by its work);
+the phases and the re-aims; the contact force stays in the cone and on its surface while
+sliding; impacts respect the cone; the slip episodes are mirror symmetric; a decelerating slide
+sticks inside the cone; a stick-slip paradox ends the run; a Painlevé state fails loudly; the
+start rule's direction is the consistent one nearest the lacking force; and the slide's state
 is carried across calls.
 """
 
@@ -20,6 +25,7 @@ import math
 import numpy as np
 import pytest
 from scipy.integrate import simpson
+from scipy.optimize import brentq
 
 from bigfoot_gym._generated import kernels as gk
 from bigfoot_gym.actuation.paper import PHI_M, PSI_M
@@ -39,7 +45,7 @@ P0 = BigFootParams()  # calibrated: Coulomb rolling friction, mu = inf
 REST = [0.0, 0.0, 0.2, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
 MIRROR_MODE = {0: 1, 1: 0, 2: 3, 3: 2, 4: 4, 5: 5, 6: 7, 7: 6, 8: 9, 9: 8}
 SLOPE = 0.3  # rad: the slope of the slope tests
-TERMINAL = {"fall", "non_finite", "step_underflow", "too_many_steps", "too_many_events"}
+TERMINAL = ("fall", "non_finite", "step_underflow", "too_many_steps", "too_many_events")
 
 
 def mirror(y):
@@ -150,11 +156,13 @@ def test_infinite_mu_changes_nothing_and_a_wide_cone_never_slides():
 # ----------------------------------------------------------------------------- 2. slope
 def test_a_slope_steeper_than_the_cone_slides_downhill_at_once():
     """The contact at REST on the slope needs |F_t| / N = ρ0; with μ = ρ0 / 1.2 it slides at
-    t = 0 and its contact point slips downhill (+X: the potential falls with X), which on flat
-    ground (the same margin) it does not: there the slip is lateral alone."""
+    t = 0 (from rest: the slide's phase is "starting") and its contact point slips downhill
+    (+X: the potential falls with X), which on flat ground (the same margin) it does not: there
+    the slip is lateral alone."""
     robot, p, ev = _slope_slide()
     assert ev == "slide" and robot.t == 0.0 and robot.mode == core.MODE_SA
-    s0 = robot.slip
+    s0 = robot.slip[:2]
+    assert robot.slip[2] == 1.0
     assert np.hypot(*s0) == pytest.approx(1.0, abs=1e-14)
     assert s0[0] > 0.2  # along +X, downhill
     ev = robot.advance(0.05, 0.0, 0.0, 0.0)
@@ -170,6 +178,7 @@ def test_a_slope_steeper_than_the_cone_slides_downhill_at_once():
     flat, _, ev = _slope_slide(slope=0.0)
     assert ev == "slide" and flat.t == 0.0
     assert abs(flat.slip[0]) < 1e-12 and abs(flat.slip[1]) == pytest.approx(1.0)
+    assert flat.slip[2] == 1.0
 
 
 def test_a_cone_wider_than_the_slope_needs_rolls_to_the_stance_switch():
@@ -193,47 +202,142 @@ def test_a_cone_wider_than_the_slope_needs_rolls_to_the_stance_switch():
     np.testing.assert_allclose(Y2[:n], Y1[:n], rtol=1e-10, atol=1e-14)
 
 
+def _at_rest_on_one_foot(mu, slope=SLOPE):
+    """A robot at rest on leg A's inner edge (φ = 1e-3) on the slope, stopping at every slide
+    and stick, and the force its rolling contact needs there."""
+    y0 = _full([0.0, 0.0, 1e-3, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    F = ReferenceModel(P0, slope).contact_force(y0, core.MODE_A)
+    robot = make_robot(dataclasses.replace(P0, mu=mu), slope, y0, core.MODE_A, record=True)
+    robot.mask |= core.STOP_FLIGHT
+    return robot, F
+
+
+def test_a_contact_that_needs_more_than_mu_at_rest_slides_against_the_force_it_lacks():
+    """At rest on one foot the contact needs |F_t| / N = ρ; with μ = 0.9 ρ it slides at t = 0,
+    starting (phase 1) along an s0 against the force it lacked, and the foot's contact point
+    slips along s0; with μ = 1.1 ρ it holds."""
+    _, F = _at_rest_on_one_foot(math.inf)
+    need = math.hypot(F[0], F[1]) / F[2]
+    robot, _ = _at_rest_on_one_foot(0.9 * need)
+    assert robot.advance(0.2, 0.0, 0.0, 0.0) == "slide" and robot.t == 0.0
+    assert robot.mode == core.MODE_SA and robot.slip[2] == 1.0
+    s0 = robot.slip[:2].copy()
+    assert np.dot(s0, -F[:2]) > 0.9 * np.hypot(*F[:2])  # nearly against the lacking force
+    robot.take_records()
+    assert robot.advance(1e-3, 0.0, 0.0, 0.0) == "time" and robot.mode == core.MODE_SA
+    t, Y, M = robot.take_records()
+    V = _slips(ReferenceModel(robot.integ.model.params, SLOPE), Y, M)
+    slip = simpson(V, x=t, axis=0)  # the contact point's slip over the first millisecond
+    assert np.dot(slip, s0) > 0.9999 * np.hypot(*slip)
+    assert np.hypot(*slip) > 1e-9  # m
+    hold, _ = _at_rest_on_one_foot(1.1 * need)
+    assert hold.advance(0.2, 0.0, 0.0, 0.0) != "slide" and hold.t > 1e-4
+
+
 # ----------------------------------------------------------------------------- 3. dissipation
+def _slide_calls(robot, t_stop):
+    """Drive a sliding robot call by call, every re-aim ending a call, up to the first event
+    that is not a re-aim. Returns the samples (t, y, the slide's state of the call) of the
+    slide, the event and the robot's time."""
+    robot.mask |= core.STOP_FRICTION
+    rows = []
+    while True:
+        s = tuple(robot.slip)
+        ev = robot.advance(t_stop, 0.0, 0.0, 0.0)
+        t, Y, M = robot.take_records()
+        if ev != "time":  # the last record is the state after the event's transition
+            t, Y, M = t[:-1], Y[:-1], M[:-1]
+        rows += [(tk, yk, s) for tk, yk, mk in zip(t, Y, M, strict=True) if mk >= core.MODE_SA]
+        if ev != "friction":
+            return rows, ev
+
+
 @pytest.mark.parametrize("damping", ["off", "on"])
 def test_sliding_friction_dissipates(damping):
-    """Along a slide (field off) the contact force's power F_t · v_t is <= 0 at every sample;
-    with the leg damping off too the energy never rises through the slide, its rate is that
-    power at every sample, and its loss is the integrated friction work."""
+    """Along a slide (field off), with the s0 that each stretch integrates: the friction power
+    F_t · v_t is <= −cos(SLIP_ANGLE) |F_t| |v_t| (the friction opposes the slip to within
+    SLIP_ANGLE) wherever |v_t| > SLIP_STOP, and at most μ N SLIP_STOP below; with the leg
+    damping off too the energy never rises through the slide, its rate is that power at every
+    sample, and its loss is the integrated friction work."""
     robot, p, ev = _slope_slide(c_f1=0.0 if damping == "off" else None, hmax=2e-4)
     assert ev == "slide"
-    assert robot.advance(0.05, 0.0, 0.0, 0.0) == "impact"  # the slide ends at the stance switch
-    t, Y, M = robot.take_records()
-    n = int(np.argmax(M != core.MODE_SA))  # the slide on the inner edge, up to the switch
-    assert n > 50 and np.all(M[:n] == core.MODE_SA)
-    t, Y, M = t[:n], Y[:n], M[:n]
+    rows, ev = _slide_calls(robot, 0.05)
+    assert ev == "impact"  # the slide ends at the stance switch
+    assert len(rows) > 50
+    t = np.array([r[0] for r in rows])
+    assert np.all(np.diff(t) > 0.0)
     model = ReferenceModel(p, SLOPE)
-    F = contact_forces(p, SLOPE, Y, M, np.zeros((len(M), 3)))
-    V = _slips(model, Y, M)
+    F = np.array([model.contact_force(y, core.MODE_SA, s) for _, y, s in rows])
+    V = _slips(model, [r[1] for r in rows], [core.MODE_SA] * len(rows))
+    v = np.hypot(V[:, 0], V[:, 1])
     power = np.einsum("ij,ij->i", F[:, :2], V)
-    scale = p.mu * P0.m_total * P0.g * np.abs(V).max()
-    assert np.all(power <= 1e-14 * scale)
-    assert np.sum(power < -1e-6 * scale) > 0.8 * len(power)  # it does dissipate
+    scale = np.hypot(F[:, 0], F[:, 1]) * v
+    tracked = v > core.SLIP_STOP
+    assert tracked.sum() > 0.9 * len(rows)
+    assert np.all(power[tracked] <= -math.cos(core.SLIP_ANGLE) * (1.0 - 1e-9) * scale[tracked])
+    assert np.all(power[~tracked] <= p.mu * F[~tracked, 2] * core.SLIP_STOP)
+    np.testing.assert_allclose(np.hypot(F[:, 0], F[:, 1]), p.mu * F[:, 2], rtol=1e-12)
     if damping == "on":
         return
-    E = np.array([model.energy(y, int(m)) for y, m in zip(Y, M, strict=True)])
+    E = np.array([model.energy(y, core.MODE_SA) for _, y, _ in rows])
     assert np.all(np.diff(E) <= 1e-11 * np.abs(E).max())
     loss = E[0] - E[-1]
     assert loss > 1e-3 * np.abs(E).max()  # a real loss, not roundoff
     np.testing.assert_allclose(-simpson(power, x=t), loss, rtol=1e-4)
     # pointwise: dE/dt along the flow (a central difference) is the friction power
     h = 1e-7
-    for k in range(1, len(Y), 7):
-        d = h * model.derivative(Y[k], int(M[k]), tuple(robot.slip))
-        rate = (model.energy(Y[k] + d, int(M[k])) - model.energy(Y[k] - d, int(M[k]))) / (2 * h)
-        assert rate == pytest.approx(power[k], rel=1e-6, abs=1e-9 * scale)
+    for k in range(1, len(rows), 7):
+        _, y, s = rows[k]
+        d = h * model.derivative(y, core.MODE_SA, s)
+        rate = (model.energy(y + d, core.MODE_SA) - model.energy(y - d, core.MODE_SA)) / (2 * h)
+        assert rate == pytest.approx(power[k], rel=1e-6, abs=1e-9 * scale.max())
+
+
+def test_a_slide_gets_under_way_at_slip_stop_and_follows_the_slip_within_slip_angle():
+    """The slope's slide from rest: its first re-aim comes where |v_t| reaches SLIP_STOP (the
+    start margin), turning s0 to the slip's direction and the phase to "under way"; every
+    later re-aim comes where the slip has turned SLIP_ANGLE away from s0 (the turn margin),
+    and between them the slip stays within SLIP_ANGLE of s0."""
+    robot, p, _ = _slope_slide()
+    model = ReferenceModel(p, SLOPE)
+    robot.mask |= core.STOP_FRICTION
+    events = []
+    while True:
+        s = robot.slip.copy()
+        ev = robot.advance(0.05, 0.0, 0.0, 0.0)
+        t, Y, M = robot.take_records()
+        if ev != "friction":
+            break
+        vt = model.slip_velocity(robot.y, robot.mode)
+        events.append((s, vt, robot.slip.copy()))
+        # the samples before the event: within SLIP_ANGLE of the s0 of the stretch
+        for y in Y[:-1]:
+            w = model.slip_velocity(y, core.MODE_SA)
+            if s[2] == 0.0:
+                angle = math.atan2(abs(w[0] * s[1] - w[1] * s[0]), w @ s[:2])
+                assert angle <= core.SLIP_ANGLE * (1.0 + 1e-6)
+            else:
+                assert np.hypot(*w) <= core.SLIP_STOP * (1.0 + 1e-6)
+    assert ev == "impact" and len(events) >= 5
+    (s_start, v_start, s_new), *turns = events
+    assert s_start[2] == 1.0 and s_new[2] == 0.0  # under way after the first re-aim
+    assert np.hypot(*v_start) == pytest.approx(core.SLIP_STOP, rel=1e-6)
+    np.testing.assert_allclose(s_new[:2], v_start / np.hypot(*v_start), rtol=0, atol=1e-15)
+    for s, vt, s_new in turns:
+        assert s[2] == 0.0 and s_new[2] == 0.0
+        assert np.hypot(*vt) > core.SLIP_STOP
+        angle = math.atan2(abs(vt[0] * s[1] - vt[1] * s[0]), vt @ s[:2])
+        assert angle == pytest.approx(core.SLIP_ANGLE, rel=1e-6)
+        np.testing.assert_allclose(s_new[:2], vt / np.hypot(*vt), rtol=0, atol=1e-15)
 
 
 # ----------------------------------------------------------------------------- 4. the cone
 def test_the_contact_force_stays_in_the_cone_along_a_sliding_gait():
     """P_L = 5 ms pulses (P_Area = 10 ms) with μ = 0.5: the robot slides at times; sliding,
-    |F_t| = μ N (up to roundoff: ŝ is a unit vector) and F is Newton's law of the sliding q̈;
+    |F_t| = μ N (up to roundoff: s0 is a unit vector) and F is Newton's law of the sliding q̈;
     rolling, |F_t| <= μ N, but at the instants where the contact leaves the cone (a new pulse
-    at a stance switch), where the next record, at the same time, slides."""
+    at a stance switch), where the next record, at the same time, slides; every impact's
+    impulse lies in the cone."""
     mu = 0.5
     tr = _gait(mu, 5.0, 10.0)
     assert tr.status == "ok"
@@ -250,6 +354,9 @@ def test_the_contact_force_stays_in_the_cone_along_a_sliding_gait():
     for k in out:  # only a state that slides at once: the next record slides
         assert k + 1 < len(M) and sl[k + 1] and t[k] in slides
     assert len(out) <= len(slides)
+    lam = tr.impacts.impulse
+    assert len(lam) >= 2
+    assert np.all(np.hypot(lam[:, 0], lam[:, 1]) <= mu * lam[:, 2] * (1.0 + 1e-9))
     model = ReferenceModel(dataclasses.replace(P0, mu=mu))
     Y, B = tr.internal_states(), tr.field
     for k in np.flatnonzero(sl)[::25]:
@@ -262,28 +369,43 @@ def test_the_contact_force_stays_in_the_cone_along_a_sliding_gait():
 
 # ----------------------------------------------------------------------------- 5. impacts
 def test_impacts_respect_the_cone():
-    """μ = 0.1, P_L = 5 ms, P_Area = 4 ms: every stance switch onto one foot has an impulse in
-    the cone; those whose sticking impulse left it slide (onto the slide state) with the
-    impulse on the cone's surface. Without the cone the same gait's impulses leave it."""
+    """The stance switches of the no-slip gait (P_L = 5 ms, P_Area = 4 ms) have impulses outside
+    the cone of μ = 0.1. Each replayed with μ = 0.1 from a rolling state before it (field off
+    there): the robot slides into the switch, and its impact is a sliding one, onto the slide
+    of the new foot, with its impulse on the cone's surface and no normal velocity after it;
+    the new slide is under way along the slip."""
     mu = 0.1
-    tr = _gait(mu, 5.0, 4.0)
-    assert tr.status == "ok"
-    imp = tr.impacts
+    free = _gait(None, 5.0, 4.0)
+    imp = free.impacts
     single = np.array([k == "impact" for k in imp.kind])
     assert single.sum() >= 5
     lam = imp.impulse[single]
-    assert np.all(lam[:, 2] > 0.0)
-    lt = np.hypot(lam[:, 0], lam[:, 1])
-    assert np.all(lt <= mu * lam[:, 2] * (1.0 + 1e-9))
-    sliding = imp.mode_after[single] >= core.MODE_SA
-    assert sliding.sum() >= 2
-    np.testing.assert_allclose(lt[sliding], mu * lam[sliding, 2], rtol=1e-12)
-    # the stats keep the same impulses (3 per single-support switch)
-    kept = [np.asarray(v) for v in tr.stats["impulse"] if len(v) == 3]
-    np.testing.assert_array_equal(np.array(kept), lam)
-    free = _gait(None, 5.0, 4.0)
-    fi = free.impacts.impulse[np.array([k == "impact" for k in free.impacts.kind])]
-    assert np.any(np.hypot(fi[:, 0], fi[:, 1]) > mu * fi[:, 2])
+    assert np.all(np.hypot(lam[:, 0], lam[:, 1]) > 2.0 * mu * lam[:, 2])
+    p = dataclasses.replace(P0, mu=mu)
+    model = ReferenceModel(p)
+    Y, M, T, B = free.internal_states(), free.mode, free.t, free.field
+    for t_imp in imp.t[single]:
+        k = np.flatnonzero((T <= t_imp - 2e-4) & (M < core.MODE_DS))[-1]
+        assert np.all(B[(T >= T[k]) & (T < t_imp)] == 0.0)  # the field is off before it
+        robot = make_robot(p, 0.0, Y[k], int(M[k]))
+        robot.mask |= core.STOP_FLIGHT
+        events = []
+        while not events or events[-1] not in ("impact", "time", *TERMINAL):
+            events.append(robot.advance(t_imp - T[k] + 1e-3, 0.0, 0.0, 0.0))
+        assert events[-1] == "impact" and "slide" in events
+        new = core.MODE_B if M[k] in (core.MODE_A, core.MODE_C) else core.MODE_A
+        assert robot.mode == core.MODE_SA + new
+        Lam = robot.impact_detail()
+        assert Lam[2] > 0.0
+        np.testing.assert_allclose(np.hypot(Lam[0], Lam[1]), mu * Lam[2], rtol=1e-12)
+        np.testing.assert_array_equal(robot.multipliers[-1], Lam)
+        q = model.coordinates(robot.y, robot.mode)
+        qd = model.velocities(robot.y, robot.mode, q)
+        J = model.contact_jacobian(new, q)
+        assert abs(J[2] @ qd) <= 1e-12 * np.abs(J[:, 4:] @ qd[4:]).max()
+        vt = J[:2] @ qd
+        assert np.hypot(*vt) > core.SLIP_STOP and robot.slip[2] == 0.0
+        np.testing.assert_allclose(robot.slip[:2], vt / np.hypot(*vt), rtol=0, atol=1e-14)
 
 
 # ----------------------------------------------------------------------------- 6. mirror
@@ -345,10 +467,53 @@ def test_a_decelerating_slide_sticks_inside_the_cone():
         np.testing.assert_array_equal(Y[post, core.N_YC :], 0.0)
 
 
-# ----------------------------------------------------------------------------- 8. Painlevé
+# ----------------------------------------------------------------------------- 8. paradox
+#: A state of the 5 ms heel-strike gait (P_Area = 10 ms) with μ = 0.25 at t = 0.2261 s (the
+#: compiled core's run, 9 digits), rolling on the sole of A (contact state c), field off: about
+#: 95 µs later its contact leaves the cone, and no slide is consistent there.
+PARADOX = [
+    4.92314895e-02,
+    -4.76143039e-01,
+    8.21183559e-01,
+    -1.53362124e-01,
+    -8.96578820e00,
+    4.37465011e-01,
+    1.04441303e01,
+    1.59882251e01,
+    -1.02652137e-02,
+    -3.12970978e-03,
+]
+
+
+def test_a_stick_slip_paradox_ends_the_run_with_a_reason():
+    """Where the rolling contact needs more than μ and every slide decelerates at once, the
+    foot slides and sticks again at one instant; after MAX_STICKS sticks within STICK_CHATTER
+    of each other the run ends with "too_many_events" instead of hanging."""
+    p = dataclasses.replace(P0, mu=0.25)
+    robot = make_robot(p, 0.0, PARADOX, core.MODE_C)
+    robot.mask |= core.STOP_FLIGHT
+    events = []
+    while not events or events[-1] not in ("time", *TERMINAL):
+        events.append(robot.advance(1e-3, 0.0, 0.0, 0.0))
+    assert events == ["slide"] + ["stick"] * (core.MAX_STICKS + 1) + ["too_many_events"]
+    assert 5e-5 < robot.t < 2e-4
+    assert robot.integ.sticks == core.MAX_STICKS + 1
+    assert robot.t - robot.integ.t_stick <= core.STICK_CHATTER
+    # it ends sliding from rest, and no slide is consistent there: s0 is the start rule's
+    # guess −F_t / |F_t| of the rolling contact
+    assert robot.mode == core.MODE_SC and robot.slip[2] == 1.0
+    F = ReferenceModel(p).contact_force(robot.y, core.MODE_C)
+    np.testing.assert_allclose(robot.slip[:2], -F[:2] / np.hypot(*F[:2]), rtol=0, atol=1e-15)
+    # the same run in one call (the events do not end it) fails alike
+    once = make_robot(p, 0.0, PARADOX, core.MODE_C)
+    assert once.advance(1e-3, 0.0, 0.0, 0.0) == "too_many_events"
+    assert once.t == pytest.approx(robot.t, abs=1e-12)
+
+
+# ----------------------------------------------------------------------------- 9. Painlevé
 def test_a_painleve_slide_fails_loudly():
     """A slide whose friction direction lifts the contact's normal response (J_n M⁻¹ Gᵀ <= 0
-    with G = J_n − μ ŝᵀ J_t) has no solution: the dynamics raise DynamicsError, and a robot
+    with G = J_n − μ s0ᵀ J_t) has no solution: the dynamics raise DynamicsError, and a robot
     started there ends its call with "non_finite" instead of integrating a nan."""
     y = _full(REST)
     q = ReferenceModel(P0).coordinates(y, core.MODE_A)
@@ -358,80 +523,126 @@ def test_a_painleve_slide_fails_loudly():
     gk.mass_matrix.py_func(q, P0.to_array(), M)
     gk.contact_jacobian_a.py_func(q, P0.to_array(), J)
     A = J @ np.linalg.solve(M, J.T)
-    c = A[2, :2]  # J_n M⁻¹ J_tᵀ: w = A_nn − μ ŝ · c
+    c = A[2, :2]  # J_n M⁻¹ J_tᵀ: w = A_nn − μ s0 · c
     s0 = tuple(c / np.hypot(*c))
     mu = 2.0 * A[2, 2] / np.hypot(*c)  # w = −A_nn
     p = dataclasses.replace(P0, mu=mu)
     model = ReferenceModel(p)
     with pytest.raises(DynamicsError, match="Painlev"):
-        model.kkt(y, core.MODE_SA, s0)
+        model.kkt(y, core.MODE_SA, (*s0, 1.0))
     robot = make_robot(p, 0.0, y, core.MODE_SA)
-    robot.slip = np.array(s0)
+    robot.slip = np.array([*s0, 1.0])
     assert robot.advance(0.01, 0.0, 0.0, 0.0) == "non_finite"
     assert np.all(np.isfinite(robot.y))
     # the counterpart: against the other way the same slide is fine
-    _, _, qdd, lam = model.kkt(y, core.MODE_SA, (-s0[0], -s0[1]))
+    _, _, qdd, lam = model.kkt(y, core.MODE_SA, (-s0[0], -s0[1], 1.0))
     assert np.all(np.isfinite(qdd)) and lam[0] > 0.0
 
 
 # ----------------------------------------------------------------------------- start rule
-def _plain_iteration(model, y, mode, n=50, tol=1e-12):
-    """The start rule's fixed-point iteration alone: (direction, converged)."""
-    p0 = dataclasses.replace(model.params, mu=1e-300)  # μ -> 0: the frictionless slide
-    free = ReferenceModel(p0, model.beta)
-    a = _tangential_acc(free, y, mode, (1.0, 0.0))
-    s = a / np.hypot(*a)
-    for _ in range(n):
-        a = _tangential_acc(model, y, mode, tuple(s))
-        s_new = a / np.hypot(*a)
-        if np.hypot(*(s_new - s)) < tol:
-            return s_new, True
-        s = s_new
-    return s, False
+def _consistent_slides(model, y, mode, n=3600):
+    """Every direction s with a_t(s) = α s, α > 0, λ > 0 of the slide from y: the roots of
+    a_t × s on a fine grid of the circle, each refined by brentq, with a_t from the KKT
+    system of the slide along s (`_tangential_acc`, not the Delassus form of the start rule)."""
+
+    def cross(th):
+        s = (math.cos(th), math.sin(th), 1.0)
+        try:
+            a = _tangential_acc(model, y, mode, s)
+        except DynamicsError:
+            return math.nan
+        return a[0] * s[1] - a[1] * s[0]
+
+    th = np.linspace(-math.pi, math.pi, n + 1)
+    c = np.array([cross(x) for x in th])
+    out = []
+    for k in np.flatnonzero(np.isfinite(c[:-1]) & np.isfinite(c[1:]) & (c[:-1] * c[1:] < 0.0)):
+        root = brentq(cross, th[k], th[k + 1], xtol=1e-15, rtol=4 * np.finfo(float).eps)
+        s = np.array([math.cos(root), math.sin(root)])
+        a = _tangential_acc(model, y, mode, (*s, 1.0))
+        lam = model.kkt(y, mode, (*s, 1.0))[3][0]
+        if a @ s > 0.0 and lam > 0.0:
+            out.append(s)
+    return out
 
 
 @pytest.mark.parametrize("ratio", [10.0, 3.0, 1.2, 1.02])
-def test_the_start_direction_is_the_consistent_slide(ratio):
-    """From rest the slide starts along s0 with a_t = k s0, k > 0: its friction opposes the
-    slip it starts. Far outside the cone (μ = ρ0 / 10) the start rule's fixed-point iteration
-    converges to it within its 50 iterations; at μ = ρ0 / 3 it needs more, and closer to the
-    cone (ρ0 / 1.2, ρ0 / 1.02) it turns back and forth for ever; there the reference solves for
-    the same fixed point directly."""
+def test_the_start_direction_is_the_consistent_slide_nearest_the_lacking_force(ratio):
+    """From rest (μ = ρ0 / ratio on the slope) the slide starts, phase 1, along an s0 with
+    a_t = α s0, α > 0 and λ > 0: its friction opposes the slip it starts; of all such
+    directions (found here on a fine grid from the KKT system of the slide) it is the one
+    nearest −F_t / |F_t| of the rolling contact, the force that the rolling contact lacked."""
     p = dataclasses.replace(P0, mu=_rest_ratio(SLOPE) / ratio)
     model = ReferenceModel(p, SLOPE)
     y = _full(REST)
+    F = model.contact_force(y, core.MODE_A)
+    guess = -F[:2] / np.hypot(*F[:2])
     model.slide_from_rolling(y, core.MODE_A)
-    s0 = np.array(model.slide_start(y, core.MODE_SA))
+    start = model.slide_start(y, core.MODE_SA)
+    assert start[2] == 1.0
+    s0 = np.array(start[:2])
     assert np.hypot(*s0) == pytest.approx(1.0, abs=1e-14)
-    a = _tangential_acc(model, y, core.MODE_SA, tuple(s0))
+    a = _tangential_acc(model, y, core.MODE_SA, start)
     assert float(a @ s0) > 0.0
     assert abs(a[0] * s0[1] - a[1] * s0[0]) <= 1e-9 * np.hypot(*a)
-    s_plain, converged = _plain_iteration(model, y, core.MODE_SA)
-    assert converged == (ratio == 10.0)
-    if ratio <= 3.0:
-        s_plain, converged = _plain_iteration(model, y, core.MODE_SA, n=2000)
-        assert converged == (ratio == 3.0)
-    if converged:
-        np.testing.assert_allclose(s0, s_plain, atol=1e-11)
+    assert model.kkt(y, core.MODE_SA, start)[3][0] > 0.0
+    roots = _consistent_slides(model, y, core.MODE_SA)
+    assert roots
+    nearest = max(roots, key=lambda s: s @ guess)
+    np.testing.assert_allclose(s0, nearest, rtol=0, atol=1e-10)
+
+
+def test_the_start_rule_follows_a_slip_above_slip_stop():
+    """A slide whose slip exceeds SLIP_STOP starts under way (phase 0) along the slip; at or
+    below SLIP_STOP it starts (phase 1) by the rule from rest, in the consistent direction of
+    its state."""
+    p = dataclasses.replace(P0, mu=_rest_ratio(SLOPE) / 1.2)
+    model = ReferenceModel(p, SLOPE)
+    y = _full(REST)
+    model.slide_from_rolling(y, core.MODE_A)
+    d = np.array([0.6, -0.8])
+    for speed in (2.0 * core.SLIP_STOP, 1e-3):
+        ys = y.copy()
+        ys[core.I_DX : core.I_DY + 1] += speed * d  # v_t moves one for one with Ẋ, Ẏ
+        vt = model.slip_velocity(ys, core.MODE_SA)
+        s = model.slide_start(ys, core.MODE_SA)
+        assert s[2] == 0.0
+        np.testing.assert_allclose(s[:2], vt / np.hypot(*vt), rtol=0, atol=1e-15)
+    ys = y.copy()
+    ys[core.I_DX : core.I_DY + 1] += 0.5 * core.SLIP_STOP * d
+    s = model.slide_start(ys, core.MODE_SA)
+    assert s[2] == 1.0
+    a = _tangential_acc(model, ys, core.MODE_SA, s)
+    assert abs(a[0] * s[1] - a[1] * s[0]) <= 1e-9 * np.hypot(*a) and a @ s[:2] > 0.0
 
 
 # ----------------------------------------------------------------------------- carried s0
-def test_the_slide_direction_is_carried_across_calls():
-    """A slide split into calls carries its s0 (`ReferenceRobot.slip`) and ends where one call
-    ends; a call that ends off a slide clears it."""
+def test_the_slide_state_is_carried_across_calls():
+    """A slide split into calls carries its state (s0 and phase, `ReferenceRobot.slip`): a
+    call that starts in a slide goes on along the carried s0, in its phase, and the split run
+    agrees with the one in a single call; a call that ends off a slide clears it."""
     robot, p, _ = _slope_slide()
-    s0 = robot.slip.copy()
+    start = robot.slip.copy()
+    assert start[2] == 1.0
+    # within the start phase (|v_t| < SLIP_STOP for a while) the next call goes on in the
+    # carried state, which the start rule at its own state would not give to the last bit
+    assert robot.advance(1e-6, 0.0, 0.0, 0.0) == "time"
+    model = ReferenceModel(p, SLOPE)
+    assert np.hypot(*model.slip_velocity(robot.y, robot.mode)) < core.SLIP_STOP
+    np.testing.assert_array_equal(robot.slip, start)
+    assert model.slide_start(robot.y, robot.mode) != tuple(start)
     t_end = 4e-3
     assert robot.advance(t_end, 0.0, 0.0, 0.0) == "time" and robot.mode == core.MODE_SA
-    np.testing.assert_array_equal(robot.slip, s0)  # no re-aim on the way
+    assert robot.slip[2] == 0.0  # under way by now
     split, _, _ = _slope_slide()
     for t_stop in np.linspace(1e-3, t_end, 4):
         assert split.advance(t_stop, 0.0, 0.0, 0.0) == "time"
-        np.testing.assert_array_equal(split.slip, s0)
+        assert split.mode == core.MODE_SA and split.slip[2] == 0.0
     scale = np.abs(robot.y).max()
     np.testing.assert_allclose(split.y, robot.y, rtol=1e-8, atol=1e-10 * scale)
+    np.testing.assert_allclose(split.slip, robot.slip, rtol=0, atol=1e-8)
     while robot.mode >= core.MODE_SA:  # on to the end of the slide
         ev = robot.advance(0.1, 0.0, 0.0, 0.0)
         assert ev not in TERMINAL
-        assert (np.hypot(*robot.slip) > 0.0) == (robot.mode >= core.MODE_SA)
+        assert (np.hypot(*robot.slip[:2]) > 0.0) == (robot.mode >= core.MODE_SA)
     np.testing.assert_array_equal(robot.slip, 0.0)
