@@ -59,6 +59,24 @@ state) when that rolling state would carry load again; a foot whose gap closes i
 touches down (a plastic impact onto its rolling state). Rolling states integrate the first
 ten state components, flight all fourteen, sliding twelve (Z and Ż follow from the contact).
 
+With a finite Coulomb coefficient μ (``params.mu``; inf, the default, is the no-slip contact
+and changes nothing) a rolling single-support contact slides when its force leaves the cone
+|F_t| <= μ F_z (guard `core.G_CONE`). The slide on the same geometry carries the kinetic
+friction −μ λ s0 along the slide's reference direction s0 exactly: M q̈ − Gᵀ λ = Q − h,
+J_n q̈ = −J̇_n q̇ with G = J_n − μ s0ᵀ J_t; J_n M⁻¹ Gᵀ <= 0 has no solution (Painlevé: a
+`DynamicsError`). s0 is held between events and carried across calls with its phase
+(`ReferenceRobot.slip`: s0_x, s0_y, phase; phase 1 while a slide that started from rest has
+|v_t| <= SLIP_STOP, 0 once it is under way). A slide's state is set by the start rule
+(`ReferenceModel.slide_start`): the slip's direction where |v_t| > SLIP_STOP, else the
+consistent slide nearest the force the rolling contact lacked (`ReferenceModel.
+consistent_direction`). Its guards 4..6 are the slip along s0 (v_t · s0), the turn margin
+tan(SLIP_ANGLE) v_t · s0 − |v_t × s0| (under way) and the start margin SLIP_STOP − |v_t|
+(starting); where one reaches zero the slide re-aims (s0 := v_t / |v_t|, under way) or, with
+|v_t| <= SLIP_STOP, the foot sticks (a plastic impact onto the rolling state; more than
+MAX_STICKS sticks within STICK_CHATTER of each other end the run, EV_FAIL_EVENTS). A stance
+switch or touchdown onto single support whose sticking impulse leaves the cone is a sliding
+impact instead (`ReferenceModel.sliding_impact`), onto the slide of the target.
+
 The continuous phases are integrated by `scipy.integrate.solve_ivp` with its terminal event
 functions for the guards, restarting at every event. The guards, the switching rules and the
 way the field schedule is applied are those of the compiled simulator (`simulate`).
@@ -118,6 +136,7 @@ _HEIGHT = tuple(getattr(_gk, f"height_{s}").py_func for s in "abcd")
 _A, _B, _C, _D, _DS = core.MODE_A, core.MODE_B, core.MODE_C, core.MODE_D, core.MODE_DS
 _FLIGHT = core.MODE_FLIGHT
 _SLIDE = core.MODE_SA  # sliding on the geometry of a..d: _SLIDE + 0..3
+_G_CONE = core.G_CONE  # guard slot of the friction cone of rolling single support
 _STANCE_A = (_A, _C, _DS)
 _STANCE_B = (_B, _D, _DS)
 _N_Y = core.N_Y
@@ -143,6 +162,12 @@ RESTICK = 1e-2
 #: of sliding along the flow (the watches for their minima).
 _RATE_STEP = 1e-7
 _EPS = float(np.finfo(float).eps)
+#: The start rule of a slide from rest: the consistent directions are bracketed on this many
+#: equal angles of the circle and each bracket bisected this many times.
+_START_ANGLES = 72
+_START_BISECTIONS = 60
+#: tan(SLIP_ANGLE): the turn margin of a slide under way, tan(SLIP_ANGLE) v_t · s0 − |v_t × s0|.
+_TAN_SLIP = math.tan(core.SLIP_ANGLE)
 #: Under lagging coils the static state of ds jumps to the end of its call only once every
 #: coil axis is this close to its command, in units of k_m (the dimensionless field P j).
 _COIL_SETTLED = 1e-13
@@ -235,6 +260,11 @@ class ReferenceModel:
         self.beta = float(slope)
         self.alpha = math.asin(params.L / params.H_B)
         self.coulomb = params.friction_model == "coulomb"
+        #: the foot's Coulomb coefficient μ; the friction cone and the kinetic friction of
+        #: sliding act only where it is finite (μ = inf: the no-slip contact, frictionless
+        #: unloaded sliding)
+        self.mu = float(params.mu)
+        self.cone = math.isfinite(self.mu)
         self.slot_coef = (params.c_r1, params.c_r2, params.c_r2)
         self.ds_slot_coef = (params.c_r1, params.c_r1, params.c_r2)
         self.b = np.zeros(3)
@@ -427,8 +457,16 @@ class ReferenceModel:
     def _law(self, y, mode: int, fs):
         """The friction state that a call uses: None or a tuple of 3.
 
-        None with the regularised law, in flight and sliding (no Coulomb slots).
+        None with the regularised law, in flight and sliding with μ = inf (no Coulomb
+        slots). Sliding with a finite μ: the slide's state (s0_x, s0_y, phase), ``fs`` where
+        its s0 is nonzero (a pair is s0 under way: phase 0), else by the start rule
+        (`slide_start`).
         """
+        if mode >= _SLIDE and self.cone:
+            if fs is not None and len(fs) in (2, 3) and (fs[0] != 0.0 or fs[1] != 0.0):
+                phase = float(fs[2]) if len(fs) == 3 else 0.0
+                return (float(fs[0]), float(fs[1]), phase)
+            return self.slide_start(y, mode)
         if not self.coulomb or mode > _DS:
             return None
         if fs is None:
@@ -455,6 +493,10 @@ class ReferenceModel:
         if hit is not None:
             return hit
         self.evaluations += 1
+        if mode >= _SLIDE and self.cone:
+            out = self._solve_slide(y, mode, fs)
+            self._keep(key, out)
+            return out
         stuck = self._stuck(mode, fs)
         try:
             q = self.coordinates(y, mode)
@@ -597,8 +639,11 @@ class ReferenceModel:
 
         Single support: each slot slips with the sign of its velocity, or is stuck (0) where
         that is exactly zero; then `friction_release`. Double support: `ds_friction_state`.
-        (1, 1, 1) in flight, sliding and in ds with the regularised law.
+        (1, 1, 1) in flight, sliding with μ = inf and in ds with the regularised law; sliding
+        with a finite μ the slide's state (s0_x, s0_y, phase) of the start rule (`slide_start`).
         """
+        if mode >= _SLIDE and self.cone:
+            return self.slide_start(y, mode)
         if mode > _DS or (mode == _DS and not self.coulomb):
             return (1.0, 1.0, 1.0)
         if mode == _DS:
@@ -761,8 +806,14 @@ class ReferenceModel:
 
         In double support the five multipliers are A's three components and B's along i1 and
         k (B's lateral component is not determined separately and is counted in A's).
-        ``fs`` as in `kkt`.
+        Sliding with a finite μ: (−μ λ s0, λ), the kinetic friction along the slide's
+        reference direction. ``fs`` as in `kkt` (sliding: the slide's state, by default the
+        start rule's: s0 = v_t / |v_t| wherever |v_t| > SLIP_STOP).
         """
+        if mode >= _SLIDE and self.cone:
+            s0 = self._law(y, mode, fs)
+            lam = float(self.kkt(y, mode, s0)[3][0])
+            return np.array([-self.mu * lam * s0[0], -self.mu * lam * s0[1], lam])
         q, _, _, lam = self.kkt(y, mode, fs)
         return self.total(q[3], mode, lam)
 
@@ -821,7 +872,7 @@ class ReferenceModel:
 
     # ------------------------------------------------------------------ guards and energy
     def guard(self, y, mode: int, k: int, fs=None) -> float:
-        """Guard k (0..6) of the contact state; an event is a fall from > 0 to <= 0.
+        """Guard k (0..7) of the contact state; an event is a fall from > 0 to <= 0.
 
         a: φ (impact), α − φ (-> c), pitch margin of leg A, normal force. c: φ − α (-> a),
         roll_limit − φ (fall), pitch margin, normal force. b, d mirrored. ds: −φ̈ with A's
@@ -840,11 +891,24 @@ class ReferenceModel:
 
         Flight: the gaps of feet A and B (`gap`: touchdown), the pitch margins of legs A and
         B, roll_limit − |φ| (falls). Sliding on a geometry: guards 0..2 of its rolling state,
-        the normal force λ (-> flight) and `restick_margin` (-> stick).
+        the normal force λ (-> flight) and, with μ = inf, `restick_margin` (-> stick), guards 5
+        and 6 +1; with a finite μ (``fs`` is the slide's state (s0_x, s0_y, phase) there) the
+        slip guards: 4 is the slip along the slide's reference direction, v_t · s0 (the slip
+        stops); 5 is +1 while the slide starts (phase 1), and under way (phase 0) the turn
+        margin tan(SLIP_ANGLE) v_t · s0 − |v_t × s0| (the slip turns SLIP_ANGLE away from s0;
+        v_t × s0 = v_x s0_y − v_y s0_x); 6 is the start margin SLIP_STOP − |v_t| while the
+        slide starts (the slip gets under way) and +1 under way (`slip_guards`).
+
+        7 (`core.G_CONE`): the friction cone of a rolling single-support contact with a finite
+        μ, μ F_z − |F_t| of its contact force F (-> sliding); +1 elsewhere (ds, flight,
+        sliding, μ = inf).
         """
         pr = self.params
-        if k == core.G_CONE:
-            return 1.0
+        if k == _G_CONE:
+            if not self.cone or mode >= _DS:
+                return 1.0
+            lam = self.kkt(y, mode, fs)[3]
+            return self.mu * float(lam[2]) - math.hypot(float(lam[0]), float(lam[1]))
         if mode == _FLIGHT:
             if k < 2:
                 return self.gap(y, k)
@@ -857,7 +921,9 @@ class ReferenceModel:
             if k < 3:
                 return self.guard(y, geometry(mode), k)  # kinematic: reads the angles only
             if k == 3:
-                return self.normal_force(y, mode)
+                return self.normal_force(y, mode, fs)
+            if self.cone:
+                return self.slip_guards(y, mode, self._law(y, mode, fs))[k - 4]
             if k == 4:
                 return self.restick_margin(y, mode)
             return 1.0
@@ -966,8 +1032,279 @@ class ReferenceModel:
         N = self.normal_force(y_r, st, self.friction_state(y_r, st))
         return RESTICK * self.params.m_total * self.params.g - N
 
+    # ------------------------------------------------------------------ the friction cone
+    def contact_jacobian(self, geo: int, q) -> np.ndarray:
+        """The full 3×7 contact Jacobian of geometry ``geo`` (a..d): rows J_x, J_y, J_n."""
+        J = np.empty((3, 7))
+        _JACOBIAN[geo](q, self.p, J)
+        return J
+
+    def contact_jdot(self, geo: int, q, qd) -> np.ndarray:
+        """J̇ q̇ (3) of the full contact Jacobian of geometry ``geo``."""
+        out = np.empty(3)
+        _JDOT[geo](q, qd.tolist(), self.p, out)
+        return out
+
+    @staticmethod
+    def slip(J, qd) -> np.ndarray:
+        """v_t = J_t q̇ (2, m/s): the slip velocity of the material contact point."""
+        return J[:2] @ qd
+
+    def slip_velocity(self, y, mode: int) -> np.ndarray:
+        """v_t (2, m/s) of a sliding (or rolling: zero) state: J_t q̇ of its geometry."""
+        q = self.coordinates(y, mode)
+        qd = self.velocities(y, mode, q)
+        return self.slip(self.contact_jacobian(geometry(mode), q), qd)
+
+    def slip_guards(self, y, mode: int, fs) -> tuple:
+        """The slip guards (g4, g5, g6) of a slide with a finite μ in the state ``fs``.
+
+        ``fs`` = (s0_x, s0_y, phase). g4 = v_t · s0; starting (phase != 0): g5 = +1, g6 =
+        SLIP_STOP − |v_t|; under way (phase 0): g5 = tan(SLIP_ANGLE) v_t · s0 − |v_t × s0|,
+        g6 = +1.
+        """
+        vt = self.slip_velocity(y, mode)
+        vx, vy = float(vt[0]), float(vt[1])
+        along = vx * fs[0] + vy * fs[1]
+        if fs[2] != 0.0:
+            return along, 1.0, core.SLIP_STOP - math.hypot(vx, vy)
+        return along, _TAN_SLIP * along - abs(vx * fs[1] - vy * fs[0]), 1.0
+
+    def _slide_parts(self, y, mode: int):
+        """(q, q̇, M, f = Q − h, J (3×7), J̇ q̇ (3)) of a sliding state."""
+        q = self.coordinates(y, mode)
+        qd = self.velocities(y, mode, q)
+        geo = geometry(mode)
+        M = np.empty((7, 7))
+        h = np.empty(7)
+        _MASS_MATRIX(q, self.p, M)
+        _BIAS(q, qd.tolist(), self.p, self.beta, h)
+        f = self.generalized_forces(mode, q, qd) - h
+        return q, qd, M, f, self.contact_jacobian(geo, q), self.contact_jdot(geo, q, qd)
+
+    def _slide_accel(self, M, f, J, jd, s_hat, mu: float):
+        """(q̈, λ) of a slide with the kinetic friction −μ λ ŝ (ŝ = ``s_hat``, a unit 2-vector).
+
+        M q̈ − Gᵀ λ = f with G = J_n − μ (ŝ_x J_x + ŝ_y J_y), and J_n q̈ = −J̇_n q̇: with
+        a = M⁻¹ f and b = M⁻¹ Gᵀ, λ = −(J̇_n q̇ + J_n a) / (J_n b) and q̈ = a + b λ.
+
+        Raises:
+            DynamicsError: J_n M⁻¹ Gᵀ <= 0, where the contact problem has no solution
+                (Painlevé), or a singular or non-finite system.
+        """
+        G = J[2] - mu * (s_hat[0] * J[0] + s_hat[1] * J[1])
+        try:
+            X = np.linalg.solve(M, np.column_stack([f, G]))
+        except (np.linalg.LinAlgError, ValueError) as err:
+            raise DynamicsError(str(err)) from err
+        w = float(J[2] @ X[:, 1])
+        if not w > 0.0:
+            raise DynamicsError(
+                f"no solution of the sliding contact (Painlevé): J_n M⁻¹ Gᵀ = {w:.3g} <= 0"
+            )
+        lam = -(float(jd[2]) + float(J[2] @ X[:, 0])) / w
+        qdd = X[:, 0] + lam * X[:, 1]
+        if not (math.isfinite(lam) and np.all(np.isfinite(qdd))):
+            raise DynamicsError("non-finite accelerations")
+        return qdd, lam
+
+    def _solve_slide(self, y, mode: int, s0):
+        """`_solve` of a slide with a finite μ and reference direction s0: (q, q̇, q̈, [λ], 0).
+
+        The friction acts along s0 exactly (``s0`` = the slide's state; its phase is not used).
+        """
+        try:
+            q, qd, M, f, J, jd = self._slide_parts(y, mode)
+        except (ValueError, ZeroDivisionError) as err:
+            raise DynamicsError(str(err)) from err
+        qdd, lam = self._slide_accel(M, f, J, jd, (s0[0], s0[1]), self.mu)
+        return (q, qd, qdd, np.array([lam]), np.zeros(_N_SLOTS))
+
+    def slide_start(self, y, mode: int) -> tuple:
+        """The start rule of a slide at y: its state (s0_x, s0_y, phase), s0 a unit vector.
+
+        Where the foot slips (|v_t| > SLIP_STOP): s0 = v_t / |v_t|, under way (phase 0).
+        Otherwise the slide starts (phase 1) from the rolling contact of the same geometry at
+        the same q and speeds u (its friction state from the velocities): where its force F
+        has a tangential part, s0 is the consistent slide nearest the guess −F_t / |F_t|, the
+        direction of the force that the rolling contact lacked (`consistent_direction`; the
+        guess itself where no slide is consistent); where F_t = 0 or the rolling dynamics
+        fail, the direction of the frictionless slide's tangential acceleration J_t q̈ +
+        J̇_t q̇, and (1, 0) where that is zero too.
+
+        Raises:
+            DynamicsError: as `_slide_accel` (a Painlevé state on the way).
+        """
+        try:
+            _, qd, M, f, J, jd = self._slide_parts(y, mode)
+        except (ValueError, ZeroDivisionError) as err:
+            raise DynamicsError(str(err)) from err
+        vt = self.slip(J, qd)
+        vx, vy = float(vt[0]), float(vt[1])
+        v = math.hypot(vx, vy)
+        if v > core.SLIP_STOP:
+            return (vx / v, vy / v, 0.0)
+        try:
+            F = self.contact_force(y, geometry(mode))  # the rolling contact at the same q, u
+            ft = math.hypot(float(F[0]), float(F[1]))
+        except DynamicsError:
+            ft = math.nan
+        if ft > 0.0 and math.isfinite(ft):
+            guess = (-float(F[0]) / ft, -float(F[1]) / ft)
+            try:
+                sx, sy = self.consistent_direction(M, f, J, jd, guess)
+            except DynamicsError:
+                sx, sy = guess
+            return (sx, sy, 1.0)
+        qdd, _ = self._slide_accel(M, f, J, jd, (1.0, 0.0), 0.0)
+        a = J[:2] @ qdd + jd[:2]
+        na = math.hypot(float(a[0]), float(a[1]))
+        if not na > 0.0:
+            return (1.0, 0.0, 1.0)
+        return (float(a[0]) / na, float(a[1]) / na, 1.0)
+
+    def consistent_direction(self, M, f, J, jd, guess) -> tuple:
+        """The direction s in which a contact at rest starts to slide, nearest ``guess``.
+
+        The slide with the kinetic friction −μ λ s of the KKT system M q̈ − Gᵀ λ = f,
+        J_n q̈ = −J̇_n q̇ (G = J_n − μ s_x J_x − μ s_y J_y) is linear in s through the
+        contact's operator W = J M⁻¹ Jᵀ (3×3) and its free acceleration a0 = J M⁻¹ f + J̇ q̇:
+        λ(s) = −a0_n / (W_nn − μ W_n·s) (none where the denominator is <= 0: then a_t is
+        taken as 0) and a_t(s) = a0_t + λ (W_tn − μ W_tt s). The slide is consistent where
+        a_t(s) = α s with α > 0 and λ > 0. The roots of a_t × s = a_x s_y − a_y s_x on the
+        circle are bracketed on `_START_ANGLES` equal angles from the guess's angle (a
+        bracket where the sign, <= 0 or > 0, changes, or the value at its upper end is 0) and
+        bisected `_START_BISECTIONS` times; of the consistent ones (a_t · s > 0 and λ > 0 at
+        the bracket's midpoint) the one with the largest s · guess is returned, and ``guess``
+        where there is none (no slide is consistent: a frictional paradox).
+
+        Raises:
+            DynamicsError: a singular mass matrix.
+        """
+        try:
+            X = np.linalg.solve(M, np.column_stack([f, J.T]))
+        except (np.linalg.LinAlgError, ValueError) as err:
+            raise DynamicsError(str(err)) from err
+        W = (J @ X[:, 1:]).tolist()
+        a0 = (J @ X[:, 0] + jd).tolist()
+        mu = self.mu
+
+        def turn(th):
+            """(a_t × s, a_t · s, λ) of the slide along s = (cos θ, sin θ)."""
+            sx, sy = math.cos(th), math.sin(th)
+            den = W[2][2] - mu * (W[2][0] * sx + W[2][1] * sy)
+            if not den > 0.0:
+                return 0.0, 0.0, math.nan
+            lam = -a0[2] / den
+            ax = a0[0] + lam * (W[0][2] - mu * (W[0][0] * sx + W[0][1] * sy))
+            ay = a0[1] + lam * (W[1][2] - mu * (W[1][0] * sx + W[1][1] * sy))
+            return ax * sy - ay * sx, ax * sx + ay * sy, lam
+
+        gx, gy = float(guess[0]), float(guess[1])
+        n = _START_ANGLES
+        step = 2.0 * math.pi / n
+        th0 = math.atan2(gy, gx)
+        best, best_s = -2.0, (gx, gy)
+        c0 = turn(th0)[0]
+        for k in range(1, n + 1):
+            th1 = th0 + 2.0 * math.pi * k / n
+            c1 = turn(th1)[0]
+            if (c0 <= 0.0) != (c1 <= 0.0) or c1 == 0.0:
+                lo, hi, c_lo = th1 - step, th1, c0
+                for _ in range(_START_BISECTIONS):
+                    mid = 0.5 * (lo + hi)
+                    c_mid = turn(mid)[0]
+                    if (c_mid <= 0.0) == (c_lo <= 0.0):
+                        lo, c_lo = mid, c_mid
+                    else:
+                        hi = mid
+                th = 0.5 * (lo + hi)
+                _, along, lam = turn(th)
+                if along > 0.0 and lam > 0.0:
+                    sx, sy = math.cos(th), math.sin(th)
+                    near = sx * gx + sy * gy
+                    if near > best:
+                        best, best_s = near, (sx, sy)
+            c0 = c1
+        return best_s
+
+    def slide_from_rolling(self, y, mode: int) -> int:
+        """Turn a rolling single-support state into the slide of its geometry, in place.
+
+        q, q̇ continuous: Ẋ, Ẏ of the rolling velocity map, set so that the slip v_t = J_t q̇
+        of the slide is exactly zero (the rolling contact point does not slip); Z, Ż slots 0.
+        Returns the slide's contact state.
+        """
+        slide = _SLIDE + geometry(mode)
+        q = self.coordinates(y, mode)
+        qd = self.velocities(y, mode, q)
+        y[10] = 0.0
+        y[13] = 0.0
+        y[11:13] = qd[4:6]
+        self.hold_slip(y, slide)
+        return slide
+
+    def hold_slip(self, y, mode: int) -> None:
+        """Set Ẋ, Ẏ of a sliding state so that its slip v_t is zero (to the last bit), in place.
+
+        The base columns of J_t are the identity, so v_t moves one for one with Ẋ, Ẏ; a few
+        corrections remove the roundoff of the rolling velocity map.
+        """
+        for _ in range(4):
+            vt = self.slip_velocity(y, mode)
+            if vt[0] == 0.0 and vt[1] == 0.0:
+                return
+            y[11:13] -= vt
+
+    def in_cone(self, lam) -> bool:
+        """Whether a force or impulse (3, platform frame) lies in the cone |λ_t| <= μ λ_z."""
+        return math.hypot(float(lam[0]), float(lam[1])) <= self.mu * float(lam[2])
+
+    def sliding_impact(self, y_pre, mode_old: int, target: int, lam_stick):
+        """The sliding plastic impact onto single-support state ``target`` (a..d).
+
+        Replaces a sticking impact whose impulse ``lam_stick`` (3) leaves the cone: with
+        d = Λ_t / |Λ_t| of the sticking impulse, at the q of the impact and with the
+        target's contact Jacobian J, G = J_n + μ (d_x J_x + d_y J_y), Λ_n = −(J_n q̇⁻) /
+        (J_n M⁻¹ Gᵀ) and q̇⁺ = q̇⁻ + M⁻¹ Gᵀ Λ_n; the impulse on the robot is
+        Λ_n (μ d_x, μ d_y, 1). q̇⁻ is that of ``mode_old``.
+
+        Returns:
+            (y⁺, Λ (3), slide mode): the post-impact state of the slide on the target's
+            geometry (Ẋ, Ẏ from q̇⁺, Z and Ż slots 0) and the impulse (N·s).
+
+        Raises:
+            DynamicsError: J_n M⁻¹ Gᵀ <= 0 or a non-finite result.
+        """
+        slide = _SLIDE + geometry(target)
+        try:
+            q = self.coordinates(y_pre, mode_old)
+            qdm = self.velocities(y_pre, mode_old, q)
+            y_out = np.array(y_pre, dtype=float)
+            y_out[10:] = 0.0
+            q = self.coordinates(y_out, target)
+            M = np.empty((7, 7))
+            _MASS_MATRIX(q, self.p, M)
+            J = self.contact_jacobian(geometry(target), q)
+            lt = math.hypot(float(lam_stick[0]), float(lam_stick[1]))
+            dx, dy = float(lam_stick[0]) / lt, float(lam_stick[1]) / lt
+            G = J[2] + self.mu * (dx * J[0] + dy * J[1])
+            b = np.linalg.solve(M, G)
+        except (np.linalg.LinAlgError, ValueError, ZeroDivisionError) as err:
+            raise DynamicsError(str(err)) from err
+        w = float(J[2] @ b)
+        if not w > 0.0:
+            raise DynamicsError(f"no sliding impact (Painlevé): J_n M⁻¹ Gᵀ = {w:.3g} <= 0")
+        lam_n = -float(J[2] @ qdm) / w
+        qdp = qdm + lam_n * b
+        if not (math.isfinite(lam_n) and np.all(np.isfinite(qdp))):
+            raise DynamicsError("non-finite sliding impact")
+        y_out[4:8] = qdp[:4]
+        y_out[11:13] = qdp[4:6]
+        return y_out, np.array([self.mu * dx * lam_n, self.mu * dy * lam_n, lam_n]), slide
+
     def guards(self, y, mode: int, fs=None) -> np.ndarray:
-        """All seven guard values (see `guard`)."""
+        """All the guard values (`core.N_GUARDS`; see `guard`)."""
         fs = self._law(y, mode, fs)
         return np.array([self.guard(y, mode, k, fs) for k in range(_N_GUARDS)])
 
@@ -1029,6 +1366,13 @@ class _Integrator:
         self.impulse_total = np.full(3, np.nan)  # their sum (3, platform frame)
         self.mode_pre = -1
         self.fs = (1.0, 1.0, 1.0)  # Coulomb friction state within one `advance` call
+        #: the state (s0_x, s0_y, phase) of a slide carried into the next `advance` call (a
+        #: finite μ; s0 = (0, 0): none, the start rule sets it). Sliding, ``fs`` is this state.
+        self.slip = (0.0, 0.0, 0.0)
+        #: the time of the last stick of a sliding foot (s; −inf: none) and how many sticks in
+        #: a row came within STICK_CHATTER of the one before (carried across calls)
+        self.t_stick = -math.inf
+        self.sticks = 0
         self.friction_events = 0
         pr = model.params
         fc = pr.coil_cutoff_hz
@@ -1207,10 +1551,15 @@ class _Integrator:
         stance pitch rate for the pitch margins, fs·v̇ for a slipping slot. In flight the
         gaps' rates (`ReferenceModel.gap_rate`), θ̇1, θ̇2 and φ̇; sliding, those of the
         rolling geometry and the rates of λ and of the re-stick margin along the flow (a
-        central difference). In single and double support with Coulomb friction, fs·v̇ of
-        each slipping slot (v̇ = θ̈1, θ̈2 or ψ̈ in ds). Each watch is (guard index, function of
-        the full state, direction of the zero crossing at a minimum); `_missed` reads them
-        after the integration.
+        central difference; with a finite μ guard 4 is the slip v_t · s0). With a finite μ the
+        slip guard of the slide's phase is watched too, through smooth functions with the
+        same minima, since the guard itself has a kink where a slide starts or re-aims (the
+        central difference there reads the wrong sign): under way the two branches
+        tan(SLIP_ANGLE) v_t · s0 ∓ v_t × s0 of the turn margin (guard 5 is the smaller),
+        while it starts −|v_t|² (guard 6 = SLIP_STOP − |v_t| falls with |v_t|). In single and
+        double support with Coulomb friction, fs·v̇ of each slipping slot (v̇ = θ̈1, θ̈2 or ψ̈
+        in ds). Each watch is (guard index, function of the full state, direction of the zero
+        crossing at a minimum); `_missed` reads them after the integration.
         """
         model = self.model
         out = []
@@ -1232,15 +1581,31 @@ class _Integrator:
             j = 4 if geo in _STANCE_A else 5
             out.append((2, lambda t, y, j=j: y[j], 0.0))
         if mode >= _SLIDE:
-            for k in (3, 4):
+            # λ and guard 4 (the re-stick margin, or the slip along s0)
+            funs = [(k, lambda y, k=k: model.guard(y, mode, k, fs)) for k in (3, 4)]
+            if model.cone and fs[2] == 0.0:  # the two branches of the turn margin
+                for sign in (1.0, -1.0):
 
-                def rate(t, y, k=k):
-                    d = _RATE_STEP * model.derivative(y, mode)
+                    def branch(y, sign=sign):
+                        vx, vy = (float(v) for v in model.slip_velocity(y, mode))
+                        along = vx * fs[0] + vy * fs[1]
+                        return _TAN_SLIP * along - sign * (vx * fs[1] - vy * fs[0])
+
+                    funs.append((5, branch))
+            elif model.cone:  # the slip's speed while the slide starts
+
+                def speed(y):
+                    vx, vy = (float(v) for v in model.slip_velocity(y, mode))
+                    return -(vx * vx + vy * vy)
+
+                funs.append((6, speed))
+            for k, fun in funs:
+
+                def rate(t, y, fun=fun):
+                    d = _RATE_STEP * model.derivative(y, mode, fs)
                     if self.lag:  # the field moves along the flow too
-                        return self._lag_rate(y, d, mode, k)
-                    return (model.guard(y + d, mode, k) - model.guard(y - d, mode, k)) / (
-                        2.0 * _RATE_STEP
-                    )
+                        return self._lag_rate(y, d, fun)
+                    return (fun(y + d) - fun(y - d)) / (2.0 * _RATE_STEP)
 
                 out.append((k, rate, 1.0))
             return out
@@ -1256,18 +1621,18 @@ class _Integrator:
                 out.append((4 + k, watch, 1.0))
         return out
 
-    def _lag_rate(self, y, d, mode, k) -> float:
-        """The central difference of guard k along the flow (step d of y) under lagging coils.
+    def _lag_rate(self, y, d, fun) -> float:
+        """The central difference of ``fun`` along the flow (step d of y) under lagging coils.
 
-        The coils' field of the model's field vector moves with the state, by ±_RATE_STEP ċ;
-        the model's field is left as it was.
+        ``fun`` is a function of the full state. The coils' field of the model's field vector
+        moves with the state, by ±_RATE_STEP ċ; the model's field is left as it was.
         """
         c = self._c_now
         dc = _RATE_STEP * self._coil_rate(c)
         self._use_coil(c + dc)
-        g_hi = self.model.guard(y + d, mode, k)
+        g_hi = fun(y + d)
         self._use_coil(c - dc)
-        g_lo = self.model.guard(y - d, mode, k)
+        g_lo = fun(y - d)
         self._use_coil(c)
         return (g_hi - g_lo) / (2.0 * _RATE_STEP)
 
@@ -1310,11 +1675,16 @@ class _Integrator:
         A segment starts with a new field, or just after a switch. In double support: a foot
         whose roll acceleration points out (g0 or g1 <= 0, the more negative first) or a pitch
         margin below 0; elsewhere any guard below 0 (a normal force below 0: the foot lifts;
-        a gap below 0 in flight: it touches down).
+        a gap below 0 in flight: it touches down). The slip guards 4..6 of a slide with a
+        finite μ are left to the integration: they start at 0, up to roundoff, as the slide
+        starts or re-aims, and count only where they cross zero within a step.
         """
         if mode == _DS and (g[0] <= 0.0 or g[1] <= 0.0):
             return 0 if g[0] <= g[1] else 1
-        below = np.flatnonzero(g < 0.0)
+        below = g < 0.0
+        if mode >= _SLIDE and self.model.cone:
+            below[4:7] = False
+        below = np.flatnonzero(below)
         return int(below[0]) if below.size else -1
 
     def _settle(self, y, mode, t):
@@ -1366,7 +1736,7 @@ class _Integrator:
         try:
             if mode == _DS and model.coulomb:
                 y[7] = model.yaw_rate(y)
-            self.fs = model.friction_state(y, mode)
+            self.fs = self._initial_state(y, mode)
             ev, mode = self._settle(y, mode, t)  # guards that the new field left violated
         except DynamicsError:
             return core.EV_FAIL_NONFINITE, mode, t
@@ -1510,6 +1880,18 @@ class _Integrator:
                 return ev2, mode, t
         return core.EV_TIME, mode, t
 
+    def _initial_state(self, y, mode) -> tuple:
+        """The friction state at the start of a call: sliding with a finite μ the carried one.
+
+        A slide goes on in the carried state (s0_x, s0_y, phase) `slip`; with no carried s0
+        ((0, 0)) it takes its state by the start rule (`ReferenceModel.slide_start`); every
+        other state its friction state from the velocities (`ReferenceModel.friction_state`).
+        """
+        s0 = self.slip
+        if mode >= _SLIDE and self.model.cone and (s0[0] != 0.0 or s0[1] != 0.0):
+            return (float(s0[0]), float(s0[1]), float(s0[2]))
+        return self.model.friction_state(y, mode)
+
     def _rest(self, y, mode, t, t_stop):
         """The static ds state (all slots stuck, at rest) under lagging coils, from t.
 
@@ -1649,6 +2031,20 @@ class _Integrator:
         self._store(t, y, mode)
         return ev, ev2, mode
 
+    def _cone_impact(self, y_pre, mode, target, y_new, lam):
+        """The sticking impact (y_new, lam) onto single support ``target``, or the sliding one.
+
+        With a finite μ and a sticking impulse outside the cone, `ReferenceModel.
+        sliding_impact` from (y_pre, mode) replaces it and the slide's state is set by the
+        start rule (the direction of the slip after the impact where it exceeds SLIP_STOP).
+        Returns (y⁺, Λ, new contact state, the slide's state or None).
+        """
+        model = self.model
+        if not model.cone or model.in_cone(lam):
+            return y_new, lam, target, None
+        y_new, lam, slide = model.sliding_impact(y_pre, mode, target, lam)
+        return y_new, lam, slide, model.slide_start(y_new, slide)
+
     def _note_impact(self, y_new, mode_new, lam):
         """Keep the multipliers Λ of an impact map and their sum."""
         self.impulse = lam
@@ -1680,9 +2076,22 @@ class _Integrator:
         return model.ds_friction_state(y, (kf, -1.0 if mu[kf] > 0.0 else 1.0))
 
     def _transition(self, y, mode, t, kev):
-        """Apply the discrete transition of guard ``kev`` at (t, y); y is updated in place."""
+        """Apply the discrete transition of guard ``kev`` at (t, y); y is updated in place.
+
+        With a finite μ: the cone guard of rolling single support starts the slide of its
+        geometry (from rest: v_t = 0, its state by the start rule); a slip guard (4, 5 or 6)
+        of a slide turns s0 to the slip's direction, under way (EV_FRICTION, the same
+        contact state), where |v_t| > SLIP_STOP or the start margin (6) fired with any slip,
+        and else sticks the foot (a plastic impact onto its rolling state, EV_STICK; the
+        sticks are counted, and more than MAX_STICKS in a row, each within STICK_CHATTER of
+        the one before, end the run with EV_FAIL_EVENTS); a touchdown or stance switch onto
+        single support whose sticking impulse leaves the cone is a sliding impact
+        (`_cone_impact`). Every new slide state (an edge switch of a slide too) takes its
+        state by the start rule.
+        """
         model = self.model
         new_mode = mode
+        slip = None  # a slide's s0 that this transition sets
         geo = geometry(mode)  # the rolling geometry of a single-support or sliding state
         if mode == _FLIGHT:
             if kev >= 2:
@@ -1690,8 +2099,10 @@ class _Integrator:
             # touchdown: a plastic impact onto the rolling state of the foot that touched
             new_mode = model.landing(y, kev)
             y_new, lam = model.impact(y, mode, new_mode)
+            target = new_mode
+            y_new, lam, new_mode, slip = self._cone_impact(y, mode, target, y_new, lam)
             y[:] = y_new
-            self._note_impact(y_new, new_mode, lam)
+            self._note_impact(y_new, target, lam)
             self.t_last_impact = t  # a strike of the other foot right after it: double support
             ev = core.EV_TOUCHDOWN
         elif mode >= _SLIDE and kev == 3:
@@ -1699,12 +2110,38 @@ class _Integrator:
             model.take_off(y, mode)
             self.t_lift = t
             new_mode, ev = _FLIGHT, core.EV_LIFTOFF
+        elif mode >= _SLIDE and 4 <= kev <= 6 and model.cone:
+            # the slip along s0 stopped, the slip turned away from s0, or it got under way:
+            # s0 follows the slip, or a plastic impact stops what is left of it
+            vt = model.slip_velocity(y, mode)
+            speed = math.hypot(float(vt[0]), float(vt[1]))
+            if speed > core.SLIP_STOP or (kev == 6 and speed > 0.0):
+                slip = (float(vt[0]) / speed, float(vt[1]) / speed, 0.0)
+                self.friction_events += 1
+                ev = core.EV_FRICTION
+            else:
+                if t - self.t_stick <= core.STICK_CHATTER:
+                    self.sticks += 1
+                    if self.sticks > core.MAX_STICKS:
+                        return core.EV_FAIL_EVENTS, mode  # stick and slip at once, again
+                else:
+                    self.sticks = 0
+                self.t_stick = t
+                y_new, lam = model.impact(y, mode, geo)
+                y[:] = y_new
+                self._note_impact(y_new, geo, lam)
+                new_mode, ev = geo, core.EV_STICK
         elif mode >= _SLIDE and kev == 4:
             # the foot would carry load again: a plastic impact stops its slip
             y_new, lam = model.impact(y, mode, geo)
             y[:] = y_new
             self._note_impact(y_new, geo, lam)
             new_mode, ev = geo, core.EV_STICK
+        elif kev == _G_CONE:
+            # the rolling contact's force left the friction cone: it slides from rest
+            new_mode = model.slide_from_rolling(y, mode)
+            slip = model.slide_start(y, new_mode)
+            ev = core.EV_SLIDE
         elif kev >= 4:
             # Coulomb friction: a slipping slot reached zero velocity (it sticks, with its
             # velocity exactly zero), or a stuck one can no longer be held (it slips on the
@@ -1737,6 +2174,8 @@ class _Integrator:
                 self.t_lift = t
                 ev = core.EV_LIFTOFF
             else:
+                if model.cone:  # the slide starts from rest: no slip from roundoff
+                    model.hold_slip(y, new_mode)
                 ev = core.EV_SLIDE
         elif kev == 2:
             return core.EV_FALL, mode
@@ -1764,12 +2203,15 @@ class _Integrator:
             self.t_last_impact = t
             if moving_in and not zeno:
                 new_mode, ev = target, core.EV_IMPACT
+                y_new, lam, new_mode, slip = self._cone_impact(self.y_pre, mode, target, y_new, lam)
             else:
                 y_new, lam = model.impact(self.y_pre, mode, _DS)
                 new_mode, ev = _DS, core.EV_DS_ENTER
             y[:] = y_new
-            self._note_impact(y_new, new_mode, lam)
-        if new_mode != mode:
+            self._note_impact(y_new, new_mode if new_mode < _SLIDE else target, lam)
+        if slip is not None:
+            self.fs = slip
+        elif new_mode != mode:
             self.fs = model.friction_state(y, new_mode)
         mode = new_mode
         if mode == _DS:
@@ -1801,6 +2243,11 @@ class ReferenceRobot:
         self.t = 0.0
         #: the multipliers Λ (N·s) of the new contact(s) at every stance switch reported
         self.multipliers: list[np.ndarray] = []
+        #: the state (s0_x, s0_y, phase) (3,) of the slide under way at the end of the last
+        #: call, carried into the next (a finite μ): its reference direction s0 and its phase
+        #: (1 while it starts, 0 under way); zero: none (a slide entered afresh, or a call
+        #: that starts sliding with no s0, takes it by the start rule)
+        self.slip = np.zeros(3)
 
     @property
     def coil(self) -> np.ndarray:
@@ -1857,12 +2304,21 @@ class ReferenceRobot:
 
         With ideal coils the field is the command, held; with a cut-off the coils' field
         follows it from `coil` through the first-order lag. A stance switch keeps its
-        multipliers Λ in `multipliers`.
+        multipliers Λ in `multipliers`. With a finite μ a slide's state (s0 and its phase) is
+        carried from call to call in `slip` (cleared where the call ends off a slide; a slip
+        of two values is s0 under way).
         """
-        self.integ.command(P_m, phi_m, psi_m)
-        ev, self.mode, self.t = self.integ.advance(self.y, self.mode, self.t, t_stop)
+        integ = self.integ
+        integ.command(P_m, phi_m, psi_m)
+        s = [float(v) for v in np.asarray(self.slip, dtype=float).reshape(-1)]
+        integ.slip = (s[0], s[1], s[2] if len(s) > 2 else 0.0)
+        ev, self.mode, self.t = integ.advance(self.y, self.mode, self.t, t_stop)
+        if integ.model.cone and self.mode >= _SLIDE:
+            self.slip = np.array(integ.fs, dtype=float)
+        else:
+            self.slip = np.zeros(3)
         if ev in (core.EV_IMPACT, core.EV_DS_ENTER):
-            self.multipliers.append(self.integ.impulse.copy())
+            self.multipliers.append(integ.impulse.copy())
         return core.EV_NAMES[ev]
 
     def take_records(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -1980,7 +2436,8 @@ def simulate(
 
     Returns:
         A `Trajectory`; ``stats`` holds ``steps``, ``rhs_evaluations`` (KKT solves),
-        ``friction_events`` (Coulomb stick and break-away events) and ``impulse``: per stance
+        ``friction_events`` (Coulomb stick and break-away events, and with a finite μ the
+        turns of a slide's reference direction) and ``impulse``: per stance
         switch, the impulse Λ (N·s) of the new contact(s) (3 components in the platform frame
         for an impact, 5 rows for double support: A's three, B's along i1 and k; their sums
         are ``impacts.impulse``).
@@ -2023,8 +2480,9 @@ def contact_forces(params, slope: float, Y, modes, B) -> np.ndarray:
     Row k of Y (n, 14) in contact state ``modes[k]`` with the field vector B[k] (platform
     frame, N·m); the friction state from the velocities (`ReferenceModel.friction_state`);
     in double support the total of both contacts (`ReferenceModel.contact_force`), in flight
-    0, sliding (0, 0, λ). nan where the dynamics fail. The reference's form of
-    `bigfoot_gym.sim.core.contact_forces`.
+    0, sliding (0, 0, λ) with μ = inf and (−μ λ s0, λ) with a finite μ (s0 of the start rule
+    at the state: the slip's direction wherever |v_t| > SLIP_STOP). nan where the dynamics
+    fail. The reference's form of `bigfoot_gym.sim.core.contact_forces`.
     """
     model = ReferenceModel(params, slope)
     F = np.full((len(Y), 3), np.nan)
