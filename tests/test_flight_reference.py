@@ -260,9 +260,12 @@ def _slide_state(rng, mode):
     return y
 
 
-def _newton_force(model, y, mode):
-    """m (a_G − g) from the reference's q̈: Newton's law for the whole robot (platform frame)."""
-    q, qd, qdd, _ = model.kkt(y, mode)
+def _newton_force(model, y, mode, fs=None):
+    """m (a_G − g) from the reference's q̈: Newton's law for the whole robot (platform frame).
+
+    ``fs``: the friction state of `ReferenceModel.kkt` (a slide's reference direction).
+    """
+    q, qd, qdd, _ = model.kkt(y, mode, fs)
     J = np.empty((3, 7))
     cb = np.empty(3)
     gk.com_jacobian.py_func(q, model.p, J)

@@ -30,6 +30,7 @@ from bigfoot_gym.actuation import HeelStrike
 from bigfoot_gym.sim import core
 from bigfoot_gym.sim.reference import make_robot
 from bigfoot_gym.sim.stepper import Stepper
+from tests.test_slip import _at_rest_on_one_foot
 
 P0 = BigFootParams()
 TIGHT = {"rtol": 1e-10, "atol": 1e-12}
@@ -104,15 +105,8 @@ def test_backends_agree_through_the_slip_episode_of_a_gait(tight):
 def _rest_start():
     """At rest on leg A's inner edge (φ = 1e-3) on a slope of 0.3 rad: the internal state, and
     the friction ratio |F_t| / N that its rolling contact needs (the core's force)."""
-    slope = 0.3
-    st = Stepper(P0, slope)
-    y0 = np.zeros(8)
-    y0[2] = 1e-3
-    st.reset(y0)
-    assert st.mode == core.MODE_A
-    F = np.empty(3)
-    assert core.contact_force(st.y, st.mode, st.p, slope, np.zeros(3), np.empty(core.W_SIZE), F)
-    return st.y.copy(), slope, math.hypot(F[0], F[1]) / F[2]
+    st, F = _at_rest_on_one_foot(math.inf, slope=0.3)
+    return st.y.copy(), 0.3, math.hypot(F[0], F[1]) / F[2]
 
 
 @pytest.mark.parametrize("tight", [False, True], ids=["core-default", "core-tight"])

@@ -39,25 +39,14 @@ from bigfoot_gym.sim.reference import (
     make_robot,
 )
 from bigfoot_gym.sim.simulate import simulate
+from tests.test_flight import MIRROR_MODE, mirror
+from tests.test_flight_reference import _newton_force
 
 P0 = BigFootParams()  # calibrated: Coulomb rolling friction, mu = inf
 #: at rest on the inner edge of foot A (contact state a), φ = 0.2 rad
 REST = [0.0, 0.0, 0.2, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
-MIRROR_MODE = {0: 1, 1: 0, 2: 3, 3: 2, 4: 4, 5: 5, 6: 7, 7: 6, 8: 9, 9: 8}
 SLOPE = 0.3  # rad: the slope of the slope tests
 TERMINAL = ("fall", "non_finite", "step_underflow", "too_many_steps", "too_many_events")
-
-
-def mirror(y):
-    """A <-> B mirror image of an internal state (reflection y -> -y of the platform frame)."""
-    y = np.asarray(y, dtype=float)
-    m = y.copy()
-    m[[0, 1]] = y[[1, 0]]
-    m[[4, 5]] = y[[5, 4]]
-    m[[2, 3, 6, 7]] = -y[[2, 3, 6, 7]]
-    m[core.I_Y] = -y[core.I_Y]
-    m[core.I_DY] = -y[core.I_DY]
-    return m
 
 
 def _hs(pulse_ms, area_ms):
@@ -105,20 +94,6 @@ def _tangential_acc(model, y, mode, s0):
     getattr(gk, f"contact_jacobian_{'abcd'[geo]}").py_func(q, model.p, J)
     getattr(gk, f"contact_jdot_{'abcd'[geo]}").py_func(q, qd.tolist(), model.p, jd)
     return J[:2] @ qdd + jd[:2]
-
-
-def _newton_force(model, y, mode, s0):
-    """m (a_G − g) from the reference's q̈: the ground force by Newton's law (platform frame)."""
-    q, qd, qdd, _ = model.kkt(y, mode, s0)
-    J = np.empty((3, 7))
-    cb = np.empty(3)
-    gk.com_jacobian.py_func(q, model.p, J)
-    gk.com_bias.py_func(q, qd.tolist(), model.p, cb)
-    m, g, beta = P0.m_total, P0.g, model.beta
-    F = m * (J @ qdd + cb)
-    F[0] -= m * g * math.sin(beta)
-    F[2] += m * g * math.cos(beta)
-    return F
 
 
 def _slope_slide(c_f1=None, hmax=math.inf, slope=SLOPE, ratio=1.2):
