@@ -447,7 +447,7 @@ def calibrate(
         "weights": dict(WEIGHTS),
         "structure": {
             "H_B": base.H_B,
-            "roll_limit": base.roll_limit,
+            "foot_outer": base.foot_outer,
             "pitch_limit": base.pitch_limit,
             "friction_model": base.friction_model,
             "leg_damping": base.leg_damping,

@@ -91,6 +91,10 @@ def kernel_specs(d: sym.Derivation | None = None) -> list[KernelSpec]:
             KernelSpec(f"contact_jacobian_{s}", ("q", "p"), d.contact_jacobian[s]),
             KernelSpec(f"contact_jdot_{s}", ("q", "qd", "p"), d.contact_jdot[s]),
         ]
+    for s in sym.OUTER_EDGES:
+        specs.append(
+            KernelSpec(f"tip_margin_{s}", ("q", "p", "beta"), sp.Matrix([d.tip_margin[s]]), "scalar")
+        )
     return specs
 
 
@@ -548,14 +552,14 @@ def _render_dynamics(d: sym.Derivation, state: str, printer: _Printer) -> str:
 def _fused_dispatcher() -> str:
     args = ", ".join(FUSED_ARGS)
     lines = ["@njit(cache=True)", f"def dyn(state, {args}):"]
-    lines.append('    """Generated: reduced dynamics for contact state 0..4 (a, b, c, d, ds)."""')
+    lines.append('    """Generated: reduced dynamics for contact state 0..6 (a..f, ds)."""')
     for k, s in enumerate((*sym.STATE_NAMES, "ds")):
         kw = "if" if k == 0 else "elif"
         lines.append(f"    {kw} state == {k}:")
         lines.append(f"        return dyn_{s}({args})")
     lines.append(f"    return dyn_a({args})")
     lines += ["", "", "@njit(cache=True)", f"def sys(state, {args}):"]
-    lines.append('    """Generated: the unsolved reduced system for contact state 0..3."""')
+    lines.append('    """Generated: the unsolved reduced system for contact state 0..5 (a..f)."""')
     for k, s in enumerate(sym.STATE_NAMES):
         kw = "if" if k == 0 else "elif"
         lines.append(f"    {kw} state == {k}:")

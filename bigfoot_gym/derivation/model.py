@@ -24,8 +24,11 @@ moment, impact map) with the readings of ``docs/model.md``:
   positions in a frame turned 180° about k (x = −X, y = −Y), so that forward and uphill are +x.
 
 Contact states (integer codes used everywhere): ``a`` = 0 (leg-A inner edge), ``b`` = 1
-(leg-B inner edge), ``c`` = 2 (leg-A curved sole), ``d`` = 3 (leg-B curved sole), and
-``ds`` = 4 (double support on both inner edges, not in the paper).
+(leg-B inner edge), ``c`` = 2 (leg-A curved sole), ``d`` = 3 (leg-B curved sole), ``e`` = 4
+(leg-A outer edge), ``f`` = 5 (leg-B outer edge) and ``ds`` = 6 (double support on both inner
+edges); the outer edges and ds are not in the paper. The outer edge is the circle where the
+sole sphere meets the foot's outer face at lateral offset ``foot_outer``, of radius
+``H_o = sqrt(H_B**2 - foot_outer**2)``: the inner edge's geometry with ``L -> foot_outer``.
 """
 
 from __future__ import annotations
@@ -54,10 +57,12 @@ U4 = sp.Matrix([dth1, dth2, dphi, dpsi])
 P = {name: sp.Symbol(name, positive=True) for name in PARAM_NAMES}
 m_A, m_B, m_C = P["m_A"], P["m_B"], P["m_C"]
 L, H_B, L_G, H_G, g = P["L"], P["H_B"], P["L_G"], P["H_G"], P["g"]
-# The inner-edge radius is not a free parameter (docs/model.md, "Geometry").
+L_o = P["foot_outer"]
+# The radii of the inner and outer edges are not free parameters (docs/model.md, "Geometry").
 H = sp.sqrt(H_B**2 - L**2)
+H_o = sp.sqrt(H_B**2 - L_o**2)
 
-STATE_NAMES = ("a", "b", "c", "d")
+STATE_NAMES = ("a", "b", "c", "d", "e", "f")
 
 
 # --------------------------------------------------------------------------------------
@@ -145,11 +150,14 @@ def _velocity(r):
 # Vector from D to the contact point, and the angular velocity of the body that carries it.
 # a: leg-A inner edge, lowest point of the circle of radius H centred at D - L j2.
 # c: leg-A curved sole, lowest point of the sphere of radius H_B centred at D.
+# e: leg-A outer edge, lowest point of the circle of radius H_o centred at D - L_o j2.
 CONTACT = {
     "a": (-L * j2 - H * k2, w_A),
     "b": (L * j2 - H * k2, w_B),
     "c": (-H_B * k_s, w_A),
     "d": (-H_B * k_s, w_B),
+    "e": (-L_o * j2 - H_o * k2, w_A),
+    "f": (L_o * j2 - H_o * k2, w_B),
 }
 # Height of D above the walking surface in each state (the k-component of the rolling
 # constraint, integrated; the paper's Z formulas are the hip heights Z_D -/+ L sin φ).
@@ -158,9 +166,13 @@ HEIGHT = {
     "b": -L * sp.sin(phi) + H * sp.cos(phi),
     "c": H_B,
     "d": H_B,
+    "e": L_o * sp.sin(phi) + H_o * sp.cos(phi),
+    "f": -L_o * sp.sin(phi) + H_o * sp.cos(phi),
 }
 # Which leg carries the stance foot (0 = A, 1 = B).
-STANCE_LEG = {"a": 0, "b": 1, "c": 0, "d": 1}
+STANCE_LEG = {"a": 0, "b": 1, "c": 0, "d": 1, "e": 0, "f": 1}
+# The outer edges, and the side on which their foot's inboard lies (+j2 for A, −j2 for B).
+OUTER_EDGES = {"e": 1, "f": -1}
 
 
 @dataclass
@@ -182,6 +194,7 @@ class Derivation:
     contact_jacobian: dict = field(default_factory=dict)
     contact_jdot: dict = field(default_factory=dict)
     height: dict = field(default_factory=dict)
+    tip_margin: dict = field(default_factory=dict)
     ds_map: sp.Matrix | None = None
     ds_bias: sp.Matrix | None = None
     ds_jacobian: sp.Matrix | None = None
@@ -229,6 +242,21 @@ def _double_support_map() -> tuple[sp.Matrix, sp.Matrix]:
     i1_0 = i1.subs(phi, 0)
     J = sp.Matrix.vstack(Ja, i1_0.T * Jb, k_s.T * Jb)
     return B, J
+
+
+def _tip_margin(com: sp.Matrix, state: str, side: int) -> sp.Expr:
+    """How far (m) the centre of mass lies inboard of the outer edge of ``state`` (e or f).
+
+    The robot pivots on the edge's lowest point C; the tipping axis is the edge's tangent
+    there, t = j2 × k (in the platform plane), and n = K × t is its horizontal normal (K the
+    space vertical), which points along +j2's horizontal part. The margin
+    side·(r_G − r_C)·n/|n| is positive while gravity rolls the robot back off the edge and
+    falls through 0 when the centre of mass passes over the edge.
+    """
+    t = j2.cross(k_s)
+    n = K_space.cross(t)
+    lever = ((com - r_D) - CONTACT[state][0]).subs({X: 0, Y: 0, Z: 0})  # X, Y, Z cancel
+    return side * (lever.T * n)[0] / sp.sqrt((n.T * n)[0])
 
 
 def derive() -> Derivation:
@@ -287,6 +315,8 @@ def derive() -> Derivation:
         # J̇ q̇ of the contact point (for the KKT form of the reference implementation).
         d.contact_jdot[s] = _time_derivative(d.contact_jacobian[s] * QD, FULL_RATES)
         d.height[s] = HEIGHT[s]
+    for s, side in OUTER_EDGES.items():
+        d.tip_margin[s] = _tip_margin(com, s, side)
     B_ds, J_ds = _double_support_map()
     d.ds_map = B_ds
     u_ds = sp.Matrix([dth1, dth2])

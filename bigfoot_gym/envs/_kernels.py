@@ -34,7 +34,7 @@ import numpy as np
 from numba import njit, prange, types
 
 from bigfoot_gym.actuation import pulse as ap
-from bigfoot_gym.model.params import P_roll_limit
+from bigfoot_gym.model.params import P_pitch_limit
 from bigfoot_gym.sim import calls
 from bigfoot_gym.sim.calls import advance_at
 from bigfoot_gym.sim.contacts import reset_contact_stats
@@ -392,10 +392,14 @@ def observe(y, mode, t, beta, phase, out):
 
 @njit(cache=True)
 def fall_cause(y, p):
-    """Which limit a fall's state y is on (FALL_*): the roll limit, else the larger pitch."""
-    if abs(y[I_PHI]) >= p[P_roll_limit] * (1.0 - 1e-9):
-        return FALL_ROLL
-    return FALL_PITCH_A if abs(y[I_TH1]) >= abs(y[I_TH2]) else FALL_PITCH_B
+    """What a fall's state y crossed (FALL_*): a leg's pitch limit, else the roll (the robot
+    tipped over an outer edge or lies on its side)."""
+    pl = p[P_pitch_limit]
+    m1 = pl - abs(y[I_TH1])
+    m2 = pl - abs(y[I_TH2])
+    if min(m1, m2) <= 1e-9 * pl:
+        return FALL_PITCH_A if m1 <= m2 else FALL_PITCH_B
+    return FALL_ROLL
 
 
 @njit(cache=True)

@@ -11,6 +11,8 @@ the state and the RNG.
 
 from __future__ import annotations
 
+import functools
+
 import logging
 import math
 import numbers
@@ -60,14 +62,13 @@ CONTACT_COLUMNS = (
     ("max_normal_impulse", kernels.OUT_IMPULSE_MAX),
     ("airtime", kernels.OUT_AIRTIME),
 )
-#: ``info["contact_states"]`` of each bitmask of visited contact states (bit k: state k).
-CONTACT_STATES = tuple(
-    tuple(name for k, name in enumerate(core.MODE_NAMES) if mask >> k & 1)
-    for mask in range(1 << len(core.MODE_NAMES))
-)
+@functools.lru_cache(maxsize=1024)
+def contact_states(mask: int) -> tuple[str, ...]:
+    """``info["contact_states"]`` of a bitmask of visited contact states (bit k: state k)."""
+    return tuple(name for k, name in enumerate(core.MODE_NAMES) if mask >> k & 1)
 #: ``info["termination_reason"]`` of a fall, by what it crossed (`kernels.FALL_*`).
 FALL_REASONS = {
-    kernels.FALL_ROLL: "the roll |φ| reached roll_limit (the foot tipped over its outer edge)",
+    kernels.FALL_ROLL: "the robot tipped over a foot's outer edge or lies on its side (|φ| = π/2)",
     kernels.FALL_PITCH_A: "leg A's pitch |θ1| reached pitch_limit (the contact left its sole)",
     kernels.FALL_PITCH_B: "leg B's pitch |θ2| reached pitch_limit (the contact left its sole)",
 }
@@ -772,7 +773,7 @@ class BigFootEnv(gym.Env):
         info["pulse"] = {k: row[j] for k, j in PULSE_COLUMNS}
         info.update({k: row[j] for k, j in CONTACT_COLUMNS})
         info["stance_switches"] = int(row[kernels.OUT_SWITCHES])
-        info["contact_states"] = CONTACT_STATES[int(row[kernels.OUT_CONTACTS])]
+        info["contact_states"] = contact_states(int(row[kernels.OUT_CONTACTS]))
         return info
 
     def _reason(self, code: int, event: str, fall: float) -> str:
@@ -823,7 +824,7 @@ class BigFootEnv(gym.Env):
         cols["stance_switches"] = out[:, kernels.OUT_SWITCHES].astype(np.int64)
         visited = np.empty(n, dtype=object)
         for i, mask in enumerate(out[:, kernels.OUT_CONTACTS].astype(np.int64).tolist()):
-            visited[i] = CONTACT_STATES[mask]  # one by one: a tuple is one object here
+            visited[i] = contact_states(mask)  # one by one: a tuple is one object here
         cols["contact_states"] = visited
         return cols
 

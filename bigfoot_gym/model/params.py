@@ -178,8 +178,9 @@ class BigFootParams:
 
     Raises:
         ValueError: If a field is not a finite real number within its range, a mass or inertia
-            is not strictly positive, ``L >= H_B``, a body's principal inertias violate the
-            triangle inequality, or an option is not one of its allowed values.
+            is not strictly positive, ``L >= H_B``, ``foot_outer`` is not in (L, H_B), a
+            body's principal inertias violate the triangle inequality, or an option is not one
+            of its allowed values.
     """
 
     # Masses.
@@ -211,6 +212,15 @@ class BigFootParams:
         "read as a radius)",
         (1e-3, 5e-2),
         "measured",
+    )
+    foot_outer: float = _number(
+        7.708465e-3,
+        "m",
+        "lateral offset of each foot's outer face from the shaft centre D: the sole sphere ends "
+        "there in the outer edge, a circle of radius sqrt(H_B**2 - foot_outer**2) on which the "
+        "robot pivots beyond the roll asin(foot_outer/H_B)",
+        (1e-4, 5e-2),
+        "convention",
     )
     L_G: float = _number(
         _CAL["L_G"],
@@ -277,13 +287,6 @@ class BigFootParams:
         "convention",
     )
     # Fall criteria.
-    roll_limit: float = _number(
-        1.3,
-        "rad",
-        "|phi| at which the foot tips over its outer edge (fall)",
-        (0.1, math.pi / 2),
-        "convention",
-    )
     pitch_limit: float = _number(
         1.2,
         "rad",
@@ -353,6 +356,12 @@ class BigFootParams:
                 f"BigFootParams.L = {self.L!r} m must be < H_B = {self.H_B!r} m "
                 "(the foot's inner face must cut the sole sphere)"
             )
+        if not self.L < self.foot_outer < self.H_B:
+            raise ValueError(
+                f"BigFootParams.foot_outer = {self.foot_outer!r} m must be in (L, H_B) = "
+                f"({self.L!r}, {self.H_B!r}) m (the foot's outer face lies outboard of its "
+                "inner face and cuts the sole sphere)"
+            )
         for body in ("A", "B", "C"):
             _check_triangle(self, body)
 
@@ -371,6 +380,46 @@ class BigFootParams:
         ``alpha = asin(L / H_B)``.
         """
         return math.asin(self.L / self.H_B)
+
+    @property
+    def H_o(self) -> float:
+        """Radius of the foot's outer edge, the circle where the sole sphere meets its outer face, m.
+
+        ``H_o = sqrt(H_B**2 - foot_outer**2)``.
+        """
+        return math.sqrt(self.H_B**2 - self.foot_outer**2)
+
+    @property
+    def edge_angle(self) -> float:
+        """Roll angle at which the contact switches between sole and outer edge, rad.
+
+        ``asin(foot_outer / H_B)``: beyond it the robot pivots on the outer edge.
+        """
+        return math.asin(self.foot_outer / self.H_B)
+
+    def tipping_angle(self, foot: str = "A") -> float:
+        """Static roll angle at which the robot, at rest on flat ground, tips over an outer edge, rad.
+
+        With both legs vertical the centre of mass lies ``h = H_G (m_A + m_B) / m`` below D and
+        ``y = L_G (m_B - m_A) / m`` along the shaft axis j2. Pivoting on foot A's outer edge
+        (at ``-foot_outer j2 - H_o k2`` from D) its lever arm about the edge is
+        ``(foot_outer + y) cos(phi) - (H_o - h) sin(phi)`` (inboard positive), zero at
+        ``tan(phi) = (foot_outer + y) / (H_o - h)``; foot B mirrors it (``-y``). Where that
+        angle exceeds pi/2 the outer face lies flat on the platform first: the angle returned is
+        then pi/2. This is the derived quantity that replaces a roll limit; the simulation's
+        fall is the dynamic version (the centre of mass passes over the edge with the legs where
+        they are, or the face reaches the platform).
+
+        Args:
+            foot: "A" or "B".
+        """
+        if foot not in ("A", "B"):
+            raise ValueError(f"foot = {foot!r} must be 'A' or 'B'")
+        m = self.m_total
+        h = self.H_G * (self.m_A + self.m_B) / m
+        y = self.L_G * (self.m_B - self.m_A) / m
+        arm = self.foot_outer + (y if foot == "A" else -y)
+        return min(math.atan2(arm, self.H_o - h), math.pi / 2)
 
     @property
     def m_total(self) -> float:

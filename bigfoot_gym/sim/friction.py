@@ -43,10 +43,6 @@ from bigfoot_gym.sim.layout import (
     I_PSI,
     I_TH1,
     I_TH2,
-    MODE_A,
-    MODE_B,
-    MODE_C,
-    MODE_D,
     MODE_DS,
     W_FREE_A,
     W_FREE_F,
@@ -57,6 +53,7 @@ from bigfoot_gym.sim.layout import (
     W_SYS_A,
     W_SYS_F,
     W_UDOT,
+    on_leg_a,
 )
 from bigfoot_gym.sim.linalg import cholesky_solve
 
@@ -96,9 +93,10 @@ def forces_tanh(y, mode, p, b):
     d2 = y[I_DTH2]
     Q0 = 0.0
     Q1 = 0.0
-    if mode == MODE_A or mode == MODE_C or mode == MODE_DS:
+    la = on_leg_a(mode)
+    if la or mode == MODE_DS:
         Q0 -= cr1 * math.tanh(d1 / eps)
-    if mode == MODE_B or mode == MODE_D or mode == MODE_DS:
+    if not la or mode == MODE_DS:
         Q1 -= cr1 * math.tanh(d2 / eps)
     Qphi -= cr2 * math.tanh(y[I_DPHI] / eps)
     Qpsi -= cr2 * math.tanh(y[I_DPSI] / eps)
@@ -154,7 +152,7 @@ def slot_index(mode, k):
     if mode == MODE_DS:
         return k if k < 2 else 3
     if k == 0:
-        return 0 if (mode == MODE_A or mode == MODE_C) else 1
+        return 0 if on_leg_a(mode) else 1
     return k + 1
 
 

@@ -21,7 +21,6 @@ from bigfoot_gym.model.params import (
     P_m_C,
     P_mu,
     P_pitch_limit,
-    P_roll_limit,
 )
 from bigfoot_gym.sim.dynamics import force_from_rates
 from bigfoot_gym.sim.free import deriv_free, slip_guards
@@ -38,10 +37,11 @@ from bigfoot_gym.sim.friction import (
     slot_index,
 )
 from bigfoot_gym.sim.impact import impact_project
-from bigfoot_gym.sim.kinematics import alpha_of
+from bigfoot_gym.sim.kinematics import alpha_of, edge_of
 from bigfoot_gym.sim.layout import (
     G_CONE,
     G_FRICTION,
+    G_TIP,
     I_DTH1,
     I_PHI,
     I_TH1,
@@ -54,12 +54,15 @@ from bigfoot_gym.sim.layout import (
     MODE_C,
     MODE_D,
     MODE_DS,
+    MODE_E,
+    MODE_F,
     MODE_FLIGHT,
     N_Y,
     W_DS_FS,
     W_FORCE,
     W_HOLD,
     geometry_of,
+    on_leg_a,
 )
 
 _HOLD = W_HOLD[0]
@@ -73,11 +76,46 @@ RESTICK = 1e-2
 
 @njit(cache=True)
 def landing_state(y, p, foot):
-    """The rolling contact state in which foot ``foot`` (0 = A, 1 = B) touches at y's roll."""
+    """The rolling contact state in which foot ``foot`` (0 = A, 1 = B) touches at y's roll.
+
+    Foot A: its inner edge (a) up to φ = α, its sole (c) up to the outer edge's angle φ_o
+    (`kinematics.edge_of`), its outer edge (e) beyond; foot B mirrors it.
+    """
     al = alpha_of(p)
+    phi = y[I_PHI]
     if foot == 0:
-        return MODE_A if y[I_PHI] <= al else MODE_C
-    return MODE_B if y[I_PHI] >= -al else MODE_D
+        if phi <= al:
+            return MODE_A
+        return MODE_C if phi <= edge_of(p) else MODE_E
+    if phi >= -al:
+        return MODE_B
+    return MODE_D if phi >= -edge_of(p) else MODE_F
+
+
+@njit(cache=True)
+def tip_margin(y, mode, p, beta):
+    """How far (m) the centre of mass lies inboard of the outer edge the robot pivots on.
+
+    For the outer-edge geometries e, f (rolling or sliding): with K the space vertical and
+    t = j2 × k the edge's tangent at its lowest point C, n = K × t is the horizontal normal of
+    the tipping axis through C, and the margin is (r_G − r_C)·n/|n| for foot A (n points
+    inboard, along +j2), its negative for foot B (the generated ``tip_margin_e``,
+    ``tip_margin_f``). It falls through 0 when the centre of mass passes over the edge: from
+    there gravity tips the robot over it (a fall). +1 elsewhere.
+    """
+    st = geometry_of(mode)
+    if st != MODE_E and st != MODE_F:
+        return 1.0
+    q = np.empty(7)
+    q[0] = y[I_TH1]
+    q[1] = y[I_TH2]
+    q[2] = y[I_PHI]
+    q[3] = y[I_PSI]
+    q[4] = 0.0
+    q[5] = 0.0
+    q[6] = 0.0
+    m = gk.tip_margin_e(q, p, beta) if st == MODE_E else gk.tip_margin_f(q, p, beta)
+    return m if math.isfinite(m) else 0.0
 
 
 @njit(cache=True)
@@ -175,16 +213,20 @@ def guard_lines(mode, k, p, fs, L):
     if k == G_CONE:
         # the friction cone of a rolling single-support contact depends on its force
         return 0 if mode < MODE_DS and p[P_mu] < math.inf else -1
+    if k == G_TIP:
+        # the tipping margin on an outer edge depends on the positions nonlinearly
+        st = geometry_of(mode)
+        return 0 if st == MODE_E or st == MODE_F else -1
     if mode == MODE_FLIGHT:
         if k < 2 or k > G_FRICTION:
             return 0 if k < 2 else -1  # the feet's gaps are not lines in the state
-        if k == G_FRICTION:  # the roll limit: over an outer edge
+        if k == G_FRICTION:  # on its side: an outer face flat on the platform
             L[0, 0] = I_PHI
             L[0, 1] = -1.0
-            L[0, 2] = p[P_roll_limit]
+            L[0, 2] = 0.5 * math.pi
             L[1, 0] = I_PHI
             L[1, 1] = 1.0
-            L[1, 2] = p[P_roll_limit]
+            L[1, 2] = 0.5 * math.pi
             return 2
         pitch = I_TH1 if k == 2 else I_TH2
         return _pitch_lines(pitch, p, L)
@@ -215,19 +257,21 @@ def guard_lines(mode, k, p, fs, L):
     else:
         if k == 3:
             return 0
-        stance_a = mode == MODE_A or mode == MODE_C
+        stance_a = on_leg_a(mode)
         pitch = I_TH1 if stance_a else I_TH2
         if k < 2:
             sg = 1.0 if stance_a else -1.0
             L[0, 0] = I_PHI
+            L[0, 1] = sg if k == 0 else -sg
             if mode == MODE_A or mode == MODE_B:
                 # g0 = ±φ (the stance switch), g1 = α ∓ φ (onto the curved sole)
-                L[0, 1] = sg if k == 0 else -sg
                 L[0, 2] = 0.0 if k == 0 else alpha_of(p)
+            elif mode == MODE_C or mode == MODE_D:
+                # g0 = ±φ − α (back onto the inner edge), g1 = φ_o ∓ φ (onto the outer edge)
+                L[0, 2] = -alpha_of(p) if k == 0 else edge_of(p)
             else:
-                # g0 = ±φ − α (back onto the edge), g1 = roll_limit ∓ φ (fall)
-                L[0, 1] = sg if k == 0 else -sg
-                L[0, 2] = -alpha_of(p) if k == 0 else p[P_roll_limit]
+                # g0 = ±φ − φ_o (back onto the sole), g1 = π/2 ∓ φ (on its side: fall)
+                L[0, 2] = -edge_of(p) if k == 0 else 0.5 * math.pi
             return 1
     return _pitch_lines(pitch, p, L)
 
@@ -261,8 +305,10 @@ def guards(y, mode, p, beta, b, w, g, need_force, fs):
     """Guard values g[k] (event when g[k] falls from > 0 to <= 0) for the contact state.
 
     a: g0 = φ (impact onto B), g1 = α − φ (-> c), g2 = pitch margin of leg A, g3 = N.
-    c: g0 = φ − α (-> a), g1 = roll_limit − φ (fall), g2 = pitch margin, g3 = N.
-    b, d: mirror images. ds: g0 = −φ̈ with A alone on the ground (B lifts, -> a),
+    c: g0 = φ − α (-> a), g1 = φ_o − φ (-> e), g2 = pitch margin, g3 = N.
+    e: g0 = φ − φ_o (-> c), g1 = π/2 − φ (fall: the outer face flat on the platform),
+    g2 = pitch margin, g3 = N, g8 = `tip_margin` (fall: over the outer edge).
+    b, d, f: mirror images. ds: g0 = −φ̈ with A alone on the ground (B lifts, -> a),
     g1 = φ̈ with B alone on the ground (A lifts, -> b), g2, g3 = pitch margins; under the
     Coulomb law φ̈ includes the static roll friction (`phi_accel_coulomb`).
     g4..g6: Coulomb friction slots (see `deriv_coulomb`, `deriv_coulomb_ds`): fs[k]·v_k while
@@ -270,8 +316,8 @@ def guards(y, mode, p, beta, b, w, g, need_force, fs):
     reaches c_k), in ds at rest with every slot stuck g4 = `ds_rest_margin`; +1 with the
     regularised law.
     flight: g0, g1 = the gaps of feet A and B (`gap`: touchdown), g2, g3 = pitch margins of
-    legs A and B, g4 = roll_limit − |φ| (both falls).
-    sliding on the geometry of a..d: g0..g2 as there, g3 = λ (the normal force: into flight),
+    legs A and B, g4 = π/2 − |φ| (all falls).
+    sliding on the geometry of a..f: g0..g2 (and g8) as there, g3 = λ (the normal force: into flight),
     g4 = `restick_margin` (the foot sticks again) with ``mu = inf``; with a finite ``mu``
     g4 = the slip along the slide's reference direction v_t · s0 (it stops), g5 its turn
     margin, g6 the start margin (`free.slip_guards`).
@@ -293,8 +339,9 @@ def guards(y, mode, p, beta, b, w, g, need_force, fs):
     g[G_FRICTION + 2] = 1.0
     g[G_CONE] = 1.0
     if mode < MODE_DS:
-        _single_guards(y, mode, p, g)
+        _single_guards(y, mode, p, beta, g)
     else:
+        g[G_TIP] = 1.0
         g[2] = pl - abs(y[I_TH1])
         g[3] = pl - abs(y[I_TH2])
         if int(p[P_FRICTION_MODEL]) == FRICTION_COULOMB:
@@ -362,28 +409,37 @@ def _ds_coulomb_guards(y, p, beta, b, w, g, need_force, fs):
 
 
 @njit(cache=True)
-def _single_guards(y, st, p, g):
-    """The kinematic guards g0..g2 of the single-support geometry ``st`` (a..d) at y."""
-    al = alpha_of(p)
-    rl = p[P_roll_limit]
+def _single_guards(y, st, p, beta, g):
+    """The kinematic guards g0..g2 and the tipping margin g8 of the geometry ``st`` (a..f)."""
     pl = p[P_pitch_limit]
     phi = y[I_PHI]
+    g[G_TIP] = 1.0
     if st == MODE_A:
         g[0] = phi
-        g[1] = al - phi
+        g[1] = alpha_of(p) - phi
         g[2] = pl - abs(y[I_TH1])
     elif st == MODE_C:
-        g[0] = phi - al
-        g[1] = rl - phi
+        g[0] = phi - alpha_of(p)
+        g[1] = edge_of(p) - phi
         g[2] = pl - abs(y[I_TH1])
     elif st == MODE_B:
         g[0] = -phi
-        g[1] = al + phi
+        g[1] = alpha_of(p) + phi
         g[2] = pl - abs(y[I_TH2])
+    elif st == MODE_D:
+        g[0] = -phi - alpha_of(p)
+        g[1] = edge_of(p) + phi
+        g[2] = pl - abs(y[I_TH2])
+    elif st == MODE_E:
+        g[0] = phi - edge_of(p)
+        g[1] = 0.5 * math.pi - phi
+        g[2] = pl - abs(y[I_TH1])
+        g[G_TIP] = tip_margin(y, st, p, beta)
     else:
-        g[0] = -phi - al
-        g[1] = rl + phi
+        g[0] = -phi - edge_of(p)
+        g[1] = 0.5 * math.pi + phi
         g[2] = pl - abs(y[I_TH2])
+        g[G_TIP] = tip_margin(y, st, p, beta)
 
 
 @njit(cache=True)
@@ -398,10 +454,11 @@ def _free_guards(y, mode, p, beta, b, w, g, need_force, fs):
         g[1] = gap(y, p, np.int64(1))
         g[2] = pl - abs(y[I_TH1])
         g[3] = pl - abs(y[I_TH2])
-        g[G_FRICTION] = p[P_roll_limit] - abs(y[I_PHI])
+        g[G_FRICTION] = 0.5 * math.pi - abs(y[I_PHI])
+        g[G_TIP] = 1.0
         return
     # sliding: the kinematic guards of the rolling geometry
-    _single_guards(y, geometry_of(mode), p, g)
+    _single_guards(y, geometry_of(mode), p, beta, g)
     g[3] = 1.0
     g[G_FRICTION] = 1.0
     friction = p[P_mu] < math.inf

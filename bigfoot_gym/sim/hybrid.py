@@ -39,7 +39,7 @@ from bigfoot_gym.sim.integrator import (
     guards_at,
     locate,
 )
-from bigfoot_gym.sim.kinematics import alpha_of
+from bigfoot_gym.sim.kinematics import alpha_of, edge_of
 from bigfoot_gym.sim.layout import (
     EV_BUFFER,
     EV_DS_ENTER,
@@ -63,6 +63,7 @@ from bigfoot_gym.sim.layout import (
     F_TARGET,
     F_TAU,
     G_CONE,
+    G_TIP,
     G_FRICTION,
     I_DPHI,
     I_DTH1,
@@ -77,6 +78,8 @@ from bigfoot_gym.sim.layout import (
     MODE_C,
     MODE_D,
     MODE_DS,
+    MODE_E,
+    MODE_F,
     MODE_FLIGHT,
     MODE_SA,
     N_FIELD,
@@ -236,6 +239,8 @@ def transition(y, mode, kev, t, p, beta, b, opts, state, w, fs, y_pre):
     if kev == G_CONE:
         # the rolling contact's force left the friction cone: the foot slides
         return EV_SLIDE, _to_slide(y, mode, p, w)
+    if kev == G_TIP:
+        return EV_FALL, mode  # the centre of mass passed over the outer edge
     if kev >= G_FRICTION:
         # Coulomb friction: a slipping coordinate reached zero velocity, or a stuck one
         # can no longer be held
@@ -277,13 +282,21 @@ def transition(y, mode, kev, t, p, beta, b, opts, state, w, fs, y_pre):
             ev = EV_EDGE
             new_mode = (MODE_C if geo == MODE_A else MODE_D) + (mode - geo)
             y[I_PHI] = alpha_of(p) if geo == MODE_A else -alpha_of(p)
+        elif geo == MODE_C or geo == MODE_D:
+            ev = EV_EDGE
+            new_mode = (MODE_E if geo == MODE_C else MODE_F) + (mode - geo)
+            y[I_PHI] = edge_of(p) if geo == MODE_C else -edge_of(p)
         else:
-            ev = EV_FALL
+            ev = EV_FALL  # on its side
     else:  # kev == 0
         if geo == MODE_C or geo == MODE_D:
             ev = EV_EDGE
             new_mode = (MODE_A if geo == MODE_C else MODE_B) + (mode - geo)
             y[I_PHI] = alpha_of(p) if geo == MODE_C else -alpha_of(p)
+        elif geo == MODE_E or geo == MODE_F:
+            ev = EV_EDGE
+            new_mode = (MODE_C if geo == MODE_E else MODE_D) + (mode - geo)
+            y[I_PHI] = edge_of(p) if geo == MODE_E else -edge_of(p)
         else:
             # stance switch at φ = 0: plastic impact
             state[S_MODE_PRE] = mode

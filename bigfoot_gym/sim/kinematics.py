@@ -7,7 +7,7 @@ import math
 from numba import njit
 
 from bigfoot_gym._generated import kernels as gk
-from bigfoot_gym.model.params import P_H_B, P_L
+from bigfoot_gym.model.params import P_H_B, P_L, P_foot_outer
 from bigfoot_gym.sim.layout import (
     I_DPHI,
     I_DPSI,
@@ -28,6 +28,8 @@ from bigfoot_gym.sim.layout import (
     MODE_C,
     MODE_D,
     MODE_DS,
+    MODE_E,
+    MODE_F,
     MODE_FLIGHT,
     W_Q,
     W_QD,
@@ -46,16 +48,26 @@ def alpha_of(p):
 
 
 @njit(cache=True)
+def edge_of(p):
+    """Sole <-> outer edge switch angle φ_o = asin(foot_outer / H_B) (rad)."""
+    return math.asin(p[P_foot_outer] / p[P_H_B])
+
+
+@njit(cache=True)
 def mode_from_phi(phi, p):
     """Single-support contact state implied by the roll angle."""
     al = alpha_of(p)
+    if phi > edge_of(p):
+        return MODE_E
     if phi >= al:
         return MODE_C
     if phi > 0.0:
         return MODE_A
     if phi > -al:
         return MODE_B
-    return MODE_D
+    if phi >= -edge_of(p):
+        return MODE_D
+    return MODE_F
 
 
 @njit(cache=True)

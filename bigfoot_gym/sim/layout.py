@@ -11,9 +11,9 @@ constraints (their slots hold 0); sliding on a foot, Ẋ, Ẏ are states too (Z,
 the one normal constraint: slots 0); in flight all fourteen are states.
 
 Contact states ("modes"): 0 = a (leg-A inner edge), 1 = b (leg-B inner edge), 2 = c (leg-A
-curved sole), 3 = d (leg-B curved sole), 4 = double support on both inner edges, 5 = flight
-(no contact: the free floating base), 6..9 = sliding without load on the geometry of a..d
-(`geometry_of`).
+curved sole), 3 = d (leg-B curved sole), 4 = e (leg-A outer edge), 5 = f (leg-B outer edge),
+6 = double support on both inner edges, 7 = flight (no contact: the free floating base),
+8..13 = sliding on the geometry of a..f (`geometry_of`).
 """
 
 from __future__ import annotations
@@ -32,6 +32,7 @@ __all__ = [
     "SLIP_ANGLE",
     "S_SLIP",
     "G_CONE",
+    "G_TIP",
     "EV_BUFFER",
     "EV_DS_ENTER",
     "EV_DS_EXIT",
@@ -81,6 +82,10 @@ __all__ = [
     "MODE_SB",
     "MODE_SC",
     "MODE_SD",
+    "MODE_SE",
+    "MODE_SF",
+    "MODE_E",
+    "MODE_F",
     "N_MODES",
     "N_FIELD",
     "N_GUARDS",
@@ -161,6 +166,7 @@ __all__ = [
     "is_slide",
     "make_opts",
     "new_solver_state",
+    "on_leg_a",
     "stance_of",
 ]
 
@@ -170,15 +176,31 @@ N_Y = 14
 N_YC = 10
 I_TH1, I_TH2, I_PHI, I_PSI, I_DTH1, I_DTH2, I_DPHI, I_DPSI, I_X, I_Y = range(N_YC)
 I_Z, I_DX, I_DY, I_DZ = range(N_YC, N_Y)
-MODE_A, MODE_B, MODE_C, MODE_D, MODE_DS, MODE_FLIGHT = 0, 1, 2, 3, 4, 5
-MODE_SA, MODE_SB, MODE_SC, MODE_SD = 6, 7, 8, 9
-N_MODES = 10
-MODE_NAMES = ("a", "b", "c", "d", "ds", "flight", "slide_a", "slide_b", "slide_c", "slide_d")
+MODE_A, MODE_B, MODE_C, MODE_D, MODE_E, MODE_F = 0, 1, 2, 3, 4, 5
+MODE_DS, MODE_FLIGHT = 6, 7
+MODE_SA, MODE_SB, MODE_SC, MODE_SD, MODE_SE, MODE_SF = 8, 9, 10, 11, 12, 13
+N_MODES = 14
+MODE_NAMES = (
+    "a",
+    "b",
+    "c",
+    "d",
+    "e",
+    "f",
+    "ds",
+    "flight",
+    "slide_a",
+    "slide_b",
+    "slide_c",
+    "slide_d",
+    "slide_e",
+    "slide_f",
+)
 
 
 @njit(cache=True)
 def geometry_of(mode):
-    """The contact geometry (0..3 = a..d) of a single-support or sliding state; −1 otherwise."""
+    """The contact geometry (0..5 = a..f) of a single-support or sliding state; −1 otherwise."""
     if mode < MODE_DS:
         return mode
     if mode >= MODE_SA:
@@ -188,13 +210,13 @@ def geometry_of(mode):
 
 @njit(cache=True)
 def is_slide(mode):
-    """Whether ``mode`` is a sliding state (6..9)."""
+    """Whether ``mode`` is a sliding state (8..13)."""
     return mode >= MODE_SA
 
 
 @njit(cache=True)
 def is_rolling(mode):
-    """Whether ``mode`` is a rolling single-support state (a..d)."""
+    """Whether ``mode`` is a rolling single-support state (a..f)."""
     return mode < MODE_DS
 
 
@@ -202,11 +224,16 @@ def is_rolling(mode):
 def stance_of(mode):
     """+1 standing (rolling or sliding) on leg A, −1 on B, 0 in double support and flight."""
     s = geometry_of(mode)
-    if s == MODE_A or s == MODE_C:
-        return 1.0
-    if s == MODE_B or s == MODE_D:
-        return -1.0
-    return 0.0
+    if s < 0:
+        return 0.0
+    return 1.0 if s % 2 == 0 else -1.0
+
+
+@njit(cache=True)
+def on_leg_a(mode):
+    """Whether the contact geometry of ``mode`` (a..f, or sliding on one) is on leg A's foot."""
+    s = geometry_of(mode)
+    return s >= 0 and s % 2 == 0
 
 
 # Calls between kernels pass constant integers as ``np.int64(c)``: numba compiles a separate
@@ -219,8 +246,8 @@ EV_TIME = 0  # reached t_stop
 EV_IMPACT = 1  # stance switch at φ = 0 with the plastic impact map (single -> single support)
 EV_DS_ENTER = 2  # impact or Zeno rocking ended in double support
 EV_DS_EXIT = 3  # a foot lifted out of double support
-EV_EDGE = 4  # inner edge <-> curved sole switch at |φ| = α (no impact)
-EV_FALL = 5  # |φ| reached roll_limit or the stance leg's |θ| reached pitch_limit
+EV_EDGE = 4  # edge <-> curved sole switch at |φ| = α or at the outer edge's angle (no impact)
+EV_FALL = 5  # over an outer edge, on the side (|φ| = π/2) or a stance leg's |θ| at pitch_limit
 EV_LIFTOFF = 6  # the stance foot's normal force reached zero and the robot took off (flight)
 EV_FAIL_NONFINITE = 7  # the state or its derivative became non-finite
 EV_FAIL_STEP = 8  # step size underflow
@@ -276,10 +303,11 @@ STOP_DEFAULT = STOP_IMPACT | STOP_DS
 #: Guard slots (see `bigfoot_gym.sim.guards.guards`): 0..3 geometric and force guards of the
 #: contact state, 4..6 the Coulomb friction slots (sliding: slot 4 is the re-stick or the
 #: slip's stop, slot 5 the slip's turn), 7 the friction cone of a rolling single-support
-#: contact (finite ``mu``).
-N_GUARDS = 8
+#: contact (finite ``mu``), 8 the tipping margin on an outer edge (e, f and their slides).
+N_GUARDS = 9
 G_FRICTION = 4
 G_CONE = 7
+G_TIP = 8
 
 # ----------------------------------------------------------------------------- sliding
 #: Sliding with a finite friction coefficient, the kinetic friction −μ N s0 acts along the

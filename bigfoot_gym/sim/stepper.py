@@ -45,8 +45,10 @@ def initial_state(initial, params: BigFootParams) -> tuple[np.ndarray, int]:
             y[core.I_DY] = -v[12]
             y[core.I_DZ] = v[13]
     phi = y[core.I_PHI]
-    if abs(phi) >= params.roll_limit:
-        raise ValueError(f"initial roll |phi| = {abs(phi):.4g} rad is beyond roll_limit")
+    if abs(phi) >= 0.5 * math.pi:
+        raise ValueError(
+            f"initial roll |phi| = {abs(phi):.4g} rad is not below pi/2 (the robot on its side)"
+        )
     if initial is not None and v.shape[0] == 14:
         p = params.to_array()
         clear = min(core.gap(y, p, 0), core.gap(y, p, 1))
