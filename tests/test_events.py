@@ -261,7 +261,7 @@ def test_the_ground_never_pulls_in_random_pulse_trains(seed):
     assert n_checked > 500 and n_air > 0
 
 
-@pytest.mark.parametrize("mode", range(5))
+@pytest.mark.parametrize("mode", range(core.MODE_DS + 1), ids=core.MODE_NAMES[: core.MODE_DS + 1])
 def test_the_kinematic_guards_are_the_references(mode):
     """The lines of `guard_lines` (the polynomials searched for roots) are the reference guards."""
     from bigfoot_gym.sim.guards import guard_lines, line_value
@@ -271,8 +271,16 @@ def test_the_kinematic_guards_are_the_references(mode):
     p = P0.to_array()
     model = ReferenceModel(P0)
     L = np.empty((2, 3))
-    alpha = core.alpha_of(p)
-    lo, hi = {0: (0, alpha), 1: (-alpha, 0), 2: (alpha, 1.2), 3: (-1.2, -alpha), 4: (0, 0)}[mode]
+    alpha, edge, side = core.alpha_of(p), P0.edge_angle, 0.5 * math.pi
+    lo, hi = {
+        core.MODE_A: (0, alpha),
+        core.MODE_B: (-alpha, 0),
+        core.MODE_C: (alpha, edge),
+        core.MODE_D: (-edge, -alpha),
+        core.MODE_E: (edge, side),
+        core.MODE_F: (-side, -edge),
+        core.MODE_DS: (0, 0),
+    }[mode]
     for _ in range(20):
         y = rng.normal(scale=0.5, size=core.N_Y)
         y[core.I_PHI] = rng.uniform(lo, hi)

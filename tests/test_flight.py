@@ -21,6 +21,7 @@ from bigfoot_gym._generated import kernels as gk
 from bigfoot_gym.actuation import PiecewiseConstant
 from bigfoot_gym.sim import core
 from bigfoot_gym.sim.stepper import Stepper
+from tests.test_physics import MIRROR_MODE
 
 P0 = BigFootParams()
 MASS = P0.m_A + P0.m_B + P0.m_C
@@ -28,7 +29,6 @@ MG = MASS * P0.g
 #: field off and no dissipation (the rolling friction does not act off the ground anyway)
 FREE = replace(P0, c_f1=0.0, c_r1=0.0, c_r2=0.0)
 TIGHT = {"rtol": 1e-11, "atol": 1e-13, "hmax": 1e-4}
-MIRROR_MODE = {0: 1, 1: 0, 2: 3, 3: 2, 4: 4, 5: 5, 6: 7, 7: 6, 8: 9, 9: 8}
 
 
 def mirror(y):
@@ -408,8 +408,9 @@ def test_environment_episodes_fly_on_and_say_why_they_end():
                 reason = info["termination_reason"]
                 assert info["termination"] in ("fell", "failed", "stalled")
                 if info["termination"] == "fell":
-                    on_roll = abs(obs[2]) >= P0.roll_limit * (1 - 1e-6)
-                    assert ("roll" in reason) == on_roll, (reason, obs[:4])
+                    margin = P0.pitch_limit - np.max(np.abs(obs[:2]))
+                    on_pitch = margin <= 1e-6 * P0.pitch_limit
+                    assert ("pitch" in reason) == on_pitch, (reason, obs[:4])
             else:
                 assert "termination_reason" not in info
             if term or trunc:

@@ -102,8 +102,56 @@ def test_derived_geometry():
     assert p.H == pytest.approx(p.H_B * math.cos(p.alpha), rel=1e-12)
     assert p.L == pytest.approx(p.H_B * math.sin(p.alpha), rel=1e-12)
     assert p.m_total == pytest.approx(0.3e-3, rel=1e-12)
-    q = dataclasses.replace(p, L=3e-3, H_B=5e-3)
+    q = dataclasses.replace(p, L=3e-3, H_B=5e-3, foot_outer=4e-3)
     assert q.H == pytest.approx(4e-3, rel=1e-12)
+    assert q.H_o == pytest.approx(3e-3, rel=1e-12)
+    assert q.edge_angle == pytest.approx(math.asin(0.8), rel=1e-15)
+    # The outer edge lies outboard of the inner edge: further up the sphere.
+    assert p.edge_angle > p.alpha and p.H_o < p.H
+
+
+def test_foot_outer_must_lie_between_the_inner_face_and_the_sphere():
+    p = BigFootParams()
+    for bad in (p.L, 0.5 * p.L, p.H_B, 2 * p.H_B):
+        with pytest.raises(ValueError, match="foot_outer"):
+            dataclasses.replace(p, foot_outer=bad)
+
+
+def test_tipping_angle_is_where_the_centre_of_mass_lies_over_the_outer_edge():
+    """The static tipping angle against an independent construction of the pose.
+
+    The robot (legs vertical) is turned by φ about the shaft centre D in the lateral plane;
+    at the tipping angle the centre of mass and the outer edge's lowest point lie on one
+    vertical, and the edge point is the lowest point of the edge circle.
+    """
+    p = dataclasses.replace(BigFootParams(), foot_outer=4.2e-3, m_A=0.11e-3, m_B=0.09e-3)
+    for foot, side in (("A", -1.0), ("B", 1.0)):
+        phi = p.tipping_angle(foot)
+        assert 0.0 < phi < math.pi / 2
+        # body-frame points (lateral along the shaft axis, vertical); A's side is lateral < 0
+        masses = (p.m_A, p.m_B, p.m_C)
+        lat = (-p.L_G, p.L_G, 0.0)
+        com = np.array([np.dot(masses, lat), -p.H_G * (p.m_A + p.m_B)]) / p.m_total
+        # the edge circle of radius H_o at lateral side*foot_outer: its lowest point after the
+        # turn that brings that side down by phi
+        c, s = math.cos(phi), math.sin(phi)
+        rot = np.array([[c, side * s], [-side * s, c]])  # side -1: A goes down for phi > 0
+        angles = np.linspace(-math.pi, math.pi, 200001)
+        circle = np.stack([np.full_like(angles, side * p.foot_outer), p.H_o * np.cos(angles)])
+        world = rot @ circle
+        low = world[:, np.argmin(world[1])]
+        g = rot @ com
+        assert g[0] == pytest.approx(low[0], abs=1e-8)
+        # and a little less roll leaves the centre of mass inboard (restoring)
+        rot2 = np.array(
+            [
+                [math.cos(phi - 0.05), side * math.sin(phi - 0.05)],
+                [-side * math.sin(phi - 0.05), math.cos(phi - 0.05)],
+            ]
+        )
+        w2 = rot2 @ circle
+        low2 = w2[:, np.argmin(w2[1])]
+        assert side * ((rot2 @ com)[0] - low2[0]) < 0.0
 
 
 # Fields whose ideal limit is +inf (an allowed value).
@@ -273,7 +321,7 @@ def test_parameter_table_rows_come_from_the_metadata():
     assert by_name["I_A_yy"][2] == "kg·m²"
     assert by_name["L"][3] == "[1e-4, 2e-2]"
     assert by_name["friction_model"][3] == "tanh / coulomb"
-    assert "\\|phi\\|" in by_name["roll_limit"][5]  # a pipe in the text does not split the row
+    assert "\\|theta\\|" in by_name["pitch_limit"][5]  # a pipe in the text does not split the row
     other = doc_table.parameter_table(dataclasses.replace(p, c_r2=1.25e-7))
     assert "| `c_r2` | 1.25e-7 |" in other
 

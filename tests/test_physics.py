@@ -64,7 +64,16 @@ def mirror(y):
     return m
 
 
-MIRROR_MODE = {0: 1, 1: 0, 2: 3, 3: 2, 4: 4}
+def _mirror_name(name: str) -> str:
+    """The contact state's name under the A <-> B mirror (a <-> b, c <-> d, e <-> f)."""
+    swap = {"a": "b", "b": "a", "c": "d", "d": "c", "e": "f", "f": "e"}
+    return name[:-1] + swap[name[-1]] if name[-1] in swap else name
+
+
+#: The mirror image of each contact state code (by name, so it holds for every numbering).
+MIRROR_MODE = {
+    k: core.MODE_NAMES.index(_mirror_name(name)) for k, name in enumerate(core.MODE_NAMES)
+}
 
 
 # ----------------------------------------------------------------------------- kinematics
@@ -492,10 +501,21 @@ def test_bad_input_raises_clear_errors():
 
 
 def test_fall_is_detected():
-    """A held roll pulse rolls the robot over its foot's outer edge: 'fell' at the roll limit."""
-    tr = simulate(P0, ConstantField(2.0, math.radians(60), 0.0), t_end=0.5)
+    """A held roll pulse tips a robot with narrow feet over an outer edge: 'fell' there.
+
+    The field's 60° elevation is past the tipping angle of 4.2 mm feet (about 51°): the robot
+    pivots onto the outer edge and its centre of mass passes over it.
+    """
+    from bigfoot_gym.sim.guards import tip_margin
+
+    p = dataclasses.replace(P0, foot_outer=4.2e-3)
+    assert p.tipping_angle() < math.radians(60)
+    tr = simulate(p, ConstantField(1.0, math.radians(60), 0.0), t_end=0.5)
     assert tr.status == "fell"
-    assert abs(tr.state[-1, 2]) == pytest.approx(P0.roll_limit, abs=1e-9)
+    assert core.MODE_NAMES[tr.final_mode] == "e"
+    assert tr.state[-1, 2] > p.edge_angle
+    y = tr.internal_states()[-1]
+    assert abs(tip_margin(y, np.int64(tr.final_mode), p.to_array(), 0.0)) < 1e-9
     assert np.all(np.isfinite(tr.state))
 
 

@@ -93,7 +93,9 @@ def kernel_specs(d: sym.Derivation | None = None) -> list[KernelSpec]:
         ]
     for s in sym.OUTER_EDGES:
         specs.append(
-            KernelSpec(f"tip_margin_{s}", ("q", "p", "beta"), sp.Matrix([d.tip_margin[s]]), "scalar")
+            KernelSpec(
+                f"tip_margin_{s}", ("q", "p", "beta"), sp.Matrix([d.tip_margin[s]]), "scalar"
+            )
         )
     return specs
 

@@ -139,7 +139,8 @@ N_OUT = OUT_OBS + N_OBS_BASE
 #: "stalled". A lift-off is no termination: the robot flies and lands (`bigfoot_gym.sim.free`).
 TERM_NONE, TERM_FELL, TERM_FAILED, TERM_STALLED = range(4)
 TERM_NAMES = (None, "fell", "failed", "stalled")
-#: What a fall crossed (``out[OUT_FALL]``): nothing, the roll limit, leg A's or B's pitch limit.
+#: What a fall crossed (``out[OUT_FALL]``): nothing, an outer edge or the side (roll), leg A's or
+#: B's pitch limit.
 FALL_NONE, FALL_ROLL, FALL_PITCH_A, FALL_PITCH_B = range(4)
 STEP_DONE, STEP_RECORDS = ap.STEP_DONE, ap.STEP_RECORDS
 N_PULSE = ap.N_PULSE
@@ -392,8 +393,10 @@ def observe(y, mode, t, beta, phase, out):
 
 @njit(cache=True)
 def fall_cause(y, p):
-    """What a fall's state y crossed (FALL_*): a leg's pitch limit, else the roll (the robot
-    tipped over an outer edge or lies on its side)."""
+    """What a fall's state y crossed (FALL_*): a leg's pitch limit, else the roll.
+
+    A roll fall is the robot tipping over a foot's outer edge or lying on its side.
+    """
     pl = p[P_pitch_limit]
     m1 = pl - abs(y[I_TH1])
     m2 = pl - abs(y[I_TH2])

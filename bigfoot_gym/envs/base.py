@@ -12,7 +12,6 @@ the state and the RNG.
 from __future__ import annotations
 
 import functools
-
 import logging
 import math
 import numbers
@@ -62,10 +61,14 @@ CONTACT_COLUMNS = (
     ("max_normal_impulse", kernels.OUT_IMPULSE_MAX),
     ("airtime", kernels.OUT_AIRTIME),
 )
+
+
 @functools.lru_cache(maxsize=1024)
 def contact_states(mask: int) -> tuple[str, ...]:
     """``info["contact_states"]`` of a bitmask of visited contact states (bit k: state k)."""
     return tuple(name for k, name in enumerate(core.MODE_NAMES) if mask >> k & 1)
+
+
 #: ``info["termination_reason"]`` of a fall, by what it crossed (`kernels.FALL_*`).
 FALL_REASONS = {
     kernels.FALL_ROLL: "the robot tipped over a foot's outer edge or lies on its side (|φ| = π/2)",
@@ -244,7 +247,7 @@ class BigFootEnv(gym.Env):
     without a stance switch), plus task reasons. A lift-off ends nothing: the robot flies
     (or its unloaded foot slides) and lands within the step (`bigfoot_gym.sim.free`).
     A terminating step's info also says why, in words (`info["termination_reason"]`): which
-    limit a fall crossed (the roll limit, leg A's or B's pitch limit), what failed
+    limit a fall crossed (an outer edge or the side, leg A's or B's pitch limit), what failed
     numerically, how long the robot stalled, or the task's reason.
     Truncation: after `episode_time` simulated seconds (so that summed progress measures
     speed), or `max_episode_steps` of the registration.

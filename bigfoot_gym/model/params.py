@@ -383,7 +383,7 @@ class BigFootParams:
 
     @property
     def H_o(self) -> float:
-        """Radius of the foot's outer edge, the circle where the sole sphere meets its outer face, m.
+        """Radius of a foot's outer edge (where the sole sphere meets its outer face), m.
 
         ``H_o = sqrt(H_B**2 - foot_outer**2)``.
         """
@@ -398,7 +398,7 @@ class BigFootParams:
         return math.asin(self.foot_outer / self.H_B)
 
     def tipping_angle(self, foot: str = "A") -> float:
-        """Static roll angle at which the robot, at rest on flat ground, tips over an outer edge, rad.
+        """Static roll at which the robot, at rest on flat ground, tips over an outer edge, rad.
 
         With both legs vertical the centre of mass lies ``h = H_G (m_A + m_B) / m`` below D and
         ``y = L_G (m_B - m_A) / m`` along the shaft axis j2. Pivoting on foot A's outer edge

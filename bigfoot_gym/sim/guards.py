@@ -44,6 +44,7 @@ from bigfoot_gym.sim.layout import (
     G_TIP,
     I_DTH1,
     I_PHI,
+    I_PSI,
     I_TH1,
     I_TH2,
     I_X,
@@ -317,8 +318,8 @@ def guards(y, mode, p, beta, b, w, g, need_force, fs):
     regularised law.
     flight: g0, g1 = the gaps of feet A and B (`gap`: touchdown), g2, g3 = pitch margins of
     legs A and B, g4 = π/2 − |φ| (all falls).
-    sliding on the geometry of a..f: g0..g2 (and g8) as there, g3 = λ (the normal force: into flight),
-    g4 = `restick_margin` (the foot sticks again) with ``mu = inf``; with a finite ``mu``
+    sliding on the geometry of a..f: g0..g2 (and g8) as there, g3 = λ (the normal force: into
+    flight), g4 = `restick_margin` (the foot sticks again) with ``mu = inf``; with a finite ``mu``
     g4 = the slip along the slide's reference direction v_t · s0 (it stops), g5 its turn
     margin, g6 the start margin (`free.slip_guards`).
     g7: μ N − |F_t| of a rolling single-support contact with a finite ``mu`` (the friction

@@ -63,8 +63,8 @@ from bigfoot_gym.sim.layout import (
     F_TARGET,
     F_TAU,
     G_CONE,
-    G_TIP,
     G_FRICTION,
+    G_TIP,
     I_DPHI,
     I_DTH1,
     I_DX,
@@ -194,7 +194,7 @@ def transition(y, mode, kev, t, p, beta, b, opts, state, w, fs, y_pre):
     """
     if mode == MODE_FLIGHT:
         if kev >= 2:
-            return EV_FALL, mode  # a pitch or the roll limit in the air
+            return EV_FALL, mode  # a pitch limit in the air, or on its side
         # touchdown: a plastic impact onto the foot that touched (sliding outside the cone)
         target = _plastic_onto(y, mode, landing_state(y, p, kev), p, w, state, True)
         if target < 0:
