@@ -33,7 +33,8 @@ def test_the_prototype_profile_and_the_provenance_of_each_difference():
         for f in dataclasses.fields(proto)
         if getattr(proto, f.name) != getattr(paper, f.name)
     }
-    assert differ == set(PROFILES["prototype"]) >= {"coil_cutoff_hz", "field_frame"}
+    assert differ == set(PROFILES["prototype"]) >= {"coil_cutoff_hz", "field_frame", "mu"}
+    assert "foot_outer" in differ
     assert proto.coil_cutoff_hz == 5.0 and proto.field_frame == "space"
     for name, (value, note) in PROFILES["prototype"].items():
         assert getattr(proto, name) == value
@@ -165,6 +166,23 @@ def test_the_side_by_side_comparison_runs_each_profile():
     lines = table.splitlines()
     assert lines[0] == "| quantity | `paper` | `prototype` |"
     assert all(line.count("|") == 4 for line in lines)
+
+
+def test_the_single_changes_differ_from_the_paper_in_one_field_each():
+    """`profiles.variants`: the paper profile with each prototype difference alone."""
+    import dataclasses
+
+    from bigfoot_gym.analysis import profiles
+
+    sets = profiles.variants(single_changes=True)
+    singles = [f"paper + {f}" for f in PROFILES["prototype"]]
+    assert list(sets) == ["paper", *singles, "prototype"]
+    paper = dataclasses.asdict(sets["paper"])
+    for field, (value, _) in PROFILES["prototype"].items():
+        got = dataclasses.asdict(sets[f"paper + {field}"])
+        assert {k for k in got if got[k] != paper[k]} == {field}
+        assert got[field] == value
+    assert list(profiles.variants(single_changes=False)) == ["paper", "prototype"]
 
 
 def test_simulate_takes_a_profile():

@@ -28,7 +28,7 @@ from bigfoot_gym.actuation.schemes import make_scheme
 from bigfoot_gym.analysis.calibrate import evaluate_targets
 from bigfoot_gym.analysis.metrics import gait_metrics
 from bigfoot_gym.analysis.walk import heel_strike_floquet
-from bigfoot_gym.model.params import PROFILE_NAMES, BigFootParams
+from bigfoot_gym.model.params import PROFILE_NAMES, PROFILES, BigFootParams
 from bigfoot_gym.sim.simulate import simulate
 
 #: The prototype experiment's pulse wave (SI): field angles, 300 ms pulses at P_m = 0.33.
@@ -60,9 +60,28 @@ def _run(
     return out
 
 
+def variants(names: tuple[str, ...] = PROFILE_NAMES, single_changes: bool = True) -> dict:
+    """The parameter sets to compare: each profile, and the paper's with one change at a time.
+
+    With ``single_changes``, between "paper" and each other profile comes the paper profile with
+    each of that profile's differences alone (labelled ``"paper + <field>"``), so that a table
+    shows which difference does what.
+    """
+    out = {}
+    for name in names:
+        if single_changes and name != "paper":
+            for field in PROFILES[name]:
+                out[f"paper + {field}"] = BigFootParams.profile(
+                    "paper", **{field: PROFILES[name][field][0]}
+                )
+        out[name] = BigFootParams.profile(name)
+    return out
+
+
 def compare(
     names: tuple[str, ...] = PROFILE_NAMES,
     *,
+    single_changes: bool = False,
     warmup: float = 5.0,
     duration: float = 10.0,
     ladder_limit_deg: float = 10.0,
@@ -71,13 +90,14 @@ def compare(
 
     Args:
         names: the profiles (`BigFootParams.profile`).
+        single_changes: also the paper profile with each difference of the others alone
+            (`variants`).
         warmup: the calibration protocol's warm-up walk (s).
         duration: its runs' length (s); the runs from rest last as long.
         ladder_limit_deg: where the target's slope ladder stops (degrees).
     """
     out = {}
-    for name in names:
-        params = BigFootParams.profile(name)
+    for name, params in variants(names, single_changes).items():
         targets = evaluate_targets(
             params, warmup=warmup, duration=duration, ladder_limit=math.radians(ladder_limit_deg)
         )
@@ -152,8 +172,14 @@ def main(argv: list[str] | None = None) -> int:
         prog="python -m bigfoot_gym.analysis.profiles", description=__doc__.splitlines()[0]
     )
     parser.add_argument("--duration", type=float, default=10.0, help="run length (s)")
+    parser.add_argument(
+        "--single-changes",
+        action="store_true",
+        help="also the paper profile with each of the prototype's differences alone",
+    )
     args = parser.parse_args(argv)
-    print(markdown(compare(duration=args.duration)), end="")
+    rows = compare(duration=args.duration, single_changes=args.single_changes)
+    print(markdown(rows), end="")
     return 0
 
 
