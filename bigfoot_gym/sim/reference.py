@@ -3,7 +3,9 @@
 An independent formulation of the model that the compiled core integrates, meant for checking
 it. It shares with the core only the generated model expressions, called as plain Python
 (the ``.py_func`` of each generated kernel), and the constants that name states, contact modes
-and events.
+and events. The contact kinematics of the feet's outer edges (contact point, Jacobian, J̇ q̇,
+height; `edge_offset`, `edge_jacobian`, `edge_jdot`, `edge_height`) and the tipping margin
+(`ReferenceModel.tip_margin`) are its own, in numpy.
 
 The floating-base coordinates are q = (θ1, θ2, φ, ψ, X, Y, Z). A contact state is a set of
 velocity constraints ``J q̇ = 0`` on the material contact point(s), and its dynamics are the
@@ -13,7 +15,7 @@ saddle-point (KKT) system
     [J   0 ] [λ ] = [−J̇ q̇ ],
 
 with λ the ground reaction force on the robot at the contact (platform frame, N): λ_z is the
-normal force. In single support (a, b, c, d) J is the stance contact's 3×7 Jacobian, whose last
+normal force. In single support (a..f) J is the stance contact's 3×7 Jacobian, whose last
 three columns are the identity, so the speeds u = (θ̇1, θ̇2, φ̇, ψ̇) of the state vector
 give v_D = −J[:, :4] u, and Z is the holonomic height of the state. In double support (ds) J
 has five independent rows (contact A: all three; contact B: along i1 = (cos ψ, sin ψ, 0) and
@@ -24,6 +26,22 @@ constraints. A plastic impact onto a new contact set J_new solves
     [J_new   0 ] [Λ  ] = [  0  ],
 
 with Λ the impulse of the new contact(s) on the robot (N·s); the old stance foot carries none.
+
+The contact states (`core.MODE_NAMES`): a, b (0, 1) the inner edges of feet A and B, c, d
+(2, 3) their curved soles, e, f (4, 5) their outer edges (the circle of radius H_o =
+sqrt(H_B² − foot_outer²) about D ∓ foot_outer j2: the inner edge's geometry with L ->
+foot_outer), ds (6) double support on both inner edges, flight (7), and 8..13 the slides on
+the geometries a..f. With α = asin(L/H_B) and φ_o = asin(foot_outer/H_B), foot A stands on
+a for 0 < φ < α, on c for α <= φ <= φ_o and on e beyond (B mirrored); a start, a touchdown
+(a for φ <= α, c for φ <= φ_o, else e) and the edge switches follow these regions. The
+guards (`ReferenceModel.guard`; an event where one falls from > 0 to <= 0) of a: φ (stance
+switch, a plastic impact onto b), α − φ (-> c); c: φ − α (-> a), φ_o − φ (-> e); e: φ − φ_o
+(-> c), π/2 − φ (fall: the outer face flat on the platform); then the stance leg's pitch
+margin (fall), the normal force (lift-off or an unloaded slide), the Coulomb slots 4..6, the
+friction cone 7 (finite μ) and on e, f the tipping margin 8 (`core.G_TIP`, fall: the centre
+of mass passes over the outer edge; +1 elsewhere); b, d, f mirrored. The edge switches
+(a <-> c at α, c <-> e at φ_o) need no impact: the contact point and its velocity are
+continuous there. In flight the roll falls at |φ| = π/2.
 
 With ``friction_model = "coulomb"`` friction is exact Coulomb friction on three "slots" of
 the rolling state: in single support the stance leg's pitch θ (coefficient c_r1), φ and ψ
@@ -129,16 +147,23 @@ _KINETIC = _gk.kinetic_energy.py_func
 _POTENTIAL = _gk.potential_energy.py_func
 _MAG_FORCE = _gk.mag_force.py_func
 _SPACE_TO_PLATFORM = _gk.field_space_to_platform.py_func
+# The contact kinematics of the geometries a..d; those of the outer edges e, f are the
+# reference's own (`edge_offset`, `edge_jacobian`, `edge_jdot`).
 _JACOBIAN = tuple(getattr(_gk, f"contact_jacobian_{s}").py_func for s in "abcd")
 _JDOT = tuple(getattr(_gk, f"contact_jdot_{s}").py_func for s in "abcd")
 _HEIGHT = tuple(getattr(_gk, f"height_{s}").py_func for s in "abcd")
 
 _A, _B, _C, _D, _DS = core.MODE_A, core.MODE_B, core.MODE_C, core.MODE_D, core.MODE_DS
+_E, _F = core.MODE_E, core.MODE_F
 _FLIGHT = core.MODE_FLIGHT
-_SLIDE = core.MODE_SA  # sliding on the geometry of a..d: _SLIDE + 0..3
+_SLIDE = core.MODE_SA  # sliding on the geometry of a..f: _SLIDE + 0..5
 _G_CONE = core.G_CONE  # guard slot of the friction cone of rolling single support
-_STANCE_A = (_A, _C, _DS)
-_STANCE_B = (_B, _D, _DS)
+_G_TIP = core.G_TIP  # guard slot of the tipping margin on an outer edge (e, f, their slides)
+_STANCE_A = (_A, _C, _E, _DS)
+_STANCE_B = (_B, _D, _F, _DS)
+#: The outer edges and the side of their circle's centre along the shaft axis j2 (foot A's
+#: at −foot_outer j2 from D, foot B's at +foot_outer j2).
+_OUTER_SIDE = {_E: -1.0, _F: 1.0}
 _N_Y = core.N_Y
 _CACHE_SIZE = 16
 _MAX_STALLED_SWITCHES = 1000
@@ -190,7 +215,7 @@ class DynamicsError(RuntimeError):
 
 
 def geometry(mode: int) -> int:
-    """The contact geometry (a..d) of a single-support or sliding state; −1 in ds and flight."""
+    """The contact geometry (a..f) of a single-support or sliding state; −1 in ds and flight."""
     if mode < _DS:
         return mode
     if mode >= _SLIDE:
@@ -199,7 +224,7 @@ def geometry(mode: int) -> int:
 
 
 def is_sliding(mode: int) -> bool:
-    """Whether ``mode`` is one of the sliding states (on the geometry of a..d)."""
+    """Whether ``mode`` is one of the sliding states (on the geometry of a..f)."""
     return mode >= _SLIDE
 
 
@@ -221,8 +246,88 @@ def slot_index(mode: int, k: int) -> int:
     if mode == _DS:
         return _DS_SLOTS[k]
     if k == 0:
-        return 0 if mode in (_A, _C) else 1
+        return 0 if mode in (_A, _C, _E) else 1
     return k + 1
+
+
+# ------------------------------------------------------------------ edge circles (numpy)
+def _cross(a, b) -> tuple:
+    """The cross product a × b of two 3-sequences, as a tuple."""
+    return (
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    )
+
+
+def shaft_frame(q) -> tuple:
+    """(i1, j2, k2): the yawed x axis and the shaft frame's y and z axes (platform frame).
+
+    i1 = (cos ψ, sin ψ, 0), j2 = cos φ j1 + sin φ k and k2 = −sin φ j1 + cos φ k with
+    j1 = (−sin ψ, cos ψ, 0): yaw ψ about k, then roll φ about i1.
+    """
+    cf, sf = math.cos(q[2]), math.sin(q[2])
+    cp, sp = math.cos(q[3]), math.sin(q[3])
+    return (cp, sp, 0.0), (-sp * cf, cp * cf, sf), (sp * sf, -cp * sf, cf)
+
+
+def edge_offset(q, lateral: float, radius: float, side: float) -> tuple:
+    """The vector (3, platform frame, m) from D to the lowest point of a foot's edge circle.
+
+    The circle of ``radius`` about D + side·lateral·j2 in the plane normal to the shaft axis
+    j2 (side −1: foot A, +1: foot B). Its lowest point above the walking surface (for
+    |φ| < π/2) is the centre minus radius·k2, where k2 is the unit vector of that plane
+    that points up most: side·lateral·j2 − radius·k2.
+    """
+    _, j2, k2 = shaft_frame(q)
+    a = side * lateral
+    return (a * j2[0] - radius * k2[0], a * j2[1] - radius * k2[1], a * j2[2] - radius * k2[2])
+
+
+def edge_height(q, lateral: float, radius: float, side: float) -> float:
+    """The height (m) of D with the lowest point of the edge circle on the ground: −r_z."""
+    return -side * lateral * math.sin(q[2]) + radius * math.cos(q[2])
+
+
+def edge_jacobian(q, lateral: float, radius: float, side: float) -> np.ndarray:
+    """Jacobian (3×7) of the material velocity of the edge circle's lowest point.
+
+    The point is fixed in its leg (leg A for side −1, B for +1), whose angular velocity is
+    ω = ψ̇ k + φ̇ i1 + θ̇ j2 (θ that leg's pitch): v = v_D + ω × r with r = `edge_offset`.
+    The columns are j2 × r (the leg's pitch), 0 (the other leg's), i1 × r (φ), k × r (ψ)
+    and the identity (X, Y, Z).
+    """
+    i1, j2, _ = shaft_frame(q)
+    r = edge_offset(q, lateral, radius, side)
+    J = np.zeros((3, 7))
+    J[:, 0 if side < 0.0 else 1] = _cross(j2, r)
+    J[:, 2] = _cross(i1, r)
+    J[:, 3] = (-r[1], r[0], 0.0)
+    J[0, 4] = J[1, 5] = J[2, 6] = 1.0
+    return J
+
+
+def edge_jdot(q, qd, lateral: float, radius: float, side: float) -> np.ndarray:
+    """J̇ q̇ (3) of `edge_jacobian`: the columns' rates along q̇, times q̇.
+
+    r, j2 and k2 are fixed in the shaft frame, which turns with ω2 = ψ̇ k + φ̇ i1, so
+    ṙ = ω2 × r and j̇2 = ω2 × j2; i̇1 = ψ̇ k × i1. Then J̇ q̇ = θ̇ (j̇2 × r + j2 × ṙ)
+    + φ̇ (i̇1 × r + i1 × ṙ) + ψ̇ (k × ṙ).
+    """
+    i1, j2, _ = shaft_frame(q)
+    r = edge_offset(q, lateral, radius, side)
+    dth = float(qd[0 if side < 0.0 else 1])
+    dphi, dpsi = float(qd[2]), float(qd[3])
+    w2 = (dphi * i1[0], dphi * i1[1], dpsi)
+    rd = _cross(w2, r)
+    dj2 = _cross(w2, j2)
+    di1 = (-dpsi * i1[1], dpsi * i1[0], 0.0)
+    a = _cross(dj2, r)
+    b = _cross(j2, rd)
+    c = _cross(di1, r)
+    d = _cross(i1, rd)
+    e = (-rd[1], rd[0], 0.0)
+    return np.array([dth * (a[i] + b[i]) + dphi * (c[i] + d[i]) + dpsi * e[i] for i in range(3)])
 
 
 def _central(a, b, c) -> float:
@@ -259,6 +364,10 @@ class ReferenceModel:
         self.p = self.p_array.tolist()
         self.beta = float(slope)
         self.alpha = math.asin(params.L / params.H_B)
+        #: the roll φ_o = asin(foot_outer / H_B) of the switch between sole and outer edge,
+        #: and the outer edge's radius H_o = sqrt(H_B² − foot_outer²)
+        self.edge_angle = math.asin(params.foot_outer / params.H_B)
+        self.H_o = math.sqrt(params.H_B**2 - params.foot_outer**2)
         self.coulomb = params.friction_model == "coulomb"
         #: the foot's Coulomb coefficient μ; the friction cone and the kinetic friction of
         #: sliding act only where it is finite (μ = inf: the no-slip contact, frictionless
@@ -373,8 +482,31 @@ class ReferenceModel:
         if mode == _FLIGHT:
             q[6] = yl[10]
         else:
-            q[6] = _HEIGHT[_A if mode == _DS else geometry(mode)](q, self.p)
+            q[6] = self.height(_A if mode == _DS else geometry(mode), q)
         return q
+
+    def height(self, geo: int, q) -> float:
+        """Height (m) of D above the walking surface with the contact of geometry ``geo`` (a..f).
+
+        a..d: the generated expressions; the outer edges: `edge_height` of their circle
+        (foot_outer sin φ + H_o cos φ for e, −foot_outer sin φ + H_o cos φ for f).
+        """
+        if geo in _OUTER_SIDE:
+            return edge_height(q, self.params.foot_outer, self.H_o, _OUTER_SIDE[geo])
+        return _HEIGHT[geo](q, self.p)
+
+    def contact_offset(self, geo: int, q) -> np.ndarray:
+        """The vector (3, platform frame, m) from D to the contact point of geometry ``geo``.
+
+        The lowest point of the edge circle (a, b, e, f: `edge_offset`) or of the sole sphere
+        (c, d: −H_B k).
+        """
+        pr = self.params
+        if geo in (_C, _D):
+            return np.array([0.0, 0.0, -pr.H_B])
+        if geo in _OUTER_SIDE:
+            return np.array(edge_offset(q, pr.foot_outer, self.H_o, _OUTER_SIDE[geo]))
+        return np.array(edge_offset(q, pr.L, pr.H, -1.0 if geo == _A else 1.0))
 
     def jacobian(self, mode: int, q) -> np.ndarray:
         """Constraint Jacobian of a contact state.
@@ -385,8 +517,7 @@ class ReferenceModel:
         if mode == _FLIGHT:
             return np.zeros((0, 7))
         if mode != _DS:
-            J = np.empty((3, 7))
-            _JACOBIAN[geometry(mode)](q, self.p, J)
+            J = self.contact_jacobian(geometry(mode), q)
             return J[2:3].copy() if mode >= _SLIDE else J
         Ja = np.empty((3, 7))
         Jb = np.empty((3, 7))
@@ -401,8 +532,7 @@ class ReferenceModel:
         if mode == _FLIGHT:
             return np.zeros(0)
         if mode != _DS:
-            out = np.empty(3)
-            _JDOT[geometry(mode)](q, qdl, self.p, out)
+            out = self.contact_jdot(geometry(mode), q, qd)
             return out[2:3].copy() if mode >= _SLIDE else out
         ja = np.empty(3)
         jb = np.empty(3)
@@ -872,10 +1002,12 @@ class ReferenceModel:
 
     # ------------------------------------------------------------------ guards and energy
     def guard(self, y, mode: int, k: int, fs=None) -> float:
-        """Guard k (0..7) of the contact state; an event is a fall from > 0 to <= 0.
+        """Guard k (0..8) of the contact state; an event is a fall from > 0 to <= 0.
 
         a: φ (impact), α − φ (-> c), pitch margin of leg A, normal force. c: φ − α (-> a),
-        roll_limit − φ (fall), pitch margin, normal force. b, d mirrored. ds: −φ̈ with A's
+        φ_o − φ (-> e), pitch margin, normal force. e: φ − φ_o (-> c), π/2 − φ (fall: the
+        outer face flat on the platform), pitch margin, normal force. b, d, f mirrored
+        (−φ − α, φ_o + φ; −φ − φ_o, π/2 + φ; the pitch margin of leg B). ds: −φ̈ with A's
         contact alone (-> a), φ̈ with B's alone (-> b), pitch margins of A and B. With the
         regularised law the exits are those of states a and b under it (the roll friction
         vanishes at φ̇ = 0); with Coulomb friction they hold the static roll friction: −φ̈ of
@@ -890,7 +1022,7 @@ class ReferenceModel:
         ``fs`` as in `kkt`.
 
         Flight: the gaps of feet A and B (`gap`: touchdown), the pitch margins of legs A and
-        B, roll_limit − |φ| (falls). Sliding on a geometry: guards 0..2 of its rolling state,
+        B, π/2 − |φ| (falls). Sliding on a geometry: guards 0..2 of its rolling state,
         the normal force λ (-> flight) and, with μ = inf, `restick_margin` (-> stick), guards 5
         and 6 +1; with a finite μ (``fs`` is the slide's state (s0_x, s0_y, phase) there) the
         slip guards: 4 is the slip along the slide's reference direction, v_t · s0 (the slip
@@ -902,8 +1034,13 @@ class ReferenceModel:
         7 (`core.G_CONE`): the friction cone of a rolling single-support contact with a finite
         μ, μ F_z − |F_t| of its contact force F (-> sliding); +1 elsewhere (ds, flight,
         sliding, μ = inf).
+
+        8 (`core.G_TIP`): on an outer edge (e, f, rolling or sliding) the tipping margin
+        (`tip_margin`, m; -> fall); +1 elsewhere.
         """
         pr = self.params
+        if k == _G_TIP:
+            return self.tip_margin(y, mode)
         if k == _G_CONE:
             if not self.cone or mode >= _DS:
                 return 1.0
@@ -915,7 +1052,7 @@ class ReferenceModel:
             if k < 4:
                 return pr.pitch_limit - abs(float(y[k - 2]))
             if k == 4:
-                return pr.roll_limit - abs(float(y[2]))
+                return 0.5 * math.pi - abs(float(y[2]))
             return 1.0
         if mode >= _SLIDE:
             if k < 3:
@@ -959,19 +1096,86 @@ class ReferenceModel:
         sign = 1.0 if mode in _STANCE_A else -1.0
         if mode in (_A, _B):
             return sign * phi if k == 0 else self.alpha - sign * phi
-        return sign * phi - self.alpha if k == 0 else pr.roll_limit - sign * phi
+        if mode in (_C, _D):
+            return sign * phi - self.alpha if k == 0 else self.edge_angle - sign * phi
+        return sign * phi - self.edge_angle if k == 0 else 0.5 * math.pi - sign * phi
+
+    def tip_margin(self, y, mode: int) -> float:
+        """How far (m) the centre of mass lies inboard of the outer edge it pivots on.
+
+        On the outer edges (e, f, rolling or sliding; +1 elsewhere): with K = (−sin β, 0,
+        cos β) the space vertical, t = j2 × k the edge's tangent at its lowest point C (in
+        the platform plane) and n = K × t the horizontal normal of the tipping axis through C,
+        the margin of foot A is (r_G − r_C) · n/|n| and that of foot B its negative (0 where
+        |n| < 1e-12). r_G − r_D = (m_A (−L_G j2 − H_G k3) + m_B (L_G j2 − H_G k4)) / m with the
+        legs' axes k3,4 = sin θ i1 + cos θ k2, r_C − r_D the edge's `edge_offset`. It depends
+        on the angles only, is positive while gravity rolls the robot back off the edge and
+        falls through 0 where the centre of mass passes over it.
+        """
+        geo = geometry(mode)
+        side = _OUTER_SIDE.get(geo)
+        if side is None:
+            return 1.0
+        pr = self.params
+        q = [float(v) for v in y[:4]]
+        i1, j2, k2 = shaft_frame(q)
+        s1, c1 = math.sin(q[0]), math.cos(q[0])
+        s2, c2 = math.sin(q[1]), math.cos(q[1])
+        r = edge_offset(q, pr.foot_outer, self.H_o, side)
+        m = pr.m_total
+        d = [
+            (
+                pr.m_A * (-pr.L_G * j2[i] - pr.H_G * (s1 * i1[i] + c1 * k2[i]))
+                + pr.m_B * (pr.L_G * j2[i] - pr.H_G * (s2 * i1[i] + c2 * k2[i]))
+            )
+            / m
+            - r[i]
+            for i in range(3)
+        ]
+        t = (j2[1], -j2[0], 0.0)  # j2 × k
+        n = _cross((-math.sin(self.beta), 0.0, math.cos(self.beta)), t)
+        norm = math.sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2])
+        if norm < 1e-12:
+            return 0.0
+        return -side * (d[0] * n[0] + d[1] * n[1] + d[2] * n[2]) / norm
 
     # ------------------------------------------------------------------ flight and sliding
     def landing(self, y, foot: int) -> int:
         """The rolling state in which foot ``foot`` (0 = A, 1 = B) would touch at y's roll.
 
-        Leg A touches with its inner edge (a) up to φ = α, beyond with its sole (c); leg B
-        mirrored.
+        Leg A touches with its inner edge (a) up to φ = α, with its sole (c) up to φ = φ_o,
+        beyond with its outer edge (e); leg B mirrored (b for φ >= −α, d for φ >= −φ_o,
+        else f). The heights of neighbouring geometries agree at α and φ_o, so the gap is
+        continuous.
         """
         phi = float(y[2])
         if foot == 0:
-            return _A if phi <= self.alpha else _C
-        return _B if phi >= -self.alpha else _D
+            if phi <= self.alpha:
+                return _A
+            return _C if phi <= self.edge_angle else _E
+        if phi >= -self.alpha:
+            return _B
+        return _D if phi >= -self.edge_angle else _F
+
+    def start_mode(self, y) -> int:
+        """The contact state of a start from the rolling state y: from φ (φ̇ at φ = 0).
+
+        φ > φ_o: e; α <= φ <= φ_o: c; 0 < φ < α: a; then b, d and f mirrored (−α < φ < 0: b,
+        −φ_o <= φ <= −α: d, φ < −φ_o: f); at φ = 0, a for φ̇ > 0, b for φ̇ < 0, else ds.
+        """
+        phi = float(y[2])
+        if phi == 0.0:
+            dphi = float(y[6])
+            return _A if dphi > 0.0 else (_B if dphi < 0.0 else _DS)
+        if phi > self.edge_angle:
+            return _E
+        if phi >= self.alpha:
+            return _C
+        if phi > 0.0:
+            return _A
+        if phi > -self.alpha:
+            return _B
+        return _D if phi >= -self.edge_angle else _F
 
     def gap(self, y, foot: int) -> float:
         """Height (m) of foot ``foot``'s lowest point above the ground, in flight.
@@ -980,7 +1184,7 @@ class ReferenceModel:
         its `landing` geometry at the same angles).
         """
         q = self.coordinates(y, _FLIGHT)
-        return float(y[10]) - _HEIGHT[self.landing(y, foot)](q, self.p)
+        return float(y[10]) - self.height(self.landing(y, foot), q)
 
     def gap_rate(self, y, foot: int) -> float:
         """d/dt of `gap` in flight: the normal row of the landing geometry's Jacobian times q̇.
@@ -1034,15 +1238,23 @@ class ReferenceModel:
 
     # ------------------------------------------------------------------ the friction cone
     def contact_jacobian(self, geo: int, q) -> np.ndarray:
-        """The full 3×7 contact Jacobian of geometry ``geo`` (a..d): rows J_x, J_y, J_n."""
+        """The full 3×7 contact Jacobian of geometry ``geo`` (a..f): rows J_x, J_y, J_n.
+
+        a..d: the generated expressions; the outer edges e, f: `edge_jacobian` of their
+        circle (radius H_o about D ∓ foot_outer j2).
+        """
+        if geo in _OUTER_SIDE:
+            return edge_jacobian(q, self.params.foot_outer, self.H_o, _OUTER_SIDE[geo])
         J = np.empty((3, 7))
         _JACOBIAN[geo](q, self.p, J)
         return J
 
     def contact_jdot(self, geo: int, q, qd) -> np.ndarray:
-        """J̇ q̇ (3) of the full contact Jacobian of geometry ``geo``."""
+        """J̇ q̇ (3) of the full contact Jacobian of geometry ``geo`` (e, f: `edge_jdot`)."""
+        if geo in _OUTER_SIDE:
+            return edge_jdot(q, qd, self.params.foot_outer, self.H_o, _OUTER_SIDE[geo])
         out = np.empty(3)
-        _JDOT[geo](q, qd.tolist(), self.p, out)
+        _JDOT[geo](q, np.asarray(qd, dtype=float).tolist(), self.p, out)
         return out
 
     @staticmethod
@@ -1261,7 +1473,7 @@ class ReferenceModel:
         return math.hypot(float(lam[0]), float(lam[1])) <= self.mu * float(lam[2])
 
     def sliding_impact(self, y_pre, mode_old: int, target: int, lam_stick):
-        """The sliding plastic impact onto single-support state ``target`` (a..d).
+        """The sliding plastic impact onto single-support state ``target`` (a..f).
 
         Replaces a sticking impact whose impulse ``lam_stick`` (3) leaves the cone: with
         d = Λ_t / |Λ_t| of the sticking impulse, at the q of the impact and with the
@@ -1547,8 +1759,10 @@ class _Integrator:
         solve_ivp compares a guard's signs at the ends of its steps, so a guard that falls
         below 0 and comes back within one step is not seen. The minima of these guards are
         the zeros of their rates, which are state components (or, for a slipping friction
-        slot, its acceleration): φ̇ for the roll guards (±φ, α ∓ φ, roll_limit ∓ φ), the
-        stance pitch rate for the pitch margins, fs·v̇ for a slipping slot. In flight the
+        slot, its acceleration): φ̇ for the roll guards (±φ, α ∓ φ; ±φ − α, φ_o ∓ φ;
+        ±φ − φ_o, π/2 ∓ φ), the stance pitch rate for the pitch margins, fs·v̇ for a slipping
+        slot. The normal force and the tipping margin on an outer edge (guards 3 and 8) are
+        not watched in rolling states: their events are the step-end sign changes. In flight the
         gaps' rates (`ReferenceModel.gap_rate`), θ̇1, θ̇2 and φ̇; sliding, those of the
         rolling geometry and the rates of λ and of the re-stick margin along the flow (a
         central difference; with a finite μ guard 4 is the slip v_t · s0). With a finite μ the
@@ -1566,7 +1780,7 @@ class _Integrator:
         if mode == _FLIGHT:
             for foot in (0, 1):
                 out.append((foot, lambda t, y, f=foot: model.gap_rate(y, f), 1.0))
-            for k, j in ((2, 4), (3, 5), (4, 6)):  # pitch margins and the roll limit
+            for k, j in ((2, 4), (3, 5), (4, 6)):  # pitch margins and the roll fall (π/2 − |φ|)
                 out.append((k, lambda t, y, j=j: y[j], 0.0))
             return out
         if mode == _DS:
@@ -2095,7 +2309,7 @@ class _Integrator:
         geo = geometry(mode)  # the rolling geometry of a single-support or sliding state
         if mode == _FLIGHT:
             if kev >= 2:
-                return core.EV_FALL, mode  # a pitch or the roll limit in the air
+                return core.EV_FALL, mode  # a pitch limit, or on its side, in the air
             # touchdown: a plastic impact onto the rolling state of the foot that touched
             new_mode = model.landing(y, kev)
             y_new, lam = model.impact(y, mode, new_mode)
@@ -2105,6 +2319,8 @@ class _Integrator:
             self._note_impact(y_new, target, lam)
             self.t_last_impact = t  # a strike of the other foot right after it: double support
             ev = core.EV_TOUCHDOWN
+        elif kev == _G_TIP:
+            return core.EV_FALL, mode  # the centre of mass passed over the outer edge
         elif mode >= _SLIDE and kev == 3:
             # λ reached zero: into flight with q, q̇ continuous
             model.take_off(y, mode)
@@ -2180,16 +2396,25 @@ class _Integrator:
         elif kev == 2:
             return core.EV_FALL, mode
         elif kev == 1:
-            if geo in (_C, _D):
-                return core.EV_FALL, mode
+            if geo in (_E, _F):
+                return core.EV_FALL, mode  # on its side: the outer face flat on the platform
             ev = core.EV_EDGE
-            # the same foot on its sole, rolling or sliding as before
-            new_mode = mode + ((_C if geo == _A else _D) - geo)
-            y[2] = model.alpha if geo == _A else -model.alpha
+            if geo in (_A, _B):
+                # the same foot on its sole, rolling or sliding as before
+                new_mode = mode + ((_C if geo == _A else _D) - geo)
+                y[2] = model.alpha if geo == _A else -model.alpha
+            else:
+                # the same foot on its outer edge (no impact: the contact point is continuous)
+                new_mode = mode + ((_E if geo == _C else _F) - geo)
+                y[2] = model.edge_angle if geo == _C else -model.edge_angle
         elif geo in (_C, _D):
             ev = core.EV_EDGE
             new_mode = mode + ((_A if geo == _C else _B) - geo)
             y[2] = model.alpha if geo == _C else -model.alpha
+        elif geo in (_E, _F):
+            ev = core.EV_EDGE  # back onto the sole
+            new_mode = mode + ((_C if geo == _E else _D) - geo)
+            y[2] = model.edge_angle if geo == _E else -model.edge_angle
         else:
             # stance switch at φ = 0: plastic impact onto the other foot (from rolling or
             # sliding on the inner edge)
@@ -2227,13 +2452,16 @@ class ReferenceRobot:
         integ: the `_Integrator` (its model holds the parameters, the slope and the field).
         y: internal initial state (14,; a rolling or ds state may be given by its first ten
             entries, the base slots are then 0).
-        mode: initial contact state (0..9, `core.MODE_NAMES`).
+        mode: initial contact state (0..13, `core.MODE_NAMES`); None: the rolling state of
+            y's roll (`ReferenceModel.start_mode`: e or f beyond the outer edge's angle).
     """
 
-    def __init__(self, integ: _Integrator, y, mode: int):
+    def __init__(self, integ: _Integrator, y, mode: int | None):
         """Start at t = 0 from (y, mode)."""
         self.integ = integ
         y = np.array(y, dtype=float).reshape(-1)
+        if mode is None:
+            mode = integ.model.start_mode(y)
         if y.shape[0] == core.N_YC and int(mode) < _FLIGHT:
             y = np.concatenate([y, np.zeros(_N_Y - core.N_YC)])
         if y.shape[0] != _N_Y:
@@ -2340,7 +2568,7 @@ def make_robot(
     params,
     slope: float,
     y,
-    mode: int,
+    mode: int | None,
     *,
     record: bool = False,
     rtol: float = 1e-10,
@@ -2356,7 +2584,8 @@ def make_robot(
         params: `BigFootParams`.
         slope: inclination β (rad).
         y: internal state (14,; or 10 for a rolling or ds state).
-        mode: contact state (0..9).
+        mode: contact state (0..13); None: the rolling state of y's roll
+            (`ReferenceModel.start_mode`).
         record: keep every accepted step and event point (`ReferenceRobot.take_records`).
         rtol: relative tolerance of `solve_ivp`.
         atol: absolute tolerance of `solve_ivp` (scaled by 1e-3 for the base's slots; under
@@ -2421,7 +2650,7 @@ def simulate(
         slope: inclination β (rad).
         y: internal initial state (14,): θ1, θ2, φ, ψ, θ̇1, θ̇2, φ̇, ψ̇, X, Y, then Z, Ẋ, Ẏ, Ż
             (states in flight; see `bigfoot_gym.sim.layout`).
-        mode: initial contact state (0..9).
+        mode: initial contact state (0..13).
         record: keep every accepted step (True) or only the start and the end (False).
         stall_time: end with status "stalled" after this long (s) in double support without a
             stance switch.
