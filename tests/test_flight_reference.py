@@ -102,7 +102,7 @@ def test_backends_take_the_same_hop(name):
     assert {"lift_off", "touchdown"} <= names or {"slide", "stick"} <= names
     if name == "P4-10ms":  # touchdown, the foot slides unloaded and takes off again
         assert "slide" in names and [e[1] for e in fast].count("lift_off") >= 2
-        assert any(core.MODE_SA <= e[2] <= core.MODE_SD for e in fast)
+        assert any(core.MODE_SA <= e[2] <= core.MODE_SF for e in fast)
     t_fast = np.array([e[0] for e in fast])
     t_ref = np.array([e[0] for e in ref])
     np.testing.assert_allclose(t_ref, t_fast, rtol=0.0, atol=1e-7)
@@ -241,14 +241,16 @@ def test_max_flight_passes_through_simulate():
 
 # ----------------------------------------------------------------------------- sliding
 def _slide_state(rng, mode):
-    """A sliding state on the geometry of ``mode`` (6..9), φ inside its region."""
-    al, rl = P0.alpha, P0.roll_limit
+    """A sliding state on the geometry of ``mode`` (8..13), φ inside its region."""
+    al, ao = P0.alpha, P0.edge_angle
     geo = mode - core.MODE_SA
     lo, hi = {
         core.MODE_A: (0.02, al - 0.02),
         core.MODE_B: (-al + 0.02, -0.02),
-        core.MODE_C: (al + 0.02, rl - 0.1),
-        core.MODE_D: (-rl + 0.1, -al - 0.02),
+        core.MODE_C: (al + 0.02, ao - 0.02),
+        core.MODE_D: (-ao + 0.02, -al - 0.02),
+        core.MODE_E: (ao + 0.02, 0.5 * math.pi - 0.1),
+        core.MODE_F: (-0.5 * math.pi + 0.1, -ao - 0.02),
     }[geo]
     y = np.zeros(core.N_Y)
     y[0:2] = rng.uniform(-0.4, 0.4, 2)
@@ -277,7 +279,10 @@ def _newton_force(model, y, mode, fs=None):
     return F
 
 
-@pytest.mark.parametrize("mode", [core.MODE_SA, core.MODE_SB, core.MODE_SC, core.MODE_SD])
+@pytest.mark.parametrize(
+    "mode",
+    [core.MODE_SA, core.MODE_SB, core.MODE_SC, core.MODE_SD, core.MODE_SE, core.MODE_SF],
+)
 @pytest.mark.parametrize("field", [(0.0, 0.0, 0.0), (3.0, -1.2, 0.4)], ids=["off", "on"])
 def test_sliding_ground_force_is_normal_and_is_lambda(mode, field):
     """The sliding multiplier λ is the whole ground force: Newton's law for the robot gives

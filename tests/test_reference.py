@@ -31,7 +31,7 @@ FIELDS = [
 
 def _random_state(rng, mode, p):
     """A state (14) with φ inside the region of ``mode`` (ds: φ = φ̇ = 0, consistent ψ̇)."""
-    al = p.alpha
+    al, ao = p.alpha, p.edge_angle
     y = np.zeros(core.N_Y)
     y[0:2] = rng.uniform(-1.0, 1.0, 2)
     y[3] = rng.uniform(-math.pi, math.pi)
@@ -40,8 +40,10 @@ def _random_state(rng, mode, p):
     lo, hi = {
         core.MODE_A: (0.0, al),
         core.MODE_B: (-al, 0.0),
-        core.MODE_C: (al, p.roll_limit),
-        core.MODE_D: (-p.roll_limit, -al),
+        core.MODE_C: (al, ao),
+        core.MODE_D: (-ao, -al),
+        core.MODE_E: (ao, 0.5 * math.pi - 0.01),
+        core.MODE_F: (-0.5 * math.pi + 0.01, -ao),
         core.MODE_DS: (0.0, 0.0),
     }[mode]
     y[2] = rng.uniform(lo, hi)
@@ -49,6 +51,18 @@ def _random_state(rng, mode, p):
         y[6] = 0.0
         y[7] = p.H * (y[4] - y[5]) / (2.0 * p.L)
     return y
+
+
+#: the rolling contact states: single support on the six geometries a..f, and ds
+ROLLING = [
+    core.MODE_A,
+    core.MODE_B,
+    core.MODE_C,
+    core.MODE_D,
+    core.MODE_E,
+    core.MODE_F,
+    core.MODE_DS,
+]
 
 
 def _core_field(p, slope, field):
@@ -77,11 +91,7 @@ def test_field_vector_matches_core(p, slope, field):
     )
 
 
-@pytest.mark.parametrize(
-    "mode",
-    [core.MODE_A, core.MODE_B, core.MODE_C, core.MODE_D, core.MODE_DS],
-    ids=core.MODE_NAMES[:5],
-)
+@pytest.mark.parametrize("mode", ROLLING, ids=[core.MODE_NAMES[m] for m in ROLLING])
 @pytest.mark.parametrize("p, slope, field", FIELDS)
 def test_kkt_accelerations_match_core_rhs(mode, p, slope, field):
     rng = np.random.default_rng(100 + mode)
@@ -96,11 +106,7 @@ def test_kkt_accelerations_match_core_rhs(mode, p, slope, field):
         _assert_close(model.derivative(y, mode), dy, RTOL_DYN)
 
 
-@pytest.mark.parametrize(
-    "mode",
-    [core.MODE_A, core.MODE_B, core.MODE_C, core.MODE_D, core.MODE_DS],
-    ids=core.MODE_NAMES[:5],
-)
+@pytest.mark.parametrize("mode", ROLLING, ids=[core.MODE_NAMES[m] for m in ROLLING])
 @pytest.mark.parametrize("p, slope, field", FIELDS)
 def test_kkt_contact_force_matches_core(mode, p, slope, field):
     """λ of the KKT system = Newton's law for the whole robot (core.contact_force)."""
@@ -324,7 +330,7 @@ def test_record_false_keeps_start_and_end():
 
 
 # ----------------------------------------------------------------------------- 4. Coulomb friction
-SINGLE = [core.MODE_A, core.MODE_B, core.MODE_C, core.MODE_D]
+SINGLE = [core.MODE_A, core.MODE_B, core.MODE_C, core.MODE_D, core.MODE_E, core.MODE_F]
 COULOMB_FIELDS = [
     pytest.param(dataclasses.replace(p, friction_model="coulomb"), slope, field, id=par.id)
     for par in FIELDS
@@ -343,7 +349,7 @@ def _with_friction_state(y, mode, fs):
     return y
 
 
-@pytest.mark.parametrize("mode", SINGLE, ids=core.MODE_NAMES[:4])
+@pytest.mark.parametrize("mode", SINGLE, ids=[core.MODE_NAMES[m] for m in SINGLE])
 @pytest.mark.parametrize("p, slope, field", COULOMB_FIELDS)
 def test_coulomb_dynamics_and_holding_forces_match_core(mode, p, slope, field):
     """Stuck slots as KKT rows e_kᵀ q̈ = 0: the same accelerations, multipliers and guards."""
@@ -371,7 +377,7 @@ def test_coulomb_dynamics_and_holding_forces_match_core(mode, p, slope, field):
         _assert_close(model.guards(y, mode, fs)[3:], g[3:], RTOL_DYN)
 
 
-@pytest.mark.parametrize("mode", SINGLE, ids=core.MODE_NAMES[:4])
+@pytest.mark.parametrize("mode", SINGLE, ids=[core.MODE_NAMES[m] for m in SINGLE])
 def test_coulomb_friction_state_matches_core(mode):
     """Zero velocities start stuck; those that cannot hold are released, the worst first."""
     p = dataclasses.replace(PARAMS, friction_model="coulomb", c_r1=1e-6, c_r2=1e-6)

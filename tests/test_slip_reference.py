@@ -39,7 +39,8 @@ from bigfoot_gym.sim.reference import (
     make_robot,
 )
 from bigfoot_gym.sim.simulate import simulate
-from tests.test_flight import MIRROR_MODE, mirror
+from tests.test_edge_reference import MIRROR_MODE
+from tests.test_flight import mirror
 from tests.test_flight_reference import _newton_force
 
 P0 = BigFootParams()  # calibrated: Coulomb rolling friction, mu = inf
@@ -91,8 +92,8 @@ def _tangential_acc(model, y, mode, s0):
     geo = mode - core.MODE_SA
     J = np.empty((3, 7))
     jd = np.empty(3)
-    getattr(gk, f"contact_jacobian_{'abcd'[geo]}").py_func(q, model.p, J)
-    getattr(gk, f"contact_jdot_{'abcd'[geo]}").py_func(q, qd.tolist(), model.p, jd)
+    getattr(gk, f"contact_jacobian_{'abcdef'[geo]}").py_func(q, model.p, J)
+    getattr(gk, f"contact_jdot_{'abcdef'[geo]}").py_func(q, qd.tolist(), model.p, jd)
     return J[:2] @ qdd + jd[:2]
 
 
