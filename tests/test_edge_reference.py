@@ -240,15 +240,17 @@ def test_rolling_friction_on_the_outer_edge_acts_on_the_stance_leg_and_loses_ene
     En = np.array([model.energy(y, int(m)) for y, m in zip(Y, M, strict=True)])
     on_edge = np.flatnonzero(M == E)
     assert En[on_edge[-1]] < En[on_edge[0]] - 1e-4 * abs(En[on_edge[0]])
-    y = _state(0.7, rates=(1.5, -2.0, 3.0, 0.7), th=(0.2, -0.1))
+    y_e = _state(0.7, rates=(1.5, -2.0, 3.0, 0.7), th=(0.2, -0.1))
     for friction in ("tanh", "coulomb"):
         m = ReferenceModel(dataclasses.replace(p, friction_model=friction))
-        q = m.coordinates(y, E)
-        Q = m.generalized_forces(E, q, m.velocities(y, E, q), m._law(y, E, None))
-        Q0 = ReferenceModel(FREE).generalized_forces(E, q, m.velocities(y, E, q), None)
-        dQ = Q - Q0
-        assert dQ[0] * y[4] < 0.0 and dQ[1] == 0.0  # the stance leg's pitch, not the other's
-        assert dQ[2] * y[6] < 0.0 and dQ[3] * y[7] < 0.0
+        for mode, y, stance, swing in ((E, y_e, 0, 1), (F, mirror(y_e), 1, 0)):
+            q = m.coordinates(y, mode)
+            qd = m.velocities(y, mode, q)
+            Q = m.generalized_forces(mode, q, qd, m._law(y, mode, None))
+            dQ = Q - ReferenceModel(FREE).generalized_forces(mode, q, qd, None)
+            # the stance leg's pitch, not the other's; the roll and the yaw
+            assert dQ[stance] * y[4 + stance] < 0.0 and dQ[swing] == 0.0
+            assert dQ[2] * y[6] < 0.0 and dQ[3] * y[7] < 0.0
 
 
 # ----------------------------------------------------------------------------- 3. tipping
@@ -291,6 +293,41 @@ def test_at_rest_on_the_outer_edge_it_rolls_back_inside_and_tips_over_beyond():
         else:
             assert robot.t > 1e-3 and abs(g[core.G_TIP]) <= 1e-12 * FREE.H_B
             assert np.all([model.tip_margin(y, E) > 0.0 for y in Y[:-1]])
+
+
+def test_an_outer_edge_contact_that_needs_more_than_mu_slides_on_the_edge():
+    """At rest on the outer edge with μ half the |F_t| / N its rolling contact needs: it slides
+    at once (slide_e), rolls back and switches onto the sole still sliding (slide_c) at φ_o
+    exactly, the energy never rising (field and damping off); rolled outward instead, the
+    slide sticks onto e and the robot tips over the edge (the margin G_TIP at 0)."""
+    tip = FREE.tipping_angle("A")
+    model = ReferenceModel(FREE)
+    y0 = _state(tip - 0.1)
+    F0 = model.contact_force(y0, E)
+    p = dataclasses.replace(FREE, mu=0.5 * math.hypot(F0[0], F0[1]) / F0[2])
+    events, (T, Y, M), _ = _episode(p, y0, E, 0.05)
+    assert [(e[1], e[2]) for e in events[:2]] == [
+        ("slide", core.MODE_SE),
+        ("edge_switch", core.MODE_SC),
+    ]
+    assert events[0][0] == 0.0 and events[1][3][core.I_PHI] == FREE.edge_angle
+    m = ReferenceModel(p)
+    En = np.array([m.energy(y, int(k)) for y, k in zip(Y, M, strict=True)])
+    assert np.all(np.diff(En) <= 1e-12 * np.abs(En).max()) and En[-1] < En[0]
+    sliding = np.flatnonzero(M == core.MODE_SE)
+    assert sliding.size >= 3
+    for y in Y[sliding]:
+        assert m.guard(y, core.MODE_SE, core.G_TIP) == m.tip_margin(y, E) > 0.0
+    y1 = _state(tip - 0.03, rates=(0.0, 0.0, 1.5, 0.0))
+    F1 = model.contact_force(y1, E)
+    p = dataclasses.replace(FREE, mu=0.5 * math.hypot(F1[0], F1[1]) / F1[2])
+    events, _, robot = _episode(p, y1, E, 0.1)
+    assert [(e[1], e[2]) for e in events] == [
+        ("slide", core.MODE_SE),
+        ("stick", E),
+        ("fall", E),
+    ]
+    assert abs(m.guard(robot.y, E, core.G_TIP)) <= 1e-12 * FREE.H_B
 
 
 # ----------------------------------------------------------------------------- 4. mirror
