@@ -212,7 +212,11 @@ def camera(episodes: int = 3, rates: tuple[float, ...] = (30.0, 100.0), rounds: 
 #: The heel-strike pulse each profile is timed with (φ_m, ψ_m in degrees, P_m, P_L in s): the
 #: paper's 22.5 ms pulse, and for the prototype's 5 Hz coils (which the 22.5 ms pulse does not
 #: lift) a 100 ms pulse at P_m = 1 that walks (about 43 mm/s).
-PROFILE_PULSES = {"paper": (60.0, 20.0, 10 / 22.5, 22.5e-3), "prototype": (60.0, 20.0, 1.0, 0.1)}
+#: The heel-strike pulse (φ_m deg, ψ_m deg, P_m, P_L s) timed under each profile: the paper's
+#: reference pulse, and for the prototype (5 Hz coils, narrow feet that tip near 49°) 100 ms
+#: pulses at P_m = 0.55 and 45° elevation, which it survives (it rocks from foot to foot and
+#: shuffles at about 0.5 mm/s: no pulse tried walks under the prototype at this calibration).
+PROFILE_PULSES = {"paper": (60.0, 20.0, 10 / 22.5, 22.5e-3), "prototype": (45.0, 20.0, 0.55, 0.1)}
 
 
 def profiles(episodes: int = 3, rounds: int = 3) -> dict:

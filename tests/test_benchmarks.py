@@ -125,7 +125,7 @@ def test_env_speed_measures_the_prototype_profile_against_the_paper():
     c = env_speed.profiles(episodes=1, rounds=1)
     assert set(c["median_step_us"]) == {"paper", "prototype"}
     assert c["ratio"] > 0.0
-    # both walk: the paper's steps last about 0.13 s, the prototype's 100 ms pulses longer
+    # the paper's steps last about 0.13 s; the prototype rocks from foot to foot faster
     assert 100.0 < c["sim_ms_per_step"]["paper"] < 200.0
-    assert c["sim_ms_per_step"]["prototype"] > c["sim_ms_per_step"]["paper"]
+    assert 1.0 < c["sim_ms_per_step"]["prototype"] < c["sim_ms_per_step"]["paper"]
     assert "prototype / paper" in env_speed.report(env_speed.run(1, 0), prof=c)

@@ -246,14 +246,16 @@ def test_environments_carry_the_coils_field_across_steps_and_reset_it():
 
 def test_return_maps_carry_the_coils_field():
     """With lagging coils the maps' state holds the coils' field at the section: the
-    prototype's stable 100 ms heel-strike gait has a fixed point whose coils' part is what
-    the walk's own sections converge to, and its multipliers are those of a 10-component map;
-    as the cut-off rises they tend to the ideal coils' ones."""
+    prototype's coils (5 Hz, lab-fixed) drive a stable 100 ms heel-strike gait on the paper's
+    feet and contact, which has a fixed point whose coils' part is what the walk's own sections
+    converge to, and its multipliers are those of a 10-component map; as the cut-off rises
+    they tend to the ideal coils' ones. (The prototype's narrow feet tip over under these
+    pulses.)"""
     from bigfoot_gym.actuation import ConstantPulseWave
     from bigfoot_gym.analysis.poincare import PoincareMap, StroboscopicMap, floquet_paper
     from bigfoot_gym.analysis.walk import coil_at_start, heel_strike_floquet, wave_floquet
 
-    proto = BigFootParams.profile("prototype")
+    proto = BigFootParams.profile("paper", coil_cutoff_hz=5.0, field_frame="space")
     hs = HeelStrike(60 * DEG, 20 * DEG, 0.1, 0.1)
     tr = simulate(proto, hs, t_end=10.0)
     fp = heel_strike_floquet(proto, HeelStrike(60 * DEG, 20 * DEG, 0.1, 0.1), tr, 0.0)

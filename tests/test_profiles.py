@@ -152,15 +152,22 @@ def test_sweep_and_reproduce_tasks_carry_the_profile(monkeypatch):
 
 
 def test_the_side_by_side_comparison_runs_each_profile():
-    """`analysis.profiles` (the table of docs/model.md) on short runs: one column per profile,
-    the prototype's 5 Hz coils do not lift a foot under the paper's 22.5 ms pulses."""
+    """`analysis.profiles` (the table of docs/model.md) on short runs: one column per profile.
+
+    The prototype's 5 Hz coils do not lift a foot under the paper's 22.5 ms pulses; they drive
+    100 ms pulses, which tip the prototype's narrow feet over their edge.
+    """
     from bigfoot_gym.analysis import profiles
 
     rows = profiles.compare(warmup=0.6, duration=0.6, ladder_limit_deg=0.5)
     assert list(rows) == ["paper", "prototype"]
     assert rows["paper"]["reference_from_rest"]["steps"] > 0
     assert rows["prototype"]["reference_from_rest"]["steps"] == 0
-    assert rows["prototype"]["long_pulse"]["steps"] > 0  # 100 ms pulses: 5 Hz coils drive them
+    # 100 ms pulses at P_m = 1: 5 Hz coils drive them, but the prototype's narrow feet tip over
+    coils = BigFootParams.profile("paper", coil_cutoff_hz=5.0)
+    run = profiles._run(coils, "heel-strike", profiles.LONG_PULSE_SETTING, 0.6)
+    assert run["steps"] > 0 and run["status"] == "ok"
+    assert rows["prototype"]["long_pulse"]["status"] == "fell"
     assert "max_floquet" in rows["paper"]["long_pulse"]
     table = profiles.markdown(rows)
     lines = table.splitlines()

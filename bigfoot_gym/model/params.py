@@ -515,14 +515,14 @@ PROFILES: dict[str, dict[str, tuple[Any, str]]] = {
         ),
         "mu": (
             1.0,
-            "dimensions (materials): the feet are SLA-printed resin and the foam platform carries "
+            "dimensions: the feet are SLA-printed resin and the foam platform carries "
             "an ultra-thin 10A silicone rubber sheet 'to prevent slipping'; a hard smooth plastic "
             "on soft silicone rubber is commonly quoted at about 1 or above, so 1 is the "
             "conservative round value (no measurement; the sensitivity is in docs/model.md)",
         ),
         "foot_outer": (
             4.1e-3,
-            "dimensions (estimate): the foot's lateral extent is not stated; a sole section "
+            "dimensions: an estimate, the foot's lateral extent is not stated; a sole section "
             "symmetric about the leg's centre of mass (L_G outboard of D) spans from the inner "
             "face L to 2 L_G - L = 4.1 mm (edge at 31 deg, static tipping near 50 deg)",
         ),

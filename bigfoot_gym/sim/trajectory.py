@@ -18,7 +18,7 @@ class Impacts:
     """Stance switches: times (s), pre- and post-switch states (k x 8), kinds, impulses.
 
     ``kind`` is "impact" (single -> single support) or "double_support_enter".
-    ``mode_before``/``mode_after`` are contact-state codes (0..4 = a, b, c, d, ds).
+    ``mode_before``/``mode_after`` are contact-state codes (`core.MODE_NAMES`: a, b, ds, ...).
     ``impulse`` (k x 3) is the impulse of the ground on the robot of each switch (N·s;
     platform-frame X, Y, Z components, Z along the surface normal; the total of both edges
     for an impact into double support), from the impact map that produced ``post``.
@@ -62,8 +62,8 @@ class Trajectory:
         t: sample times (s), every accepted integrator step and every event.
         state: (N, 8) θ1, θ2, φ, ψ (rad), θ̇1, θ̇2, φ̇, ψ̇ (rad/s).
         x, y: shaft centre on the walking surface (m); +x forward and up the slope.
-        mode: contact state per sample (0..4 = a, b, c, d, ds, 5 = flight, 6..9 = sliding
-            on the geometry of a..d; `MODE_NAMES`).
+        mode: contact state per sample (0..5 = a..f, 6 = ds, 7 = flight, 8..13 = sliding
+            on the geometry of a..f; `MODE_NAMES`).
         energy: total mechanical energy T + V (J); computed on first access.
         impacts: stance switches (see `Impacts`).
         events: list of (t, name) of every event that ended a segment.
