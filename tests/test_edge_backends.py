@@ -3,7 +3,7 @@
 The compiled core and the scipy reference (its own numpy kinematics of the edge, its own
 tipping margin and event handling) on robots with narrow feet (4.2 mm: edge at 31.7°, static
 tipping near 50.6°): a roll onto the edge and back, a field that tips the robot over, and the
-prototype profile sliding onto its edge.
+same under the Coulomb law, sliding unloaded on the edge before it leaves the ground.
 """
 
 from __future__ import annotations
