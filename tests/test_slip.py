@@ -216,3 +216,42 @@ def test_a_slip_episode_converges_as_the_tolerance_tightens():
     errors = np.array(errors)
     assert np.all(np.diff(errors, axis=0) < 0.0)  # both shrink at every tightening
     assert errors[-1, 0] < 1e-10 and errors[-1, 1] < 1e-8
+
+
+def test_a_painleve_slide_has_no_dynamics_in_the_core():
+    """A slide whose friction direction makes the normal response J_n M⁻¹ Gᵀ <= 0 (G = J_n −
+    μ s0ᵀ J_t) has no solution: the core's sliding dynamics report a failure (which ends the
+    run as "non_finite") instead of returning a negative or infinite normal force; the slide
+    the other way is fine.
+
+    The Delassus entries come from the generated mass matrix and contact Jacobian, solved in
+    numpy; μ is chosen so that J_n M⁻¹ Gᵀ = −J_n M⁻¹ J_nᵀ along s0.
+    """
+    from bigfoot_gym._generated import kernels as gk
+
+    y = np.zeros(core.N_Y)
+    y[core.I_PHI] = 0.2  # at rest on leg A's inner edge (the slide's rates are all 0)
+    pa = P0.to_array()
+    q = np.zeros(7)
+    q[2] = 0.2
+    q[6] = gk.height(core.MODE_A, q, pa)
+    M, J = np.empty((7, 7)), np.empty((3, 7))
+    gk.mass_matrix(q, pa, M)
+    gk.contact_jacobian(core.MODE_A, q, pa, J)
+    A = J @ np.linalg.solve(M, J.T)
+    c = A[2, :2]
+    s0 = c / np.hypot(*c)
+    mu = 2.0 * A[2, 2] / np.hypot(*c)
+    p = dataclasses.replace(P0, mu=mu).to_array()
+    w = np.zeros(core.W_SIZE)
+    dy = np.zeros(core.N_Y)
+    b = np.zeros(3)
+    assert not core.deriv_free(y, np.int64(core.MODE_SA), p, 0.0, b, w, dy, np.array([*s0, 1.0]))
+    assert core.deriv_free(y, np.int64(core.MODE_SA), p, 0.0, b, w, dy, np.array([*-s0, 1.0]))
+    assert np.all(np.isfinite(dy))
+    from bigfoot_gym.sim.dynamics import force_from_rates
+
+    F = np.empty(3)
+    force_from_rates(p, 0.0, w, F)  # the ground force of the last dynamics (the slide along −s0)
+    assert F[2] > 0.0
+    np.testing.assert_allclose(F[:2], mu * F[2] * s0, rtol=1e-9)  # −μ λ (−s0): on the cone
