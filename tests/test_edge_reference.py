@@ -401,7 +401,8 @@ def test_a_flight_beyond_the_outer_edge_angle_lands_on_the_outer_edge():
         assert (events[0][1], events[0][2]) == ("touchdown", mode)
         assert events[0][0] == pytest.approx(math.sqrt(2e-3 / p.g), rel=1e-3)
         air = np.flatnonzero(M == core.MODE_FLIGHT)
-        assert abs(model.gap(Y[air[-1]], foot)) <= 1e-12
+        # it touches down where the gap reaches −TOUCH_TOL
+        assert model.gap(Y[air[-1]], foot) == pytest.approx(-core.TOUCH_TOL, abs=1e-15)
     cases = [
         (p.alpha - 1e-9, core.MODE_A, core.MODE_B),
         (p.alpha + 1e-9, core.MODE_C, core.MODE_B),

@@ -26,8 +26,8 @@ SLIDES = tuple(range(core.MODE_SA, core.MODE_SA + 4))
 ROLLING = (core.MODE_A, core.MODE_B, core.MODE_C, core.MODE_D)
 
 
-def _gait(pulse_length=5e-3):
-    return HeelStrike(math.radians(60), math.radians(20), pulse_length, 10e-3)
+def _gait(pulse_length=5e-3, pulse_area=10e-3):
+    return HeelStrike(math.radians(60), math.radians(20), pulse_length, pulse_area)
 
 
 def _with(mu, **changes):
@@ -169,17 +169,86 @@ def test_a_contact_that_needs_less_than_mu_at_rest_holds():
     assert st.t > 1e-4
 
 
-def test_a_stick_slip_paradox_ends_the_run_with_a_reason():
-    # μ = 0.3 on the paper's 22.5 ms gait: rolling needs more than μ, and the slide with
-    # kinetic friction decelerates at once (strong normal-tangential coupling of the
-    # contact): neither holds, and the run stops instead of chattering forever
-    tr = simulate(_with(0.3), _gait(22.5e-3), t_end=2.0)
-    assert tr.status == "failed"
-    assert "events" in tr.reason
+@pytest.mark.parametrize(
+    "mu, pulse_length, pulse_area",
+    [(0.3, 22.5e-3, 10e-3), (0.2, 5e-3, 10e-3), (1.0, 0.1, 0.1)],
+    ids=["0.3-22.5ms", "0.2-5ms", "1-100ms-Pm1"],
+)
+def test_gaits_that_met_a_stick_slip_paradox_walk_on(mu, pulse_length, pulse_area):
+    """Gaits whose slides met a stick-slip paradox (stick and slip alternating at one instant,
+    ending the run as "failed") while a slide dropped the foot's rolling friction: a loaded
+    slide keeps it (regularised), and they walk through their slides for 2 s."""
+    tr = simulate(_with(mu), _gait(pulse_length, pulse_area), t_end=2.0)
+    assert tr.status == "ok", tr.reason
+    names = {core.MODE_NAMES[m] for m in np.unique(tr.mode)}
+    assert any(n.startswith("slide") for n in names)
+    assert tr.x[-1] > 0.03  # m: it walks forward
+
+
+def test_stick_chatter_at_one_instant_ends_the_run():
+    """The guard against stick-slip chatter (`hybrid.transition`): a slide that stops and
+    sticks again and again within STICK_CHATTER counts its sticks, and the stick after
+    MAX_STICKS such ones ends the run with EV_FAIL_EVENTS instead of letting it hang."""
+    from bigfoot_gym.sim.hybrid import transition
+
+    p = _with(0.5).to_array()
+    y = np.zeros(core.N_Y)
+    y[core.I_PHI] = 0.2  # at rest on leg A's inner edge, sliding with zero slip
+    state = core.new_solver_state()
+    opts = core.make_opts()
+    w = np.zeros(core.W_SIZE)
+    b = np.zeros(3)
+    y_pre = np.zeros(core.N_Y)
+    out = []
+    for _ in range(core.MAX_STICKS + 2):
+        fs = np.array([1.0, 0.0, 0.0])
+        yy = y.copy()
+        ev, mode = transition(
+            yy,
+            np.int64(core.MODE_SA),
+            np.int64(core.G_FRICTION),
+            0.1,
+            p,
+            0.0,
+            b,
+            opts,
+            state,
+            w,
+            fs,
+            y_pre,
+        )
+        out.append(int(ev))
+    assert out[: core.MAX_STICKS + 1] == [core.EV_STICK] * (core.MAX_STICKS + 1)
+    assert out[-1] == core.EV_FAIL_EVENTS
+    assert state[core.S_STICKS] == core.MAX_STICKS + 1
+    # sticks further apart than STICK_CHATTER reset the count
+    state = core.new_solver_state()
+    for k in range(core.MAX_STICKS + 5):
+        ev, _ = transition(
+            y.copy(),
+            np.int64(core.MODE_SA),
+            np.int64(core.G_FRICTION),
+            0.1 + 1e-6 * k,
+            p,
+            0.0,
+            b,
+            opts,
+            state,
+            w,
+            np.array([1.0, 0.0, 0.0]),
+            y_pre,
+        )
+        assert ev == core.EV_STICK
+    assert state[core.S_STICKS] == 0.0
 
 
 def test_slip_episodes_are_mirror_symmetric():
-    """The mirrored start (leg B, −φ) on the same slope slides and sticks in the mirror image."""
+    """The mirrored start (leg B, −φ) on the same slope slides in the mirror image.
+
+    The slide from rest and the three stance switches that follow it, each onto a sliding
+    foot (4.6 ms). The double support that comes next is left out: its Coulomb friction
+    state amplifies roundoff to about 5e-6 of the scales within 15 ms.
+    """
     _, F = _at_rest_on_one_foot(math.inf)
     mu = 0.9 * math.hypot(F[0], F[1]) / F[2]
     runs = []
@@ -187,10 +256,11 @@ def test_slip_episodes_are_mirror_symmetric():
         y0 = np.zeros(8)
         y0[2] = sign * 1e-3
         runs.append(
-            simulate(_with(mu), None, t_end=0.02, slope=0.3, initial=y0, rtol=1e-10, atol=1e-12)
+            simulate(_with(mu), None, t_end=0.0046, slope=0.3, initial=y0, rtol=1e-10, atol=1e-12)
         )
     t1, t2 = runs
-    assert "slide" in [e[1] for e in t1.events]
+    assert [e[1] for e in t1.events] == ["slide", "impact", "impact", "impact"]
+    assert {core.MODE_NAMES[m] for m in t1.mode} == {"a", "slide_a", "slide_b"}
     assert_mirror_images(t1, t2)
 
 

@@ -129,11 +129,17 @@ def test_backends_agree_on_the_slide_of_a_contact_that_needs_more_than_mu(tight)
     assert st.advance(1e-3) == robot.advance(1e-3, 0.0, 0.0, 0.0) == "time"
     assert st.mode == robot.mode == core.MODE_SA
     scale = _group_scales(st.y)
-    bound = 1e-8 if tight else 1e-7  # measured 9e-10 and 8e-9 of the group scales
+    # measured 1.1e-8 and 1.7e-5 of the group scales: the regularised rolling friction that
+    # the slide keeps is stiff as the speeds leave rest (tanh(v/ε), ε = 0.02 rad/s), and the
+    # difference shrinks with the core's tolerance (it was 9e-10 and 8e-9 without it)
+    bound = 3e-8 if tight else 5e-5
     assert np.all(np.abs(robot.y - st.y) <= bound * scale)
     s_fast = st.solver[core.S_SLIP : core.S_SLIP + 3]
     assert s_fast[2] == robot.slip[2] == 0.0  # under way, after the same re-aims
-    np.testing.assert_allclose(robot.slip, s_fast, rtol=0.0, atol=1e-9)  # measured 2e-11
+    # s0 after the re-aims: within half a re-aim angle (measured 1.5e-4; the first re-aim takes
+    # the direction of a slip of SLIP_STOP = 1 µm/s, which the regularised rolling friction
+    # of the slide turns while it grows from rest, so it carries the integration error)
+    np.testing.assert_allclose(robot.slip, s_fast, rtol=0.0, atol=0.5 * core.SLIP_ANGLE)
 
 
 # ----------------------------------------------------------------------------- a sliding impact
@@ -177,35 +183,38 @@ def test_backends_agree_on_an_impact_that_slides():
 
 
 # ----------------------------------------------------------------------------- the paradox
-def test_backends_end_a_stick_slip_paradox_at_the_same_instant():
-    """The 5 ms gait (P_Area = 10 ms) on μ = 0.25 rolls at t = 0.2261 s with the field off;
-    from that state (the core's) both backends slide and stick again MAX_STICKS + 1 times at
-    one instant (no slide is consistent there) and then end with too_many_events, at the same
-    time."""
+def test_backends_go_on_from_a_former_stick_slip_paradox_alike():
+    """The 5 ms gait (P_Area = 10 ms) on μ = 0.25 rolls at t = 0.2253 s with the field off,
+    0.1 ms before its foot slides.
+
+    At this slide a slide without the foot's rolling friction had no consistent motion (stick
+    and slip alternated at one instant until too_many_events, at 0.2261 s); the loaded slide
+    that keeps it (regularised) goes on. From the state at 0.2253 s (the core's) both backends
+    slide, stick and roll on with the same events, at the same times, for 20 ms.
+    """
     p = _with(0.25)
-    tr = simulate(p, _heel_strike(5e-3), 0.2261)
+    tr = simulate(p, _heel_strike(5e-3), 0.2253)
     assert tr.status == "ok" and tr.mode[-1] == core.MODE_C
     assert np.all(tr.field[-1] == 0.0)
     y0 = tr.internal_states()[-1]
-    st = Stepper(p)
+    st = Stepper(p, **TIGHT)
     st.mask |= core.STOP_FLIGHT
     st.set_state(y0, core.MODE_C)
     robot = make_robot(p, 0.0, y0, core.MODE_C)
     robot.mask |= core.STOP_FLIGHT
     out = []
     for adv, now in (
-        (lambda: st.advance(1e-3), lambda: st.t),
-        (lambda: robot.advance(1e-3, 0.0, 0.0, 0.0), lambda: robot.t),
+        (lambda: st.advance(0.02), lambda: st.t),
+        (lambda: robot.advance(0.02, 0.0, 0.0, 0.0), lambda: robot.t),
     ):
         events = []
         while not events or events[-1][0] not in ("time", *TERMINAL):
             events.append((adv(), now()))
         out.append(events)
-    want = ["slide"] + ["stick"] * (core.MAX_STICKS + 1) + ["too_many_events"]
-    assert [e for e, _ in out[0]] == [e for e, _ in out[1]] == want
+    names = [e for e, _ in out[0]]
+    assert names == [e for e, _ in out[1]]
+    assert names[0] == "slide" and "stick" in names and names[-1] == "time"
     t_fast = np.array([t for _, t in out[0]])
     t_ref = np.array([t for _, t in out[1]])
-    assert t_fast[-1] - t_fast[0] <= core.MAX_STICKS * core.STICK_CHATTER
-    assert t_ref[-1] - t_ref[0] <= core.MAX_STICKS * core.STICK_CHATTER
-    np.testing.assert_allclose(t_ref, t_fast, rtol=0.0, atol=1e-9)  # measured 2.7e-11 s
-    assert st.solver[core.S_STICKS] == robot.integ.sticks == core.MAX_STICKS + 1
+    np.testing.assert_allclose(t_ref, t_fast, rtol=0.0, atol=1e-7)
+    assert st.solver[core.S_STICKS] == robot.integ.sticks == 0  # no stick chatter

@@ -191,7 +191,8 @@ def _at_rest_on_one_foot(mu, slope=SLOPE):
 def test_a_contact_that_needs_more_than_mu_at_rest_slides_against_the_force_it_lacks():
     """At rest on one foot the contact needs |F_t| / N = ρ; with μ = 0.9 ρ it slides at t = 0,
     starting (phase 1) along an s0 against the force it lacked, and the foot's contact point
-    slips along s0; with μ = 1.1 ρ it holds."""
+    slips along s0 (turning by a few degrees within a millisecond as the rolling friction
+    that a loaded slide keeps comes on with the speeds); with μ = 1.1 ρ it holds."""
     _, F = _at_rest_on_one_foot(math.inf)
     need = math.hypot(F[0], F[1]) / F[2]
     robot, _ = _at_rest_on_one_foot(0.9 * need)
@@ -203,8 +204,13 @@ def test_a_contact_that_needs_more_than_mu_at_rest_slides_against_the_force_it_l
     assert robot.advance(1e-3, 0.0, 0.0, 0.0) == "time" and robot.mode == core.MODE_SA
     t, Y, M = robot.take_records()
     V = _slips(ReferenceModel(robot.integ.model.params, SLOPE), Y, M)
-    slip = simpson(V, x=t, axis=0)  # the contact point's slip over the first millisecond
-    assert np.dot(slip, s0) > 0.9999 * np.hypot(*slip)
+    # the contact point's slip: along s0 at first (the first 10 µs), then turning a little
+    # over the first millisecond as the rolling friction comes on with the speeds
+    early = t <= 1e-5
+    first = simpson(V[early], x=t[early], axis=0)
+    assert np.dot(first, s0) > 0.9999 * np.hypot(*first)
+    slip = simpson(V, x=t, axis=0)
+    assert np.dot(slip, s0) > 0.99 * np.hypot(*slip)
     assert np.hypot(*slip) > 1e-9  # m
     hold, _ = _at_rest_on_one_foot(1.1 * need)
     assert hold.advance(0.2, 0.0, 0.0, 0.0) != "slide" and hold.t > 1e-4
@@ -233,8 +239,9 @@ def test_sliding_friction_dissipates(damping):
     """Along a slide (field off), with the s0 that each stretch integrates: the friction power
     F_t · v_t is <= −cos(SLIP_ANGLE) |F_t| |v_t| (the friction opposes the slip to within
     SLIP_ANGLE) wherever |v_t| > SLIP_STOP, and at most μ N SLIP_STOP below; with the leg
-    damping off too the energy never rises through the slide, its rate is that power at every
-    sample, and its loss is the integrated friction work."""
+    damping off too the energy never rises through the slide, its rate is that power plus the
+    power of the rolling friction that a loaded slide keeps at every sample, and its loss is
+    the integrated work of both."""
     robot, p, ev = _slope_slide(c_f1=0.0 if damping == "off" else None, hmax=2e-4)
     assert ev == "slide"
     rows, ev = _slide_calls(robot, 0.05)
@@ -248,7 +255,9 @@ def test_sliding_friction_dissipates(damping):
     v = np.hypot(V[:, 0], V[:, 1])
     power = np.einsum("ij,ij->i", F[:, :2], V)
     scale = np.hypot(F[:, 0], F[:, 1]) * v
-    tracked = v > core.SLIP_STOP
+    # the start phase ends at |v_t| = SLIP_STOP (that sample still has the start's s0, from
+    # which the slip may have turned a little: the rolling friction changes with the speeds)
+    tracked = v > core.SLIP_STOP * (1.0 + 1e-9)
     assert tracked.sum() > 0.9 * len(rows)
     assert np.all(power[tracked] <= -math.cos(core.SLIP_ANGLE) * (1.0 - 1e-9) * scale[tracked])
     assert np.all(power[~tracked] <= p.mu * F[~tracked, 2] * core.SLIP_STOP)
@@ -259,14 +268,24 @@ def test_sliding_friction_dissipates(damping):
     assert np.all(np.diff(E) <= 1e-11 * np.abs(E).max())
     loss = E[0] - E[-1]
     assert loss > 1e-3 * np.abs(E).max()  # a real loss, not roundoff
+    # the loaded slide keeps the foot's rolling friction (regularised): its power, written out
+    Y = np.array([y for _, y, _ in rows])
+    eps = p.friction_eps
+    rolling = -sum(
+        c * np.tanh(Y[:, i] / eps) * Y[:, i] for c, i in ((p.c_r1, 4), (p.c_r2, 6), (p.c_r2, 7))
+    )
+    assert np.all(rolling <= 0.0) and -simpson(rolling, x=t) > 0.1 * loss
+    power = power + rolling
     np.testing.assert_allclose(-simpson(power, x=t), loss, rtol=1e-4)
-    # pointwise: dE/dt along the flow (a central difference) is the friction power
-    h = 1e-7
+    # pointwise: dE/dt along the flow (a central difference) is the friction power, to the
+    # difference's roundoff (a few ulps of E over 2h)
+    h = 1e-6
+    roundoff = 1e-15 * np.abs(E).max() / h
     for k in range(1, len(rows), 7):
         _, y, s = rows[k]
         d = h * model.derivative(y, core.MODE_SA, s)
         rate = (model.energy(y + d, core.MODE_SA) - model.energy(y - d, core.MODE_SA)) / (2 * h)
-        assert rate == pytest.approx(power[k], rel=1e-6, abs=1e-9 * scale.max())
+        assert rate == pytest.approx(power[k], rel=1e-5, abs=1e-9 * scale.max() + roundoff)
 
 
 def test_a_slide_gets_under_way_at_slip_stop_and_follows_the_slip_within_slip_angle():
@@ -461,29 +480,38 @@ PARADOX = [
 ]
 
 
-def test_a_stick_slip_paradox_ends_the_run_with_a_reason():
-    """Where the rolling contact needs more than μ and every slide decelerates at once, the
-    foot slides and sticks again at one instant; after MAX_STICKS sticks within STICK_CHATTER
-    of each other the run ends with "too_many_events" instead of hanging."""
+def test_a_former_stick_slip_paradox_slides_and_sticks_once():
+    """Where the rolling contact needs more than μ and a slide without the foot's rolling
+    friction decelerated at once (stick and slip alternated at one instant, until MAX_STICKS
+    sticks ended the run with "too_many_events"), the loaded slide that keeps the rolling
+    friction (regularised) is consistent: the foot slides for about 0.1 ms, sticks once, and
+    the run goes on."""
     p = dataclasses.replace(P0, mu=0.25)
     robot = make_robot(p, 0.0, PARADOX, core.MODE_C)
     robot.mask |= core.STOP_FLIGHT
     events = []
-    while not events or events[-1] not in ("time", *TERMINAL):
-        events.append(robot.advance(1e-3, 0.0, 0.0, 0.0))
-    assert events == ["slide"] + ["stick"] * (core.MAX_STICKS + 1) + ["too_many_events"]
-    assert 5e-5 < robot.t < 2e-4
-    assert robot.integ.sticks == core.MAX_STICKS + 1
-    assert robot.t - robot.integ.t_stick <= core.STICK_CHATTER
-    # it ends sliding from rest, and no slide is consistent there: s0 is the start rule's
-    # guess −F_t / |F_t| of the rolling contact
-    assert robot.mode == core.MODE_SC and robot.slip[2] == 1.0
-    F = ReferenceModel(p).contact_force(robot.y, core.MODE_C)
-    np.testing.assert_allclose(robot.slip[:2], -F[:2] / np.hypot(*F[:2]), rtol=0, atol=1e-15)
-    # the same run in one call (the events do not end it) fails alike
-    once = make_robot(p, 0.0, PARADOX, core.MODE_C)
-    assert once.advance(1e-3, 0.0, 0.0, 0.0) == "too_many_events"
-    assert once.t == pytest.approx(robot.t, abs=1e-12)
+    while not events or events[-1][0] not in ("time", *TERMINAL):
+        events.append((robot.advance(2e-2, 0.0, 0.0, 0.0), robot.t))
+    assert [e for e, _ in events] == ["slide", "stick", "time"]
+    assert 5e-5 < events[0][1] < events[1][1] < 1e-3
+    assert robot.integ.sticks == 0
+
+
+def test_stick_chatter_at_one_instant_ends_the_run():
+    """The guard against stick-slip chatter (`_Integrator._transition`): a slide that stops and
+    sticks again and again within STICK_CHATTER counts its sticks, and the stick after
+    MAX_STICKS such ones ends the run with EV_FAIL_EVENTS; sticks further apart reset the
+    count."""
+    p = dataclasses.replace(P0, mu=0.5)
+    y = _full(REST)
+    integ = make_robot(p, 0.0, y, core.MODE_A).integ
+    out = [integ._transition(y.copy(), core.MODE_SA, 0.1, 4)[0] for _ in range(core.MAX_STICKS + 2)]
+    assert out[: core.MAX_STICKS + 1] == [core.EV_STICK] * (core.MAX_STICKS + 1)
+    assert out[-1] == core.EV_FAIL_EVENTS
+    integ.sticks, integ.t_stick = 0, -math.inf
+    for k in range(core.MAX_STICKS + 5):
+        assert integ._transition(y.copy(), core.MODE_SA, 0.1 + 1e-6 * k, 4)[0] == core.EV_STICK
+    assert integ.sticks == 0
 
 
 # ----------------------------------------------------------------------------- 9. Painlevé

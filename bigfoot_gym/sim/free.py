@@ -35,7 +35,7 @@ from numba import njit
 from bigfoot_gym._generated import kernels as gk
 from bigfoot_gym.model.params import P_mu
 from bigfoot_gym.sim.field import magnetic_torque
-from bigfoot_gym.sim.friction import leg_damping
+from bigfoot_gym.sim.friction import forces_tanh, leg_damping
 from bigfoot_gym.sim.kinematics import fill_rates, free_rates, normal_row
 from bigfoot_gym.sim.layout import (
     I_DPHI,
@@ -76,13 +76,20 @@ _TAN_SLIP = math.tan(SLIP_ANGLE)
 def _free_accel(y, mode, p, beta, b, q, qd, J, M, f, x):
     """q, q̇ (and J sliding) of y; M factored, f = Q − h and x = M⁻¹ f with no contact force.
 
-    Q: the field torques and the joint damping (no rolling friction: nothing rolls). False if
-    M is not positive definite.
+    Q: the field torques and the joint damping; in flight and in an unloaded slide (``mu``
+    infinite) no rolling friction acts. A loaded slide (finite ``mu``) keeps the stance foot's
+    rolling friction (c_r1 on its leg's pitch, c_r2 on φ and ψ) in the regularised form
+    −c tanh(v/ε) of `friction.forces_tanh`, under either friction law: the foot still rolls
+    and pivots on the ground while its contact point slides. False if M is not positive
+    definite.
     """
     free_rates(y, mode, p, q, qd, J)
     gk.free_mass_bias(q, qd, p, beta, M, f)  # M and h of the single-support states' kernel
-    Qphi, Qpsi = magnetic_torque(y, b)
-    D0, D1 = leg_damping(y, p)
+    if mode != MODE_FLIGHT and p[P_mu] < math.inf:
+        D0, D1, Qphi, Qpsi = forces_tanh(y, mode, p, b)
+    else:
+        Qphi, Qpsi = magnetic_torque(y, b)
+        D0, D1 = leg_damping(y, p)
     f[0] = D0 - f[0]
     f[1] = D1 - f[1]
     f[2] = Qphi - f[2]

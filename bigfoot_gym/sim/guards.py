@@ -59,6 +59,7 @@ from bigfoot_gym.sim.layout import (
     MODE_F,
     MODE_FLIGHT,
     N_Y,
+    TOUCH_TOL,
     W_DS_FS,
     W_FORCE,
     W_HOLD,
@@ -316,8 +317,8 @@ def guards(y, mode, p, beta, b, w, g, need_force, fs):
     slipping (the velocity reaches zero), c_k − |λ_k| while stuck (the holding torque
     reaches c_k), in ds at rest with every slot stuck g4 = `ds_rest_margin`; +1 with the
     regularised law.
-    flight: g0, g1 = the gaps of feet A and B (`gap`: touchdown), g2, g3 = pitch margins of
-    legs A and B, g4 = π/2 − |φ| (all falls).
+    flight: g0, g1 = the gaps of feet A and B plus `TOUCH_TOL` (`gap`: touchdown), g2, g3 =
+    pitch margins of legs A and B, g4 = π/2 − |φ| (all falls).
     sliding on the geometry of a..f: g0..g2 (and g8) as there, g3 = λ (the normal force: into
     flight), g4 = `restick_margin` (the foot sticks again) with ``mu = inf``; with a finite ``mu``
     g4 = the slip along the slide's reference direction v_t · s0 (it stops), g5 its turn
@@ -451,8 +452,8 @@ def _free_guards(y, mode, p, beta, b, w, g, need_force, fs):
     g[6] = 1.0
     g[G_CONE] = 1.0
     if mode == MODE_FLIGHT:
-        g[0] = gap(y, p, np.int64(0))
-        g[1] = gap(y, p, np.int64(1))
+        g[0] = gap(y, p, np.int64(0)) + TOUCH_TOL
+        g[1] = gap(y, p, np.int64(1)) + TOUCH_TOL
         g[2] = pl - abs(y[I_TH1])
         g[3] = pl - abs(y[I_TH2])
         g[G_FRICTION] = 0.5 * math.pi - abs(y[I_PHI])

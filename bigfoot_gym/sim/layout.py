@@ -26,6 +26,7 @@ from numba import njit
 __all__ = [
     "MAX_STICKS",
     "STICK_CHATTER",
+    "TOUCH_TOL",
     "S_STICKS",
     "S_T_STICK",
     "SLIP_STOP",
@@ -327,6 +328,14 @@ SLIP_STOP = 1e-6
 #: there (a frictional paradox), and the run would make no progress.
 STICK_CHATTER = 1e-9
 MAX_STICKS = 50
+
+# ----------------------------------------------------------------------------- flight
+#: In flight a foot touches down when its gap falls below −TOUCH_TOL (m), not at 0: a foot
+#: that has just left the ground unloaded, grazing it (its gap's acceleration zero to
+#: roundoff), would otherwise touch down again at the next step on a gap of −1e-16 m, and
+#: take off again, every 0.1 µs. A picometre of penetration is far below any length of the
+#: model; the touchdown's impact map and the rolling state's height remove it.
+TOUCH_TOL = 1e-12
 
 # ----------------------------------------------------------------------------- solver options
 # Solver options array (`opts`), all SI.

@@ -1048,7 +1048,7 @@ class ReferenceModel:
             return self.mu * float(lam[2]) - math.hypot(float(lam[0]), float(lam[1]))
         if mode == _FLIGHT:
             if k < 2:
-                return self.gap(y, k)
+                return self.gap(y, k) + core.TOUCH_TOL  # touchdown below −TOUCH_TOL
             if k < 4:
                 return pr.pitch_limit - abs(float(y[k - 2]))
             if k == 4:
@@ -1291,7 +1291,8 @@ class ReferenceModel:
         h = np.empty(7)
         _MASS_MATRIX(q, self.p, M)
         _BIAS(q, qd.tolist(), self.p, self.beta, h)
-        f = self.generalized_forces(mode, q, qd) - h
+        # a loaded slide (finite μ) keeps its foot's rolling friction in the regularised form
+        f = self.generalized_forces(geo if self.cone else mode, q, qd) - h
         return q, qd, M, f, self.contact_jacobian(geo, q), self.contact_jdot(geo, q, qd)
 
     def _slide_accel(self, M, f, J, jd, s_hat, mu: float):
