@@ -103,7 +103,7 @@ def test_kinetic_friction_dissipates(sliding_gait):
     assert np.all(power[tracked] <= 1e-9 * scale[tracked])
     assert np.all(power[~tracked] <= tr.params.mu * N[~tracked] * core.SLIP_STOP)
     assert np.sum(power[tracked]) < 0.0  # the slides do dissipate
-    assert np.all(power[tracked] <= -0.99 * scale[tracked])  # against the slip, to SLIP_ANGLE
+    assert np.all(power[tracked] <= -0.99 * scale[tracked])  # against the slip, to slip_angle
 
 
 def test_impacts_stay_inside_the_cone():
@@ -325,3 +325,32 @@ def test_a_painleve_slide_has_no_dynamics_in_the_core():
     force_from_rates(p, 0.0, w, F)  # the ground force of the last dynamics (the slide along −s0)
     assert F[2] > 0.0
     np.testing.assert_allclose(F[:2], mu * F[2] * s0, rtol=1e-9)  # −μ λ (−s0): on the cone
+
+
+def test_the_slide_converges_as_its_friction_direction_follows_the_slip_closer():
+    """The re-aim discretisation (`slip_angle`): as the angle by which the slip may turn from
+    the friction's direction shrinks, the slide from rest on a slope and its three sliding
+    stance switches converge to the limit of friction exactly along the slip (reference:
+    1.25e-4 rad). Measured: the switch times within 7e-7 s at 4e-3 rad and 2e-7 s at the
+    default 1e-3, falling about linearly with the angle."""
+    _, F = _at_rest_on_one_foot(math.inf)
+    mu = 0.9 * math.hypot(F[0], F[1]) / F[2]
+    y0 = np.zeros(8)
+    y0[2] = 1e-3
+
+    def run(angle):
+        p = _with(mu, slip_angle=angle)
+        tr = simulate(p, None, t_end=0.0046, slope=0.3, initial=y0, rtol=1e-10, atol=1e-12)
+        assert [e for _, e in tr.events] == ["slide", "impact", "impact", "impact"]
+        return np.array([t for t, e in tr.events if e == "impact"]), tr.internal_states()[-1]
+
+    t_ref, y_ref = run(1.25e-4)
+    errs_t, errs_y = [], []
+    for angle in (4e-3, 2e-3, 1e-3, 5e-4):
+        t, y = run(angle)
+        errs_t.append(np.max(np.abs(t - t_ref)))
+        errs_y.append(np.max(np.abs(y - y_ref)) / np.abs(y_ref).max())
+    assert all(a > b for a, b in zip(errs_t, errs_t[1:], strict=False))
+    assert all(a > b for a, b in zip(errs_y, errs_y[1:], strict=False))
+    assert errs_t[0] > 2.0 * errs_t[2]  # it is the angle that matters, not roundoff
+    assert errs_t[2] < 5e-7 and errs_y[-1] < 1e-4

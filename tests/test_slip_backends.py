@@ -139,7 +139,7 @@ def test_backends_agree_on_the_slide_of_a_contact_that_needs_more_than_mu(tight)
     # s0 after the re-aims: within half a re-aim angle (measured 1.5e-4; the first re-aim takes
     # the direction of a slip of SLIP_STOP = 1 µm/s, which the regularised rolling friction
     # of the slide turns while it grows from rest, so it carries the integration error)
-    np.testing.assert_allclose(robot.slip, s_fast, rtol=0.0, atol=0.5 * core.SLIP_ANGLE)
+    np.testing.assert_allclose(robot.slip, s_fast, rtol=0.0, atol=0.5 * P0.slip_angle)
 
 
 # ----------------------------------------------------------------------------- a sliding impact

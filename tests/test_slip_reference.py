@@ -4,11 +4,11 @@ A rolling single-support contact whose force leaves the cone |F_t| <= μ N slide
 friction −μ N s0 acts along the slide's reference direction s0, which starts in the consistent
 direction nearest the force the rolling contact lacked (phase "starting"), turns to the slip's
 direction once |v_t| reaches SLIP_STOP (phase "under way") and whenever the slip turns
-SLIP_ANGLE away from it; a slide whose slip stops sticks; an impact whose sticking impulse
+slip_angle away from it; a slide whose slip stops sticks; an impact whose sticking impulse
 leaves the cone slides. Here, on `bigfoot_gym.sim.reference` only: μ = inf changes nothing and
 a wide cone never slides; a slope too steep for the cone slides downhill at once and a wide one
 rolls on; a contact at rest that needs more than μ slides against the force it lacked; the
-friction dissipates (it opposes the slip to within SLIP_ANGLE, the energy falls by its work);
+friction dissipates (it opposes the slip to within slip_angle, the energy falls by its work);
 the phases and the re-aims; the contact force stays in the cone and on its surface while
 sliding; impacts respect the cone; the slip episodes are mirror symmetric; a decelerating slide
 sticks inside the cone; a stick-slip paradox ends the run; a Painlevé state fails loudly; the
@@ -237,8 +237,8 @@ def _slide_calls(robot, t_stop):
 @pytest.mark.parametrize("damping", ["off", "on"])
 def test_sliding_friction_dissipates(damping):
     """Along a slide (field off), with the s0 that each stretch integrates: the friction power
-    F_t · v_t is <= −cos(SLIP_ANGLE) |F_t| |v_t| (the friction opposes the slip to within
-    SLIP_ANGLE) wherever |v_t| > SLIP_STOP, and at most μ N SLIP_STOP below; with the leg
+    F_t · v_t is <= −cos(slip_angle) |F_t| |v_t| (the friction opposes the slip to within
+    slip_angle) wherever |v_t| > SLIP_STOP, and at most μ N SLIP_STOP below; with the leg
     damping off too the energy never rises through the slide, its rate is that power plus the
     power of the rolling friction that a loaded slide keeps at every sample, and its loss is
     the integrated work of both."""
@@ -259,7 +259,7 @@ def test_sliding_friction_dissipates(damping):
     # which the slip may have turned a little: the rolling friction changes with the speeds)
     tracked = v > core.SLIP_STOP * (1.0 + 1e-9)
     assert tracked.sum() > 0.9 * len(rows)
-    assert np.all(power[tracked] <= -math.cos(core.SLIP_ANGLE) * (1.0 - 1e-9) * scale[tracked])
+    assert np.all(power[tracked] <= -math.cos(P0.slip_angle) * (1.0 - 1e-9) * scale[tracked])
     assert np.all(power[~tracked] <= p.mu * F[~tracked, 2] * core.SLIP_STOP)
     np.testing.assert_allclose(np.hypot(F[:, 0], F[:, 1]), p.mu * F[:, 2], rtol=1e-12)
     if damping == "on":
@@ -291,8 +291,8 @@ def test_sliding_friction_dissipates(damping):
 def test_a_slide_gets_under_way_at_slip_stop_and_follows_the_slip_within_slip_angle():
     """The slope's slide from rest: its first re-aim comes where |v_t| reaches SLIP_STOP (the
     start margin), turning s0 to the slip's direction and the phase to "under way"; every
-    later re-aim comes where the slip has turned SLIP_ANGLE away from s0 (the turn margin),
-    and between them the slip stays within SLIP_ANGLE of s0."""
+    later re-aim comes where the slip has turned slip_angle away from s0 (the turn margin),
+    and between them the slip stays within slip_angle of s0."""
     robot, p, _ = _slope_slide()
     model = ReferenceModel(p, SLOPE)
     robot.mask |= core.STOP_FRICTION
@@ -305,12 +305,12 @@ def test_a_slide_gets_under_way_at_slip_stop_and_follows_the_slip_within_slip_an
             break
         vt = model.slip_velocity(robot.y, robot.mode)
         events.append((s, vt, robot.slip.copy()))
-        # the samples before the event: within SLIP_ANGLE of the s0 of the stretch
+        # the samples before the event: within slip_angle of the s0 of the stretch
         for y in Y[:-1]:
             w = model.slip_velocity(y, core.MODE_SA)
             if s[2] == 0.0:
                 angle = math.atan2(abs(w[0] * s[1] - w[1] * s[0]), w @ s[:2])
-                assert angle <= core.SLIP_ANGLE * (1.0 + 1e-6)
+                assert angle <= P0.slip_angle * (1.0 + 1e-6)
             else:
                 assert np.hypot(*w) <= core.SLIP_STOP * (1.0 + 1e-6)
     assert ev == "impact" and len(events) >= 5
@@ -322,7 +322,7 @@ def test_a_slide_gets_under_way_at_slip_stop_and_follows_the_slip_within_slip_an
         assert s[2] == 0.0 and s_new[2] == 0.0
         assert np.hypot(*vt) > core.SLIP_STOP
         angle = math.atan2(abs(vt[0] * s[1] - vt[1] * s[0]), vt @ s[:2])
-        assert angle == pytest.approx(core.SLIP_ANGLE, rel=1e-6)
+        assert angle == pytest.approx(P0.slip_angle, rel=1e-6)
         np.testing.assert_allclose(s_new[:2], vt / np.hypot(*vt), rtol=0, atol=1e-15)
 
 

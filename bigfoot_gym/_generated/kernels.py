@@ -9,7 +9,7 @@ import math
 from numba import njit
 
 SOURCE_HASH = 'a7a4b8f975c49728ded26a95805794411d6d5780a85aebf5189fcb81ed075b67'
-N_PARAMS = 26
+N_PARAMS = 27
 
 @njit(cache=True)
 def mass_matrix(q, p, out):

@@ -318,6 +318,15 @@ class BigFootParams:
         positive=True,
         infinite=True,
     )
+    slip_angle: float = _number(
+        1e-3,
+        "rad",
+        "a slide's kinetic friction acts along a reference direction s0 held between events; "
+        "s0 turns to the slip's direction when the slip turns this far from it (friction "
+        "exactly along the slip is the limit 0, too stiff for an explicit integrator)",
+        (1e-6, 0.1),
+        "convention",
+    )
     # Formulation options.
     field_frame: str = _option(
         "platform",

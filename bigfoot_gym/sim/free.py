@@ -33,7 +33,7 @@ import numpy as np
 from numba import njit
 
 from bigfoot_gym._generated import kernels as gk
-from bigfoot_gym.model.params import P_mu
+from bigfoot_gym.model.params import P_mu, P_slip_angle
 from bigfoot_gym.sim.field import magnetic_torque
 from bigfoot_gym.sim.friction import forces_tanh, leg_damping
 from bigfoot_gym.sim.kinematics import fill_rates, free_rates, normal_row
@@ -55,7 +55,6 @@ from bigfoot_gym.sim.layout import (
     MODE_FLIGHT,
     MODE_SA,
     N_Y,
-    SLIP_ANGLE,
     SLIP_STOP,
     W_FL_F,
     W_FL_J,
@@ -69,7 +68,6 @@ from bigfoot_gym.sim.layout import (
 from bigfoot_gym.sim.linalg import cholesky_apply, cholesky_factor
 
 _QDD = W_QDD[0]
-_TAN_SLIP = math.tan(SLIP_ANGLE)
 
 
 @njit(cache=True)
@@ -311,8 +309,8 @@ def slip_guards(y, mode, p, w, fs, g):
 
     g4 = v_t · s0: the slip along the reference direction s0 stops. While the slide starts
     (fs[2] = 1), g6 = SLIP_STOP − |v_t|: the slip is under way (g5 = +1); after that
-    (fs[2] = 0), g5 = tan(SLIP_ANGLE) v_t · s0 − |v_t × s0|: the slip turns SLIP_ANGLE away
-    from s0 (g6 = +1).
+    (fs[2] = 0), g5 = tan(δ) v_t · s0 − |v_t × s0| with δ = ``slip_angle``: the slip turns δ
+    away from s0 (g6 = +1).
     """
     q = w[W_Q[0] : W_Q[1]]
     qd = w[W_QD[0] : W_QD[1]]
@@ -325,7 +323,7 @@ def slip_guards(y, mode, p, w, fs, g):
         g[5] = 1.0
         g[6] = SLIP_STOP - math.sqrt(vx * vx + vy * vy)
     else:
-        g[5] = _TAN_SLIP * along - abs(vx * fs[1] - vy * fs[0])
+        g[5] = math.tan(p[P_slip_angle]) * along - abs(vx * fs[1] - vy * fs[0])
         g[6] = 1.0
 
 

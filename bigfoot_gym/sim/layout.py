@@ -30,7 +30,6 @@ __all__ = [
     "S_STICKS",
     "S_T_STICK",
     "SLIP_STOP",
-    "SLIP_ANGLE",
     "S_SLIP",
     "G_CONE",
     "G_TIP",
@@ -313,11 +312,11 @@ G_TIP = 8
 # ----------------------------------------------------------------------------- sliding
 #: Sliding with a finite friction coefficient, the kinetic friction −μ N s0 acts along the
 #: slide's reference direction s0, held fixed between events; when the slip v_t turns more
-#: than SLIP_ANGLE (rad) away from s0, s0 turns to v_t's direction (an event). Friction along
-#: v_t itself would be stiff: for the 0.3 g robot the slip's direction relaxes within
-#: ~0.1 µs (an eigenvalue near −1e7 /s), far below the steps of the gait.
-SLIP_ANGLE = 1e-3
-#: When the slip along s0 reaches zero, or the slip turns by SLIP_ANGLE, the foot sticks if
+#: than the parameter ``slip_angle`` (rad, `BigFootParams.slip_angle`) away from s0, s0 turns
+#: to v_t's direction (an event). Friction along v_t itself would be stiff: for the 0.3 g
+#: robot the slip's direction relaxes within ~0.1 µs (an eigenvalue near −1e7 /s), far below
+#: the steps of the gait.
+#: When the slip along s0 reaches zero, or the slip turns by ``slip_angle``, the foot sticks if
 #: |v_t| <= SLIP_STOP (m/s; the plastic tangential impact then removes the rest);
 #: otherwise s0 turns to v_t's direction and the slide goes on. A slide that starts from
 #: rolling keeps the s0 it started with (`dynamics.slip_start`) until |v_t| reaches

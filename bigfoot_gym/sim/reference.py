@@ -88,7 +88,7 @@ J_n q̈ = −J̇_n q̇ with G = J_n − μ s0ᵀ J_t; J_n M⁻¹ Gᵀ <= 0 has n
 (`ReferenceModel.slide_start`): the slip's direction where |v_t| > SLIP_STOP, else the
 consistent slide nearest the force the rolling contact lacked (`ReferenceModel.
 consistent_direction`). Its guards 4..6 are the slip along s0 (v_t · s0), the turn margin
-tan(SLIP_ANGLE) v_t · s0 − |v_t × s0| (under way) and the start margin SLIP_STOP − |v_t|
+tan(slip_angle) v_t · s0 − |v_t × s0| (under way) and the start margin SLIP_STOP − |v_t|
 (starting); where one reaches zero the slide re-aims (s0 := v_t / |v_t|, under way) or, with
 |v_t| <= SLIP_STOP, the foot sticks (a plastic impact onto the rolling state; more than
 MAX_STICKS sticks within STICK_CHATTER of each other end the run, EV_FAIL_EVENTS). A stance
@@ -191,8 +191,6 @@ _EPS = float(np.finfo(float).eps)
 #: equal angles of the circle and each bracket bisected this many times.
 _START_ANGLES = 72
 _START_BISECTIONS = 60
-#: tan(SLIP_ANGLE): the turn margin of a slide under way, tan(SLIP_ANGLE) v_t · s0 − |v_t × s0|.
-_TAN_SLIP = math.tan(core.SLIP_ANGLE)
 #: Under lagging coils the static state of ds jumps to the end of its call only once every
 #: coil axis is this close to its command, in units of k_m (the dimensionless field P j).
 _COIL_SETTLED = 1e-13
@@ -374,6 +372,9 @@ class ReferenceModel:
         #: unloaded sliding)
         self.mu = float(params.mu)
         self.cone = math.isfinite(self.mu)
+        #: tan(slip_angle): the turn margin of a slide under way is
+        #: tan(slip_angle) v_t · s0 − |v_t × s0|
+        self.tan_slip = math.tan(params.slip_angle)
         self.slot_coef = (params.c_r1, params.c_r2, params.c_r2)
         self.ds_slot_coef = (params.c_r1, params.c_r1, params.c_r2)
         self.b = np.zeros(3)
@@ -1027,7 +1028,7 @@ class ReferenceModel:
         and 6 +1; with a finite μ (``fs`` is the slide's state (s0_x, s0_y, phase) there) the
         slip guards: 4 is the slip along the slide's reference direction, v_t · s0 (the slip
         stops); 5 is +1 while the slide starts (phase 1), and under way (phase 0) the turn
-        margin tan(SLIP_ANGLE) v_t · s0 − |v_t × s0| (the slip turns SLIP_ANGLE away from s0;
+        margin tan(slip_angle) v_t · s0 − |v_t × s0| (the slip turns slip_angle away from s0;
         v_t × s0 = v_x s0_y − v_y s0_x); 6 is the start margin SLIP_STOP − |v_t| while the
         slide starts (the slip gets under way) and +1 under way (`slip_guards`).
 
@@ -1272,7 +1273,7 @@ class ReferenceModel:
         """The slip guards (g4, g5, g6) of a slide with a finite μ in the state ``fs``.
 
         ``fs`` = (s0_x, s0_y, phase). g4 = v_t · s0; starting (phase != 0): g5 = +1, g6 =
-        SLIP_STOP − |v_t|; under way (phase 0): g5 = tan(SLIP_ANGLE) v_t · s0 − |v_t × s0|,
+        SLIP_STOP − |v_t|; under way (phase 0): g5 = tan(slip_angle) v_t · s0 − |v_t × s0|,
         g6 = +1.
         """
         vt = self.slip_velocity(y, mode)
@@ -1280,7 +1281,7 @@ class ReferenceModel:
         along = vx * fs[0] + vy * fs[1]
         if fs[2] != 0.0:
             return along, 1.0, core.SLIP_STOP - math.hypot(vx, vy)
-        return along, _TAN_SLIP * along - abs(vx * fs[1] - vy * fs[0]), 1.0
+        return along, self.tan_slip * along - abs(vx * fs[1] - vy * fs[0]), 1.0
 
     def _slide_parts(self, y, mode: int):
         """(q, q̇, M, f = Q − h, J (3×7), J̇ q̇ (3)) of a sliding state."""
@@ -1770,7 +1771,7 @@ class _Integrator:
         slip guard of the slide's phase is watched too, through smooth functions with the
         same minima, since the guard itself has a kink where a slide starts or re-aims (the
         central difference there reads the wrong sign): under way the two branches
-        tan(SLIP_ANGLE) v_t · s0 ∓ v_t × s0 of the turn margin (guard 5 is the smaller),
+        tan(slip_angle) v_t · s0 ∓ v_t × s0 of the turn margin (guard 5 is the smaller),
         while it starts −|v_t|² (guard 6 = SLIP_STOP − |v_t| falls with |v_t|). In single and
         double support with Coulomb friction, fs·v̇ of each slipping slot (v̇ = θ̈1, θ̈2 or ψ̈
         in ds). Each watch is (guard index, function of the full state, direction of the zero
@@ -1804,7 +1805,7 @@ class _Integrator:
                     def branch(y, sign=sign):
                         vx, vy = (float(v) for v in model.slip_velocity(y, mode))
                         along = vx * fs[0] + vy * fs[1]
-                        return _TAN_SLIP * along - sign * (vx * fs[1] - vy * fs[0])
+                        return model.tan_slip * along - sign * (vx * fs[1] - vy * fs[0])
 
                     funs.append((5, branch))
             elif model.cone:  # the slip's speed while the slide starts
