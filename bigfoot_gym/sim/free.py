@@ -101,6 +101,28 @@ def _free_accel(y, mode, p, beta, b, q, qd, J, M, f, x):
 
 
 @njit(cache=True)
+def normal_column(J, M, mu, dx, dy, z):
+    """Z = M⁻¹ Gᵀ with G = J_n + μ (dx J_x + dy J_y), and J_n z; M holds its Cholesky factor.
+
+    The response of a contact's normal row J_n (row 2 of the contact Jacobian J, 3 x 7) to a
+    normal force or impulse λ along G, whose tangential part μ λ (dx, dy) is friction on the
+    cone's edge (a slide's kinetic friction: (dx, dy) = −s0; a sliding impact: the direction
+    of the sticking impulse). With an infinite ``mu`` G = J_n (no friction). J_n z <= 0 is
+    the Painlevé case: no λ >= 0 keeps the contact.
+    """
+    for j in range(7):
+        z[j] = J[2, j]
+    if mu < math.inf:
+        for j in range(7):
+            z[j] += mu * (dx * J[0, j] + dy * J[1, j])
+    cholesky_apply(M, z, 7, z)
+    c = 0.0
+    for j in range(7):
+        c += J[2, j] * z[j]
+    return c
+
+
+@njit(cache=True)
 def deriv_free(y, mode, p, beta, b, w, out, fs):
     """Write f(y) of flight or sliding into ``out`` (N_Y); False on failure.
 
@@ -122,22 +144,14 @@ def deriv_free(y, mode, p, beta, b, w, out, fs):
         return False
     if mode != MODE_FLIGHT:
         # one normal constraint (the Jacobian is already in J from free_rates)
-        for j in range(7):
-            z[j] = J[2, j]
-        mu = p[P_mu]
-        if mu < math.inf:
-            # kinetic friction −μ λ s0 along the slide's reference direction: the constraint
-            # force is Gᵀ λ with G = J_n − μ (s0_x J_x + s0_y J_y)
-            for j in range(7):
-                z[j] -= mu * (fs[0] * J[0, j] + fs[1] * J[1, j])
-        cholesky_apply(M, z, 7, z)
+        # kinetic friction −μ λ s0 along the slide's reference direction: the constraint
+        # force is Gᵀ λ with G = J_n − μ (s0_x J_x + s0_y J_y)
+        c = normal_column(J, M, p[P_mu], -fs[0], -fs[1], z)
         jd = w[W_FL_F[0] : W_FL_F[1]]  # f is no longer needed: reuse it for J̇ q̇
         gk.contact_jdot(mode - MODE_SA, q, qd, p, jd)
         a = jd[2]
-        c = 0.0
         for j in range(7):
             a += J[2, j] * x[j]
-            c += J[2, j] * z[j]
         if not c > 0.0:
             return False
         lam = -a / c

@@ -9,6 +9,7 @@ from numba import njit
 
 from bigfoot_gym._generated import kernels as gk
 from bigfoot_gym.model.params import P_mu
+from bigfoot_gym.sim.free import normal_column
 from bigfoot_gym.sim.kinematics import fill_B, fill_q, fill_rates
 from bigfoot_gym.sim.layout import (
     I_DPHI,
@@ -39,7 +40,7 @@ from bigfoot_gym.sim.layout import (
     W_UPOST,
     W_VMAP,
 )
-from bigfoot_gym.sim.linalg import cholesky_apply, cholesky_factor, cholesky_solve
+from bigfoot_gym.sim.linalg import cholesky_factor, cholesky_solve
 
 
 @njit(cache=True)
@@ -180,15 +181,11 @@ def sliding_impact(y, mode_old, target, p, w, y_out):
     z = w[W_FL_Z[0] : W_FL_Z[1]]
     gk.mass_matrix(q, p, M)
     gk.contact_jacobian(target, q, p, J)
-    for j in range(7):
-        z[j] = J[2, j] + mu * (dx * J[0, j] + dy * J[1, j])
     if not cholesky_factor(M, 7):
         return False
-    cholesky_apply(M, z, 7, z)
-    c = 0.0
+    c = normal_column(J, M, mu, dx, dy, z)
     vn = 0.0
     for j in range(7):
-        c += J[2, j] * z[j]
         vn += J[2, j] * qdm[j]
     if not c > 0.0:
         return False
