@@ -440,6 +440,22 @@ def test_a_drop_falls_freely_and_lands_on_the_lower_foot():
     assert tr.energy[k + 1] < tr.energy[k]  # the plastic touchdown loses energy
 
 
+def test_a_foot_touches_down_at_the_touch_tolerance_and_not_on_roundoff():
+    """The touchdown guard is the gap plus `TOUCH_TOL`: the last flight sample of a drop has
+    its gap at −TOUCH_TOL (to roundoff), and a foot released at rest 0.5 pm above the ground
+    touches down after falling h + TOUCH_TOL, not at once."""
+    tr = simulate(P0, None, t_end=0.05, initial=drop(0.1, 2e-3), **TIGHT)
+    air = np.flatnonzero(tr.mode == core.MODE_FLIGHT)
+    y = tr.internal_states()[air[-1]]
+    assert core.gap(y, P0.to_array(), 0) == pytest.approx(-core.TOUCH_TOL, abs=1e-16)
+    h = 0.5 * core.TOUCH_TOL
+    low = simulate(P0, None, t_end=1e-3, initial=drop(0.1, h), **TIGHT)
+    t_down = [t for t, e in low.events if e == "touchdown"]
+    assert t_down and t_down[0] == pytest.approx(
+        math.sqrt(2 * (h + core.TOUCH_TOL) / P0.g), rel=1e-3
+    )
+
+
 def test_flight_and_touchdown_converge_as_the_tolerance_tightens():
     """A spinning drop under a field: the touchdown time and the state 20 ms later converge.
 

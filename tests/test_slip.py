@@ -22,7 +22,7 @@ from bigfoot_gym.sim.stepper import Stepper
 from tests.test_flight import assert_mirror_images
 
 P0 = BigFootParams()
-SLIDES = tuple(range(core.MODE_SA, core.MODE_SA + 4))
+SLIDES = tuple(range(core.MODE_SA, core.N_MODES))
 ROLLING = (core.MODE_A, core.MODE_B, core.MODE_C, core.MODE_D)
 
 
@@ -104,6 +104,40 @@ def test_kinetic_friction_dissipates(sliding_gait):
     assert np.all(power[~tracked] <= tr.params.mu * N[~tracked] * core.SLIP_STOP)
     assert np.sum(power[tracked]) < 0.0  # the slides do dissipate
     assert np.all(power[tracked] <= -0.99 * scale[tracked])  # against the slip, to slip_angle
+
+
+def test_a_slide_loses_the_work_of_its_kinetic_and_rolling_friction():
+    """Field and leg damping off, the slide from rest on a slope: the energy it loses is the
+    work of the kinetic friction F_t · v_t plus that of the rolling friction the loaded slide
+    keeps (−c tanh(v/ε) v on the stance leg's pitch, φ and ψ), and the rolling part is a real
+    share of it."""
+    _, F = _at_rest_on_one_foot(math.inf)
+    p = _with(0.9 * math.hypot(F[0], F[1]) / F[2], c_f1=0.0)
+    y0 = np.zeros(8)
+    y0[2] = 1e-3
+    tr = simulate(p, None, t_end=0.0019, slope=0.3, initial=y0, rtol=1e-10, atol=1e-12, hmax=2e-6)
+    assert [e for _, e in tr.events] == ["slide"]
+    k = np.flatnonzero(tr.mode == core.MODE_SA)
+    k = k[np.diff(tr.t[k], prepend=-1.0) > 0.0]  # one sample per time
+    assert len(k) > 100
+    Y = tr.internal_states()[k]
+    Fk = tr.contact_force[k]
+    pa = p.to_array()
+    w = np.empty(core.W_SIZE)
+    slips = np.array([slip_speed(y, core.MODE_SA, pa, w)[1:] for y in Y])
+    kinetic = np.einsum("ij,ij->i", Fk[:, :2], slips)
+    eps = p.friction_eps
+    rolling = -sum(
+        c * np.tanh(Y[:, i] / eps) * Y[:, i]
+        for c, i in ((p.c_r1, core.I_DTH1), (p.c_r2, core.I_DPHI), (p.c_r2, core.I_DPSI))
+    )
+    t = tr.t[k]
+    E = tr.energy[k]
+    loss = E[0] - E[-1]
+    work_k = -np.trapezoid(kinetic, t)
+    work_r = -np.trapezoid(rolling, t)
+    assert loss > 0.0 and work_r > 0.1 * loss
+    assert work_k + work_r == pytest.approx(loss, rel=1e-3)
 
 
 def test_impacts_stay_inside_the_cone():
