@@ -1,9 +1,10 @@
 """The friction cone with sliding (finite ``mu``) in the compiled core.
 
 A single-support contact whose tangential force leaves the cone |F_t| <= μ N slides with
-kinetic friction −μ N s0 along its reference direction s0; it sticks again when its slip
-stops; impacts whose sticking impulse leaves the cone slide on the cone's edge. ``mu = inf``
-is the paper's no-slip model, bit for bit.
+kinetic friction −μ N d: exactly against the slip while it is fast, along the slide's
+consistent direction while it is slow; it sticks again when its slip stops; impacts whose
+sticking impulse leaves the cone slide on the cone's edge. ``mu = inf`` is the paper's no-slip
+model, bit for bit.
 """
 
 from __future__ import annotations
@@ -83,7 +84,9 @@ def test_rolling_stays_inside_the_cone_and_sliding_is_on_its_edge(sliding_gait):
 
 
 def test_kinetic_friction_dissipates(sliding_gait):
-    """F_t · v_t <= 0 wherever the slip is tracked (|v_t| > SLIP_STOP).
+    """F_t · v_t <= 0 wherever the slip is tracked (|v_t| > SLIP_STOP), and exactly against
+    the slip wherever the slide must be fast (|v_t| > ``slow_slip_speed``: a slow slide turns
+    fast there).
 
     Below SLIP_STOP the slide is about to stick (the plastic stick removes what is left):
     there the power is at most μ N SLIP_STOP.
@@ -99,11 +102,12 @@ def test_kinetic_friction_dissipates(sliding_gait):
         rows.append((F[i, 0] * vx + F[i, 1] * vy, math.hypot(F[i, 0], F[i, 1]) * v, v, F[i, 2]))
     power, scale, v, N = np.array(rows).T
     tracked = v > core.SLIP_STOP
-    assert tracked.sum() > 50
+    fast = v > tr.params.slow_slip_speed * (1.0 + 1e-9)
+    assert tracked.sum() > 50 and fast.sum() > 20 and (tracked & ~fast).sum() > 20
     assert np.all(power[tracked] <= 1e-9 * scale[tracked])
     assert np.all(power[~tracked] <= tr.params.mu * N[~tracked] * core.SLIP_STOP)
     assert np.sum(power[tracked]) < 0.0  # the slides do dissipate
-    assert np.all(power[tracked] <= -0.99 * scale[tracked])  # against the slip, to slip_angle
+    assert np.all(power[fast] <= -(1.0 - 1e-9) * scale[fast])  # exactly against the slip
 
 
 def test_a_slide_loses_the_work_of_its_kinetic_and_rolling_friction():
@@ -350,8 +354,9 @@ def test_a_painleve_slide_has_no_dynamics_in_the_core():
     w = np.zeros(core.W_SIZE)
     dy = np.zeros(core.N_Y)
     b = np.zeros(3)
-    assert not core.deriv_free(y, np.int64(core.MODE_SA), p, 0.0, b, w, dy, np.array([*s0, 1.0]))
-    assert core.deriv_free(y, np.int64(core.MODE_SA), p, 0.0, b, w, dy, np.array([*-s0, 1.0]))
+    # a fast slide at rest (v_t = 0) takes its friction along s0
+    assert not core.deriv_free(y, np.int64(core.MODE_SA), p, 0.0, b, w, dy, np.array([*s0, 0.0]))
+    assert core.deriv_free(y, np.int64(core.MODE_SA), p, 0.0, b, w, dy, np.array([*-s0, 0.0]))
     assert np.all(np.isfinite(dy))
     from bigfoot_gym.sim.dynamics import force_from_rates
 
@@ -361,30 +366,77 @@ def test_a_painleve_slide_has_no_dynamics_in_the_core():
     np.testing.assert_allclose(F[:2], mu * F[2] * s0, rtol=1e-9)  # −μ λ (−s0): on the cone
 
 
-def test_the_slide_converges_as_its_friction_direction_follows_the_slip_closer():
-    """The re-aim discretisation (`slip_angle`): as the angle by which the slip may turn from
-    the friction's direction shrinks, the slide from rest on a slope and its three sliding
-    stance switches converge to the limit of friction exactly along the slip (reference:
-    1.25e-4 rad). Measured: the switch times within 7e-7 s at 4e-3 rad and 2e-7 s at the
-    default 1e-3, falling about linearly with the angle."""
+def test_the_slide_converges_as_its_slow_phase_shrinks():
+    """The slow phase (`slow_slip_speed`, below which the friction acts along the slide's
+    consistent direction): as it shrinks, the slide from rest on a slope and its three
+    sliding stance switches converge to the limit of friction against the slip down to 5e-6
+    m/s (reference: 1e-5 m/s). Measured: the switch times within 6.6e-8 s at the default
+    1e-3 m/s and 5.3e-9 s at 1e-4 m/s."""
     _, F = _at_rest_on_one_foot(math.inf)
     mu = 0.9 * math.hypot(F[0], F[1]) / F[2]
     y0 = np.zeros(8)
     y0[2] = 1e-3
 
-    def run(angle):
-        p = _with(mu, slip_angle=angle)
+    def run(speed):
+        p = _with(mu, slow_slip_speed=speed)
         tr = simulate(p, None, t_end=0.0046, slope=0.3, initial=y0, rtol=1e-10, atol=1e-12)
         assert [e for _, e in tr.events] == ["slide", "impact", "impact", "impact"]
         return np.array([t for t, e in tr.events if e == "impact"]), tr.internal_states()[-1]
 
-    t_ref, y_ref = run(1.25e-4)
+    t_ref, y_ref = run(1e-5)
     errs_t, errs_y = [], []
-    for angle in (4e-3, 2e-3, 1e-3, 5e-4):
-        t, y = run(angle)
+    for speed in (1e-3, 5e-4, 2.5e-4, 1e-4):
+        t, y = run(speed)
         errs_t.append(np.max(np.abs(t - t_ref)))
         errs_y.append(np.max(np.abs(y - y_ref)) / np.abs(y_ref).max())
     assert all(a > b for a, b in zip(errs_t, errs_t[1:], strict=False))
     assert all(a > b for a, b in zip(errs_y, errs_y[1:], strict=False))
-    assert errs_t[0] > 2.0 * errs_t[2]  # it is the angle that matters, not roundoff
-    assert errs_t[2] < 5e-7 and errs_y[-1] < 1e-4
+    assert errs_t[0] > 5.0 * errs_t[-1]  # it is the slow phase that matters, not roundoff
+    assert errs_t[0] < 2e-7 and errs_y[-1] < 1e-5
+
+
+def test_a_slow_slide_takes_a_root_of_its_turn_and_a_fast_one_the_slip():
+    """`free.slow_direction` returns a root of c(θ) = a_t(s) × s (checked from the Delassus
+    operator in numpy), the one nearest in angle to the guess; the fast phase's friction is
+    against the slip: a slide with rates along a chosen slip gets (−μ λ v̂, λ)."""
+    from bigfoot_gym.sim.free import contact_operator, slow_direction
+
+    y = np.zeros(core.N_Y)
+    y[core.I_PHI] = 0.2
+    y[core.I_DTH1] = 3.0
+    y[core.I_DPSI] = 2.0
+    y[core.I_DPHI] = -1.5
+    mu = 0.4
+    p = _with(mu).to_array()
+    w = np.zeros(core.W_SIZE)
+    b = np.zeros(3)
+    W, a0 = np.empty((3, 3)), np.empty(3)
+    assert contact_operator(y, np.int64(core.MODE_SA), p, 0.0, b, w, W, a0)
+
+    def turn(th):
+        s = np.array([math.cos(th), math.sin(th)])
+        lam = -a0[2] / (W[2, 2] - mu * W[2, :2] @ s)
+        at = a0[:2] + lam * (W[:2, 2] - mu * W[:2, :2] @ s)
+        return at[0] * s[1] - at[1] * s[0], np.hypot(*at)
+
+    grid = np.linspace(-math.pi, math.pi, 3601)
+    c = np.array([turn(th)[0] for th in grid])
+    roots = grid[np.flatnonzero(np.sign(c[1:]) != np.sign(c[:-1]))]
+    assert len(roots) >= 1
+    for guess in (0.3, 2.0, -2.5):
+        sx, sy = slow_direction(W, a0, mu, math.cos(guess), math.sin(guess))
+        th = math.atan2(sy, sx)
+        cr, scale = turn(th)
+        assert abs(cr) <= 1e-9 * scale
+        gap = np.abs(np.angle(np.exp(1j * (roots - guess))))
+        assert abs(np.angle(np.exp(1j * (th - guess)))) <= gap.min() + 2.0 * (grid[1] - grid[0])
+    # fast: against the slip the rates give
+    dy = np.zeros(core.N_Y)
+    assert core.deriv_free(y, np.int64(core.MODE_SA), p, 0.0, b, w, dy, np.array([1.0, 0.0, 0.0]))
+    from bigfoot_gym.sim.dynamics import force_from_rates
+
+    F = np.empty(3)
+    force_from_rates(p, 0.0, w, F)
+    v, vx, vy = slip_speed(y, np.int64(core.MODE_SA), p, w)
+    assert v > 1e-3 and min(abs(vx), abs(vy)) > 0.1 * v and F[2] > 0.0
+    np.testing.assert_allclose(F[:2], -mu * F[2] * np.array([vx, vy]) / v, rtol=1e-9, atol=0.0)

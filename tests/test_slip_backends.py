@@ -3,13 +3,13 @@
 The core (`bigfoot_gym.sim.hybrid`, `free`, `dynamics`, `impact`) and the reference
 (`bigfoot_gym.sim.reference`, its own KKT formulation on `solve_ivp`) implement the same rules
 (docs/model.md, "The friction cone with sliding"): the cone guard of rolling single support,
-kinetic friction along the slide's reference direction s0, the start direction from the
-contact's Delassus operator, the phases and re-aims, sticks with their chatter counter, and
-sliding impacts. Here they go through the same slip episodes: a heel-strike gait that slides
-and sticks (the same events, contact states and states, with the core at its default tolerance
-and, converging, at a tight one), a contact at rest that needs more than μ (the same start
-direction and state), a stance switch whose impact slides, and a stick-slip paradox that ends
-both runs at the same instant.
+kinetic friction against the slip (fast) or along the consistent direction (slow), the start
+direction from the contact's Delassus operator, the phases and their switches, sticks with
+their chatter counter, and sliding impacts. Here they go through the same slip episodes: a
+heel-strike gait that slides and sticks (the same events, contact states and states, with the
+core at its default tolerance and, converging, at a tight one), a contact at rest that needs
+more than μ (the same start direction and state), a stance switch whose impact slides, and the
+state where a stick-slip paradox used to end the runs (both go on alike).
 
 The core runs at its defaults (rtol 1e-6, atol 1e-8) unless said otherwise, the reference at
 its own (rtol 1e-10, atol 1e-12); the differences below are the core's tolerance: with the core
@@ -65,8 +65,7 @@ def _visits(modes):
 @functools.cache
 def _gait(backend, tight=False):
     """The 5 ms heel-strike gait (P_Area = 10 ms) on μ = 1 from rest, 0.3 s: it rolls, and
-    near t = 0.184 s its contact leaves the cone, slides and sticks again (seven times) within
-    about 1 ms; an impact follows."""
+    near t = 0.184 s its contact leaves the cone, slides and sticks again; an impact follows."""
     opts = TIGHT if tight else {}
     return simulate(_with(1.0), _heel_strike(5e-3), 0.3, backend=backend, **opts)
 
@@ -83,11 +82,11 @@ def test_backends_agree_through_the_slip_episode_of_a_gait(tight):
     assert core.MODE_SA in _visits(fast.mode)
     t_fast = np.array([e[0] for e in fast.events])
     t_ref = np.array([e[0] for e in ref.events])
-    # the core's default tolerance: 1.3e-9 s measured; at rtol 1e-10: 7e-12 s
+    # the core's default tolerance: 1.3e-9 s measured; at rtol 1e-10: 1.8e-12 s
     np.testing.assert_allclose(t_ref, t_fast, rtol=0.0, atol=1e-10 if tight else 1e-7)
     Yf, Yr = fast.internal_states(), ref.internal_states()
     scale = _group_scales(Yf)
-    bound = 1e-8 if tight else 1e-6  # measured 1.6e-7 and 1.5e-9
+    bound = 1e-9 if tight else 1e-6  # measured 1.3e-7 and 5.3e-11
     for tf, tr in zip(t_fast, t_ref, strict=True):  # the state each event leaves
         kf = np.flatnonzero(fast.t == tf)[-1]
         kr = np.flatnonzero(ref.t == tr)[-1]
@@ -112,8 +111,9 @@ def _rest_start():
 @pytest.mark.parametrize("tight", [False, True], ids=["core-default", "core-tight"])
 def test_backends_agree_on_the_slide_of_a_contact_that_needs_more_than_mu(tight):
     """μ = 0.9 × the ratio the rolling contact needs at rest: both slide at t = 0 with the
-    same start direction (the consistent slide nearest the lacking force, to roundoff) and are
-    in the same state after 1 ms of sliding (with its re-aims)."""
+    same start direction (the consistent slide nearest the lacking force, to roundoff), are in
+    the same state after 1 ms of the slow slide, and turn fast before the first stance
+    switch, with the same slide direction there."""
     y0, slope, need = _rest_start()
     p = _with(0.9 * need)
     st = Stepper(p, slope, **(TIGHT if tight else {}))
@@ -124,30 +124,33 @@ def test_backends_agree_on_the_slide_of_a_contact_that_needs_more_than_mu(tight)
     assert st.advance(0.2) == robot.advance(0.2, 0.0, 0.0, 0.0) == "slide"
     assert st.t == robot.t == 0.0 and st.mode == robot.mode == core.MODE_SA
     s_fast = st.solver[core.S_SLIP : core.S_SLIP + 3].copy()
-    assert s_fast[2] == robot.slip[2] == 1.0  # starting from rest
+    assert s_fast[2] == robot.slip[2] == 1.0  # slow, from rest
     np.testing.assert_allclose(robot.slip, s_fast, rtol=0.0, atol=1e-12)  # measured: 0
     assert st.advance(1e-3) == robot.advance(1e-3, 0.0, 0.0, 0.0) == "time"
     assert st.mode == robot.mode == core.MODE_SA
-    scale = _group_scales(st.y)
-    # measured 1.1e-8 and 1.7e-5 of the group scales: the regularised rolling friction that
-    # the slide keeps is stiff as the speeds leave rest (tanh(v/ε), ε = 0.02 rad/s), and the
-    # difference shrinks with the core's tolerance (it was 9e-10 and 8e-9 without it)
-    bound = 3e-8 if tight else 5e-5
-    assert np.all(np.abs(robot.y - st.y) <= bound * scale)
+    # measured 7.2e-8 and 1.2e-12 of the group scales
+    bound = 1e-11 if tight else 5e-7
+    assert np.all(np.abs(robot.y - st.y) <= bound * _group_scales(st.y))
+    s_fast = st.solver[core.S_SLIP : core.S_SLIP + 3].copy()
+    assert s_fast[2] == robot.slip[2] == 1.0  # still slow (0.47 mm/s): s0 as it started
+    np.testing.assert_allclose(robot.slip, s_fast, rtol=0.0, atol=1e-12)
+    # on to the first stance switch: both turned fast, with the slip's direction as s0
+    # (measured 1.7e-8 and 2.3e-12)
+    assert st.advance(5e-3) == robot.advance(5e-3, 0.0, 0.0, 0.0) == "impact"
+    assert st.mode == robot.mode and st.mode >= core.MODE_SA
     s_fast = st.solver[core.S_SLIP : core.S_SLIP + 3]
-    assert s_fast[2] == robot.slip[2] == 0.0  # under way, after the same re-aims
-    # s0 after the re-aims: within half a re-aim angle (measured 1.5e-4; the first re-aim takes
-    # the direction of a slip of SLIP_STOP = 1 µm/s, which the regularised rolling friction
-    # of the slide turns while it grows from rest, so it carries the integration error)
-    np.testing.assert_allclose(robot.slip, s_fast, rtol=0.0, atol=0.5 * P0.slip_angle)
+    assert s_fast[2] == robot.slip[2] == 0.0
+    np.testing.assert_allclose(robot.slip, s_fast, rtol=0.0, atol=1e-11 if tight else 1e-7)
+    assert np.all(np.abs(robot.y - st.y) <= 10.0 * bound * _group_scales(st.y))
 
 
 # ----------------------------------------------------------------------------- a sliding impact
-def test_backends_agree_on_an_impact_that_slides():
+@pytest.mark.parametrize("tight", [False, True], ids=["core-default", "core-tight"])
+def test_backends_agree_on_an_impact_that_slides(tight):
     """The first stance switch of the no-slip 5 ms gait (P_Area = 4 ms), replayed with μ = 0.1
     from a rolling state 0.2 ms or more before it (field off): on both backends the foot
     slides into the switch and the impact slides too, with the same impulse (on the cone's
-    edge), time and state after it."""
+    edge), time and state after it, converging with the core's tolerance."""
     free = simulate(P0, _heel_strike(5e-3, 4e-3), 0.05)
     imp = free.impacts
     t_imp = imp.t[[k == "impact" for k in imp.kind]][0]
@@ -156,7 +159,7 @@ def test_backends_agree_on_an_impact_that_slides():
     assert np.all(free.field[(T >= T[k]) & (T < t_imp)] == 0.0)
     y0, mode0, t_stop = free.internal_states()[k], int(M[k]), t_imp - T[k] + 1e-3
     p = _with(0.1)
-    st = Stepper(p)
+    st = Stepper(p, **(TIGHT if tight else {}))
     st.mask |= core.STOP_FLIGHT
     st.set_state(y0, mode0)
     robot = make_robot(p, 0.0, y0, mode0)
@@ -169,16 +172,18 @@ def test_backends_agree_on_an_impact_that_slides():
         out.append(events)
     assert out[0] == out[1] and out[0][-1] == "impact" and "slide" in out[0]
     assert st.mode == robot.mode and st.mode >= core.MODE_SA
-    # measured: 5e-12 s, the impulse to 2e-10 of its size, the state to 7e-10 of its scales
-    # and s0 to 1.3e-9
-    assert robot.t == pytest.approx(st.t, abs=1e-10)
+    # measured at the core's default tolerance (tight): 2.5e-12 s (3.6e-15 s), the impulse to
+    # 8.1e-9 (2.7e-13) of its size, the state to 4.2e-7 (8.5e-12) of its scales and s0 to
+    # 3.0e-9 (4.6e-13); the slide into the switch is fast, its friction against the slip
+    bounds = (1e-13, 1e-11, 1e-10, 1e-11) if tight else (1e-10, 5e-8, 2e-6, 3e-8)
+    assert robot.t == pytest.approx(st.t, abs=bounds[0])
     lam_fast = st.solver[core.S_IMPULSE : core.S_IMPULSE + 3]
     lam_ref = robot.impact_detail()
     np.testing.assert_allclose(np.hypot(*lam_fast[:2]), 0.1 * lam_fast[2], rtol=1e-9)
-    np.testing.assert_allclose(lam_ref, lam_fast, rtol=0.0, atol=1e-8 * np.abs(lam_fast).max())
-    assert np.all(np.abs(robot.y - st.y) <= 1e-8 * _group_scales(st.y))
+    np.testing.assert_allclose(lam_ref, lam_fast, rtol=0.0, atol=bounds[1] * np.abs(lam_fast).max())
+    assert np.all(np.abs(robot.y - st.y) <= bounds[2] * _group_scales(st.y))
     np.testing.assert_allclose(
-        robot.slip, st.solver[core.S_SLIP : core.S_SLIP + 3], rtol=0.0, atol=1e-8
+        robot.slip, st.solver[core.S_SLIP : core.S_SLIP + 3], rtol=0.0, atol=bounds[3]
     )
 
 
@@ -190,7 +195,8 @@ def test_backends_go_on_from_a_former_stick_slip_paradox_alike():
     At this slide a slide without the foot's rolling friction had no consistent motion (stick
     and slip alternated at one instant until too_many_events, at 0.2261 s); the loaded slide
     that keeps it (regularised) goes on. From the state at 0.2253 s (the core's) both backends
-    slide, stick and roll on with the same events, at the same times, for 20 ms.
+    slide (slow, then fast, then slow again), stick and roll on with the same events, at the
+    same times, for 60 ms (the stick comes at 52.1 ms).
     """
     p = _with(0.25)
     tr = simulate(p, _heel_strike(5e-3), 0.2253)
@@ -204,8 +210,8 @@ def test_backends_go_on_from_a_former_stick_slip_paradox_alike():
     robot.mask |= core.STOP_FLIGHT
     out = []
     for adv, now in (
-        (lambda: st.advance(0.02), lambda: st.t),
-        (lambda: robot.advance(0.02, 0.0, 0.0, 0.0), lambda: robot.t),
+        (lambda: st.advance(0.06), lambda: st.t),
+        (lambda: robot.advance(0.06, 0.0, 0.0, 0.0), lambda: robot.t),
     ):
         events = []
         while not events or events[-1][0] not in ("time", *TERMINAL):

@@ -1,19 +1,21 @@
 """The friction cone with sliding (a finite ``mu``) in the reference backend alone.
 
 A rolling single-support contact whose force leaves the cone |F_t| <= μ N slides; the kinetic
-friction −μ N s0 acts along the slide's reference direction s0, which starts in the consistent
-direction nearest the force the rolling contact lacked (phase "starting"), turns to the slip's
-direction once |v_t| reaches SLIP_STOP (phase "under way") and whenever the slip turns
-slip_angle away from it; a slide whose slip stops sticks; an impact whose sticking impulse
-leaves the cone slides. Here, on `bigfoot_gym.sim.reference` only: μ = inf changes nothing and
-a wide cone never slides; a slope too steep for the cone slides downhill at once and a wide one
-rolls on; a contact at rest that needs more than μ slides against the force it lacked; the
-friction dissipates (it opposes the slip to within slip_angle, the energy falls by its work);
-the phases and the re-aims; the contact force stays in the cone and on its surface while
-sliding; impacts respect the cone; the slip episodes are mirror symmetric; a decelerating slide
-sticks inside the cone; a stick-slip paradox ends the run; a Painlevé state fails loudly; the
-start rule's direction is the consistent one nearest the lacking force; and the slide's state
-is carried across calls.
+friction −μ N d acts along a friction direction d set by the slide's phase: fast, d = v_t / |v_t|
+exactly; slow, d is the slide's consistent direction (a root of a_t(s) × s) nearest its
+reference direction s0. A slide from rest starts slow, with s0 the consistent direction nearest
+the force the rolling contact lacked; it turns fast where |v_t| rises to slow_slip_speed and
+slow where it falls to SLOW_HYSTERESIS times that, each time with s0 := v_t / |v_t|; a slow
+slide whose slip along d stops sticks; an impact whose sticking impulse leaves the cone slides.
+Here, on `bigfoot_gym.sim.reference` only: μ = inf changes nothing and a wide cone never slides;
+a slope too steep for the cone slides downhill at once and a wide one rolls on; a contact at
+rest that needs more than μ slides against the force it lacked; the friction dissipates (fast,
+exactly against the slip; slow, never along it; the energy falls by its work); the phases
+switch at their speeds and the slow direction is the nearest root; the contact force stays in
+the cone and on its surface while sliding; impacts respect the cone; the slip episodes are
+mirror symmetric; a decelerating slide sticks inside the cone; a former stick-slip paradox
+slides and sticks once; a Painlevé state fails loudly; the start rule's direction is the
+consistent one nearest the lacking force; and the slide's state is carried across calls.
 """
 
 from __future__ import annotations
@@ -86,15 +88,43 @@ def _slips(model, Y, M):
     return np.array([model.slip_velocity(y, int(m)) for y, m in zip(Y, M, strict=True)])
 
 
-def _tangential_acc(model, y, mode, s0):
-    """a_t = J_t q̈ + J̇_t q̇ (2) of a slide with reference direction s0, from the kernels."""
-    q, qd, qdd, _ = model.kkt(y, mode, s0)
+def _tangential_acc(model, y, mode, s):
+    """a_t = J_t q̈ + J̇_t q̇ (2) of the slide whose kinetic friction acts along the unit vector
+    s (its first two entries) exactly (`ReferenceModel.slide_accel`), J_t and J̇_t q̇ from the
+    kernels."""
+    q, qd, qdd, _ = model.slide_accel(y, mode, s[:2])
     geo = mode - core.MODE_SA
     J = np.empty((3, 7))
     jd = np.empty(3)
     getattr(gk, f"contact_jacobian_{'abcdef'[geo]}").py_func(q, model.p, J)
     getattr(gk, f"contact_jdot_{'abcdef'[geo]}").py_func(q, qd.tolist(), model.p, jd)
     return J[:2] @ qdd + jd[:2]
+
+
+def _cross(model, y, mode, th):
+    """c(θ) = a_t(s) × s with s = (cos θ, sin θ), and |a_t| (`_tangential_acc`)."""
+    s = (math.cos(th), math.sin(th))
+    a = _tangential_acc(model, y, mode, s)
+    return float(a[0] * s[1] - a[1] * s[0]), float(np.hypot(*a))
+
+
+def _check_slow_direction(model, y, mode, s0, d, n=24):
+    """d (the slow direction of the slide from y with reference direction s0) is a root of
+    c(θ) = a_t(s(θ)) × s(θ) (to 1e-9 of |a_t|) and the nearest one to s0 in the scan's order: c
+    keeps the sign of c(θ0) strictly between θ0 and d (n samples), and on the other side of θ0
+    over the same angle less one bracket (2°)."""
+    c, a = _cross(model, y, mode, math.atan2(d[1], d[0]))
+    assert abs(c) <= 1e-9 * a
+    th0 = math.atan2(s0[1], s0[0])
+    delta = math.atan2(s0[0] * d[1] - s0[1] * d[0], s0[0] * d[0] + s0[1] * d[1])
+    c0 = _cross(model, y, mode, th0)[0]
+    if abs(delta) < 1e-12 or c0 == 0.0:
+        return
+    other = max(abs(delta) - math.pi / 90.0, 0.0) * (-1.0 if delta > 0.0 else 1.0)
+    for w in np.linspace(0.0, 1.0, n + 2)[1:-1]:
+        for th in (th0 + w * delta, th0 + w * other):
+            if th != th0:
+                assert _cross(model, y, mode, th)[0] * c0 > 0.0
 
 
 def _slope_slide(c_f1=None, hmax=math.inf, slope=SLOPE, ratio=1.2):
@@ -132,7 +162,7 @@ def test_infinite_mu_changes_nothing_and_a_wide_cone_never_slides():
 # ----------------------------------------------------------------------------- 2. slope
 def test_a_slope_steeper_than_the_cone_slides_downhill_at_once():
     """The contact at REST on the slope needs |F_t| / N = ρ0; with μ = ρ0 / 1.2 it slides at
-    t = 0 (from rest: the slide's phase is "starting") and its contact point slips downhill
+    t = 0 (from rest: the slide's phase is slow) and its contact point slips downhill
     (+X: the potential falls with X), which on flat ground (the same margin) it does not: there
     the slip is lateral alone."""
     robot, p, ev = _slope_slide()
@@ -190,7 +220,7 @@ def _at_rest_on_one_foot(mu, slope=SLOPE):
 
 def test_a_contact_that_needs_more_than_mu_at_rest_slides_against_the_force_it_lacks():
     """At rest on one foot the contact needs |F_t| / N = ρ; with μ = 0.9 ρ it slides at t = 0,
-    starting (phase 1) along an s0 against the force it lacked, and the foot's contact point
+    slow (phase 1) along an s0 against the force it lacked, and the foot's contact point
     slips along s0 (turning by a few degrees within a millisecond as the rolling friction
     that a loaded slide keeps comes on with the speeds); with μ = 1.1 ρ it holds."""
     _, F = _at_rest_on_one_foot(math.inf)
@@ -218,9 +248,9 @@ def test_a_contact_that_needs_more_than_mu_at_rest_slides_against_the_force_it_l
 
 # ----------------------------------------------------------------------------- 3. dissipation
 def _slide_calls(robot, t_stop):
-    """Drive a sliding robot call by call, every re-aim ending a call, up to the first event
-    that is not a re-aim. Returns the samples (t, y, the slide's state of the call) of the
-    slide, the event and the robot's time."""
+    """Drive a sliding robot call by call, every friction event (a change of phase or a re-aim)
+    ending a call, up to the first event that is not one. Returns the samples (t, y, the
+    slide's state of the call) of the slide, the event and the robot's time."""
     robot.mask |= core.STOP_FRICTION
     rows = []
     while True:
@@ -236,12 +266,13 @@ def _slide_calls(robot, t_stop):
 
 @pytest.mark.parametrize("damping", ["off", "on"])
 def test_sliding_friction_dissipates(damping):
-    """Along a slide (field off), with the s0 that each stretch integrates: the friction power
-    F_t · v_t is <= −cos(slip_angle) |F_t| |v_t| (the friction opposes the slip to within
-    slip_angle) wherever |v_t| > SLIP_STOP, and at most μ N SLIP_STOP below; with the leg
-    damping off too the energy never rises through the slide, its rate is that power plus the
-    power of the rolling friction that a loaded slide keeps at every sample, and its loss is
-    the integrated work of both."""
+    """Along a slide (field off), with the slide's state that each stretch integrates: fast,
+    the kinetic friction is exactly against the slip, F_t · v_t <= −(1 − 1e-9) |F_t| |v_t|
+    (every fast sample has |v_t| >= SLOW_HYSTERESIS · slow_slip_speed > SLIP_STOP); slow,
+    F_t · v_t <= 0; the kinetic friction's work is negative. With the leg damping off too the
+    energy never rises through the slide, its rate is that power plus the power of the
+    rolling friction that a loaded slide keeps at every sample, and its loss is the integrated
+    work of both."""
     robot, p, ev = _slope_slide(c_f1=0.0 if damping == "off" else None, hmax=2e-4)
     assert ev == "slide"
     rows, ev = _slide_calls(robot, 0.05)
@@ -255,12 +286,13 @@ def test_sliding_friction_dissipates(damping):
     v = np.hypot(V[:, 0], V[:, 1])
     power = np.einsum("ij,ij->i", F[:, :2], V)
     scale = np.hypot(F[:, 0], F[:, 1]) * v
-    # the start phase ends at |v_t| = SLIP_STOP (that sample still has the start's s0, from
-    # which the slip may have turned a little: the rolling friction changes with the speeds)
-    tracked = v > core.SLIP_STOP * (1.0 + 1e-9)
-    assert tracked.sum() > 0.9 * len(rows)
-    assert np.all(power[tracked] <= -math.cos(P0.slip_angle) * (1.0 - 1e-9) * scale[tracked])
-    assert np.all(power[~tracked] <= p.mu * F[~tracked, 2] * core.SLIP_STOP)
+    fast = np.array([s[2] == 0.0 for _, _, s in rows])
+    assert fast.sum() > 0.5 * len(rows) and (~fast).sum() >= 5  # both phases, well sampled
+    assert np.all(v[fast] >= core.SLOW_HYSTERESIS * p.slow_slip_speed * (1.0 - 1e-9))
+    assert np.all(v[fast] > core.SLIP_STOP)
+    assert np.all(power[fast] <= -(1.0 - 1e-9) * scale[fast])
+    assert np.all(power[~fast] <= 0.0)
+    assert simpson(power, x=t) < 0.0 and power.sum() < 0.0
     np.testing.assert_allclose(np.hypot(F[:, 0], F[:, 1]), p.mu * F[:, 2], rtol=1e-12)
     if damping == "on":
         return
@@ -288,42 +320,90 @@ def test_sliding_friction_dissipates(damping):
         assert rate == pytest.approx(power[k], rel=1e-5, abs=1e-9 * scale.max() + roundoff)
 
 
-def test_a_slide_gets_under_way_at_slip_stop_and_follows_the_slip_within_slip_angle():
-    """The slope's slide from rest: its first re-aim comes where |v_t| reaches SLIP_STOP (the
-    start margin), turning s0 to the slip's direction and the phase to "under way"; every
-    later re-aim comes where the slip has turned slip_angle away from s0 (the turn margin),
-    and between them the slip stays within slip_angle of s0."""
-    robot, p, _ = _slope_slide()
-    model = ReferenceModel(p, SLOPE)
+def _paradox_robot(record=False):
+    """The robot at `PARADOX` (μ = 0.25, rolling on c, field off), stopping at every slide and
+    stick."""
+    robot = make_robot(dataclasses.replace(P0, mu=0.25), 0.0, PARADOX, core.MODE_C, record=record)
+    robot.mask |= core.STOP_FLIGHT
+    return robot
+
+
+@pytest.mark.parametrize("case", ["slope", "paradox"])
+def test_a_slide_from_rest_starts_slow_and_switches_phase_at_its_speeds(case):
+    """A slide from rest (the slope's at t = 0; the paradox state's about 0.1 ms on, which
+    slows down again and sticks) starts slow (phase 1) with s0 the consistent direction
+    (a_t(s0) = α s0, α > 0, λ > 0); it turns fast exactly where |v_t| reaches slow_slip_speed
+    (|v_t| there to 1e-9, s0 := v_t / |v_t|) and slow exactly where |v_t| falls to
+    SLOW_HYSTERESIS times it (likewise); a fast slide is re-aimed only where its slip turns
+    90° from s0; between the events the speeds stay in their phase's range; in the slow phase
+    the friction direction is the root of a_t(s) × s nearest s0 (`_check_slow_direction`) and
+    the slip along it stays >= 0, reaching 0 at the stick."""
+    if case == "slope":
+        robot, p, ev = _slope_slide()
+        model = ReferenceModel(p, SLOPE)
+        t_stop, last, slide = 0.05, "impact", core.MODE_SA
+    else:
+        robot = _paradox_robot(record=True)
+        p = robot.integ.model.params
+        model = ReferenceModel(p)
+        ev = robot.advance(0.1, 0.0, 0.0, 0.0)
+        t_stop, last, slide = 0.1, "stick", core.MODE_SC
+    assert ev == "slide" and robot.mode == slide
+    robot.take_records()
+    v_s, v_down = p.slow_slip_speed, core.SLOW_HYSTERESIS * p.slow_slip_speed
+    s = robot.slip.copy()
+    assert s[2] == 1.0 and np.hypot(*model.slip_velocity(robot.y, robot.mode)) == 0.0
+    np.testing.assert_allclose(s, model.slide_start(robot.y, robot.mode), rtol=0, atol=1e-15)
+    if case == "slope":  # outside the cone at once: a consistent slide that accelerates
+        a = _tangential_acc(model, robot.y, robot.mode, s)
+        assert a @ s[:2] > 0.0 and abs(a[0] * s[1] - a[1] * s[0]) <= 1e-9 * np.hypot(*a)
+        assert model.slide_accel(robot.y, robot.mode, s[:2])[3] > 0.0
+    else:  # leaving the cone: a slide from a_t = 0 (to roundoff), λ > 0
+        a = _tangential_acc(model, robot.y, robot.mode, s)
+        assert np.hypot(*a) <= 1e-9 and model.slide_accel(robot.y, robot.mode, s[:2])[3] > 0.0
     robot.mask |= core.STOP_FRICTION
-    events = []
+    events, n_slow = [], 0
     while True:
         s = robot.slip.copy()
-        ev = robot.advance(0.05, 0.0, 0.0, 0.0)
-        t, Y, M = robot.take_records()
+        ev = robot.advance(t_stop, 0.0, 0.0, 0.0)
+        _, Y, M = robot.take_records()
+        pre = Y[-2] if ev != "time" else Y[-1]  # the state at the event, before its transition
+        for k, y in enumerate(Y[:-1] if ev != "time" else Y):
+            assert M[k] == slide
+            w = model.slip_velocity(y, slide)
+            speed = np.hypot(*w)
+            if s[2] == 0.0:
+                assert speed >= v_down * (1.0 - 1e-9) and w @ s[:2] >= -1e-12 * speed
+            else:
+                assert speed <= v_s * (1.0 + 1e-9)
+                d = model.friction_direction(y, slide, tuple(s))
+                assert w @ d >= -1e-9 * v_s
+                if k % 5 == 0 or k == len(Y) - 2:
+                    _check_slow_direction(model, y, slide, s, d)
+                    n_slow += 1
         if ev != "friction":
             break
         vt = model.slip_velocity(robot.y, robot.mode)
         events.append((s, vt, robot.slip.copy()))
-        # the samples before the event: within slip_angle of the s0 of the stretch
-        for y in Y[:-1]:
-            w = model.slip_velocity(y, core.MODE_SA)
-            if s[2] == 0.0:
-                angle = math.atan2(abs(w[0] * s[1] - w[1] * s[0]), w @ s[:2])
-                assert angle <= P0.slip_angle * (1.0 + 1e-6)
-            else:
-                assert np.hypot(*w) <= core.SLIP_STOP * (1.0 + 1e-6)
-    assert ev == "impact" and len(events) >= 5
-    (s_start, v_start, s_new), *turns = events
-    assert s_start[2] == 1.0 and s_new[2] == 0.0  # under way after the first re-aim
-    assert np.hypot(*v_start) == pytest.approx(core.SLIP_STOP, rel=1e-6)
-    np.testing.assert_allclose(s_new[:2], v_start / np.hypot(*v_start), rtol=0, atol=1e-15)
-    for s, vt, s_new in turns:
-        assert s[2] == 0.0 and s_new[2] == 0.0
-        assert np.hypot(*vt) > core.SLIP_STOP
-        angle = math.atan2(abs(vt[0] * s[1] - vt[1] * s[0]), vt @ s[:2])
-        assert angle == pytest.approx(P0.slip_angle, rel=1e-6)
-        np.testing.assert_allclose(s_new[:2], vt / np.hypot(*vt), rtol=0, atol=1e-15)
+    assert ev == last and n_slow >= 2
+    s_last = s  # the state of the last stretch
+    phases = [(s[2], s_new[2]) for s, _, s_new in events]
+    assert phases[0] == (1.0, 0.0)  # the first change: slow to fast
+    for s, vt, s_new in events:
+        speed = np.hypot(*vt)
+        np.testing.assert_allclose(s_new[:2], vt / speed, rtol=0, atol=1e-15)
+        if s[2] == 1.0:  # slow -> fast at slow_slip_speed
+            assert s_new[2] == 0.0 and speed == pytest.approx(v_s, rel=1e-9)
+        elif s_new[2] == 1.0:  # fast -> slow at SLOW_HYSTERESIS · slow_slip_speed
+            assert speed == pytest.approx(v_down, rel=1e-9)
+        else:  # a re-aim of a fast slide: the slip at 90° from s0
+            assert abs(vt @ s[:2]) <= 1e-9 * speed
+    if case == "paradox":  # it slowed down, and stuck where its slip along d reached zero
+        assert (0.0, 1.0) in phases and s_last[2] == 1.0
+        w = model.slip_velocity(pre, slide)
+        d = model.friction_direction(pre, slide, tuple(s_last))
+        assert abs(w @ d) <= 1e-9 * v_s
+        assert robot.mode == core.MODE_C
 
 
 # ----------------------------------------------------------------------------- 4. the cone
@@ -368,7 +448,7 @@ def test_impacts_respect_the_cone():
     the cone of μ = 0.1. Each replayed with μ = 0.1 from a rolling state before it (field off
     there): the robot slides into the switch, and its impact is a sliding one, onto the slide
     of the new foot, with its impulse on the cone's surface and no normal velocity after it;
-    the new slide is under way along the slip."""
+    the new slide's s0 is the slip's direction, fast or slow by the slip's speed."""
     mu = 0.1
     free = _gait(None, 5.0, 4.0)
     imp = free.impacts
@@ -399,7 +479,8 @@ def test_impacts_respect_the_cone():
         J = model.contact_jacobian(new, q)
         assert abs(J[2] @ qd) <= 1e-12 * np.abs(J[:, 4:] @ qd[4:]).max()
         vt = J[:2] @ qd
-        assert np.hypot(*vt) > core.SLIP_STOP and robot.slip[2] == 0.0
+        assert np.hypot(*vt) > core.SLIP_STOP
+        assert robot.slip[2] == (0.0 if np.hypot(*vt) > p.slow_slip_speed else 1.0)
         np.testing.assert_allclose(robot.slip[:2], vt / np.hypot(*vt), rtol=0, atol=1e-14)
 
 
@@ -438,8 +519,9 @@ def test_slip_episodes_are_mirror_symmetric():
 
 # ----------------------------------------------------------------------------- 7. stick
 def test_a_decelerating_slide_sticks_inside_the_cone():
-    """The sliding gait of the cone test: each stick ends a slide whose slip fell from well
-    above SLIP_STOP to at most SLIP_STOP; the rolling contact after it is inside the cone."""
+    """The sliding gait of the cone test: each stick ends a slide whose slip rose above
+    slow_slip_speed (fast) and fell below SLOW_HYSTERESIS times it (slow) to a small fraction of
+    its peak; the rolling contact after it is inside the cone."""
     mu = 0.5
     tr = _gait(mu, 5.0, 10.0)
     sticks = [e[0] for e in tr.events if e[1] == "stick"]
@@ -455,9 +537,9 @@ def test_a_decelerating_slide_sticks_inside_the_cone():
         while first > 0 and M[first - 1] == M[pre]:
             first -= 1
         V = np.hypot(*_slips(model, Y[first : pre + 1], M[first : pre + 1]).T)
-        assert V.max() > 1e3 * core.SLIP_STOP
-        assert V[-1] <= core.SLIP_STOP
-        assert V[-1] < 1e-3 * V.max()
+        assert V.max() > model.v_slow
+        assert V[-1] < core.SLOW_HYSTERESIS * model.v_slow
+        assert V[-1] < 0.1 * V.max()
         assert math.hypot(F[post, 0], F[post, 1]) <= mu * F[post, 2] * (1.0 + 1e-9)
         np.testing.assert_array_equal(Y[post, core.N_YC :], 0.0)
 
@@ -484,16 +566,14 @@ def test_a_former_stick_slip_paradox_slides_and_sticks_once():
     """Where the rolling contact needs more than μ and a slide without the foot's rolling
     friction decelerated at once (stick and slip alternated at one instant, until MAX_STICKS
     sticks ended the run with "too_many_events"), the loaded slide that keeps the rolling
-    friction (regularised) is consistent: the foot slides for about 0.1 ms, sticks once, and
-    the run goes on."""
-    p = dataclasses.replace(P0, mu=0.25)
-    robot = make_robot(p, 0.0, PARADOX, core.MODE_C)
-    robot.mask |= core.STOP_FLIGHT
+    friction (regularised) is consistent: the foot slides (within 1 ms of the start; slow,
+    then fast for tens of ms, then slow again), sticks once, and the run goes on."""
+    robot = _paradox_robot()
     events = []
     while not events or events[-1][0] not in ("time", *TERMINAL):
-        events.append((robot.advance(2e-2, 0.0, 0.0, 0.0), robot.t))
+        events.append((robot.advance(0.06, 0.0, 0.0, 0.0), robot.t))
     assert [e for e, _ in events] == ["slide", "stick", "time"]
-    assert 5e-5 < events[0][1] < events[1][1] < 1e-3
+    assert 5e-5 < events[0][1] < 1e-3 and events[1][1] > events[0][1] + 1e-2
     assert robot.integ.sticks == 0
 
 
@@ -597,21 +677,28 @@ def test_the_start_direction_is_the_consistent_slide_nearest_the_lacking_force(r
 
 
 def test_the_start_rule_follows_a_slip_above_slip_stop():
-    """A slide whose slip exceeds SLIP_STOP starts under way (phase 0) along the slip; at or
-    below SLIP_STOP it starts (phase 1) by the rule from rest, in the consistent direction of
-    its state."""
+    """A slide whose slip exceeds slow_slip_speed starts fast (phase 0) along the slip; one
+    whose slip lies in (SLIP_STOP, slow_slip_speed] starts slow (phase 1) along the slip, its
+    friction then along the slow direction nearest it; at or below SLIP_STOP it starts slow by
+    the rule from rest, in the consistent direction of its state."""
     p = dataclasses.replace(P0, mu=_rest_ratio(SLOPE) / 1.2)
     model = ReferenceModel(p, SLOPE)
     y = _full(REST)
     model.slide_from_rolling(y, core.MODE_A)
     d = np.array([0.6, -0.8])
-    for speed in (2.0 * core.SLIP_STOP, 1e-3):
+    v_s = p.slow_slip_speed
+    for speed, phase in ((2.0 * core.SLIP_STOP, 1.0), (0.5 * v_s, 1.0), (2.0 * v_s, 0.0)):
         ys = y.copy()
         ys[core.I_DX : core.I_DY + 1] += speed * d  # v_t moves one for one with Ẋ, Ẏ
         vt = model.slip_velocity(ys, core.MODE_SA)
         s = model.slide_start(ys, core.MODE_SA)
-        assert s[2] == 0.0
+        assert s[2] == phase
         np.testing.assert_allclose(s[:2], vt / np.hypot(*vt), rtol=0, atol=1e-15)
+        f = model.friction_direction(ys, core.MODE_SA, s)
+        if phase == 0.0:
+            assert f == (vt[0] / np.hypot(*vt), vt[1] / np.hypot(*vt))  # exactly the slip's
+        else:
+            _check_slow_direction(model, ys, core.MODE_SA, s, f)
     ys = y.copy()
     ys[core.I_DX : core.I_DY + 1] += 0.5 * core.SLIP_STOP * d
     s = model.slide_start(ys, core.MODE_SA)
@@ -628,7 +715,7 @@ def test_the_slide_state_is_carried_across_calls():
     robot, p, _ = _slope_slide()
     start = robot.slip.copy()
     assert start[2] == 1.0
-    # within the start phase (|v_t| < SLIP_STOP for a while) the next call goes on in the
+    # early in the slow phase (|v_t| < SLIP_STOP for a while) the next call goes on in the
     # carried state, which the start rule at its own state would not give to the last bit
     assert robot.advance(1e-6, 0.0, 0.0, 0.0) == "time"
     model = ReferenceModel(p, SLOPE)
@@ -637,11 +724,15 @@ def test_the_slide_state_is_carried_across_calls():
     assert model.slide_start(robot.y, robot.mode) != tuple(start)
     t_end = 4e-3
     assert robot.advance(t_end, 0.0, 0.0, 0.0) == "time" and robot.mode == core.MODE_SA
-    assert robot.slip[2] == 0.0  # under way by now
+    assert robot.slip[2] == 0.0  # fast by now
     split, _, _ = _slope_slide()
+    phases = []
     for t_stop in np.linspace(1e-3, t_end, 4):
         assert split.advance(t_stop, 0.0, 0.0, 0.0) == "time"
-        assert split.mode == core.MODE_SA and split.slip[2] == 0.0
+        assert split.mode == core.MODE_SA
+        phases.append(split.slip[2])
+    assert phases[0] == 1.0 and phases[-1] == 0.0  # slow at 1 ms, fast later (one switch)
+    assert phases == sorted(phases, reverse=True)
     scale = np.abs(robot.y).max()
     np.testing.assert_allclose(split.y, robot.y, rtol=1e-8, atol=1e-10 * scale)
     np.testing.assert_allclose(split.slip, robot.slip, rtol=0, atol=1e-8)

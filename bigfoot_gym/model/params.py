@@ -318,13 +318,14 @@ class BigFootParams:
         positive=True,
         infinite=True,
     )
-    slip_angle: float = _number(
+    slow_slip_speed: float = _number(
         1e-3,
-        "rad",
-        "a slide's kinetic friction acts along a reference direction s0 held between events; "
-        "s0 turns to the slip's direction when the slip turns this far from it (friction "
-        "exactly along the slip is the limit 0, too stiff for an explicit integrator)",
-        (1e-6, 0.1),
+        "m/s",
+        "slip speed below which a slide's kinetic friction acts along the slide's consistent "
+        "direction (where the slip's direction relaxes to within |v_t|/(mu N |W_t|), far "
+        "faster than the gait), not against the slip itself (too stiff there for an explicit "
+        "integrator); it turns back below half this speed",
+        (1e-5, 1e-2),
         "convention",
     )
     # Formulation options.

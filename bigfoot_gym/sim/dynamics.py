@@ -21,6 +21,7 @@ from bigfoot_gym.model.params import (
     P_m_B,
     P_m_C,
     P_mu,
+    P_slow_slip_speed,
 )
 from bigfoot_gym.sim.free import (
     consistent_slip,
@@ -125,9 +126,10 @@ def rhs(y, mode, p, beta, b, w, dy):
 def slip_start(y, mode, p, beta, b, w, fs):
     """The reference direction s0 of a slide starting at y, into (fs[0], fs[1]); fs[2] its phase.
 
-    A foot that already slips (|v_t| > SLIP_STOP) slips on along v_t (fs[2] = 0: under
-    way). A slide that starts from rolling (v_t = 0 up to roundoff; fs[2] = 1: starting)
-    slips where the slide is consistent, `free.consistent_slip` (its tangential acceleration
+    A foot that already slips (|v_t| > SLIP_STOP) slips on along v_t: fast (fs[2] = 0) above
+    the parameter ``slow_slip_speed``, slow (fs[2] = 1) below (`free.slip_guards`). A slide
+    that starts from rolling (v_t = 0 up to roundoff) starts slow, with s0 the direction in
+    which the slide is consistent, `free.consistent_slip` (its tangential acceleration
     along s0), from the guess s0 = −F_t / |F_t|, F_t the tangential force that the rolling
     contact of the same geometry needs at y (the answer on the cone's edge). Where the rolling
     contact needs no
@@ -138,7 +140,7 @@ def slip_start(y, mode, p, beta, b, w, fs):
     if v > SLIP_STOP:
         fs[0] = vx / v
         fs[1] = vy / v
-        fs[2] = 0.0
+        fs[2] = 0.0 if v > p[P_slow_slip_speed] else 1.0
         return
     fs[2] = 1.0
     st = geometry_of(mode)

@@ -33,7 +33,7 @@ import numpy as np
 from numba import njit
 
 from bigfoot_gym._generated import kernels as gk
-from bigfoot_gym.model.params import P_mu, P_slip_angle
+from bigfoot_gym.model.params import P_mu, P_slow_slip_speed
 from bigfoot_gym.sim.field import magnetic_torque
 from bigfoot_gym.sim.friction import forces_tanh, leg_damping
 from bigfoot_gym.sim.kinematics import fill_rates, free_rates, normal_row
@@ -55,7 +55,7 @@ from bigfoot_gym.sim.layout import (
     MODE_FLIGHT,
     MODE_SA,
     N_Y,
-    SLIP_STOP,
+    SLOW_HYSTERESIS,
     W_FL_F,
     W_FL_J,
     W_FL_M,
@@ -128,10 +128,11 @@ def deriv_free(y, mode, p, beta, b, w, out, fs):
 
     Leaves q̈, q̇, q in W_QDD, W_QD, W_Q (for `dynamics.force_from_rates`: the ground force
     is then 0 in flight, (0, 0, λ) sliding without friction, which tests/test_flight.py
-    checks, and (−μ λ s0, λ) sliding with a finite ``mu``). The slots that the state does not
-    integrate (Z, Ż sliding) get 0. Sliding with a finite ``mu``, (fs[0], fs[1]) is the
-    slide's reference direction s0 (`slip_start`); False also where the contact problem has
-    no solution (J_n M⁻¹ Gᵀ <= 0: the Painlevé case).
+    checks, and (−μ λ d, λ) sliding with a finite ``mu``). The slots that the state does not
+    integrate (Z, Ż sliding) get 0. Sliding with a finite ``mu``, fs = (s0_x, s0_y, phase)
+    is the slide's state (`slip_start`): the friction direction d is v_t / |v_t| in the fast
+    phase (fs[2] = 0) and `slow_direction` from s0 in the slow one (fs[2] = 1). False also
+    where the contact problem has no solution (J_n M⁻¹ Gᵀ <= 0: the Painlevé case).
     """
     q = w[W_Q[0] : W_Q[1]]
     qd = w[W_QD[0] : W_QD[1]]
@@ -140,13 +141,31 @@ def deriv_free(y, mode, p, beta, b, w, out, fs):
     x = w[W_FL_X[0] : W_FL_X[1]]
     z = w[W_FL_Z[0] : W_FL_Z[1]]
     J = w[W_FL_J[0] : W_FL_J[1]].reshape((3, 7))
-    if not _free_accel(y, mode, p, beta, b, q, qd, J, M, f, x):
-        return False
+    friction = mode != MODE_FLIGHT and p[P_mu] < math.inf
+    if friction and fs[2] != 0.0:
+        # slow: along the slide's consistent direction nearest s0, from W and a0
+        W = np.empty((3, 3))
+        a0 = np.empty(3)
+        if not contact_operator(y, mode, p, beta, b, w, W, a0):
+            return False
+        dx, dy = slow_direction(W, a0, p[P_mu], fs[0], fs[1])
+    else:
+        if not _free_accel(y, mode, p, beta, b, q, qd, J, M, f, x):
+            return False
+        dx = fs[0]
+        dy = fs[1]
+        if friction:
+            # fast: exactly against the slip
+            vx, vy = slip_velocity(J, qd)
+            v = math.sqrt(vx * vx + vy * vy)
+            if v > 0.0:
+                dx = vx / v
+                dy = vy / v
     if mode != MODE_FLIGHT:
         # one normal constraint (the Jacobian is already in J from free_rates)
-        # kinetic friction −μ λ s0 along the slide's reference direction: the constraint
-        # force is Gᵀ λ with G = J_n − μ (s0_x J_x + s0_y J_y)
-        c = normal_column(J, M, p[P_mu], -fs[0], -fs[1], z)
+        # kinetic friction −μ λ d along the slide's friction direction d: the constraint
+        # force is Gᵀ λ with G = J_n − μ (d_x J_x + d_y J_y)
+        c = normal_column(J, M, p[P_mu], -dx, -dy, z)
         jd = w[W_FL_F[0] : W_FL_F[1]]  # f is no longer needed: reuse it for J̇ q̇
         gk.contact_jdot(mode - MODE_SA, q, qd, p, jd)
         a = jd[2]
@@ -270,6 +289,58 @@ def _turn(W, a0, mu, th):
     return ax * sy - ay * sx, ax * sx + ay * sy, lam
 
 
+#: The scan of `slow_direction`: brackets of SCAN_STEP (rad) on each side of s0, out to π.
+SCAN_STEP = math.pi / 90.0
+SCAN_STEPS = 90
+
+
+@njit(cache=True)
+def _bisect(W, a0, mu, lo, hi, clo):
+    """The root of a_t × s on [lo, hi] (c(lo) = clo and c(hi) of opposite signs), bisected."""
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        cm, _, _ = _turn(W, a0, mu, mid)
+        if (cm <= 0.0) == (clo <= 0.0):
+            lo = mid
+            clo = cm
+        else:
+            hi = mid
+    th = 0.5 * (lo + hi)
+    return math.cos(th), math.sin(th)
+
+
+@njit(cache=True)
+def slow_direction(W, a0, mu, gx, gy):
+    """A slow slide's friction direction: the root of a_t(s) × s nearest in angle to (gx, gy).
+
+    c(θ) = a_t(s) × s with s = (cos θ, sin θ) and a_t(s) the slide's tangential acceleration
+    with its kinetic friction along −μ λ s (`_slide_accel`). From θ0 = atan2(gy, gx), the
+    brackets [θ0 + (k−1)Δ, θ0 + kΔ] and then [θ0 − kΔ, θ0 − (k−1)Δ] (Δ = `SCAN_STEP`, k = 1,
+    2, …, `SCAN_STEPS`) are tried in turn; the first over which c changes sign (or reaches 0
+    at its far end) is bisected. Where the slip's direction relaxes (its time scale |v_t| /
+    (μ λ |W_t|)) the slip lies along such a root, accelerating or stopping. (gx, gy) where c
+    has no root (the scan finds no change of sign).
+    """
+    th0 = math.atan2(gy, gx)
+    c0, _, _ = _turn(W, a0, mu, th0)
+    if c0 == 0.0:
+        return math.cos(th0), math.sin(th0)
+    cp = c0
+    cm = c0
+    for k in range(1, SCAN_STEPS + 1):
+        hi = th0 + k * SCAN_STEP
+        ch, _, _ = _turn(W, a0, mu, hi)
+        if (ch <= 0.0) != (cp <= 0.0) or ch == 0.0:
+            return _bisect(W, a0, mu, hi - SCAN_STEP, hi, cp)
+        cp = ch
+        lo = th0 - k * SCAN_STEP
+        cl, _, _ = _turn(W, a0, mu, lo)
+        if (cl <= 0.0) != (cm <= 0.0) or cl == 0.0:
+            return _bisect(W, a0, mu, lo + SCAN_STEP, lo, cm)
+        cm = cl
+    return gx, gy
+
+
 @njit(cache=True)
 def consistent_slip(W, a0, mu, gx, gy):
     """The direction s in which a contact at rest starts to slide, nearest the guess (gx, gy).
@@ -318,26 +389,42 @@ def consistent_slip(W, a0, mu, gx, gy):
 
 
 @njit(cache=True)
-def slip_guards(y, mode, p, w, fs, g):
+def slow_direction_at(y, mode, p, beta, b, w, fs):
+    """`slow_direction` of the slide at y from its s0 (fs[0], fs[1]); s0 where M fails.
+
+    Overwrites the scratch region of `deriv_free` and W_Q, W_QD.
+    """
+    W = np.empty((3, 3))
+    a0 = np.empty(3)
+    if not contact_operator(y, mode, p, beta, b, w, W, a0):
+        return fs[0], fs[1]
+    return slow_direction(W, a0, p[P_mu], fs[0], fs[1])
+
+
+@njit(cache=True)
+def slip_guards(y, mode, p, beta, b, w, fs, g):
     """The slip guards g4..g6 of a slide with friction (m/s; see `guards.guards`).
 
-    g4 = v_t · s0: the slip along the reference direction s0 stops. While the slide starts
-    (fs[2] = 1), g6 = SLIP_STOP − |v_t|: the slip is under way (g5 = +1); after that
-    (fs[2] = 0), g5 = tan(δ) v_t · s0 − |v_t × s0| with δ = ``slip_angle``: the slip turns δ
-    away from s0 (g6 = +1).
+    Slow (fs[2] = 1): g4 = v_t · d, d = `slow_direction_at` (the slip along the friction
+    direction stops: the foot sticks), g5 = +1, g6 = ``slow_slip_speed`` − |v_t| (it turns
+    fast). Fast (fs[2] = 0): g4 = v_t · s0 (the slip turned 90° from s0: s0 follows it), g5 =
+    |v_t| − SLOW_HYSTERESIS ``slow_slip_speed`` (it turns slow), g6 = +1. Overwrites W_Q,
+    W_QD and the scratch region of `deriv_free`.
     """
     q = w[W_Q[0] : W_Q[1]]
     qd = w[W_QD[0] : W_QD[1]]
     J = w[W_FL_J[0] : W_FL_J[1]].reshape((3, 7))
     free_rates(y, mode, p, q, qd, J)
     vx, vy = slip_velocity(J, qd)
-    along = vx * fs[0] + vy * fs[1]
-    g[4] = along
+    v = math.sqrt(vx * vx + vy * vy)
     if fs[2] != 0.0:
+        dx, dy = slow_direction_at(y, mode, p, beta, b, w, fs)
+        g[4] = vx * dx + vy * dy
         g[5] = 1.0
-        g[6] = SLIP_STOP - math.sqrt(vx * vx + vy * vy)
+        g[6] = p[P_slow_slip_speed] - v
     else:
-        g[5] = math.tan(p[P_slip_angle]) * along - abs(vx * fs[1] - vy * fs[0])
+        g[4] = vx * fs[0] + vy * fs[1]
+        g[5] = v - SLOW_HYSTERESIS * p[P_slow_slip_speed]
         g[6] = 1.0
 
 

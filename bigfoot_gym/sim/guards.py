@@ -321,8 +321,8 @@ def guards(y, mode, p, beta, b, w, g, need_force, fs):
     pitch margins of legs A and B, g4 = π/2 − |φ| (all falls).
     sliding on the geometry of a..f: g0..g2 (and g8) as there, g3 = λ (the normal force: into
     flight), g4 = `restick_margin` (the foot sticks again) with ``mu = inf``; with a finite ``mu``
-    g4 = the slip along the slide's reference direction v_t · s0 (it stops), g5 its turn
-    margin, g6 the start margin (`free.slip_guards`).
+    g4..g6 the slip guards of its phase (`free.slip_guards`: the slip stops or turns, the
+    slide turns fast or slow).
     g7: μ N − |F_t| of a rolling single-support contact with a finite ``mu`` (the friction
     cone: it starts to slide); +1 elsewhere.
     The kinematic guards are the lines of `guard_lines` (written out here for speed).
@@ -473,9 +473,8 @@ def _free_guards(y, mode, p, beta, b, w, g, need_force, fs):
         force_from_rates(p, beta, w, F)
         g[3] = F[2]
     if friction:
-        # kinetic friction: the slip along its reference direction stops, gets under way or
-        # turns
-        slip_guards(y, mode, p, w, fs, g)
+        # kinetic friction: the slip stops or turns, the slide turns fast or slow
+        slip_guards(y, mode, p, beta, b, w, fs, g)
         return
     if need_force == 0:
         return

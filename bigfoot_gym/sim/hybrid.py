@@ -109,7 +109,6 @@ from bigfoot_gym.sim.layout import (
     S_T_IMPACT,
     S_T_LIFT,
     S_T_STICK,
-    SLIP_STOP,
     STICK_CHATTER,
     STOP_DS,
     STOP_EDGE,
@@ -209,18 +208,26 @@ def transition(y, mode, kev, t, p, beta, b, opts, state, w, fs, y_pre):
         state[S_T_LIFT] = t
         return EV_LIFTOFF, MODE_FLIGHT
     if sliding and kev >= G_FRICTION and kev <= G_FRICTION + 2:
-        # frictionless: loaded again; with friction: the slip along s0 stopped or turned, or
-        # got under way. A plastic impact stops what is left of a slip below SLIP_STOP, else
-        # s0 follows the slip
+        # frictionless: loaded again. With friction (`free.slip_guards`): a slow slide turns
+        # fast (g6) or its slip along the friction direction stopped (g4: it sticks); a fast
+        # one turns slow (g5) or its slip turned 90° from s0 (g4: s0 follows the slip)
         if p[P_mu] < math.inf:
             v, vx, vy = slip_speed(y, mode, p, w)
-            if v > SLIP_STOP or (kev == G_FRICTION + 2 and v > 0.0):
+            slow = fs[2] != 0.0
+            phase = -1.0
+            if slow and kev == G_FRICTION + 2 and v > 0.0:
+                phase = 0.0
+            elif not slow and kev == G_FRICTION + 1 and v > 0.0:
+                phase = 1.0
+            elif not slow and kev == G_FRICTION and v > 0.0:
+                phase = 0.0
+            if phase >= 0.0:
                 fs[0] = vx / v
                 fs[1] = vy / v
-                fs[2] = 0.0
+                fs[2] = phase
                 state[S_SLIP] = fs[0]
                 state[S_SLIP + 1] = fs[1]
-                state[S_SLIP + 2] = 0.0
+                state[S_SLIP + 2] = phase
                 return EV_FRICTION, mode
             if t - state[S_T_STICK] <= STICK_CHATTER:
                 state[S_STICKS] += 1.0

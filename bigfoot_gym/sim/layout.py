@@ -30,6 +30,7 @@ __all__ = [
     "S_STICKS",
     "S_T_STICK",
     "SLIP_STOP",
+    "SLOW_HYSTERESIS",
     "S_SLIP",
     "G_CONE",
     "G_TIP",
@@ -310,17 +311,22 @@ G_CONE = 7
 G_TIP = 8
 
 # ----------------------------------------------------------------------------- sliding
-#: Sliding with a finite friction coefficient, the kinetic friction −μ N s0 acts along the
-#: slide's reference direction s0, held fixed between events; when the slip v_t turns more
-#: than the parameter ``slip_angle`` (rad, `BigFootParams.slip_angle`) away from s0, s0 turns
-#: to v_t's direction (an event). Friction along v_t itself would be stiff: for the 0.3 g
-#: robot the slip's direction relaxes within ~0.1 µs (an eigenvalue near −1e7 /s), far below
-#: the steps of the gait.
-#: When the slip along s0 reaches zero, or the slip turns by ``slip_angle``, the foot sticks if
-#: |v_t| <= SLIP_STOP (m/s; the plastic tangential impact then removes the rest);
-#: otherwise s0 turns to v_t's direction and the slide goes on. A slide that starts from
-#: rolling keeps the s0 it started with (`dynamics.slip_start`) until |v_t| reaches
-#: SLIP_STOP; s0 then turns to v_t's direction.
+#: Sliding with a finite friction coefficient, the kinetic friction −μ λ d acts along a
+#: direction d that depends on the slide's phase (fs[2], `free.friction_direction`):
+#: - fast (fs[2] = 0): d = v_t / |v_t|, exactly against the slip;
+#: - slow (fs[2] = 1): d = the slide's consistent direction, the root of a_t(s) × s = 0
+#:   nearest in angle to the slide's reference direction s0 (`free.slow_direction`). Below
+#:   a few mm/s friction against the slip itself is stiff: for the 0.3 g robot the slip's
+#:   direction relaxes onto that root within |v_t| / (μ λ |W_t|) (near 1e-7 s at 1e-6 m/s),
+#:   far below the steps of the gait; the slow phase takes the relaxed direction at once.
+#: A slide turns fast when |v_t| rises to the parameter ``slow_slip_speed`` and slow when it
+#: falls to SLOW_HYSTERESIS times it (the gap keeps the two from switching at one speed).
+#: A slow slide sticks when the slip along d reaches zero (the plastic tangential impact
+#: removes the rest); a fast one takes s0 := v_t / |v_t| where the slip turns 90° from s0.
+#: A slide that starts from rolling (|v_t| <= SLIP_STOP) starts slow with s0 the direction
+#: in which the slide is consistent (`dynamics.slip_start`).
+SLOW_HYSTERESIS = 0.5
+#: Below this slip speed (m/s) a slide is at rest for the start rule.
 SLIP_STOP = 1e-6
 #: Sticks of a sliding foot that come within STICK_CHATTER (s) of each other, more than
 #: MAX_STICKS times in a row, end the run (EV_FAIL_EVENTS): stick and slip both fail to hold
@@ -354,8 +360,8 @@ N_OPTS = 11
 #: of the last lift-off (s), the contact state before the last stance switch (−1: none yet);
 #: then the field of the coils at the call's end (3 slots from S_COIL: the coils' axes, N·m,
 #: the field vector k_m P j before any rotation into the platform frame; zero: coils off);
-#: last, the reference direction s0 of a slide under way and its phase (3 slots from S_SLIP:
-#: platform x, y, then 1 while the slip starts, 0 under way; zero: none, a slide entered
+#: last, the reference direction s0 of a slide and its phase (3 slots from S_SLIP:
+#: platform x, y, then 1 slow, 0 fast; zero: none, a slide entered
 #: afresh sets it); the time of the last stick of a sliding foot (s) and how many sticks came
 #: within STICK_CHATTER of the one before (`hybrid.transition`).
 S_H, S_T_IMPACT, S_STEPS, S_RHS, S_REJECTED = range(5)

@@ -80,20 +80,30 @@ ten state components, flight all fourteen, sliding twelve (Z and Ż follow from 
 With a finite Coulomb coefficient μ (``params.mu``; inf, the default, is the no-slip contact
 and changes nothing) a rolling single-support contact slides when its force leaves the cone
 |F_t| <= μ F_z (guard `core.G_CONE`). The slide on the same geometry carries the kinetic
-friction −μ λ s0 along the slide's reference direction s0 exactly: M q̈ − Gᵀ λ = Q − h,
-J_n q̈ = −J̇_n q̇ with G = J_n − μ s0ᵀ J_t; J_n M⁻¹ Gᵀ <= 0 has no solution (Painlevé: a
-`DynamicsError`). s0 is held between events and carried across calls with its phase
-(`ReferenceRobot.slip`: s0_x, s0_y, phase; phase 1 while a slide that started from rest has
-|v_t| <= SLIP_STOP, 0 once it is under way). A slide's state is set by the start rule
-(`ReferenceModel.slide_start`): the slip's direction where |v_t| > SLIP_STOP, else the
-consistent slide nearest the force the rolling contact lacked (`ReferenceModel.
-consistent_direction`). Its guards 4..6 are the slip along s0 (v_t · s0), the turn margin
-tan(slip_angle) v_t · s0 − |v_t × s0| (under way) and the start margin SLIP_STOP − |v_t|
-(starting); where one reaches zero the slide re-aims (s0 := v_t / |v_t|, under way) or, with
-|v_t| <= SLIP_STOP, the foot sticks (a plastic impact onto the rolling state; more than
-MAX_STICKS sticks within STICK_CHATTER of each other end the run, EV_FAIL_EVENTS). A stance
-switch or touchdown onto single support whose sticking impulse leaves the cone is a sliding
-impact instead (`ReferenceModel.sliding_impact`), onto the slide of the target.
+friction −μ λ d along a unit friction direction d exactly: M q̈ − Gᵀ λ = Q − h, J_n q̈ =
+−J̇_n q̇ with G = J_n − μ dᵀ J_t; J_n M⁻¹ Gᵀ <= 0 has no solution (Painlevé: a
+`DynamicsError`). The slide's state (s0_x, s0_y, phase) holds a reference direction s0 and a
+phase, is held between events and carried across calls (`ReferenceRobot.slip`), and d is a
+function of the state and it (`ReferenceModel.friction_direction`), evaluated afresh at every
+evaluation of the dynamics. Fast (phase 0): d = v_t / |v_t|, exactly against the slip (s0
+where v_t = 0). Slow (phase 1): d is the slide's consistent direction nearest s0
+(`ReferenceModel.slow_direction`): with a_t(s) the contact point's tangential acceleration of
+the slide whose friction acts along s, the root of a_t(s) × s on the circle nearest in angle to
+s0 (s0 itself where there is none). Below a few mm/s friction against the slip itself is stiff
+(the slip's direction relaxes onto that root far faster than the gait moves), and the slow
+phase takes the relaxed direction at once. With v_s = ``params.slow_slip_speed``, a slide
+turns fast where |v_t| rises to v_s and slow where it falls to SLOW_HYSTERESIS · v_s, each
+time with s0 := v_t / |v_t|. Its guards 4..6 (`ReferenceModel.slip_guards`) are, slow, the
+slip along d (v_t · d: where it reaches zero the foot sticks, a plastic impact onto the
+rolling state; more than MAX_STICKS sticks within STICK_CHATTER of each other end the run,
+EV_FAIL_EVENTS), +1 and v_s − |v_t|; fast, the slip along s0 (v_t · s0: where the slip turns
+90° away from s0, s0 := v_t / |v_t|, or the foot sticks with no slip left), |v_t| −
+SLOW_HYSTERESIS · v_s and +1. A slide's state at its start is set by the start rule
+(`ReferenceModel.slide_start`): the slip's direction where |v_t| > SLIP_STOP, fast above v_s
+and slow below, else slow with the consistent slide nearest the force the rolling contact
+lacked (`ReferenceModel.consistent_direction`). A stance switch or touchdown onto single
+support whose sticking impulse leaves the cone is a sliding impact instead
+(`ReferenceModel.sliding_impact`), onto the slide of the target.
 
 The continuous phases are integrated by `scipy.integrate.solve_ivp` with its terminal event
 functions for the guards, restarting at every event. The guards, the switching rules and the
@@ -191,6 +201,10 @@ _EPS = float(np.finfo(float).eps)
 #: equal angles of the circle and each bracket bisected this many times.
 _START_ANGLES = 72
 _START_BISECTIONS = 60
+#: The slow direction of a slide: the roots of a_t(s) × s are bracketed on steps of this angle
+#: (2°), this many on each side of the reference direction s0 (together the whole circle).
+_SLOW_STEP = math.pi / 90.0
+_SLOW_BRACKETS = 90
 #: Under lagging coils the static state of ds jumps to the end of its call only once every
 #: coil axis is this close to its command, in units of k_m (the dimensionless field P j).
 _COIL_SETTLED = 1e-13
@@ -372,14 +386,16 @@ class ReferenceModel:
         #: unloaded sliding)
         self.mu = float(params.mu)
         self.cone = math.isfinite(self.mu)
-        #: tan(slip_angle): the turn margin of a slide under way is
-        #: tan(slip_angle) v_t · s0 − |v_t × s0|
-        self.tan_slip = math.tan(params.slip_angle)
+        #: the slip speeds (m/s) at which a slide turns fast (``slow_slip_speed``, rising) and
+        #: slow (SLOW_HYSTERESIS times it, falling)
+        self.v_slow = float(params.slow_slip_speed)
+        self.v_down = core.SLOW_HYSTERESIS * self.v_slow
         self.slot_coef = (params.c_r1, params.c_r2, params.c_r2)
         self.ds_slot_coef = (params.c_r1, params.c_r1, params.c_r2)
         self.b = np.zeros(3)
         self._b_key = (0.0, 0.0, 0.0)
         self._cache: dict = {}
+        self._directions: dict = {}  # the friction directions of slides (as `_cache`)
         self._ds_memo: tuple = (None, None)  # the last friction state of ds by the rule
         self.evaluations = 0
 
@@ -590,7 +606,7 @@ class ReferenceModel:
 
         None with the regularised law, in flight and sliding with μ = inf (no Coulomb
         slots). Sliding with a finite μ: the slide's state (s0_x, s0_y, phase), ``fs`` where
-        its s0 is nonzero (a pair is s0 under way: phase 0), else by the start rule
+        its s0 is nonzero (a pair is the s0 of a fast slide: phase 0), else by the start rule
         (`slide_start`).
         """
         if mode >= _SLIDE and self.cone:
@@ -937,14 +953,15 @@ class ReferenceModel:
 
         In double support the five multipliers are A's three components and B's along i1 and
         k (B's lateral component is not determined separately and is counted in A's).
-        Sliding with a finite μ: (−μ λ s0, λ), the kinetic friction along the slide's
-        reference direction. ``fs`` as in `kkt` (sliding: the slide's state, by default the
-        start rule's: s0 = v_t / |v_t| wherever |v_t| > SLIP_STOP).
+        Sliding with a finite μ: (−μ λ d, λ), the kinetic friction along the slide's friction
+        direction d (`friction_direction`). ``fs`` as in `kkt` (sliding: the slide's state, by
+        default the start rule's at y, `slide_start`).
         """
         if mode >= _SLIDE and self.cone:
-            s0 = self._law(y, mode, fs)
-            lam = float(self.kkt(y, mode, s0)[3][0])
-            return np.array([-self.mu * lam * s0[0], -self.mu * lam * s0[1], lam])
+            fs = self._law(y, mode, fs)
+            d = self.friction_direction(y, mode, fs)
+            lam = float(self.kkt(y, mode, fs)[3][0])
+            return np.array([-self.mu * lam * d[0], -self.mu * lam * d[1], lam])
         q, _, _, lam = self.kkt(y, mode, fs)
         return self.total(q[3], mode, lam)
 
@@ -1026,11 +1043,11 @@ class ReferenceModel:
         B, π/2 − |φ| (falls). Sliding on a geometry: guards 0..2 of its rolling state,
         the normal force λ (-> flight) and, with μ = inf, `restick_margin` (-> stick), guards 5
         and 6 +1; with a finite μ (``fs`` is the slide's state (s0_x, s0_y, phase) there) the
-        slip guards: 4 is the slip along the slide's reference direction, v_t · s0 (the slip
-        stops); 5 is +1 while the slide starts (phase 1), and under way (phase 0) the turn
-        margin tan(slip_angle) v_t · s0 − |v_t × s0| (the slip turns slip_angle away from s0;
-        v_t × s0 = v_x s0_y − v_y s0_x); 6 is the start margin SLIP_STOP − |v_t| while the
-        slide starts (the slip gets under way) and +1 under way (`slip_guards`).
+        slip guards (`slip_guards`): slow (phase 1), 4 is the slip along the friction
+        direction, v_t · d (the slip stops: the foot sticks), 5 is +1 and 6 is
+        slow_slip_speed − |v_t| (-> fast); fast (phase 0), 4 is the slip along s0, v_t · s0
+        (the slip turns 90° away from s0: s0 is re-aimed), 5 is |v_t| − SLOW_HYSTERESIS ·
+        slow_slip_speed (-> slow) and 6 is +1.
 
         7 (`core.G_CONE`): the friction cone of a rolling single-support contact with a finite
         μ, μ F_z − |F_t| of its contact force F (-> sliding); +1 elsewhere (ds, flight,
@@ -1272,16 +1289,19 @@ class ReferenceModel:
     def slip_guards(self, y, mode: int, fs) -> tuple:
         """The slip guards (g4, g5, g6) of a slide with a finite μ in the state ``fs``.
 
-        ``fs`` = (s0_x, s0_y, phase). g4 = v_t · s0; starting (phase != 0): g5 = +1, g6 =
-        SLIP_STOP − |v_t|; under way (phase 0): g5 = tan(slip_angle) v_t · s0 − |v_t × s0|,
-        g6 = +1.
+        ``fs`` = (s0_x, s0_y, phase), v_s = ``slow_slip_speed``. Slow (phase != 0): g4 =
+        v_t · d with d the slow direction at y (`friction_direction`; the slip along it
+        reaches zero: the foot sticks), g5 = +1, g6 = v_s − |v_t| (-> fast). Fast (phase 0):
+        g4 = v_t · s0 (the slip turns 90° away from s0: s0 is re-aimed), g5 = |v_t| −
+        SLOW_HYSTERESIS v_s (-> slow), g6 = +1.
         """
         vt = self.slip_velocity(y, mode)
         vx, vy = float(vt[0]), float(vt[1])
-        along = vx * fs[0] + vy * fs[1]
+        speed = math.hypot(vx, vy)
         if fs[2] != 0.0:
-            return along, 1.0, core.SLIP_STOP - math.hypot(vx, vy)
-        return along, self.tan_slip * along - abs(vx * fs[1] - vy * fs[0]), 1.0
+            d = self.friction_direction(y, mode, fs)
+            return vx * d[0] + vy * d[1], 1.0, self.v_slow - speed
+        return vx * fs[0] + vy * fs[1], speed - self.v_down, 1.0
 
     def _slide_parts(self, y, mode: int):
         """(q, q̇, M, f = Q − h, J (3×7), J̇ q̇ (3)) of a sliding state."""
@@ -1322,25 +1342,145 @@ class ReferenceModel:
             raise DynamicsError("non-finite accelerations")
         return qdd, lam
 
-    def _solve_slide(self, y, mode: int, s0):
-        """`_solve` of a slide with a finite μ and reference direction s0: (q, q̇, q̈, [λ], 0).
+    def _solve_slide(self, y, mode: int, fs):
+        """`_solve` of a slide with a finite μ in the state ``fs``: (q, q̇, q̈, [λ], 0).
 
-        The friction acts along s0 exactly (``s0`` = the slide's state; its phase is not used).
+        The kinetic friction −μ λ d acts along the friction direction d of the state
+        (`friction_direction`).
         """
         try:
             q, qd, M, f, J, jd = self._slide_parts(y, mode)
         except (ValueError, ZeroDivisionError) as err:
             raise DynamicsError(str(err)) from err
-        qdd, lam = self._slide_accel(M, f, J, jd, (s0[0], s0[1]), self.mu)
+        d = self._direction(y, mode, fs, (qd, M, f, J, jd))
+        qdd, lam = self._slide_accel(M, f, J, jd, d, self.mu)
         return (q, qd, qdd, np.array([lam]), np.zeros(_N_SLOTS))
+
+    def friction_direction(self, y, mode: int, fs=None) -> tuple:
+        """The friction direction d (unit 2-vector) of a slide with a finite μ at y.
+
+        The kinetic friction is −μ λ d, with d a function of the state y and the slide's
+        state ``fs`` = (s0_x, s0_y, phase) (as in `kkt`; by default the start rule's):
+        fast (phase 0), d = v_t / |v_t| (s0 where v_t = 0); slow (phase != 0), the slow
+        direction nearest s0 (`slow_direction`).
+        """
+        fs = self._law(y, mode, fs)
+        return self._direction(y, mode, fs, None)
+
+    def _direction(self, y, mode: int, fs, parts) -> tuple:
+        """`friction_direction` for the state tuple ``fs``, kept in a cache like `_solve`'s.
+
+        ``parts`` = (q̇, M, f, J, J̇ q̇) of the slide at y (`_slide_parts`), or None.
+        """
+        key = (mode, fs, y.tobytes())
+        hit = self._directions.get(key)
+        if hit is not None:
+            return hit
+        if parts is None:
+            try:
+                _, qd, M, f, J, jd = self._slide_parts(y, mode)
+            except (ValueError, ZeroDivisionError) as err:
+                raise DynamicsError(str(err)) from err
+        else:
+            qd, M, f, J, jd = parts
+        if fs[2] == 0.0:
+            vt = self.slip(J, qd)
+            vx, vy = float(vt[0]), float(vt[1])
+            v = math.hypot(vx, vy)
+            d = (vx / v, vy / v) if v > 0.0 else (float(fs[0]), float(fs[1]))
+        else:
+            d = self.slow_direction(M, f, J, jd, (fs[0], fs[1]))
+        if len(self._directions) >= _CACHE_SIZE:
+            self._directions.pop(next(iter(self._directions)))
+        self._directions[key] = d
+        return d
+
+    def slow_direction(self, M, f, J, jd, s0) -> tuple:
+        """The friction direction of a slow slide: its consistent direction nearest s0.
+
+        With a_t(s) = J_t q̈ + J̇_t q̇ the contact point's tangential acceleration of the
+        slide whose kinetic friction is −μ λ s (q̈ and λ of `_slide_accel` with ŝ = s), and
+        s(θ) = (cos θ, sin θ), the consistent directions are the roots of c(θ) = a_t(s(θ)) ×
+        s(θ) = a_x sin θ − a_y cos θ (a_t parallel to s, either way; the sign of a_t · s and
+        of λ are not asked for). Of these the one nearest in angle to θ0 = atan2(s0_y,
+        s0_x) is taken: θ0 itself where c(θ0) = 0; else, for k = 1..90 and Δ = 2°, the
+        bracket [θ0 + (k−1) Δ, θ0 + k Δ] and then [θ0 − k Δ, θ0 − (k−1) Δ], the first over
+        which c changes sign (or whose far end has c = 0), its root solved by `brentq` to
+        full precision. s0 itself where no bracket changes sign. Where the slide along s
+        has no solution (Painlevé, or a singular system) c(θ) is taken as 0, so that a slow
+        slide that reaches such a direction before a root fails there (`DynamicsError`)
+        rather than passing it.
+
+        Returns:
+            d = s(θ*) (a unit 2-vector, a tuple).
+        """
+        mu = self.mu
+        Jt = J[:2]
+        jt = jd[:2]
+
+        def cross(th):
+            sx, sy = math.cos(th), math.sin(th)
+            try:
+                qdd, _ = self._slide_accel(M, f, J, jd, (sx, sy), mu)
+            except DynamicsError:
+                return 0.0
+            a = Jt @ qdd + jt
+            return float(a[0]) * sy - float(a[1]) * sx
+
+        th0 = math.atan2(float(s0[1]), float(s0[0]))
+        c0 = cross(th0)
+        if c0 == 0.0:
+            return (math.cos(th0), math.sin(th0))
+        c_up = c_dn = c0  # c at the near ends of the next brackets above and below θ0
+        root = None
+        for k in range(1, _SLOW_BRACKETS + 1):
+            near, far = th0 + (k - 1) * _SLOW_STEP, th0 + k * _SLOW_STEP
+            c_far = cross(far)
+            if c_far == 0.0:
+                root = far
+                break
+            if (c_up < 0.0) != (c_far < 0.0):
+                root = brentq(cross, near, far, xtol=1e-15, rtol=4.0 * _EPS, maxiter=200)
+                break
+            c_up = c_far
+            near, far = th0 - (k - 1) * _SLOW_STEP, th0 - k * _SLOW_STEP
+            c_far = cross(far)
+            if c_far == 0.0:
+                root = far
+                break
+            if (c_dn < 0.0) != (c_far < 0.0):
+                root = brentq(cross, far, near, xtol=1e-15, rtol=4.0 * _EPS, maxiter=200)
+                break
+            c_dn = c_far
+        if root is None:
+            return (float(s0[0]), float(s0[1]))
+        return (math.cos(root), math.sin(root))
+
+    def slide_accel(self, y, mode: int, s_hat) -> tuple:
+        """(q, q̇, q̈, λ) of the slide at y with its kinetic friction −μ λ ŝ along ``s_hat``.
+
+        The friction along the given unit 2-vector exactly, whatever the slide's state
+        (`_slide_accel`); for checks of the friction directions.
+
+        Raises:
+            DynamicsError: as `_slide_accel`.
+        """
+        try:
+            q, qd, M, f, J, jd = self._slide_parts(y, mode)
+        except (ValueError, ZeroDivisionError) as err:
+            raise DynamicsError(str(err)) from err
+        qdd, lam = self._slide_accel(M, f, J, jd, (float(s_hat[0]), float(s_hat[1])), self.mu)
+        return q, qd, qdd, lam
 
     def slide_start(self, y, mode: int) -> tuple:
         """The start rule of a slide at y: its state (s0_x, s0_y, phase), s0 a unit vector.
 
-        Where the foot slips (|v_t| > SLIP_STOP): s0 = v_t / |v_t|, under way (phase 0).
-        Otherwise the slide starts (phase 1) from the rolling contact of the same geometry at
-        the same q and speeds u (its friction state from the velocities): where its force F
-        has a tangential part, s0 is the consistent slide nearest the guess −F_t / |F_t|, the
+        Where the foot slips faster than ``slow_slip_speed`` (|v_t| > v_s): s0 = v_t / |v_t|,
+        fast (phase 0); where SLIP_STOP < |v_t| <= v_s: s0 = v_t / |v_t|, slow (phase 1).
+        Otherwise (from rest) the slide starts slow (phase 1), with s0 from the rolling contact
+        of the same geometry at the same q and speeds u (its friction state from the
+        velocities): where its force F has a tangential part, s0 is the consistent slide
+        (a_t = α s0 with α > 0 and λ > 0) nearest the guess −F_t / |F_t|, the
         direction of the force that the rolling contact lacked (`consistent_direction`; the
         guess itself where no slide is consistent); where F_t = 0 or the rolling dynamics
         fail, the direction of the frictionless slide's tangential acceleration J_t q̈ +
@@ -1357,7 +1497,7 @@ class ReferenceModel:
         vx, vy = float(vt[0]), float(vt[1])
         v = math.hypot(vx, vy)
         if v > core.SLIP_STOP:
-            return (vx / v, vy / v, 0.0)
+            return (vx / v, vy / v, 0.0 if v > self.v_slow else 1.0)
         try:
             F = self.contact_force(y, geometry(mode))  # the rolling contact at the same q, u
             ft = math.hypot(float(F[0]), float(F[1]))
@@ -1767,12 +1907,12 @@ class _Integrator:
         not watched in rolling states: their events are the step-end sign changes. In flight the
         gaps' rates (`ReferenceModel.gap_rate`), θ̇1, θ̇2 and φ̇; sliding, those of the
         rolling geometry and the rates of λ and of the re-stick margin along the flow (a
-        central difference; with a finite μ guard 4 is the slip v_t · s0). With a finite μ the
-        slip guard of the slide's phase is watched too, through smooth functions with the
-        same minima, since the guard itself has a kink where a slide starts or re-aims (the
-        central difference there reads the wrong sign): under way the two branches
-        tan(slip_angle) v_t · s0 ∓ v_t × s0 of the turn margin (guard 5 is the smaller),
-        while it starts −|v_t|² (guard 6 = SLIP_STOP − |v_t| falls with |v_t|). In single and
+        central difference; with a finite μ guard 4 is the slip along the friction direction,
+        v_t · d slow and v_t · s0 fast). With a finite μ the speed guard of the slide's phase
+        is watched too, through a smooth function with the same minima, since |v_t| has a
+        kink at v_t = 0 (the central difference there reads the wrong sign): fast, |v_t|²
+        (guard 5 = |v_t| − SLOW_HYSTERESIS · slow_slip_speed rises with |v_t|), slow,
+        −|v_t|² (guard 6 = slow_slip_speed − |v_t| falls with |v_t|). In single and
         double support with Coulomb friction, fs·v̇ of each slipping slot (v̇ = θ̈1, θ̈2 or ψ̈
         in ds). Each watch is (guard index, function of the full state, direction of the zero
         crossing at a minimum); `_missed` reads them after the integration.
@@ -1797,24 +1937,16 @@ class _Integrator:
             j = 4 if geo in _STANCE_A else 5
             out.append((2, lambda t, y, j=j: y[j], 0.0))
         if mode >= _SLIDE:
-            # λ and guard 4 (the re-stick margin, or the slip along s0)
+            # λ and guard 4 (the re-stick margin, or the slip along the friction direction)
             funs = [(k, lambda y, k=k: model.guard(y, mode, k, fs)) for k in (3, 4)]
-            if model.cone and fs[2] == 0.0:  # the two branches of the turn margin
-                for sign in (1.0, -1.0):
+            if model.cone:  # the slip's speed: guard 5 fast (rises with it), 6 slow (falls)
+                sign = 1.0 if fs[2] == 0.0 else -1.0
 
-                    def branch(y, sign=sign):
-                        vx, vy = (float(v) for v in model.slip_velocity(y, mode))
-                        along = vx * fs[0] + vy * fs[1]
-                        return model.tan_slip * along - sign * (vx * fs[1] - vy * fs[0])
-
-                    funs.append((5, branch))
-            elif model.cone:  # the slip's speed while the slide starts
-
-                def speed(y):
+                def speed(y, sign=sign):
                     vx, vy = (float(v) for v in model.slip_velocity(y, mode))
-                    return -(vx * vx + vy * vy)
+                    return sign * (vx * vx + vy * vy)
 
-                funs.append((6, speed))
+                funs.append((5 if fs[2] == 0.0 else 6, speed))
             for k, fun in funs:
 
                 def rate(t, y, fun=fun):
@@ -1892,8 +2024,10 @@ class _Integrator:
         whose roll acceleration points out (g0 or g1 <= 0, the more negative first) or a pitch
         margin below 0; elsewhere any guard below 0 (a normal force below 0: the foot lifts;
         a gap below 0 in flight: it touches down). The slip guards 4..6 of a slide with a
-        finite μ are left to the integration: they start at 0, up to roundoff, as the slide
-        starts or re-aims, and count only where they cross zero within a step.
+        finite μ are left to the integration: the slip along the friction direction starts at
+        0 from rest, at |v_t| after a re-aim or a turn to fast and near it after a turn to slow
+        (d is then the root nearest s0 = v_t / |v_t|), the speed margins away from 0; they
+        count only where they cross zero within a step.
         """
         if mode == _DS and (g[0] <= 0.0 or g[1] <= 0.0):
             return 0 if g[0] <= g[1] else 1
@@ -2252,7 +2386,8 @@ class _Integrator:
 
         With a finite μ and a sticking impulse outside the cone, `ReferenceModel.
         sliding_impact` from (y_pre, mode) replaces it and the slide's state is set by the
-        start rule (the direction of the slip after the impact where it exceeds SLIP_STOP).
+        start rule (`ReferenceModel.slide_start`: the direction of the slip after the impact,
+        fast or slow by its speed, where it exceeds SLIP_STOP).
         Returns (y⁺, Λ, new contact state, the slide's state or None).
         """
         model = self.model
@@ -2295,12 +2430,16 @@ class _Integrator:
         """Apply the discrete transition of guard ``kev`` at (t, y); y is updated in place.
 
         With a finite μ: the cone guard of rolling single support starts the slide of its
-        geometry (from rest: v_t = 0, its state by the start rule); a slip guard (4, 5 or 6)
-        of a slide turns s0 to the slip's direction, under way (EV_FRICTION, the same
-        contact state), where |v_t| > SLIP_STOP or the start margin (6) fired with any slip,
-        and else sticks the foot (a plastic impact onto its rolling state, EV_STICK; the
-        sticks are counted, and more than MAX_STICKS in a row, each within STICK_CHATTER of
-        the one before, end the run with EV_FAIL_EVENTS); a touchdown or stance switch onto
+        geometry (from rest: v_t = 0, its state by the start rule); the slip guards of a
+        slide: slow, guard 4 (the slip along the slow direction reached zero) sticks the foot
+        whatever |v_t| (a plastic impact onto its rolling state, EV_STICK; the sticks are
+        counted, and more than MAX_STICKS in a row, each within STICK_CHATTER of the one
+        before, end the run with EV_FAIL_EVENTS), guard 6 (|v_t| rose to slow_slip_speed)
+        turns it fast with s0 := v_t / |v_t|; fast, guard 5 (|v_t| fell to SLOW_HYSTERESIS ·
+        slow_slip_speed) turns it slow with s0 := v_t / |v_t|, and guard 4 (the slip turned
+        90° away from s0) re-aims s0 := v_t / |v_t|, fast, where v_t != 0 and else sticks the
+        foot (the same contact state and EV_FRICTION but for a stick); a touchdown or stance
+        switch onto
         single support whose sticking impulse leaves the cone is a sliding impact
         (`_cone_impact`). Every new slide state (an edge switch of a slide too) takes its
         state by the start rule.
@@ -2329,12 +2468,19 @@ class _Integrator:
             self.t_lift = t
             new_mode, ev = _FLIGHT, core.EV_LIFTOFF
         elif mode >= _SLIDE and 4 <= kev <= 6 and model.cone:
-            # the slip along s0 stopped, the slip turned away from s0, or it got under way:
-            # s0 follows the slip, or a plastic impact stops what is left of it
+            # slow: the slip along the slow direction stopped (stick) or |v_t| rose to
+            # slow_slip_speed (fast); fast: |v_t| fell to SLOW_HYSTERESIS · slow_slip_speed
+            # (slow) or the slip turned 90° away from s0 (re-aim, or stick with no slip left)
             vt = model.slip_velocity(y, mode)
-            speed = math.hypot(float(vt[0]), float(vt[1]))
-            if speed > core.SLIP_STOP or (kev == 6 and speed > 0.0):
-                slip = (float(vt[0]) / speed, float(vt[1]) / speed, 0.0)
+            vx, vy = float(vt[0]), float(vt[1])
+            speed = math.hypot(vx, vy)
+            slow = self.fs[2] != 0.0
+            if slow:
+                phase = 0.0 if kev == 6 else None
+            else:
+                phase = 1.0 if kev == 5 else (0.0 if kev == 4 else None)
+            if phase is not None and speed > 0.0:
+                slip = (vx / speed, vy / speed, phase)
                 self.friction_events += 1
                 ev = core.EV_FRICTION
             else:
@@ -2473,10 +2619,10 @@ class ReferenceRobot:
         self.t = 0.0
         #: the multipliers Λ (N·s) of the new contact(s) at every stance switch reported
         self.multipliers: list[np.ndarray] = []
-        #: the state (s0_x, s0_y, phase) (3,) of the slide under way at the end of the last
-        #: call, carried into the next (a finite μ): its reference direction s0 and its phase
-        #: (1 while it starts, 0 under way); zero: none (a slide entered afresh, or a call
-        #: that starts sliding with no s0, takes it by the start rule)
+        #: the state (s0_x, s0_y, phase) (3,) of the slide at the end of the last call,
+        #: carried into the next (a finite μ): its reference direction s0 and its phase
+        #: (1 slow, 0 fast); zero: none (a slide entered afresh, or a call that starts
+        #: sliding with no s0, takes it by the start rule)
         self.slip = np.zeros(3)
 
     @property
@@ -2536,7 +2682,7 @@ class ReferenceRobot:
         follows it from `coil` through the first-order lag. A stance switch keeps its
         multipliers Λ in `multipliers`. With a finite μ a slide's state (s0 and its phase) is
         carried from call to call in `slip` (cleared where the call ends off a slide; a slip
-        of two values is s0 under way).
+        of two values is the s0 of a fast slide).
         """
         integ = self.integ
         integ.command(P_m, phi_m, psi_m)
@@ -2667,8 +2813,8 @@ def simulate(
 
     Returns:
         A `Trajectory`; ``stats`` holds ``steps``, ``rhs_evaluations`` (KKT solves),
-        ``friction_events`` (Coulomb stick and break-away events, and with a finite μ the
-        turns of a slide's reference direction) and ``impulse``: per stance
+        ``friction_events`` (Coulomb stick and break-away events, and with a finite μ a
+        slide's changes of phase and re-aims of its reference direction) and ``impulse``: per stance
         switch, the impulse Λ (N·s) of the new contact(s) (3 components in the platform frame
         for an impact, 5 rows for double support: A's three, B's along i1 and k; their sums
         are ``impacts.impulse``).
@@ -2711,8 +2857,9 @@ def contact_forces(params, slope: float, Y, modes, B) -> np.ndarray:
     Row k of Y (n, 14) in contact state ``modes[k]`` with the field vector B[k] (platform
     frame, N·m); the friction state from the velocities (`ReferenceModel.friction_state`);
     in double support the total of both contacts (`ReferenceModel.contact_force`), in flight
-    0, sliding (0, 0, λ) with μ = inf and (−μ λ s0, λ) with a finite μ (s0 of the start rule
-    at the state: the slip's direction wherever |v_t| > SLIP_STOP). nan where the dynamics
+    0, sliding (0, 0, λ) with μ = inf and (−μ λ d, λ) with a finite μ (d the friction
+    direction of the start rule's state at the sample, `ReferenceModel.slide_start`: against
+    the slip above slow_slip_speed, the slow direction below). nan where the dynamics
     fail. The reference's form of `bigfoot_gym.sim.core.contact_forces`.
     """
     model = ReferenceModel(params, slope)
