@@ -140,15 +140,19 @@ def random_pulses(episodes: int = 40, seed: int = 0, long_steps: int = 300) -> d
     }
 
 
-def uniform_random(episodes: int = 60, max_steps: int = 200, seed: int = 0) -> dict:
+def uniform_random(
+    episodes: int = 60, max_steps: int = 200, seed: int = 0, profile: str = "paper"
+) -> dict:
     """Uniform random actions over the default ranges: cost per step and where it goes.
+
+    ``profile`` is the model profile of the environment (the "prototype" one slides: μ = 1).
 
     Returns the mean and median step cost (µs; the target is a mean of at most 300 µs), the
     right-hand sides per step, the median episode length, the termination mix, and for each
     contact state the share of the steps' time spent in steps that visited it (from
     ``info["contact_states"]``; a step that visits several states counts in each).
     """
-    env = SpeedEnv()
+    env = SpeedEnv(profile=profile)
     env.action_space.seed(seed)
     cost, rhs, lengths, mix = [], [], [], {}
     by_state = {name: 0.0 for name in core.MODE_NAMES}
@@ -209,9 +213,6 @@ def camera(episodes: int = 3, rates: tuple[float, ...] = (30.0, 100.0), rounds: 
     }
 
 
-#: The heel-strike pulse each profile is timed with (φ_m, ψ_m in degrees, P_m, P_L in s): the
-#: paper's 22.5 ms pulse, and for the prototype's 5 Hz coils (which the 22.5 ms pulse does not
-#: lift) a 100 ms pulse at P_m = 1 that walks (about 43 mm/s).
 #: The heel-strike pulse (φ_m deg, ψ_m deg, P_m, P_L s) timed under each profile: the paper's
 #: reference pulse, and for the prototype (5 Hz coils, narrow feet that tip near 49°) 100 ms
 #: pulses at P_m = 0.55 and 45° elevation, which it survives (it rocks from foot to foot and
@@ -251,6 +252,7 @@ def report(
     uni: dict | None = None,
     cam: dict | None = None,
     prof: dict | None = None,
+    uni_proto: dict | None = None,
 ) -> str:
     """One line per measurement."""
     lines = [
@@ -272,16 +274,18 @@ def report(
             f"{100 * rand['long_step_time_share']:.0f} % of the time "
             f"({100 * rand['long_steps_in_double_support']:.0f} % of them end in double support)"
         )
-    if uni is not None:
+    for label, u in (("", uni), (" under the prototype profile", uni_proto)):
+        if u is None:
+            continue
         shares = ", ".join(
-            f"{k} {100 * v:.0f} %" for k, v in sorted(uni["time_share_by_state"].items())
+            f"{k} {100 * v:.0f} %" for k, v in sorted(u["time_share_by_state"].items())
         )
         lines.append(
-            f"env step under uniform random actions (default ranges): mean "
-            f"{uni['mean_step_us']:.0f} us (target <= 300), median {uni['median_step_us']:.0f} "
-            f"us, {uni['rhs_per_step']:.0f} right-hand sides per step; median episode "
-            f"{uni['median_episode_length']:.0f} steps, ends {uni['terminations']}; time in "
-            f"steps visiting each contact state: {shares}"
+            f"env step under uniform random actions (default ranges){label}: mean "
+            f"{u['mean_step_us']:.0f} us (target <= 300 on the paper's), median "
+            f"{u['median_step_us']:.0f} us, {u['rhs_per_step']:.0f} right-hand sides per step; "
+            f"median episode {u['median_episode_length']:.0f} steps, ends {u['terminations']}; "
+            f"time in steps visiting each contact state: {shares}"
         )
     if cam is not None:
         off = cam["median_step_us"][0.0]
@@ -302,8 +306,8 @@ def report(
             for k, us in prof["median_step_us"].items()
         ]
         lines.append(
-            "env step by profile (heel-strike, best of rounds; the prototype's 5 Hz coils with "
-            f"a 100 ms P_m 1 pulse): {', '.join(parts)}; prototype / paper "
+            "env step by profile (heel-strike, best of rounds, the pulses of PROFILE_PULSES): "
+            f"{', '.join(parts)}; prototype / paper "
             f"{prof['ratio']:.2f}x (target: prototype <= 400 us)"
         )
     return "\n".join(lines)
@@ -321,5 +325,6 @@ if __name__ == "__main__":
             uniform_random(),
             camera(),
             profiles(),
+            uniform_random(episodes=20, profile="prototype"),
         )
     )
