@@ -370,15 +370,31 @@ def assert_mirror_images(t1, t2):
     """Two trajectories are A <-> B mirror images: events, contact states and states.
 
     The same events at the same times (to 1e-9 s), the mirrored contact states, and each
-    state component within 1e-6 of its own scale over the run (roundoff differs between the
-    mirror images, and the integrator's step choices with it).
+    state component within 1e-6 of its own scale over the run. Roundoff differs between the
+    mirror images, and the integrator's step choices with it: the error estimate of a tight
+    tolerance is a difference of nearly equal stages, so the records of the two runs can lie
+    up to about 1e-8 s apart; each record of the second run is compared with the first's
+    carried over that time difference (at the rate of the second run's neighbouring records).
     """
     assert [e[1] for e in t1.events] == [e[1] for e in t2.events]
     np.testing.assert_allclose([e[0] for e in t1.events], [e[0] for e in t2.events], atol=1e-9)
     assert [MIRROR_MODE[int(m)] for m in t1.mode] == [int(m) for m in t2.mode]
     Y1, Y2 = t1.internal_states(), t2.internal_states()
+    dt = np.asarray(t2.t) - np.asarray(t1.t)
+    assert np.abs(dt).max() <= 1e-8
+    rate = np.zeros_like(Y2)
+    T = np.asarray(t2.t)
+    for k in range(len(T)):
+        lo, hi = max(k - 1, 0), min(k + 1, len(T) - 1)
+        while hi > k and T[hi] == T[k]:  # an event point: the same time twice
+            hi -= 1
+        while lo < k and T[lo] == T[k]:
+            lo += 1
+        if T[hi] > T[lo]:
+            rate[k] = (Y2[hi] - Y2[lo]) / (T[hi] - T[lo])
     scale = np.abs(Y2).max(axis=0) + 1e-12
-    err = np.abs(np.array([mirror(y) for y in Y1]) - Y2) / scale
+    carried = np.array([mirror(y) for y in Y1]) + rate * dt[:, None]
+    err = np.abs(carried - Y2) / scale
     assert err.max() <= 1e-6
 
 

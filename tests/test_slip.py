@@ -110,13 +110,14 @@ def test_kinetic_friction_dissipates(sliding_gait):
     assert np.all(power[fast] <= -(1.0 - 1e-9) * scale[fast])  # exactly against the slip
 
 
-def test_a_slide_loses_the_work_of_its_kinetic_and_rolling_friction():
+@pytest.mark.parametrize("law", ["coulomb", "tanh"])
+def test_a_slide_loses_the_work_of_its_kinetic_and_rolling_friction(law):
     """Field and leg damping off, the slide from rest on a slope: the energy it loses is the
     work of the kinetic friction F_t · v_t plus that of the rolling friction the loaded slide
-    keeps (−c tanh(v/ε) v on the stance leg's pitch, φ and ψ), and the rolling part is a real
-    share of it."""
+    keeps on the stance leg's pitch, φ and ψ: −c |v| on a slipping Coulomb slot (a stuck one
+    does no work), −c tanh(v/ε) v regularised; and the rolling part is a real share of it."""
     _, F = _at_rest_on_one_foot(math.inf)
-    p = _with(0.9 * math.hypot(F[0], F[1]) / F[2], c_f1=0.0)
+    p = _with(0.9 * math.hypot(F[0], F[1]) / F[2], c_f1=0.0, friction_model=law)
     y0 = np.zeros(8)
     y0[2] = 1e-3
     tr = simulate(p, None, t_end=0.0019, slope=0.3, initial=y0, rtol=1e-10, atol=1e-12, hmax=2e-6)
@@ -131,10 +132,11 @@ def test_a_slide_loses_the_work_of_its_kinetic_and_rolling_friction():
     slips = np.array([slip_speed(y, core.MODE_SA, pa, w)[1:] for y in Y])
     kinetic = np.einsum("ij,ij->i", Fk[:, :2], slips)
     eps = p.friction_eps
-    rolling = -sum(
-        c * np.tanh(Y[:, i] / eps) * Y[:, i]
-        for c, i in ((p.c_r1, core.I_DTH1), (p.c_r2, core.I_DPHI), (p.c_r2, core.I_DPSI))
-    )
+    slots = ((p.c_r1, core.I_DTH1), (p.c_r2, core.I_DPHI), (p.c_r2, core.I_DPSI))
+    if law == "coulomb":
+        rolling = -sum(c * np.abs(Y[:, i]) for c, i in slots)
+    else:
+        rolling = -sum(c * np.tanh(Y[:, i] / eps) * Y[:, i] for c, i in slots)
     t = tr.t[k]
     E = tr.energy[k]
     loss = E[0] - E[-1]
@@ -182,6 +184,49 @@ def _at_rest_on_one_foot(mu, slope=0.3):
     F = np.empty(3)
     assert core.contact_force(st.y, st.mode, st.p, slope, np.zeros(3), np.empty(core.W_SIZE), F)
     return st, F
+
+
+def test_a_coulomb_slide_holds_a_stuck_slot_and_the_regularised_one_creeps():
+    """The slide from rest on a slope: under the Coulomb law its yaw slot (c_r2 on ψ) starts
+    stuck and holds (ψ̇ exactly 0 until the stance switch; the holding torque it needs stays
+    within ±c_r2 and is not 0), where the regularised law of the slide yaws the robot."""
+    from bigfoot_gym.sim.dynamics import rhs
+
+    _, F = _at_rest_on_one_foot(math.inf)
+    y0 = np.zeros(8)
+    y0[2] = 1e-3
+    yaw = {}
+    for law in ("coulomb", "tanh"):
+        p = _with(0.9 * math.hypot(F[0], F[1]) / F[2], friction_model=law)
+        tr = simulate(p, None, t_end=0.0019, slope=0.3, initial=y0, hmax=2e-5)
+        assert [e for _, e in tr.events] == ["slide"]
+        k = np.flatnonzero(tr.mode == core.MODE_SA)
+        assert len(k) > 5
+        Y = tr.internal_states()[k]
+        yaw[law] = np.abs(Y[:, core.I_DPSI]).max()
+        if law == "coulomb":
+            pa, w = p.to_array(), np.zeros(core.W_SIZE)
+            for y in Y:
+                assert rhs(y, np.int64(core.MODE_SA), pa, 0.3, np.zeros(3), w, np.zeros(core.N_Y))
+                tau = w[core.W_HOLD[0] + 2]
+                assert 0.0 < abs(tau) <= p.c_r2
+    assert yaw["coulomb"] == 0.0
+    assert yaw["tanh"] > 1e-6  # rad/s: the regularised slide creeps in yaw
+
+
+def test_a_former_stick_slip_paradox_of_random_pulses_goes_on():
+    """An episode of uniform random pulses at μ = 1 (`SpeedEnv`, reset seed 17, its first
+    action) whose slide, with the regularised rolling friction in slides, started without the
+    holding torques of the rolling state's stuck slots and alternated stick and slip at one
+    instant until the run failed: with the slide's own Coulomb slots it goes on."""
+    from bigfoot_gym.envs.tasks import SpeedEnv
+
+    env = SpeedEnv(params=_with(1.0))
+    env.reset(seed=17)
+    action = np.array([0.10522302, 0.1878484, 0.69658244, -0.7090529], dtype=np.float32)
+    *_, term, trunc, info = env.step(action)
+    assert info["termination"] != "failed"
+    assert {"slide_a", "slide_c"} & set(info["contact_states"])
 
 
 def test_a_contact_that_needs_more_than_mu_at_rest_slides_at_once():
@@ -354,9 +399,13 @@ def test_a_painleve_slide_has_no_dynamics_in_the_core():
     w = np.zeros(core.W_SIZE)
     dy = np.zeros(core.N_Y)
     b = np.zeros(3)
-    # a fast slide at rest (v_t = 0) takes its friction along s0
-    assert not core.deriv_free(y, np.int64(core.MODE_SA), p, 0.0, b, w, dy, np.array([*s0, 0.0]))
-    assert core.deriv_free(y, np.int64(core.MODE_SA), p, 0.0, b, w, dy, np.array([*-s0, 0.0]))
+    # a fast slide at rest (v_t = 0) takes its friction along s0; its Coulomb slots slip (a
+    # stuck one would hold its coordinate and change J_n M⁻¹ Gᵀ)
+    slots = [1.0, 1.0, 1.0]
+    fs = np.array([*s0, 0.0, *slots])
+    assert not core.deriv_free(y, np.int64(core.MODE_SA), p, 0.0, b, w, dy, fs)
+    fs = np.array([*-s0, 0.0, *slots])
+    assert core.deriv_free(y, np.int64(core.MODE_SA), p, 0.0, b, w, dy, fs)
     assert np.all(np.isfinite(dy))
     from bigfoot_gym.sim.dynamics import force_from_rates
 
@@ -411,7 +460,9 @@ def test_a_slow_slide_takes_a_root_of_its_turn_and_a_fast_one_the_slip():
     w = np.zeros(core.W_SIZE)
     b = np.zeros(3)
     W, a0 = np.empty((3, 3)), np.empty(3)
-    assert contact_operator(y, np.int64(core.MODE_SA), p, 0.0, b, w, W, a0)
+    slots = [1.0, -1.0, 1.0]  # the Coulomb slots slip, along the rates (θ̇1, φ̇, ψ̇)
+    fs = np.array([1.0, 0.0, 0.0, *slots])
+    assert contact_operator(y, np.int64(core.MODE_SA), p, 0.0, b, w, W, a0, fs)
 
     def turn(th):
         s = np.array([math.cos(th), math.sin(th)])
@@ -432,7 +483,7 @@ def test_a_slow_slide_takes_a_root_of_its_turn_and_a_fast_one_the_slip():
         assert abs(np.angle(np.exp(1j * (th - guess)))) <= gap.min() + 2.0 * (grid[1] - grid[0])
     # fast: against the slip the rates give
     dy = np.zeros(core.N_Y)
-    assert core.deriv_free(y, np.int64(core.MODE_SA), p, 0.0, b, w, dy, np.array([1.0, 0.0, 0.0]))
+    assert core.deriv_free(y, np.int64(core.MODE_SA), p, 0.0, b, w, dy, fs)
     from bigfoot_gym.sim.dynamics import force_from_rates
 
     F = np.empty(3)

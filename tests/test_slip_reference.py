@@ -16,12 +16,19 @@ the cone and on its surface while sliding; impacts respect the cone; the slip ep
 mirror symmetric; a decelerating slide sticks inside the cone; a former stick-slip paradox
 slides and sticks once; a Painlevé state fails loudly; the start rule's direction is the
 consistent one nearest the lacking force; and the slide's state is carried across calls.
+A loaded slide keeps the stance foot's rolling friction on the slots of its rolling state
+(stance pitch, φ, ψ): under ``friction_model = "coulomb"`` exact Coulomb friction (a stuck
+slot held by a torque within ±c_k, a slipping one −c_k σ_k; their stick and break-away events),
+whose holding torques stay within their limits, whose work is the rest of the energy loss, and
+which a slide from rolling takes over with its stuck slots and a continuous contact force;
+under "tanh" the regularised form of before, unchanged.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import functools
+import itertools
 import math
 
 import numpy as np
@@ -88,11 +95,12 @@ def _slips(model, Y, M):
     return np.array([model.slip_velocity(y, int(m)) for y, m in zip(Y, M, strict=True)])
 
 
-def _tangential_acc(model, y, mode, s):
+def _tangential_acc(model, y, mode, s, fs=None):
     """a_t = J_t q̈ + J̇_t q̇ (2) of the slide whose kinetic friction acts along the unit vector
     s (its first two entries) exactly (`ReferenceModel.slide_accel`), J_t and J̇_t q̇ from the
-    kernels."""
-    q, qd, qdd, _ = model.slide_accel(y, mode, s[:2])
+    kernels. ``fs``: the slide's state whose Coulomb slots it holds (by default the start
+    rule's)."""
+    q, qd, qdd, _ = model.slide_accel(y, mode, s[:2], fs)
     geo = mode - core.MODE_SA
     J = np.empty((3, 7))
     jd = np.empty(3)
@@ -101,10 +109,10 @@ def _tangential_acc(model, y, mode, s):
     return J[:2] @ qdd + jd[:2]
 
 
-def _cross(model, y, mode, th):
+def _cross(model, y, mode, th, fs=None):
     """c(θ) = a_t(s) × s with s = (cos θ, sin θ), and |a_t| (`_tangential_acc`)."""
     s = (math.cos(th), math.sin(th))
-    a = _tangential_acc(model, y, mode, s)
+    a = _tangential_acc(model, y, mode, s, fs)
     return float(a[0] * s[1] - a[1] * s[0]), float(np.hypot(*a))
 
 
@@ -112,19 +120,25 @@ def _check_slow_direction(model, y, mode, s0, d, n=24):
     """d (the slow direction of the slide from y with reference direction s0) is a root of
     c(θ) = a_t(s(θ)) × s(θ) (to 1e-9 of |a_t|) and the nearest one to s0 in the scan's order: c
     keeps the sign of c(θ0) strictly between θ0 and d (n samples), and on the other side of θ0
-    over the same angle less one bracket (2°)."""
-    c, a = _cross(model, y, mode, math.atan2(d[1], d[0]))
+    over the same angle less one bracket (2°). s0 is the slide's state (s0, phase), whose
+    Coulomb slots every slide of the check holds."""
+    fs = tuple(s0)
+
+    def cross(th):
+        return _cross(model, y, mode, th, fs)
+
+    c, a = cross(math.atan2(d[1], d[0]))
     assert abs(c) <= 1e-9 * a
     th0 = math.atan2(s0[1], s0[0])
     delta = math.atan2(s0[0] * d[1] - s0[1] * d[0], s0[0] * d[0] + s0[1] * d[1])
-    c0 = _cross(model, y, mode, th0)[0]
+    c0 = cross(th0)[0]
     if abs(delta) < 1e-12 or c0 == 0.0:
         return
     other = max(abs(delta) - math.pi / 90.0, 0.0) * (-1.0 if delta > 0.0 else 1.0)
     for w in np.linspace(0.0, 1.0, n + 2)[1:-1]:
         for th in (th0 + w * delta, th0 + w * other):
             if th != th0:
-                assert _cross(model, y, mode, th)[0] * c0 > 0.0
+                assert cross(th)[0] * c0 > 0.0
 
 
 def _slope_slide(c_f1=None, hmax=math.inf, slope=SLOPE, ratio=1.2):
@@ -221,8 +235,8 @@ def _at_rest_on_one_foot(mu, slope=SLOPE):
 def test_a_contact_that_needs_more_than_mu_at_rest_slides_against_the_force_it_lacks():
     """At rest on one foot the contact needs |F_t| / N = ρ; with μ = 0.9 ρ it slides at t = 0,
     slow (phase 1) along an s0 against the force it lacked, and the foot's contact point
-    slips along s0 (turning by a few degrees within a millisecond as the rolling friction
-    that a loaded slide keeps comes on with the speeds); with μ = 1.1 ρ it holds."""
+    slips along s0 (turning by a few degrees within a millisecond as the speeds grow under the
+    rolling friction that a loaded slide keeps); with μ = 1.1 ρ it holds."""
     _, F = _at_rest_on_one_foot(math.inf)
     need = math.hypot(F[0], F[1]) / F[2]
     robot, _ = _at_rest_on_one_foot(0.9 * need)
@@ -235,7 +249,7 @@ def test_a_contact_that_needs_more_than_mu_at_rest_slides_against_the_force_it_l
     t, Y, M = robot.take_records()
     V = _slips(ReferenceModel(robot.integ.model.params, SLOPE), Y, M)
     # the contact point's slip: along s0 at first (the first 10 µs), then turning a little
-    # over the first millisecond as the rolling friction comes on with the speeds
+    # over the first millisecond as the speeds grow
     early = t <= 1e-5
     first = simpson(V[early], x=t[early], axis=0)
     assert np.dot(first, s0) > 0.9999 * np.hypot(*first)
@@ -271,8 +285,9 @@ def test_sliding_friction_dissipates(damping):
     (every fast sample has |v_t| >= SLOW_HYSTERESIS · slow_slip_speed > SLIP_STOP); slow,
     F_t · v_t <= 0; the kinetic friction's work is negative. With the leg damping off too the
     energy never rises through the slide, its rate is that power plus the power of the
-    rolling friction that a loaded slide keeps at every sample, and its loss is the integrated
-    work of both."""
+    rolling friction that a loaded slide keeps (Coulomb, on its slots: −c_k |q̇_k| of each
+    slipping slot, none of a stuck one) at every sample, and its loss is the integrated work
+    of both."""
     robot, p, ev = _slope_slide(c_f1=0.0 if damping == "off" else None, hmax=2e-4)
     assert ev == "slide"
     rows, ev = _slide_calls(robot, 0.05)
@@ -300,12 +315,11 @@ def test_sliding_friction_dissipates(damping):
     assert np.all(np.diff(E) <= 1e-11 * np.abs(E).max())
     loss = E[0] - E[-1]
     assert loss > 1e-3 * np.abs(E).max()  # a real loss, not roundoff
-    # the loaded slide keeps the foot's rolling friction (regularised): its power, written out
+    # the loaded slide keeps the foot's rolling friction (Coulomb slots of its stance pitch
+    # θ1, φ and ψ): the power −c_k |q̇_k| of the slipping ones, written out (a stuck slot's
+    # speed is exactly zero)
     Y = np.array([y for _, y, _ in rows])
-    eps = p.friction_eps
-    rolling = -sum(
-        c * np.tanh(Y[:, i] / eps) * Y[:, i] for c, i in ((p.c_r1, 4), (p.c_r2, 6), (p.c_r2, 7))
-    )
+    rolling = -sum(c * np.abs(Y[:, i]) for c, i in ((p.c_r1, 4), (p.c_r2, 6), (p.c_r2, 7)))
     assert np.all(rolling <= 0.0) and -simpson(rolling, x=t) > 0.1 * loss
     power = power + rolling
     np.testing.assert_allclose(-simpson(power, x=t), loss, rtol=1e-4)
@@ -337,7 +351,8 @@ def test_a_slide_from_rest_starts_slow_and_switches_phase_at_its_speeds(case):
     SLOW_HYSTERESIS times it (likewise); a fast slide is re-aimed only where its slip turns
     90° from s0; between the events the speeds stay in their phase's range; in the slow phase
     the friction direction is the root of a_t(s) × s nearest s0 (`_check_slow_direction`) and
-    the slip along it stays >= 0, reaching 0 at the stick."""
+    the slip along it stays >= 0, reaching 0 at the stick. The friction events that keep s0 and
+    the phase are those of the slide's Coulomb slots (the paradox's slide has one)."""
     if case == "slope":
         robot, p, ev = _slope_slide()
         model = ReferenceModel(p, SLOPE)
@@ -355,16 +370,17 @@ def test_a_slide_from_rest_starts_slow_and_switches_phase_at_its_speeds(case):
     assert s[2] == 1.0 and np.hypot(*model.slip_velocity(robot.y, robot.mode)) == 0.0
     np.testing.assert_allclose(s, model.slide_start(robot.y, robot.mode), rtol=0, atol=1e-15)
     if case == "slope":  # outside the cone at once: a consistent slide that accelerates
-        a = _tangential_acc(model, robot.y, robot.mode, s)
+        a = _tangential_acc(model, robot.y, robot.mode, s, s)
         assert a @ s[:2] > 0.0 and abs(a[0] * s[1] - a[1] * s[0]) <= 1e-9 * np.hypot(*a)
-        assert model.slide_accel(robot.y, robot.mode, s[:2])[3] > 0.0
+        assert model.slide_accel(robot.y, robot.mode, s[:2], s)[3] > 0.0
     else:  # leaving the cone: a slide from a_t = 0 (to roundoff), λ > 0
-        a = _tangential_acc(model, robot.y, robot.mode, s)
-        assert np.hypot(*a) <= 1e-9 and model.slide_accel(robot.y, robot.mode, s[:2])[3] > 0.0
+        a = _tangential_acc(model, robot.y, robot.mode, s, s)
+        assert np.hypot(*a) <= 1e-9 and model.slide_accel(robot.y, robot.mode, s[:2], s)[3] > 0.0
     robot.mask |= core.STOP_FRICTION
-    events, n_slow = [], 0
+    events, n_slow, n_slots = [], 0, 0
     while True:
         s = robot.slip.copy()
+        slots = model.slide_state(robot.y, robot.mode, tuple(s))[3:]
         ev = robot.advance(t_stop, 0.0, 0.0, 0.0)
         _, Y, M = robot.take_records()
         pre = Y[-2] if ev != "time" else Y[-1]  # the state at the event, before its transition
@@ -383,9 +399,14 @@ def test_a_slide_from_rest_starts_slow_and_switches_phase_at_its_speeds(case):
                     n_slow += 1
         if ev != "friction":
             break
+        if np.array_equal(robot.slip, s):  # a slot event: the slots change, s0 and phase go on
+            assert tuple(robot.integ.fs[3:]) != slots
+            n_slots += 1
+            continue
         vt = model.slip_velocity(robot.y, robot.mode)
         events.append((s, vt, robot.slip.copy()))
     assert ev == last and n_slow >= 2
+    assert n_slots >= (1 if case == "paradox" else 0)
     s_last = s  # the state of the last stretch
     phases = [(s[2], s_new[2]) for s, _, s_new in events]
     assert phases[0] == (1.0, 0.0)  # the first change: slow to fast
@@ -566,7 +587,8 @@ def test_a_former_stick_slip_paradox_slides_and_sticks_once():
     """Where the rolling contact needs more than μ and a slide without the foot's rolling
     friction decelerated at once (stick and slip alternated at one instant, until MAX_STICKS
     sticks ended the run with "too_many_events"), the loaded slide that keeps the rolling
-    friction (regularised) is consistent: the foot slides (within 1 ms of the start; slow,
+    friction (here exact Coulomb friction on its slots) is consistent: the foot slides
+    (within 1 ms of the start; slow,
     then fast for tens of ms, then slow again), sticks once, and the run goes on."""
     robot = _paradox_robot()
     events = []
@@ -627,7 +649,8 @@ def test_a_painleve_slide_fails_loudly():
 def _consistent_slides(model, y, mode, n=3600):
     """Every direction s with a_t(s) = α s, α > 0, λ > 0 of the slide from y: the roots of
     a_t × s on a fine grid of the circle, each refined by brentq, with a_t from the KKT
-    system of the slide along s (`_tangential_acc`, not the Delassus form of the start rule)."""
+    system of the slide along s (`_tangential_acc`, not the Delassus form of the start rule),
+    each holding the Coulomb slots that the start rule holds."""
 
     def cross(th):
         s = (math.cos(th), math.sin(th), 1.0)
@@ -644,7 +667,7 @@ def _consistent_slides(model, y, mode, n=3600):
         root = brentq(cross, th[k], th[k + 1], xtol=1e-15, rtol=4 * np.finfo(float).eps)
         s = np.array([math.cos(root), math.sin(root)])
         a = _tangential_acc(model, y, mode, (*s, 1.0))
-        lam = model.kkt(y, mode, (*s, 1.0))[3][0]
+        lam = model.slide_accel(y, mode, s)[3]
         if a @ s > 0.0 and lam > 0.0:
             out.append(s)
     return out
@@ -741,3 +764,323 @@ def test_the_slide_state_is_carried_across_calls():
         assert ev not in TERMINAL
         assert (np.hypot(*robot.slip[:2]) > 0.0) == (robot.mode >= core.MODE_SA)
     np.testing.assert_array_equal(robot.slip, 0.0)
+
+
+# ----------------------------------------------------------------------------- Coulomb slots
+#: every event of a run ends a call: the slide's state (s0, phase and its slots) is constant
+#: within each
+_ALL_STOPS = core.STOP_FLIGHT | core.STOP_FRICTION | core.STOP_EDGE
+
+
+def _slot_coords(mode):
+    """The q indices of the slots 0, 1, 2 of a rolling or sliding state on a geometry a..f:
+    the stance leg's pitch (θ1 on a, c, e; θ2 on b, d, f), φ, ψ."""
+    geo = mode - core.MODE_SA if mode >= core.MODE_SA else mode
+    return (0 if geo in (core.MODE_A, core.MODE_C, core.MODE_E) else 1, 2, 3)
+
+
+@functools.cache
+def _slot_run(mu, c_f1=None, hmax=math.inf, t_stop=0.1):
+    """REST on the slope with the field off, every event ending a call, up to double support (or
+    t_stop): the model and, per call, (start mode, start state, the state it integrates, event,
+    t, Y, M, the integrator's state after it). The integrated state is rebuilt at the call's
+    start as `advance` does: the rolling friction state from the velocities, a slide's by the
+    start rule or, carried (s0, phase), with its slots from the velocities and the release rule
+    (`ReferenceModel.slide_state`)."""
+    p = dataclasses.replace(P0, mu=mu)
+    if c_f1 is not None:
+        p = dataclasses.replace(p, c_f1=c_f1)
+    robot = make_robot(p, SLOPE, REST, core.MODE_A, record=True, hmax=hmax)
+    robot.mask |= _ALL_STOPS
+    model = ReferenceModel(p, SLOPE)
+    calls = []
+    while True:
+        y0, m0, slip = robot.y.copy(), robot.mode, tuple(robot.slip)
+        if m0 >= core.MODE_SA:
+            fs = model.slide_state(y0, m0, slip if slip[0] or slip[1] else None)
+        else:
+            fs = model.friction_state(y0, m0)
+        ev = robot.advance(t_stop, 0.0, 0.0, 0.0)
+        t, Y, M = robot.take_records()
+        calls.append((m0, y0, fs, ev, robot.t, t, Y, M, tuple(robot.integ.fs)))
+        if ev in ("time", "double_support_enter", *TERMINAL):
+            return model, calls
+
+
+def _slide_samples(calls):
+    """(call index, record index, y, mode, the call's slide state, last) of every record that a
+    slide integrates (not the state after a call's event), ``last`` for the one at the event."""
+    out = []
+    for i, (m0, _, fs, ev, _, t, Y, M, _) in enumerate(calls):
+        if m0 < core.MODE_SA:
+            continue
+        n = len(t) if ev == "time" else len(t) - 1
+        for k in range(n):
+            assert M[k] == m0
+            out.append((i, k, Y[k], m0, fs, ev != "time" and k == n - 1))
+    return out
+
+
+def _slot_events(calls):
+    """The calls in a slide that end with an event of its slots: a friction event that keeps s0
+    and the phase and changes the slots. (call index, slots before, slots after)."""
+    out = []
+    for i, (m0, _, fs, ev, _, _, _, M, fs_end) in enumerate(calls):
+        if m0 >= core.MODE_SA and ev == "friction" and M[-1] == m0 and fs_end[:3] == fs[:3]:
+            assert fs_end[3:] != fs[3:]
+            out.append((i, fs[3:], fs_end[3:]))
+    return out
+
+
+def _friction_residual(model, y, mode, fs):
+    """r = M q̈ + h − Jᵀ F − Q_d (7) at a slide state (field off): the generalized force of the
+    foot's rolling friction, from the kernels, with q̈ of the reference's dynamics, F its
+    contact force (−μ λ d, λ) and Q_d the leg damping; and the scale of the terms."""
+    q, qd, qdd, _ = model.kkt(y, mode, fs)
+    F = model.contact_force(y, mode, fs)
+    p = model.params
+    M, h, J = np.empty((7, 7)), np.empty(7), np.empty((3, 7))
+    gk.mass_matrix.py_func(q, model.p, M)
+    gk.bias.py_func(q, qd.tolist(), model.p, model.beta, h)
+    getattr(gk, f"contact_jacobian_{'abcdef'[mode - core.MODE_SA]}").py_func(q, model.p, J)
+    assert p.leg_damping == "absolute"
+    damping = np.zeros(7)
+    damping[:2] = -p.c_f1 * qd[:2]
+    terms = (M @ qdd, h, J.T @ F, damping)
+    return M @ qdd + h - J.T @ F - damping, max(float(np.abs(x).max()) for x in terms)
+
+
+def test_a_slides_coulomb_slots_hold_within_their_limits_and_slip_against_their_speeds():
+    """REST on the slope with μ = 0.2 (field off): it rolls with ψ stuck, leaves the cone and
+    slides on with ψ stuck, switches stance while sliding, and its slots come to rest in the
+    slides (events of the slots: at least 3), to double support. At every sample of a slide,
+    in the state it integrates: the generalized force of the rolling
+    friction (Newton's residual from the kernels, `_friction_residual`) is −c_k σ_k exactly on
+    each slipping slot, whose σ_k = sgn(q̇_k) (at the event that stops it q̇_k is zero to
+    roundoff), and the holding torque τ_k on each stuck one, whose speed and acceleration are
+    exactly 0 and |τ_k| <= c_k (1 + 1e-9); nothing on the other coordinates. At each slot
+    event one slot changes, at zero speed: one that came to rest sticks where its holding
+    torque is within c_k (at least once), else slips back with −sgn(τ_k) (the release rule; at
+    least once); one that breaks away reached |τ_k| = c_k and slips with −sgn(τ_k). The slots
+    are not carried across calls: the velocities give them back (the state after each event
+    is the one the next call starts from)."""
+    model, calls = _slot_run(0.2)
+    assert calls[-1][3] == "double_support_enter"
+    coef = model.slot_coef
+    samples = _slide_samples(calls)
+    n_stuck = n_slip = 0
+    for _, _, y, mode, fs, last in samples:
+        assert len(fs) == 6
+        r, scale = _friction_residual(model, y, mode, fs)
+        qdd = model.derivative(y, mode, fs)
+        tau = model.holding_forces(y, mode, fs)
+        expected = np.zeros(7)
+        for k, j in enumerate(_slot_coords(mode)):
+            sk = fs[3 + k]
+            if sk == 0.0:
+                n_stuck += 1
+                assert y[4 + j] == 0.0 and qdd[4 + j] == 0.0
+                assert abs(tau[k]) <= coef[k] * (1.0 + 1e-9)
+                expected[j] = tau[k]
+            else:
+                n_slip += 1
+                assert tau[k] == 0.0
+                v = y[4 + j]
+                assert np.sign(v) == sk or (last and abs(v) <= 1e-12)
+                expected[j] = -coef[k] * sk
+        np.testing.assert_allclose(r, expected, rtol=0, atol=1e-9 * scale)
+    assert n_stuck >= 10 and n_slip >= 10
+    # the slot events: a slipping slot that comes to rest sticks where it can hold, else slips
+    # back at once (the release rule); a stuck one breaks away (`test_a_stuck_slot_of_a_...`)
+    events = _slot_events(calls)
+    kinds = []
+    for i, before, after in events:
+        _, _, fs, _, _, _, Y, M, fs_end = calls[i]
+        pre, post, mode = Y[-2], Y[-1], int(M[-1])
+        changed = [k for k in range(3) if before[k] != after[k]]
+        assert len(changed) == 1
+        k = changed[0]
+        j = _slot_coords(mode)[k]
+        assert post[4 + j] == 0.0  # at its event a slot's speed is zero
+        if before[k] == 0.0:  # broke away: |τ_k| reached c_k, it slips against τ_k
+            tau = model.holding_forces(pre, mode, fs)[k]
+            assert abs(tau) >= coef[k] * (1.0 - 1e-9) and after[k] == -np.sign(tau)
+            kinds.append("break")
+            continue
+        assert abs(pre[4 + j]) <= 1e-12  # came to rest
+        held = fs_end[:3] + tuple(0.0 if m == k else after[m] for m in range(3))
+        tau = model.holding_forces(post, mode, held)[k]
+        if after[k] == 0.0:  # it holds
+            assert abs(tau) <= coef[k]
+            kinds.append("stick")
+        else:  # it cannot: released against its holding torque, the way it came from
+            assert abs(tau) > coef[k] and after[k] == -np.sign(tau) == -before[k]
+            kinds.append("reversal")
+    assert kinds.count("stick") >= 1 and kinds.count("reversal") >= 1
+    # the velocities give the slots back: the next call in the same slide starts in the state
+    # the event left
+    n_back = 0
+    for prev, nxt in itertools.pairwise(calls):
+        if prev[3] == "friction" and nxt[0] >= core.MODE_SA and prev[7][-1] == nxt[0]:
+            assert nxt[2] == prev[8]
+            n_back += 1
+    assert n_back >= len(events)
+
+
+def test_a_slides_energy_loss_is_the_work_of_its_kinetic_friction_and_its_slots():
+    """The run of the slot test (μ = 0.2) with the leg damping off (field off): through every
+    slide stretch (each call; its slots, s0 and phase constant) the energy never rises, and
+    over the slides the energy lost is the work of the kinetic friction, F_t · v_t, and of the
+    slots, −c_k |q̇_k| of each slipping one (a stuck one's speed is exactly 0), integrated
+    call by call, to 1e-3 relative; the slots' share is a real part of it."""
+    model, calls = _slot_run(0.2, c_f1=0.0, hmax=2e-4)
+    assert calls[-1][3] == "double_support_enter"
+    assert len(_slot_events(calls)) >= 3
+    p = model.params
+    loss = kinetic = slots = 0.0
+    n = 0
+    for prev, (m0, _, fs, ev, _, t, Y, M, _) in itertools.pairwise(calls):
+        if m0 < core.MODE_SA:
+            continue
+        # the call starts from the state its predecessor left (the record after its event)
+        keep = len(t) if ev == "time" else len(t) - 1
+        T = np.concatenate([[prev[5][-1]], t[:keep]])
+        Ys = np.vstack([prev[6][-1], Y[:keep]])
+        assert prev[7][-1] == m0 and np.all(M[:keep] == m0) and np.all(np.diff(T) > 0.0)
+        E = np.array([model.energy(y, m0) for y in Ys])
+        assert np.all(np.diff(E) <= 1e-11 * np.abs(E).max())
+        F = np.array([model.contact_force(y, m0, fs) for y in Ys])
+        V = _slips(model, Ys, [m0] * len(Ys))
+        j = _slot_coords(m0)
+        c = model.slot_coef
+        P_slots = -sum(c[k] * np.abs(Ys[:, 4 + j[k]]) for k in range(3))
+        loss += E[0] - E[-1]
+        kinetic += simpson(np.einsum("ij,ij->i", F[:, :2], V), x=T)
+        slots += simpson(P_slots, x=T)
+        n += len(T)
+    assert n > 100 and p.c_f1 == 0.0
+    assert loss > 0.0 and kinetic < 0.0 and slots < -0.05 * loss
+    assert -(kinetic + slots) == pytest.approx(loss, rel=1e-3)
+
+
+def test_a_slide_from_rolling_takes_over_its_stuck_slots_and_its_contact_force():
+    """REST on the slope with μ = 0.25 (field off) rolls with ψ stuck until its contact force
+    leaves the cone (|F_t| = μ N there, to 1e-9): the slide starts with the rolling state's
+    slots (ψ stuck, θ1 and φ slipping as they were), its first record holds them (the next
+    call rebuilds the same state from the velocities, ψ̇ = 0 exactly), and the contact force is
+    continuous across the start: the rolling force just before and the slide's just after
+    agree to 1e-6 of m g, and so do ψ's holding torques (to 1e-6 of c_r2)."""
+    model, calls = _slot_run(0.25)
+    m0, _, fs_roll, ev, t_slide, t, Y, M, fs_slide = calls[0]
+    assert m0 == core.MODE_A and ev == "slide" and t_slide > 0.01
+    assert fs_roll == (1.0, -1.0, 0.0)  # rolling: θ1 and φ slip, ψ is stuck
+    assert M[-2] == core.MODE_A and M[-1] == core.MODE_SA and t[-2] == t[-1] == t_slide
+    pre, post = Y[-2], Y[-1]
+    assert fs_slide[3:] == fs_roll and post[7] == 0.0
+    # the first slide record's state: the next call starts in it
+    m1, y1, fs1 = calls[1][:3]
+    assert m1 == core.MODE_SA and np.array_equal(y1, post) and fs1 == fs_slide
+    F_roll = model.contact_force(pre, core.MODE_A, fs_roll)
+    assert math.hypot(F_roll[0], F_roll[1]) == pytest.approx(model.mu * F_roll[2], rel=1e-9)
+    F_slide = model.contact_force(post, core.MODE_SA, fs_slide)
+    mg = P0.m_total * P0.g
+    np.testing.assert_allclose(F_slide, F_roll, rtol=0, atol=1e-6 * mg)
+    tau_roll = model.holding_forces(pre, core.MODE_A, fs_roll)[2]
+    tau_slide = model.holding_forces(post, core.MODE_SA, fs_slide)[2]
+    assert 0.0 < abs(tau_roll) < P0.c_r2
+    assert tau_slide == pytest.approx(tau_roll, rel=0, abs=1e-6 * P0.c_r2)
+
+
+def test_a_stuck_slot_of_a_slide_breaks_away_where_its_holding_torque_reaches_its_limit():
+    """The slide of the takeover test (ψ stuck) under a yaw field that grows through the coils'
+    lag (20 Hz; P_m = 0.5, ψ_m = −1): ψ's holding torque reaches c_r2 within the slide, where
+    ψ breaks away (a friction event that keeps s0, the phase and the other slots) and slips
+    with −sgn(τ_ψ) from exactly zero speed; on the next call ψ slips with that sign."""
+    p = dataclasses.replace(P0, mu=0.25, coil_cutoff_hz=20.0)
+    robot = make_robot(p, SLOPE, REST, core.MODE_A, record=True)
+    robot.mask |= _ALL_STOPS
+    assert robot.advance(0.1, 0.0, 0.0, 0.0) == "slide"
+    before = tuple(robot.integ.fs)
+    assert len(before) == 6 and before[5] == 0.0
+    t_slide = robot.t
+    robot.take_records()
+    cmd = (0.5, 0.0, -1.0)
+    assert robot.advance(t_slide + 0.02, *cmd) == "friction" and robot.mode == core.MODE_SA
+    assert robot.t > t_slide
+    t, Y, M = robot.take_records()
+    after = tuple(robot.integ.fs)
+    assert after[:5] == before[:5] and after[5] != 0.0
+    model = ReferenceModel(p, SLOPE)
+    model.set_field_vector(robot.coil)  # the coils' field at the event (platform frame)
+    tau = model.holding_forces(Y[-2], core.MODE_SA, before)[2]
+    assert abs(tau) == pytest.approx(p.c_r2, rel=1e-9)
+    assert after[5] == -np.sign(tau) and Y[-1][7] == 0.0
+    assert robot.advance(t_slide + 0.02, *cmd) not in TERMINAL and robot.t > t[-1]
+    _, Y, M = robot.take_records()
+    sl = M == core.MODE_SA
+    assert sl.sum() >= 2 and np.all(np.sign(Y[sl, 7]) == after[5])
+
+
+#: The regularised slide (friction_model "tanh") of the slope (μ = ρ0 / 1.2, REST, field off),
+#: every friction event ending a call, to 0.04 s, on the reference as it was before the loaded
+#: slide's Coulomb slots (commit df6d922): its events and its state at the end (slide b).
+_TANH_EVENTS = [
+    ("slide", 0.0),
+    ("friction", 0.0015289226541121631),
+    ("impact", 0.030600866015398343),
+    ("time", 0.04),
+]
+_TANH_END = [
+    0.1540343403389154,
+    0.039140967275469334,
+    -0.03283535536140486,
+    -0.008890898312180878,
+    2.5199115608733313,
+    7.299797957584077,
+    0.32382466967703855,
+    -0.7093646872532436,
+    0.001999551658242161,
+    0.0015641845309918253,
+    0.0,
+    0.09345680293600436,
+    0.02654663620313836,
+    0.0,
+]
+
+
+def test_a_regularised_slide_is_unchanged():
+    """Under friction_model = "tanh" a loaded slide keeps the foot's rolling friction in the
+    regularised form −c_k tanh(q̇_k / ε) on its slots and holds nothing: at every sample of the
+    slope slide (and of the slide after its stance switch) Newton's residual from the kernels
+    (`_friction_residual`) is that formula, written out here, with no holding torques and a
+    slide state of three (no slots); and the run's events and end state are those of the
+    reference before the slots (`_TANH_EVENTS`, `_TANH_END`)."""
+    p = dataclasses.replace(P0, mu=_rest_ratio(SLOPE) / 1.2, friction_model="tanh")
+    robot = make_robot(p, SLOPE, REST, core.MODE_A, record=True)
+    robot.mask |= core.STOP_FLIGHT | core.STOP_FRICTION
+    model = ReferenceModel(p, SLOPE)
+    events, n = [], 0
+    while not events or events[-1][0] not in ("time", *TERMINAL):
+        s = tuple(robot.slip)
+        ev = robot.advance(0.04, 0.0, 0.0, 0.0)
+        events.append((ev, robot.t))
+        t, Y, M = robot.take_records()
+        if not (s[0] or s[1]):
+            continue  # the call that starts the slide
+        assert len(robot.integ.fs) == 3
+        keep = len(t) if ev == "time" else len(t) - 1
+        for y, m in zip(Y[:keep], M[:keep], strict=True):
+            assert m >= core.MODE_SA
+            r, scale = _friction_residual(model, y, int(m), s)
+            expected = np.zeros(7)
+            for k, j in enumerate(_slot_coords(int(m))):
+                c = p.c_r1 if k == 0 else p.c_r2
+                expected[j] = -c * math.tanh(y[4 + j] / p.friction_eps)
+            np.testing.assert_allclose(r, expected, rtol=0, atol=1e-9 * scale)
+            np.testing.assert_array_equal(model.holding_forces(y, int(m), s), 0.0)
+            n += 1
+    assert n > 100
+    assert [e for e, _ in events] == [e for e, _ in _TANH_EVENTS]
+    np.testing.assert_allclose([t for _, t in events], [t for _, t in _TANH_EVENTS], rtol=1e-9)
+    assert robot.mode == core.MODE_SB
+    np.testing.assert_allclose(robot.y, _TANH_END, rtol=1e-8, atol=1e-12)

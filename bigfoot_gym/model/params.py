@@ -346,7 +346,7 @@ class BigFootParams:
         FRICTION_MODEL_CODES,
         "law of the rolling, roll and pivot friction: 'tanh' (sgn(v) regularised as "
         "tanh(v/friction_eps)) or 'coulomb' (exact sgn(v) with stick-slip events, in single "
-        "and double support)",
+        "and double support and in a loaded slide)",
     )
 
     def __post_init__(self) -> None:

@@ -27,6 +27,7 @@ from bigfoot_gym.sim.free import (
     consistent_slip,
     contact_operator,
     deriv_free,
+    slide_release,
     slip_speed,
     tangential_accel,
 )
@@ -34,6 +35,7 @@ from bigfoot_gym.sim.friction import deriv, friction_init
 from bigfoot_gym.sim.kinematics import fill_q, fill_rates
 from bigfoot_gym.sim.layout import (
     MODE_FLIGHT,
+    N_FS,
     N_Y,
     N_YC,
     SLIP_STOP,
@@ -94,11 +96,15 @@ def rhs(y, mode, p, beta, b, w, dy):
     need = N_Y if mode >= MODE_FLIGHT else N_YC
     if y.shape[0] < need or dy.shape[0] < N_Y or w.shape[0] < W_SIZE:
         return False
-    fs = np.empty(3)
+    fs = np.empty(N_FS)
     if mode >= MODE_FLIGHT:
         fs[:] = 0.0
         if mode > MODE_FLIGHT and p[P_mu] < math.inf:
-            slip_start(y, mode, p, beta, b, w, fs)
+            friction_init(y, mode, p, beta, b, w, fs)
+            for _ in range(4):
+                slip_start(y, mode, p, beta, b, w, fs)
+                if not slide_release(y, mode, p, beta, b, w, fs):
+                    break
         return deriv_free(y, mode, p, beta, b, w, dy, fs)
     for i in range(N_YC, N_Y):
         dy[i] = 0.0
@@ -157,7 +163,7 @@ def slip_start(y, mode, p, beta, b, w, fs):
             sy = -F[1] / ft
             W = np.empty((3, 3))
             a0 = np.empty(3)
-            if contact_operator(y, mode, p, beta, b, w, W, a0):
+            if contact_operator(y, mode, p, beta, b, w, W, a0, fs):
                 sx, sy, _ = consistent_slip(W, a0, p[P_mu], sx, sy)
             fs[0] = sx
             fs[1] = sy

@@ -33,11 +33,12 @@ import numpy as np
 from numba import njit
 
 from bigfoot_gym._generated import kernels as gk
-from bigfoot_gym.model.params import P_mu, P_slow_slip_speed
+from bigfoot_gym.model.params import FRICTION_COULOMB, P_FRICTION_MODEL, P_mu, P_slow_slip_speed
 from bigfoot_gym.sim.field import magnetic_torque
-from bigfoot_gym.sim.friction import forces_tanh, leg_damping
+from bigfoot_gym.sim.friction import forces_tanh, leg_damping, slot_coef, slot_index
 from bigfoot_gym.sim.kinematics import fill_rates, free_rates, normal_row
 from bigfoot_gym.sim.layout import (
+    FS_SLOT,
     I_DPHI,
     I_DPSI,
     I_DTH1,
@@ -59,8 +60,10 @@ from bigfoot_gym.sim.layout import (
     W_FL_F,
     W_FL_J,
     W_FL_M,
+    W_FL_SAVE,
     W_FL_X,
     W_FL_Z,
+    W_HOLD,
     W_Q,
     W_QD,
     W_QDD,
@@ -71,19 +74,36 @@ _QDD = W_QDD[0]
 
 
 @njit(cache=True)
-def _free_accel(y, mode, p, beta, b, q, qd, J, M, f, x):
+def coulomb_slide(mode, p):
+    """Whether a state is a loaded slide (finite ``mu``) under the Coulomb law.
+
+    Its rolling friction is then exact Coulomb friction on the slots of its geometry
+    (fs[FS_SLOT:]).
+    """
+    return (
+        mode > MODE_FLIGHT and p[P_mu] < math.inf and int(p[P_FRICTION_MODEL]) == FRICTION_COULOMB
+    )
+
+
+@njit(cache=True)
+def _free_accel(y, mode, p, beta, b, q, qd, J, M, f, x, fs, sv):
     """q, q̇ (and J sliding) of y; M factored, f = Q − h and x = M⁻¹ f with no contact force.
 
     Q: the field torques and the joint damping; in flight and in an unloaded slide (``mu``
     infinite) no rolling friction acts. A loaded slide (finite ``mu``) keeps the stance foot's
-    rolling friction (c_r1 on its leg's pitch, c_r2 on φ and ψ) in the regularised form
-    −c tanh(v/ε) of `friction.forces_tanh`, under either friction law: the foot still rolls
-    and pivots on the ground while its contact point slides. False if M is not positive
-    definite.
+    rolling friction (c_r1 on its leg's pitch, c_r2 on φ and ψ): the foot still rolls and
+    pivots on the ground while its contact point slides. Under the regularised law it is
+    −c tanh(v/ε) (`friction.forces_tanh`); under the Coulomb law (`coulomb_slide`) it is
+    exact on the three slots of the geometry (fs[FS_SLOT + k]): −c_k σ_k on a slipping slot,
+    and a stuck slot's acceleration is held at zero. A stuck slot's row and column of M
+    become the identity's, its entry of f and its column of J zero, so that M⁻¹ acts on the
+    other coordinates alone (the system with the slot held); what they were is saved in
+    ``sv`` for its holding torque (`_hold_torques`). False if M is not positive definite.
     """
     free_rates(y, mode, p, q, qd, J)
     gk.free_mass_bias(q, qd, p, beta, M, f)  # M and h of the single-support states' kernel
-    if mode != MODE_FLIGHT and p[P_mu] < math.inf:
+    coul = coulomb_slide(mode, p)
+    if mode != MODE_FLIGHT and p[P_mu] < math.inf and not coul:
         D0, D1, Qphi, Qpsi = forces_tanh(y, mode, p, b)
     else:
         Qphi, Qpsi = magnetic_torque(y, b)
@@ -94,10 +114,53 @@ def _free_accel(y, mode, p, beta, b, q, qd, J, M, f, x):
     f[3] = Qpsi - f[3]
     for i in range(4, 7):
         f[i] = -f[i]
+    if coul:
+        for k in range(3):
+            c = slot_coef(p, k, mode)
+            if not c > 0.0:
+                continue
+            i = slot_index(mode, k)
+            s = fs[FS_SLOT + k]
+            if s != 0.0:
+                f[i] -= c * s
+                continue
+            o = 11 * k
+            for j in range(7):
+                sv[o + j] = M[i, j]
+            sv[o + 7] = f[i]
+            for r in range(3):
+                sv[o + 8 + r] = J[r, i]
+            for j in range(7):
+                M[i, j] = 0.0
+                M[j, i] = 0.0
+            M[i, i] = 1.0
+            f[i] = 0.0
+            for r in range(3):
+                J[r, i] = 0.0
     if not cholesky_factor(M, 7):
         return False
     cholesky_apply(M, f, 7, x)
     return True
+
+
+@njit(cache=True)
+def _hold_torques(mode, p, fs, sv, qdd, lam, gx, gy, w):
+    """The holding torques τ_k of a Coulomb slide's stuck slots into W_HOLD (0 elsewhere).
+
+    M q̈ = f + Gᵀ λ + Σ e_k τ_k with G = J_n + μ (gx J_x + gy J_y) (the friction on the
+    cone's edge), from the rows of M, entries of f and columns of J that `_free_accel` saved.
+    """
+    mu = p[P_mu]
+    for k in range(3):
+        w[W_HOLD[0] + k] = 0.0
+        if fs[FS_SLOT + k] != 0.0 or not slot_coef(p, k, mode) > 0.0:
+            continue
+        o = 11 * k
+        t = -sv[o + 7]
+        for j in range(7):
+            t += sv[o + j] * qdd[j]
+        G = sv[o + 10] + mu * (gx * sv[o + 8] + gy * sv[o + 9])
+        w[W_HOLD[0] + k] = t - G * lam
 
 
 @njit(cache=True)
@@ -141,16 +204,17 @@ def deriv_free(y, mode, p, beta, b, w, out, fs):
     x = w[W_FL_X[0] : W_FL_X[1]]
     z = w[W_FL_Z[0] : W_FL_Z[1]]
     J = w[W_FL_J[0] : W_FL_J[1]].reshape((3, 7))
+    sv = w[W_FL_SAVE[0] : W_FL_SAVE[1]]
     friction = mode != MODE_FLIGHT and p[P_mu] < math.inf
     if friction and fs[2] != 0.0:
         # slow: along the slide's consistent direction nearest s0, from W and a0
         W = np.empty((3, 3))
         a0 = np.empty(3)
-        if not contact_operator(y, mode, p, beta, b, w, W, a0):
+        if not contact_operator(y, mode, p, beta, b, w, W, a0, fs):
             return False
         dx, dy = slow_direction(W, a0, p[P_mu], fs[0], fs[1])
     else:
-        if not _free_accel(y, mode, p, beta, b, q, qd, J, M, f, x):
+        if not _free_accel(y, mode, p, beta, b, q, qd, J, M, f, x, fs, sv):
             return False
         dx = fs[0]
         dy = fs[1]
@@ -176,6 +240,8 @@ def deriv_free(y, mode, p, beta, b, w, out, fs):
         lam = -a / c
         for j in range(7):
             x[j] += lam * z[j]
+        if coulomb_slide(mode, p):
+            _hold_torques(mode, p, fs, sv, x, lam, -dx, -dy, w)
     s = 0.0
     for i in range(7):
         w[_QDD + i] = x[i]
@@ -199,6 +265,37 @@ def deriv_free(y, mode, p, beta, b, w, out, fs):
         out[I_Z] = 0.0
         out[I_DZ] = 0.0
     return math.isfinite(s)
+
+
+@njit(cache=True)
+def slide_release(y, mode, p, beta, b, w, fs):
+    """Release a Coulomb slide's stuck slots that cannot hold, the largest excess first.
+
+    A stuck slot whose holding torque exceeds its coefficient slips against it (σ = −sgn τ),
+    until every stuck one holds (at most four solves). True if a slot was released; nothing
+    to do outside `coulomb_slide`.
+    """
+    if not coulomb_slide(mode, p):
+        return False
+    changed = False
+    dy = np.empty(N_Y)
+    for _ in range(4):
+        if not deriv_free(y, mode, p, beta, b, w, dy, fs):
+            return changed
+        worst = -1
+        excess = 0.0
+        for k in range(3):
+            c = slot_coef(p, k, mode)
+            if fs[FS_SLOT + k] == 0.0 and c > 0.0:
+                e = abs(w[W_HOLD[0] + k]) / c
+                if e > 1.0 and e > excess:
+                    excess = e
+                    worst = k
+        if worst < 0:
+            return changed
+        fs[FS_SLOT + worst] = -1.0 if w[W_HOLD[0] + worst] > 0.0 else 1.0
+        changed = True
+    return changed
 
 
 @njit(cache=True)
@@ -233,11 +330,12 @@ def tangential_accel(y, mode, p, beta, b, w, fs):
 
 
 @njit(cache=True)
-def contact_operator(y, mode, p, beta, b, w, W, a0):
+def contact_operator(y, mode, p, beta, b, w, W, a0, fs):
     """The contact's Delassus operator W = J M⁻¹ Jᵀ (3 x 3) and free acceleration a0 (3).
 
     a0 = J M⁻¹ f + J̇ q̇ is the contact point's acceleration with no contact force (f as in
-    `deriv_free`); a contact force F adds W F. False if the mass matrix is not positive.
+    `deriv_free`); a contact force F adds W F. Under the Coulomb law the stuck slots of ``fs``
+    are held (the system of `_free_accel`). False if the mass matrix is not positive.
     Overwrites the scratch region of `deriv_free` and W_Q, W_QD.
     """
     q = w[W_Q[0] : W_Q[1]]
@@ -246,7 +344,8 @@ def contact_operator(y, mode, p, beta, b, w, W, a0):
     f = w[W_FL_F[0] : W_FL_F[1]]
     x = w[W_FL_X[0] : W_FL_X[1]]
     J = w[W_FL_J[0] : W_FL_J[1]].reshape((3, 7))
-    if not _free_accel(y, mode, p, beta, b, q, qd, J, M, f, x):
+    sv = w[W_FL_SAVE[0] : W_FL_SAVE[1]]
+    if not _free_accel(y, mode, p, beta, b, q, qd, J, M, f, x, fs, sv):
         return False
     jd = np.empty(3)
     gk.contact_jdot(mode - MODE_SA, q, qd, p, jd)
@@ -396,7 +495,7 @@ def slow_direction_at(y, mode, p, beta, b, w, fs):
     """
     W = np.empty((3, 3))
     a0 = np.empty(3)
-    if not contact_operator(y, mode, p, beta, b, w, W, a0):
+    if not contact_operator(y, mode, p, beta, b, w, W, a0, fs):
         return fs[0], fs[1]
     return slow_direction(W, a0, p[P_mu], fs[0], fs[1])
 

@@ -35,6 +35,7 @@ from bigfoot_gym.model.params import (
 from bigfoot_gym.sim.field import magnetic_torque
 from bigfoot_gym.sim.kinematics import store_rates
 from bigfoot_gym.sim.layout import (
+    FS_SLOT,
     I_DPHI,
     I_DPSI,
     I_DTH1,
@@ -44,6 +45,8 @@ from bigfoot_gym.sim.layout import (
     I_TH1,
     I_TH2,
     MODE_DS,
+    MODE_FLIGHT,
+    N_FS,
     W_FREE_A,
     W_FREE_F,
     W_FREE_IDX,
@@ -329,8 +332,9 @@ def friction_init(y, mode, p, beta, b, w, fs):
 
     Single support: a zero-velocity slot starts stuck; stuck slots whose holding torque
     exceeds their coefficient are released, the largest excess first, until the state is
-    consistent. Double support under the Coulomb law: `ds_friction_state`. Flight, sliding
-    and the regularised law have no Coulomb slots (all marked slipping).
+    consistent. Double support under the Coulomb law: `ds_friction_state`. Flight and the
+    regularised law have no Coulomb slots (all marked slipping); a slide's own slots
+    (fs[FS_SLOT:], where ``fs`` has room) start from the velocities alone.
     """
     if mode == MODE_DS and int(p[P_FRICTION_MODEL]) == FRICTION_COULOMB:
         ds_friction_state(y, p, beta, b, fs)
@@ -339,6 +343,12 @@ def friction_init(y, mode, p, beta, b, w, fs):
         fs[0] = 1.0
         fs[1] = 1.0
         fs[2] = 1.0
+        if mode > MODE_FLIGHT and fs.shape[0] >= N_FS:
+            # a slide's Coulomb slots (`free.coulomb_slide`), from the velocities; the
+            # slide's start releases those that cannot hold (`free.slide_release`)
+            for k in range(3):
+                v = y[I_DTH1 + slot_index(mode, k)]
+                fs[FS_SLOT + k] = 1.0 if v > 0.0 else (-1.0 if v < 0.0 else 0.0)
         return
     for k in range(3):
         v = y[I_DTH1 + slot_index(mode, k)]

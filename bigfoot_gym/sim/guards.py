@@ -23,7 +23,7 @@ from bigfoot_gym.model.params import (
     P_pitch_limit,
 )
 from bigfoot_gym.sim.dynamics import force_from_rates
-from bigfoot_gym.sim.free import deriv_free, slip_guards
+from bigfoot_gym.sim.free import coulomb_slide, deriv_free, slip_guards
 from bigfoot_gym.sim.friction import (
     DS_ALL,
     deriv,
@@ -39,8 +39,10 @@ from bigfoot_gym.sim.friction import (
 from bigfoot_gym.sim.impact import impact_project
 from bigfoot_gym.sim.kinematics import alpha_of, edge_of
 from bigfoot_gym.sim.layout import (
+    FS_SLOT,
     G_CONE,
     G_FRICTION,
+    G_SLOT,
     G_TIP,
     I_DTH1,
     I_PHI,
@@ -219,6 +221,17 @@ def guard_lines(mode, k, p, fs, L):
         # the tipping margin on an outer edge depends on the positions nonlinearly
         st = geometry_of(mode)
         return 0 if st == MODE_E or st == MODE_F else -1
+    if k >= G_SLOT:
+        # a Coulomb slide's slots: a stuck one's holding torque, a slipping one's velocity
+        kf = k - G_SLOT
+        if not coulomb_slide(mode, p) or slot_coef(p, kf, mode) <= 0.0:
+            return -1
+        if fs[FS_SLOT + kf] == 0.0:
+            return 0
+        L[0, 0] = I_DTH1 + slot_index(mode, kf)
+        L[0, 1] = fs[FS_SLOT + kf]
+        L[0, 2] = 0.0
+        return 1
     if mode == MODE_FLIGHT:
         if k < 2 or k > G_FRICTION:
             return 0 if k < 2 else -1  # the feet's gaps are not lines in the state
@@ -322,7 +335,9 @@ def guards(y, mode, p, beta, b, w, g, need_force, fs):
     sliding on the geometry of a..f: g0..g2 (and g8) as there, g3 = λ (the normal force: into
     flight), g4 = `restick_margin` (the foot sticks again) with ``mu = inf``; with a finite ``mu``
     g4..g6 the slip guards of its phase (`free.slip_guards`: the slip stops or turns, the
-    slide turns fast or slow).
+    slide turns fast or slow), and under the Coulomb law g9..g11 its friction slots (as
+    g4..g6 of its rolling geometry: σ_k v_k slipping, c_k − |τ_k| stuck, τ_k from
+    `free.deriv_free`); +1 elsewhere.
     g7: μ N − |F_t| of a rolling single-support contact with a finite ``mu`` (the friction
     cone: it starts to slide); +1 elsewhere.
     The kinematic guards are the lines of `guard_lines` (written out here for speed).
@@ -340,6 +355,9 @@ def guards(y, mode, p, beta, b, w, g, need_force, fs):
     g[G_FRICTION + 1] = 1.0
     g[G_FRICTION + 2] = 1.0
     g[G_CONE] = 1.0
+    g[G_SLOT] = 1.0
+    g[G_SLOT + 1] = 1.0
+    g[G_SLOT + 2] = 1.0
     if mode < MODE_DS:
         _single_guards(y, mode, p, beta, g)
     else:
@@ -451,6 +469,9 @@ def _free_guards(y, mode, p, beta, b, w, g, need_force, fs):
     g[5] = 1.0
     g[6] = 1.0
     g[G_CONE] = 1.0
+    g[G_SLOT] = 1.0
+    g[G_SLOT + 1] = 1.0
+    g[G_SLOT + 2] = 1.0
     if mode == MODE_FLIGHT:
         g[0] = gap(y, p, np.int64(0)) + TOUCH_TOL
         g[1] = gap(y, p, np.int64(1)) + TOUCH_TOL
@@ -472,6 +493,18 @@ def _free_guards(y, mode, p, beta, b, w, g, need_force, fs):
         F = w[W_FORCE[0] : W_FORCE[1]]
         force_from_rates(p, beta, w, F)
         g[3] = F[2]
+    if coulomb_slide(mode, p):
+        # the slide's Coulomb slots: c_k − |τ_k| while stuck (τ_k from the derivative at y,
+        # W_HOLD), σ_k v_k while slipping
+        for k in range(3):
+            c = slot_coef(p, k, mode)
+            s = fs[FS_SLOT + k]
+            if not c > 0.0:
+                continue
+            if s != 0.0:
+                g[G_SLOT + k] = s * y[I_DTH1 + slot_index(mode, k)]
+            elif need_force > 0:
+                g[G_SLOT + k] = c - abs(w[W_HOLD[0] + k])
     if friction:
         # kinetic friction: the slip stops or turns, the slide turns fast or slow
         slip_guards(y, mode, p, beta, b, w, fs, g)

@@ -17,7 +17,7 @@ from bigfoot_gym.model.params import P_k_m, P_mu
 from bigfoot_gym.sim.contacts import friction_ratio, note_impulse, note_mode, note_step
 from bigfoot_gym.sim.dynamics import rhs_row, slip_start
 from bigfoot_gym.sim.field import coil_after, field_at, field_record
-from bigfoot_gym.sim.free import lift_off, slip_speed, take_off
+from bigfoot_gym.sim.free import deriv_free, lift_off, slide_release, slip_speed, take_off
 from bigfoot_gym.sim.friction import (
     deriv_coulomb,
     ds_friction_event,
@@ -62,8 +62,10 @@ from bigfoot_gym.sim.layout import (
     F_T0,
     F_TARGET,
     F_TAU,
+    FS_SLOT,
     G_CONE,
     G_FRICTION,
+    G_SLOT,
     G_TIP,
     I_DPHI,
     I_DTH1,
@@ -83,6 +85,7 @@ from bigfoot_gym.sim.layout import (
     MODE_FLIGHT,
     MODE_SA,
     N_FIELD,
+    N_FS,
     N_GUARDS,
     N_Y,
     N_YC,
@@ -207,6 +210,19 @@ def transition(y, mode, kev, t, p, beta, b, opts, state, w, fs, y_pre):
         take_off(y, mode, p, w)
         state[S_T_LIFT] = t
         return EV_LIFTOFF, MODE_FLIGHT
+    if sliding and kev >= G_SLOT:
+        # a Coulomb slide's slot: a slipping one reached zero velocity (it sticks, if it can
+        # hold), or a stuck one can no longer be held (it slips against its holding torque)
+        kf = kev - G_SLOT
+        if fs[FS_SLOT + kf] != 0.0:
+            y[I_DTH1 + slot_index(mode, kf)] = 0.0
+            fs[FS_SLOT + kf] = 0.0
+        else:
+            dy = np.empty(N_Y)
+            deriv_free(y, mode, p, beta, b, w, dy, fs)
+            fs[FS_SLOT + kf] = -1.0 if w[_HOLD + kf] > 0.0 else 1.0
+        slide_release(y, mode, p, beta, b, w, fs)
+        return EV_FRICTION, mode
     if sliding and kev >= G_FRICTION and kev <= G_FRICTION + 2:
         # frictionless: loaded again. With friction (`free.slip_guards`): a slow slide turns
         # fast (g6) or its slip along the friction direction stopped (g4: it sticks); a fast
@@ -399,10 +415,16 @@ def begin_segment(y, old_mode, mode, p, beta, b, state, w, fs, K, g, LT, NT):
 def _slip_begin(y, mode, p, beta, b, w, fs, state):
     """A slide with a finite ``mu`` starts: its reference direction into fs and ``state``.
 
-    Every other state clears the carried direction (S_SLIP).
+    Under the Coulomb law its slots that cannot hold are released (`free.slide_release`)
+    and the direction found again, until both agree. Every other state clears the carried
+    direction (S_SLIP).
     """
     if is_slide(mode) and p[P_mu] < math.inf:
-        slip_start(y, mode, p, beta, b, w, fs)
+        # under the Coulomb law the start direction and the slots that hold decide each other
+        for _ in range(4):
+            slip_start(y, mode, p, beta, b, w, fs)
+            if not slide_release(y, mode, p, beta, b, w, fs):
+                break
         for i in range(3):
             state[S_SLIP + i] = fs[i]
     else:
@@ -700,11 +722,12 @@ def integrate(
             return EV_FAIL_NONFINITE, mode, t, nrec
     if mode == MODE_FLIGHT and state[S_T_LIFT] == -math.inf:
         state[S_T_LIFT] = t  # a run that starts in the air: its flight starts now
-    fs = np.empty(3)
+    fs = np.empty(N_FS)
     friction_init(y, mode, p, beta, b, w, fs)
     if is_slide(mode) and p[P_mu] < math.inf and (state[S_SLIP] != 0.0 or state[S_SLIP + 1] != 0.0):
         for i in range(3):  # a slide goes on along its reference direction
             fs[i] = state[S_SLIP + i]
+        slide_release(y, mode, p, beta, b, w, fs)
     else:
         _slip_begin(y, mode, p, beta, b, w, fs, state)
     if not rhs_row(y, mode, p, beta, b, w, K, np.int64(0), fs):

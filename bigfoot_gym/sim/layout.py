@@ -34,6 +34,9 @@ __all__ = [
     "S_SLIP",
     "G_CONE",
     "G_TIP",
+    "G_SLOT",
+    "N_FS",
+    "FS_SLOT",
     "EV_BUFFER",
     "EV_DS_ENTER",
     "EV_DS_EXIT",
@@ -137,6 +140,7 @@ __all__ = [
     "W_FL_M",
     "W_FL_X",
     "W_FL_Z",
+    "W_FL_SAVE",
     "W_FORCE",
     "W_FRED",
     "W_FREE_A",
@@ -302,13 +306,20 @@ STOP_DEFAULT = STOP_IMPACT | STOP_DS
 
 # ----------------------------------------------------------------------------- guards
 #: Guard slots (see `bigfoot_gym.sim.guards.guards`): 0..3 geometric and force guards of the
-#: contact state, 4..6 the Coulomb friction slots (sliding: slot 4 is the re-stick or the
-#: slip's stop, slot 5 the slip's turn), 7 the friction cone of a rolling single-support
-#: contact (finite ``mu``), 8 the tipping margin on an outer edge (e, f and their slides).
-N_GUARDS = 9
+#: contact state, 4..6 the Coulomb friction slots (sliding: the re-stick, or the slip guards
+#: of the slide's phase), 7 the friction cone of a rolling single-support contact (finite
+#: ``mu``), 8 the tipping margin on an outer edge (e, f and their slides), 9..11 the Coulomb
+#: friction slots of a loaded slide (finite ``mu``, ``friction_model = coulomb``).
+N_GUARDS = 12
 G_FRICTION = 4
 G_CONE = 7
 G_TIP = 8
+G_SLOT = 9
+#: The friction state ``fs`` of a segment (N_FS entries): the Coulomb slots of a rolling state
+#: (0..2: 0 stuck, ±1 slipping with that sign), or of a slide its reference direction and
+#: phase (0..2, `free.slip_guards`) and its Coulomb slots (FS_SLOT..FS_SLOT + 2).
+N_FS = 6
+FS_SLOT = 3
 
 # ----------------------------------------------------------------------------- sliding
 #: Sliding with a finite friction coefficient, the kinetic friction −μ λ d acts along a
@@ -525,6 +536,9 @@ W_FL_F = (305, 312)
 W_FL_X = (40, 47)
 W_FL_Z = (47, 54)
 W_FL_J = (54, 75)
+#: (the stuck slots of a loaded slide under the Coulomb law: each one's row of M, its entry
+#: of f and its column of the contact Jacobian, 11 values a slot, before they are replaced)
+W_FL_SAVE = (197, 230)
 #: scratch of the ds exits under the Coulomb law (`bigfoot_gym.sim.guards.phi_accel_coulomb`):
 #: the single-support friction state they evaluate
 W_DS_FS = (312, 315)
@@ -558,7 +572,7 @@ W_SCRATCH = {
     "contact_force": ("W_DY",),
     "guards": ("W_FORCE",),
     "phi_accel_coulomb": ("W_DS_FS",),
-    "deriv_free": ("W_FL_M", "W_FL_F", "W_FL_X", "W_FL_Z", "W_FL_J"),
+    "deriv_free": ("W_FL_M", "W_FL_F", "W_FL_X", "W_FL_Z", "W_FL_J", "W_FL_SAVE"),
     "sliding_impact": ("W_U", "W_BMAP", "W_VMAP", "W_FL_M", "W_FL_Z", "W_FL_J"),
 }
 W_SIZE = 320

@@ -105,6 +105,24 @@ lacked (`ReferenceModel.consistent_direction`). A stance switch or touchdown ont
 support whose sticking impulse leaves the cone is a sliding impact instead
 (`ReferenceModel.sliding_impact`), onto the slide of the target.
 
+A slide with a finite μ keeps its stance foot's rolling friction on the three slots of the
+rolling state of its geometry (`slot_index`). With the regularised law it is −c_k tanh(v_k / ε).
+With ``friction_model = "coulomb"`` it is exact Coulomb friction on those slots, as in rolling:
+the slide's state is then (s0_x, s0_y, phase, σ0, σ1, σ2), a slipping slot (σ_k = ±1) carries
+−c_k σ_k and a stuck one (σ_k = 0, c_k > 0) holds q̈_k = 0 with a multiplier τ_k, one more row
+e_kᵀ q̈ = 0 of the slide's KKT system, M q̈ = f + Gᵀ λ + Σ_stuck e_k τ_k. The reference solves
+it by holding the stuck coordinates: every M⁻¹ of the slide (its acceleration, the contact's
+free acceleration and Delassus operator of the start rule and of the slow direction) is the
+inverse of M on the free coordinates, zero on the held ones (`ReferenceModel._slide_accel`),
+and τ_k = (M q̈ − f − Gᵀ λ)_k. The slots' guards are the reference's own, after the core's
+(`_G_SLOT` + k: σ_k q̇_k slipping, c_k − |τ_k| stuck); their events are EV_FRICTION: a slipping
+slot whose speed reaches 0 sticks, a stuck one whose |τ_k| reaches c_k slips with −sgn(τ_k),
+and then, as at every initialisation of the slots (from the velocities: σ_k = sgn(q̇_k), stuck
+where q̇_k = 0; on entering a slide and at the start of every call in one), the release rule
+(`ReferenceModel.slide_release`) frees the stuck slot with the largest |τ_k| / c_k > 1 until
+all hold. The slots are not carried across calls (`ReferenceRobot.slip` keeps s0 and the
+phase): the stuck slots' speeds are exactly zero, so the velocities give them back.
+
 The continuous phases are integrated by `scipy.integrate.solve_ivp` with its terminal event
 functions for the guards, restarting at every event. The guards, the switching rules and the
 way the field schedule is applied are those of the compiled simulator (`simulate`).
@@ -177,7 +195,6 @@ _OUTER_SIDE = {_E: -1.0, _F: 1.0}
 _N_Y = core.N_Y
 _CACHE_SIZE = 16
 _MAX_STALLED_SWITCHES = 1000
-_N_GUARDS = core.N_GUARDS
 _TERMINAL = (
     core.EV_FALL,
     core.EV_FLIGHT_TIMEOUT,
@@ -216,6 +233,12 @@ _OPT_DEFAULTS = {
 
 
 _N_SLOTS = 3  # Coulomb friction slots: stance pitch, φ, ψ (ds: θ1, θ2, ψ)
+#: The guards of a slide's Coulomb slots (friction_model "coulomb", a finite μ) come after the
+#: others, in the core's slots: slot k is guard _G_SLOT + k (+1 in every other state); the
+#: integrator watches all _N_ALL of them.
+_G_SLOT = core.G_SLOT
+_N_ALL = core.N_GUARDS
+assert _N_ALL == _G_SLOT + _N_SLOTS
 #: Index in q of each friction slot of double support: θ1, θ2, ψ.
 _DS_SLOTS = (0, 1, 3)
 #: The friction state of double support with every slot stuck (u = 0, static).
@@ -342,6 +365,21 @@ def edge_jdot(q, qd, lateral: float, radius: float, side: float) -> np.ndarray:
     return np.array([dth * (a[i] + b[i]) + dphi * (c[i] + d[i]) + dpsi * e[i] for i in range(3)])
 
 
+def _held_solve(M, held, B) -> np.ndarray:
+    """M⁻¹ B with the coordinates ``held`` (indices in q) held: the x of M x = B + Eᵀ τ, E x = 0.
+
+    E's rows are the unit rows e_k of the held coordinates, so x is zero there and
+    M_ff x_f = B_f on the free ones f (the rows of M with a held coordinate carry τ). With
+    nothing held it is ``np.linalg.solve(M, B)`` itself.
+    """
+    if not held:
+        return np.linalg.solve(M, B)
+    free = [i for i in range(M.shape[0]) if i not in held]
+    X = np.zeros(B.shape)
+    X[free] = np.linalg.solve(M[np.ix_(free, free)], B[free])
+    return X
+
+
 def _central(a, b, c) -> float:
     """The s that minimises max_k |a_k + s b_k| / c_k (c_k > 0), by its breakpoints.
 
@@ -386,6 +424,9 @@ class ReferenceModel:
         #: unloaded sliding)
         self.mu = float(params.mu)
         self.cone = math.isfinite(self.mu)
+        #: whether a slide's rolling friction is Coulomb friction on its slots (the slide's
+        #: state then has six entries: s0_x, s0_y, phase, σ0, σ1, σ2), else regularised
+        self.slide_slots = self.coulomb and self.cone
         #: the slip speeds (m/s) at which a slide turns fast (``slow_slip_speed``, rising) and
         #: slow (SLOW_HYSTERESIS times it, falling)
         self.v_slow = float(params.slow_slip_speed)
@@ -396,6 +437,7 @@ class ReferenceModel:
         self._b_key = (0.0, 0.0, 0.0)
         self._cache: dict = {}
         self._directions: dict = {}  # the friction directions of slides (as `_cache`)
+        self._states: dict = {}  # the slide states of the start and release rules (likewise)
         self._ds_memo: tuple = (None, None)  # the last friction state of ds by the rule
         self.evaluations = 0
 
@@ -433,6 +475,7 @@ class ReferenceModel:
         key = tuple(b.tolist())
         if key != self._b_key:
             self._cache.clear()
+            self._directions.clear()  # a slow direction depends on the field too
         self.b = b
         self._b_key = key
 
@@ -607,13 +650,19 @@ class ReferenceModel:
         None with the regularised law, in flight and sliding with μ = inf (no Coulomb
         slots). Sliding with a finite μ: the slide's state (s0_x, s0_y, phase), ``fs`` where
         its s0 is nonzero (a pair is the s0 of a fast slide: phase 0), else by the start rule
-        (`slide_start`).
+        (`slide_start`); with Coulomb friction followed by the slots' σ (`slide_state`): those
+        of a six-entry ``fs`` as they are, else initialised at y under its (s0, phase).
         """
         if mode >= _SLIDE and self.cone:
-            if fs is not None and len(fs) in (2, 3) and (fs[0] != 0.0 or fs[1] != 0.0):
-                phase = float(fs[2]) if len(fs) == 3 else 0.0
-                return (float(fs[0]), float(fs[1]), phase)
-            return self.slide_start(y, mode)
+            if fs is not None and len(fs) in (2, 3, 6) and (fs[0] != 0.0 or fs[1] != 0.0):
+                phase = float(fs[2]) if len(fs) > 2 else 0.0
+                head = (float(fs[0]), float(fs[1]), phase)
+                if not self.slide_slots:
+                    return head
+                if len(fs) == 6:
+                    return head + (float(fs[3]), float(fs[4]), float(fs[5]))
+                return self.slide_state(y, mode, head)
+            return self.slide_state(y, mode)
         if not self.coulomb or mode > _DS:
             return None
         if fs is None:
@@ -753,7 +802,8 @@ class ReferenceModel:
         μ_k is the multiplier of the row e_kᵀ q̈ = 0: the force the ground supplies on the
         slot's coordinate. ``fs`` as in `kkt`; zeros with the regularised law. With all three
         ds slots stuck the holding forces are not unique; these are the ones that minimise
-        max_k |μ_k| / c_k (`_solve_all_stuck`).
+        max_k |μ_k| / c_k (`_solve_all_stuck`). Sliding with Coulomb friction and a finite μ:
+        the holding torques τ_k of the slide's stuck slots (`_solve_slide`).
         """
         return self._solve(y, mode, self._law(y, mode, fs))[4].copy()
 
@@ -787,10 +837,11 @@ class ReferenceModel:
         Single support: each slot slips with the sign of its velocity, or is stuck (0) where
         that is exactly zero; then `friction_release`. Double support: `ds_friction_state`.
         (1, 1, 1) in flight, sliding with μ = inf and in ds with the regularised law; sliding
-        with a finite μ the slide's state (s0_x, s0_y, phase) of the start rule (`slide_start`).
+        with a finite μ the slide's state of the start rule (`slide_state`: (s0_x, s0_y, phase),
+        with Coulomb friction followed by the slots' σ0, σ1, σ2).
         """
         if mode >= _SLIDE and self.cone:
-            return self.slide_start(y, mode)
+            return self.slide_state(y, mode)
         if mode > _DS or (mode == _DS and not self.coulomb):
             return (1.0, 1.0, 1.0)
         if mode == _DS:
@@ -1055,8 +1106,13 @@ class ReferenceModel:
 
         8 (`core.G_TIP`): on an outer edge (e, f, rolling or sliding) the tipping margin
         (`tip_margin`, m; -> fall); +1 elsewhere.
+
+        9..11 (`_G_SLOT` + k, the reference's own, after the core's guards): the Coulomb slots
+        of a slide with a finite μ (`slot_guard`); +1 elsewhere.
         """
         pr = self.params
+        if k >= _G_SLOT:
+            return self.slot_guard(y, mode, k - _G_SLOT, fs)
         if k == _G_TIP:
             return self.tip_margin(y, mode)
         if k == _G_CONE:
@@ -1303,8 +1359,15 @@ class ReferenceModel:
             return vx * d[0] + vy * d[1], 1.0, self.v_slow - speed
         return vx * fs[0] + vy * fs[1], speed - self.v_down, 1.0
 
-    def _slide_parts(self, y, mode: int):
-        """(q, q̇, M, f = Q − h, J (3×7), J̇ q̇ (3)) of a sliding state."""
+    def _slide_parts(self, y, mode: int, slots=None):
+        """(q, q̇, M, f = Q − h, J (3×7), J̇ q̇ (3), held) of a sliding state.
+
+        A slide with a finite μ keeps its foot's rolling friction: with the regularised law
+        −c_k tanh(v_k / ε) in f and nothing held; with Coulomb friction the slots' σ
+        ``slots`` (3; None: from the velocities, `slot_signs`) give −c_k σ_k in f for each
+        slipping slot, and ``held`` lists the q indices of the stuck ones (σ_k = 0, c_k > 0),
+        whose accelerations the slide holds at zero. μ = inf: no rolling friction.
+        """
         q = self.coordinates(y, mode)
         qd = self.velocities(y, mode, q)
         geo = geometry(mode)
@@ -1312,15 +1375,43 @@ class ReferenceModel:
         h = np.empty(7)
         _MASS_MATRIX(q, self.p, M)
         _BIAS(q, qd.tolist(), self.p, self.beta, h)
-        # a loaded slide (finite μ) keeps its foot's rolling friction in the regularised form
-        f = self.generalized_forces(geo if self.cone else mode, q, qd) - h
-        return q, qd, M, f, self.contact_jacobian(geo, q), self.contact_jdot(geo, q, qd)
+        held = ()
+        if self.slide_slots:
+            if slots is None:
+                slots = self.slot_signs(y, mode)
+            f = self.generalized_forces(geo, q, qd, slots) - h
+            held = tuple(
+                slot_index(geo, k)
+                for k in range(_N_SLOTS)
+                if slots[k] == 0.0 and self.slot_coef[k] > 0.0
+            )
+        else:
+            # a loaded slide (finite μ) keeps its foot's rolling friction in the regularised form
+            f = self.generalized_forces(geo if self.cone else mode, q, qd) - h
+        J = self.contact_jacobian(geo, q)
+        return q, qd, M, f, J, self.contact_jdot(geo, q, qd), held
 
-    def _slide_accel(self, M, f, J, jd, s_hat, mu: float):
+    def slot_signs(self, y, mode: int) -> tuple:
+        """The slots' σ of a slide from its velocities: sgn(q̇_k), 0 (stuck) where q̇_k = 0.
+
+        Slot k is the coordinate `slot_index` of the slide's rolling geometry (the stance
+        leg's pitch, φ, ψ); a slot with c_k = 0 and zero speed reads 0 too, but is never held.
+        """
+        geo = geometry(mode)
+        out = []
+        for k in range(_N_SLOTS):
+            v = float(y[4 + slot_index(geo, k)])
+            out.append(1.0 if v > 0.0 else (-1.0 if v < 0.0 else 0.0))
+        return tuple(out)
+
+    def _slide_accel(self, M, f, J, jd, s_hat, mu: float, held=()):
         """(q̈, λ) of a slide with the kinetic friction −μ λ ŝ (ŝ = ``s_hat``, a unit 2-vector).
 
         M q̈ − Gᵀ λ = f with G = J_n − μ (ŝ_x J_x + ŝ_y J_y), and J_n q̈ = −J̇_n q̇: with
-        a = M⁻¹ f and b = M⁻¹ Gᵀ, λ = −(J̇_n q̇ + J_n a) / (J_n b) and q̈ = a + b λ.
+        a = M⁻¹ f and b = M⁻¹ Gᵀ, λ = −(J̇_n q̇ + J_n a) / (J_n b) and q̈ = a + b λ. The
+        coordinates ``held`` (the stuck Coulomb slots) are held, q̈ = 0 there exactly: M⁻¹ is
+        then the inverse of M on the free coordinates (`_held_solve`), and M q̈ − Gᵀ λ − f is
+        the holding torques on the held ones.
 
         Raises:
             DynamicsError: J_n M⁻¹ Gᵀ <= 0, where the contact problem has no solution
@@ -1328,7 +1419,7 @@ class ReferenceModel:
         """
         G = J[2] - mu * (s_hat[0] * J[0] + s_hat[1] * J[1])
         try:
-            X = np.linalg.solve(M, np.column_stack([f, G]))
+            X = _held_solve(M, held, np.column_stack([f, G]))
         except (np.linalg.LinAlgError, ValueError) as err:
             raise DynamicsError(str(err)) from err
         w = float(J[2] @ X[:, 1])
@@ -1343,24 +1434,38 @@ class ReferenceModel:
         return qdd, lam
 
     def _solve_slide(self, y, mode: int, fs):
-        """`_solve` of a slide with a finite μ in the state ``fs``: (q, q̇, q̈, [λ], 0).
+        """`_solve` of a slide with a finite μ in the state ``fs``: (q, q̇, q̈, [λ], τ).
 
         The kinetic friction −μ λ d acts along the friction direction d of the state
-        (`friction_direction`).
+        (`friction_direction`). With Coulomb friction (``fs`` of six: the slots' σ last) the
+        stuck slots are held and τ (3) holds their holding torques, τ_k = (M q̈ − f − Gᵀ λ)_k
+        on the slot's coordinate (0 for a slipping slot); zeros with the regularised law.
         """
+        slots = fs[3:] if len(fs) == 6 else None
         try:
-            q, qd, M, f, J, jd = self._slide_parts(y, mode)
+            q, qd, M, f, J, jd, held = self._slide_parts(y, mode, slots)
         except (ValueError, ZeroDivisionError) as err:
             raise DynamicsError(str(err)) from err
-        d = self._direction(y, mode, fs, (qd, M, f, J, jd))
-        qdd, lam = self._slide_accel(M, f, J, jd, d, self.mu)
-        return (q, qd, qdd, np.array([lam]), np.zeros(_N_SLOTS))
+        d = self._direction(y, mode, fs, (qd, M, f, J, jd, held))
+        qdd, lam = self._slide_accel(M, f, J, jd, d, self.mu, held)
+        tau = np.zeros(_N_SLOTS)
+        if held:
+            G = J[2] - self.mu * (d[0] * J[0] + d[1] * J[1])
+            r = M @ qdd - f - G * lam
+            geo = geometry(mode)
+            for k in range(_N_SLOTS):
+                if slots[k] == 0.0 and self.slot_coef[k] > 0.0:
+                    tau[k] = float(r[slot_index(geo, k)])
+            if not np.all(np.isfinite(tau)):
+                raise DynamicsError("non-finite holding torques")
+        return (q, qd, qdd, np.array([lam]), tau)
 
     def friction_direction(self, y, mode: int, fs=None) -> tuple:
         """The friction direction d (unit 2-vector) of a slide with a finite μ at y.
 
         The kinetic friction is −μ λ d, with d a function of the state y and the slide's
-        state ``fs`` = (s0_x, s0_y, phase) (as in `kkt`; by default the start rule's):
+        state ``fs`` = (s0_x, s0_y, phase) (as in `kkt`; by default the start rule's; with
+        Coulomb friction followed by the slots' σ, whose stuck slots the slide holds):
         fast (phase 0), d = v_t / |v_t| (s0 where v_t = 0); slow (phase != 0), the slow
         direction nearest s0 (`slow_direction`).
         """
@@ -1370,7 +1475,7 @@ class ReferenceModel:
     def _direction(self, y, mode: int, fs, parts) -> tuple:
         """`friction_direction` for the state tuple ``fs``, kept in a cache like `_solve`'s.
 
-        ``parts`` = (q̇, M, f, J, J̇ q̇) of the slide at y (`_slide_parts`), or None.
+        ``parts`` = (q̇, M, f, J, J̇ q̇, held) of the slide at y (`_slide_parts`), or None.
         """
         key = (mode, fs, y.tobytes())
         hit = self._directions.get(key)
@@ -1378,24 +1483,26 @@ class ReferenceModel:
             return hit
         if parts is None:
             try:
-                _, qd, M, f, J, jd = self._slide_parts(y, mode)
+                _, qd, M, f, J, jd, held = self._slide_parts(
+                    y, mode, fs[3:] if len(fs) == 6 else None
+                )
             except (ValueError, ZeroDivisionError) as err:
                 raise DynamicsError(str(err)) from err
         else:
-            qd, M, f, J, jd = parts
+            qd, M, f, J, jd, held = parts
         if fs[2] == 0.0:
             vt = self.slip(J, qd)
             vx, vy = float(vt[0]), float(vt[1])
             v = math.hypot(vx, vy)
             d = (vx / v, vy / v) if v > 0.0 else (float(fs[0]), float(fs[1]))
         else:
-            d = self.slow_direction(M, f, J, jd, (fs[0], fs[1]))
+            d = self.slow_direction(M, f, J, jd, (fs[0], fs[1]), held)
         if len(self._directions) >= _CACHE_SIZE:
             self._directions.pop(next(iter(self._directions)))
         self._directions[key] = d
         return d
 
-    def slow_direction(self, M, f, J, jd, s0) -> tuple:
+    def slow_direction(self, M, f, J, jd, s0, held=()) -> tuple:
         """The friction direction of a slow slide: its consistent direction nearest s0.
 
         With a_t(s) = J_t q̈ + J̇_t q̇ the contact point's tangential acceleration of the
@@ -1409,7 +1516,8 @@ class ReferenceModel:
         full precision. s0 itself where no bracket changes sign. Where the slide along s
         has no solution (Painlevé, or a singular system) c(θ) is taken as 0, so that a slow
         slide that reaches such a direction before a root fails there (`DynamicsError`)
-        rather than passing it.
+        rather than passing it. ``held``: the q indices of the slide's stuck slots, held in
+        every slide of the scan (`_slide_accel`).
 
         Returns:
             d = s(θ*) (a unit 2-vector, a tuple).
@@ -1421,7 +1529,7 @@ class ReferenceModel:
         def cross(th):
             sx, sy = math.cos(th), math.sin(th)
             try:
-                qdd, _ = self._slide_accel(M, f, J, jd, (sx, sy), mu)
+                qdd, _ = self._slide_accel(M, f, J, jd, (sx, sy), mu, held)
             except DynamicsError:
                 return 0.0
             a = Jt @ qdd + jt
@@ -1456,24 +1564,94 @@ class ReferenceModel:
             return (float(s0[0]), float(s0[1]))
         return (math.cos(root), math.sin(root))
 
-    def slide_accel(self, y, mode: int, s_hat) -> tuple:
+    def slide_accel(self, y, mode: int, s_hat, fs=None) -> tuple:
         """(q, q̇, q̈, λ) of the slide at y with its kinetic friction −μ λ ŝ along ``s_hat``.
 
-        The friction along the given unit 2-vector exactly, whatever the slide's state
-        (`_slide_accel`); for checks of the friction directions.
+        The friction along the given unit 2-vector exactly, whatever the slide's direction
+        (`_slide_accel`); for checks of the friction directions. With Coulomb friction the
+        slots are those of the slide's state ``fs`` (as in `kkt`; by default the start rule's,
+        `slide_state`), its stuck slots held.
 
         Raises:
             DynamicsError: as `_slide_accel`.
         """
+        slots = self._law(y, mode, fs)[3:] if self.slide_slots else None
         try:
-            q, qd, M, f, J, jd = self._slide_parts(y, mode)
+            q, qd, M, f, J, jd, held = self._slide_parts(y, mode, slots)
         except (ValueError, ZeroDivisionError) as err:
             raise DynamicsError(str(err)) from err
-        qdd, lam = self._slide_accel(M, f, J, jd, (float(s_hat[0]), float(s_hat[1])), self.mu)
+        s_hat = (float(s_hat[0]), float(s_hat[1]))
+        qdd, lam = self._slide_accel(M, f, J, jd, s_hat, self.mu, held)
         return q, qd, qdd, lam
 
     def slide_start(self, y, mode: int) -> tuple:
         """The start rule of a slide at y: its state (s0_x, s0_y, phase), s0 a unit vector.
+
+        (s0, phase) of `slide_state` with no state given: with Coulomb friction the start rule
+        of the slots that the release rule leaves held (`_start_rule`).
+        """
+        return self.slide_state(y, mode)[:3]
+
+    def slide_state(self, y, mode: int, head=None) -> tuple:
+        """The state of a slide with a finite μ at y, by the start rule or under ``head``.
+
+        ``head`` = (s0_x, s0_y, phase) or None. With the regularised law the state is
+        ``head``, or the start rule's (s0, phase) (`_start_rule`). With Coulomb friction it is
+        (s0_x, s0_y, phase, σ0, σ1, σ2): the slots initialised from the velocities
+        (`slot_signs`: stuck where q̇_k = 0 exactly) and then the release rule
+        (`slide_release`) under ``head``; with no ``head`` under the start rule, which, from
+        rest, is taken afresh with the slots that each release leaves held (its direction
+        depends on them). Kept in a cache like `_solve`'s.
+
+        Raises:
+            DynamicsError: as `_slide_accel` (a Painlevé state on the way).
+        """
+        if not self.slide_slots:
+            return tuple(head) if head is not None else self._start_rule(y, mode, None)
+        key = (mode, None if head is None else tuple(head), y.tobytes(), self._b_key)
+        hit = self._states.get(key)
+        if hit is not None:
+            return hit
+        out = self.slide_release(y, mode, head, self.slot_signs(y, mode))
+        if len(self._states) >= _CACHE_SIZE:
+            self._states.pop(next(iter(self._states)))
+        self._states[key] = out
+        return out
+
+    def slide_release(self, y, mode: int, head, slots) -> tuple:
+        """The release rule of a slide's Coulomb slots: the state (s0_x, s0_y, phase, σ0..σ2).
+
+        While some stuck slot (σ_k = 0, c_k > 0) has |τ_k| > c_k under the slide's state
+        (``head`` + ``slots``; `holding_forces`), the one with the largest |τ_k| / c_k slips
+        with σ_k = −sgn(τ_k) (the way the unheld coordinate would start to move), and the slide
+        is solved again; at most 4 times. ``head`` None: the start rule's (s0, phase) for the
+        slots of each round (`_start_rule`).
+
+        Raises:
+            DynamicsError: as `_slide_accel`.
+        """
+        slots = [float(v) for v in slots]
+        coef = self.slot_coef
+        for _ in range(_N_SLOTS + 1):
+            h = self._start_rule(y, mode, tuple(slots)) if head is None else tuple(head)
+            st = h + tuple(slots)
+            stuck = [k for k in range(_N_SLOTS) if slots[k] == 0.0 and coef[k] > 0.0]
+            if not stuck:
+                return st
+            tau = self._solve(y, mode, st)[4]
+            worst, excess = -1, 1.0
+            for k in stuck:
+                e = abs(float(tau[k])) / coef[k]
+                if e > excess:
+                    worst, excess = k, e
+            if worst < 0:
+                return st
+            slots[worst] = -1.0 if tau[worst] > 0.0 else 1.0
+        h = self._start_rule(y, mode, tuple(slots)) if head is None else tuple(head)
+        return h + tuple(slots)
+
+    def _start_rule(self, y, mode: int, slots) -> tuple:
+        """The start rule of a slide at y: its (s0_x, s0_y, phase), s0 a unit vector.
 
         Where the foot slips faster than ``slow_slip_speed`` (|v_t| > v_s): s0 = v_t / |v_t|,
         fast (phase 0); where SLIP_STOP < |v_t| <= v_s: s0 = v_t / |v_t|, slow (phase 1).
@@ -1484,13 +1662,14 @@ class ReferenceModel:
         direction of the force that the rolling contact lacked (`consistent_direction`; the
         guess itself where no slide is consistent); where F_t = 0 or the rolling dynamics
         fail, the direction of the frictionless slide's tangential acceleration J_t q̈ +
-        J̇_t q̇, and (1, 0) where that is zero too.
+        J̇_t q̇, and (1, 0) where that is zero too. With Coulomb friction every slide of the
+        rule holds the stuck ones of ``slots`` (the slots' σ; None with the regularised law).
 
         Raises:
             DynamicsError: as `_slide_accel` (a Painlevé state on the way).
         """
         try:
-            _, qd, M, f, J, jd = self._slide_parts(y, mode)
+            _, qd, M, f, J, jd, held = self._slide_parts(y, mode, slots)
         except (ValueError, ZeroDivisionError) as err:
             raise DynamicsError(str(err)) from err
         vt = self.slip(J, qd)
@@ -1506,18 +1685,18 @@ class ReferenceModel:
         if ft > 0.0 and math.isfinite(ft):
             guess = (-float(F[0]) / ft, -float(F[1]) / ft)
             try:
-                sx, sy = self.consistent_direction(M, f, J, jd, guess)
+                sx, sy = self.consistent_direction(M, f, J, jd, guess, held)
             except DynamicsError:
                 sx, sy = guess
             return (sx, sy, 1.0)
-        qdd, _ = self._slide_accel(M, f, J, jd, (1.0, 0.0), 0.0)
+        qdd, _ = self._slide_accel(M, f, J, jd, (1.0, 0.0), 0.0, held)
         a = J[:2] @ qdd + jd[:2]
         na = math.hypot(float(a[0]), float(a[1]))
         if not na > 0.0:
             return (1.0, 0.0, 1.0)
         return (float(a[0]) / na, float(a[1]) / na, 1.0)
 
-    def consistent_direction(self, M, f, J, jd, guess) -> tuple:
+    def consistent_direction(self, M, f, J, jd, guess, held=()) -> tuple:
         """The direction s in which a contact at rest starts to slide, nearest ``guess``.
 
         The slide with the kinetic friction −μ λ s of the KKT system M q̈ − Gᵀ λ = f,
@@ -1530,13 +1709,14 @@ class ReferenceModel:
         bracket where the sign, <= 0 or > 0, changes, or the value at its upper end is 0) and
         bisected `_START_BISECTIONS` times; of the consistent ones (a_t · s > 0 and λ > 0 at
         the bracket's midpoint) the one with the largest s · guess is returned, and ``guess``
-        where there is none (no slide is consistent: a frictional paradox).
+        where there is none (no slide is consistent: a frictional paradox). ``held``: the q
+        indices of the slide's stuck slots, held (M⁻¹ on the free coordinates, `_held_solve`).
 
         Raises:
             DynamicsError: a singular mass matrix.
         """
         try:
-            X = np.linalg.solve(M, np.column_stack([f, J.T]))
+            X = _held_solve(M, held, np.column_stack([f, J.T]))
         except (np.linalg.LinAlgError, ValueError) as err:
             raise DynamicsError(str(err)) from err
         W = (J @ X[:, 1:]).tolist()
@@ -1658,9 +1838,31 @@ class ReferenceModel:
         return y_out, np.array([self.mu * dx * lam_n, self.mu * dy * lam_n, lam_n]), slide
 
     def guards(self, y, mode: int, fs=None) -> np.ndarray:
-        """All the guard values (`core.N_GUARDS`; see `guard`)."""
+        """The guard values of every guard slot (`core.N_GUARDS`; see `guard`).
+
+        A slide's Coulomb slots are the last three.
+        """
         fs = self._law(y, mode, fs)
-        return np.array([self.guard(y, mode, k, fs) for k in range(_N_GUARDS)])
+        return np.array([self.guard(y, mode, k, fs) for k in range(_N_ALL)])
+
+    def slot_guard(self, y, mode: int, k: int, fs=None) -> float:
+        """Guard `_G_SLOT` + k: Coulomb slot k of a slide with a finite μ (+1 elsewhere).
+
+        Only with ``friction_model = "coulomb"``, and for a slot with c_k > 0 (one with
+        c_k = 0 always slips with no torque): slipping (σ_k = ±1), σ_k q̇_k (its speed reaches
+        zero: it sticks); stuck, c_k − |τ_k| (its holding torque reaches c_k: it breaks away).
+        ``fs`` as in `kkt` (the slide's state with the slots' σ).
+        """
+        if not (mode >= _SLIDE and self.slide_slots):
+            return 1.0
+        c = self.slot_coef[k]
+        if not c > 0.0:
+            return 1.0
+        fs = self._law(y, mode, fs)
+        sk = fs[3 + k]
+        if sk != 0.0:
+            return sk * float(y[4 + slot_index(geometry(mode), k)])
+        return c - abs(float(self.holding_forces(y, mode, fs)[k]))
 
     def energy(self, y, mode: int) -> float:
         """Total mechanical energy T + V (J)."""
@@ -1864,7 +2066,7 @@ class _Integrator:
         return expand
 
     def _events(self, mode, fs, t0, g0, expand, watches=True):
-        """The terminal guards 0..6, then the watches of `_watches` (non-terminal).
+        """The terminal guards (`_N_ALL`), then the watches of `_watches` (non-terminal).
 
         ``g0`` are the guards at the start t0. One that is exactly 0 there (the state was
         just put on it by a switch) reads +1 at t0: it counts as crossed only where it ends a
@@ -1875,7 +2077,7 @@ class _Integrator:
         """
         model = self.model
         events = []
-        for k in range(_N_GUARDS):
+        for k in range(_N_ALL):
 
             def ev(t, z, k=k, on=g0[k] == 0.0):
                 if on and t == t0:
@@ -1914,8 +2116,9 @@ class _Integrator:
         (guard 5 = |v_t| − SLOW_HYSTERESIS · slow_slip_speed rises with |v_t|), slow,
         −|v_t|² (guard 6 = slow_slip_speed − |v_t| falls with |v_t|). In single and
         double support with Coulomb friction, fs·v̇ of each slipping slot (v̇ = θ̈1, θ̈2 or ψ̈
-        in ds). Each watch is (guard index, function of the full state, direction of the zero
-        crossing at a minimum); `_missed` reads them after the integration.
+        in ds); likewise σ_k q̈_k of each slipping Coulomb slot of a slide (guard
+        `_G_SLOT` + k). Each watch is (guard index, function of the full state, direction of
+        the zero crossing at a minimum); `_missed` reads them after the integration.
         """
         model = self.model
         out = []
@@ -1956,6 +2159,16 @@ class _Integrator:
                     return (fun(y + d) - fun(y - d)) / (2.0 * _RATE_STEP)
 
                 out.append((k, rate, 1.0))
+            if model.slide_slots:  # the slide's slipping Coulomb slots: σ_k q̈_k
+                geo = geometry(mode)
+                for k in range(_N_SLOTS):
+                    j = 4 + slot_index(geo, k)
+                    if fs[3 + k] != 0.0 and model.slot_coef[k] > 0.0:
+
+                        def slot_watch(t, y, k=k, j=j):
+                            return fs[3 + k] * model.derivative(y, mode, fs)[j]
+
+                        out.append((_G_SLOT + k, slot_watch, 1.0))
             return out
         coef = model.coef(mode)
         for k in range(_N_SLOTS):
@@ -1995,8 +2208,8 @@ class _Integrator:
         best = None
         watches = self._watches(mode, fs)
         for w, (k, _, _) in enumerate(watches):
-            te = sol.t_events[_N_GUARDS + w]
-            for tm, ym in zip(te, sol.y_events[_N_GUARDS + w], strict=True):
+            te = sol.t_events[_N_ALL + w]
+            for tm, ym in zip(te, sol.y_events[_N_ALL + w], strict=True):
                 if best is not None and tm >= best[0]:
                     break
                 if self.model.guard(expand(ym), mode, k, fs) > 0.0:
@@ -2199,7 +2412,7 @@ class _Integrator:
                     t = float(sol.t[-1])
                     # the guard that fired first (solve_ivp stops at the earliest terminal root)
                     kev = min(
-                        (k for k in range(_N_GUARDS) if sol.t_events[k].size),
+                        (k for k in range(_N_ALL) if sol.t_events[k].size),
                         key=lambda k: sol.t_events[k][0],
                     )
                 t_past = self._past(sol, t, kev, mode, fs, expand)
@@ -2234,12 +2447,15 @@ class _Integrator:
         """The friction state at the start of a call: sliding with a finite μ the carried one.
 
         A slide goes on in the carried state (s0_x, s0_y, phase) `slip`; with no carried s0
-        ((0, 0)) it takes its state by the start rule (`ReferenceModel.slide_start`); every
+        ((0, 0)) it takes its state by the start rule (`ReferenceModel.slide_state`); every
         other state its friction state from the velocities (`ReferenceModel.friction_state`).
+        With Coulomb friction a slide's slots are not carried: they are initialised from the
+        velocities at y (stuck where a slot's speed is exactly zero), then the release rule.
         """
         s0 = self.slip
         if mode >= _SLIDE and self.model.cone and (s0[0] != 0.0 or s0[1] != 0.0):
-            return (float(s0[0]), float(s0[1]), float(s0[2]))
+            head = (float(s0[0]), float(s0[1]), float(s0[2]))
+            return self.model.slide_state(y, mode, head)  # with Coulomb slots: from y
         return self.model.friction_state(y, mode)
 
     def _rest(self, y, mode, t, t_stop):
@@ -2305,10 +2521,10 @@ class _Integrator:
             self._use_coil(self.coil)
             return None
         kev = min(
-            (k for k in range(_N_GUARDS + 1) if sol.t_events[k].size),
+            (k for k in range(_N_ALL + 1) if sol.t_events[k].size),
             key=lambda k: sol.t_events[k][0],
         )
-        if kev == _N_GUARDS:  # the field has settled: the rest holds to t_stop
+        if kev == _N_ALL:  # the field has settled: the rest holds to t_stop
             self.coil = sol.y[:, -1].copy()
             if t_stop > t_new:
                 self._coast(t_new, t_stop)
@@ -2386,15 +2602,16 @@ class _Integrator:
 
         With a finite μ and a sticking impulse outside the cone, `ReferenceModel.
         sliding_impact` from (y_pre, mode) replaces it and the slide's state is set by the
-        start rule (`ReferenceModel.slide_start`: the direction of the slip after the impact,
-        fast or slow by its speed, where it exceeds SLIP_STOP).
+        start rule (`ReferenceModel.slide_state`: the direction of the slip after the impact,
+        fast or slow by its speed, where it exceeds SLIP_STOP; the Coulomb slots from the
+        velocities after the impact).
         Returns (y⁺, Λ, new contact state, the slide's state or None).
         """
         model = self.model
         if not model.cone or model.in_cone(lam):
             return y_new, lam, target, None
         y_new, lam, slide = model.sliding_impact(y_pre, mode, target, lam)
-        return y_new, lam, slide, model.slide_start(y_new, slide)
+        return y_new, lam, slide, model.slide_state(y_new, slide)
 
     def _note_impact(self, y_new, mode_new, lam):
         """Keep the multipliers Λ of an impact map and their sum."""
@@ -2442,7 +2659,13 @@ class _Integrator:
         switch onto
         single support whose sticking impulse leaves the cone is a sliding impact
         (`_cone_impact`). Every new slide state (an edge switch of a slide too) takes its
-        state by the start rule.
+        state by the start rule. With Coulomb friction the slide's state carries its slots'
+        σ: a new slide initialises them from the velocities (a slide from rolling keeps the
+        rolling state's stuck slots, which have zero speed, where they hold; `ReferenceModel.
+        slide_state`); a change of phase or a re-aim keeps them; a slot guard of the slide
+        (`_G_SLOT` + k) sticks a slipping slot whose speed reached zero (its speed set to
+        exactly zero) or lets a stuck one whose |τ_k| reached c_k slip with −sgn(τ_k), and then
+        applies the release rule (`ReferenceModel.slide_release`), EV_FRICTION.
         """
         model = self.model
         new_mode = mode
@@ -2462,6 +2685,21 @@ class _Integrator:
             ev = core.EV_TOUCHDOWN
         elif kev == _G_TIP:
             return core.EV_FALL, mode  # the centre of mass passed over the outer edge
+        elif mode >= _SLIDE and kev >= _G_SLOT:
+            # a Coulomb slot of the slide: a slipping one whose speed reached zero sticks (its
+            # speed exactly zero), a stuck one whose holding torque reached c_k breaks away
+            # with −sgn(τ_k); then the release rule, under the slide's (s0, phase)
+            kf = kev - _G_SLOT
+            slots = list(self.fs[3:])
+            if slots[kf] != 0.0:
+                y[4 + slot_index(geo, kf)] = 0.0
+                slots[kf] = 0.0
+            else:
+                tau = model.holding_forces(y, mode, self.fs)
+                slots[kf] = -1.0 if tau[kf] > 0.0 else 1.0
+            slip = model.slide_release(y, mode, tuple(self.fs[:3]), slots)
+            self.friction_events += 1
+            ev = core.EV_FRICTION
         elif mode >= _SLIDE and kev == 3:
             # λ reached zero: into flight with q, q̇ continuous
             model.take_off(y, mode)
@@ -2480,7 +2718,7 @@ class _Integrator:
             else:
                 phase = 1.0 if kev == 5 else (0.0 if kev == 4 else None)
             if phase is not None and speed > 0.0:
-                slip = (vx / speed, vy / speed, phase)
+                slip = (vx / speed, vy / speed, phase) + tuple(self.fs[3:])  # the slots go on
                 self.friction_events += 1
                 ev = core.EV_FRICTION
             else:
@@ -2504,7 +2742,7 @@ class _Integrator:
         elif kev == _G_CONE:
             # the rolling contact's force left the friction cone: it slides from rest
             new_mode = model.slide_from_rolling(y, mode)
-            slip = model.slide_start(y, new_mode)
+            slip = model.slide_state(y, new_mode)  # the rolling state's stuck slots, if they hold
             ev = core.EV_SLIDE
         elif kev >= 4:
             # Coulomb friction: a slipping slot reached zero velocity (it sticks, with its
@@ -2682,7 +2920,8 @@ class ReferenceRobot:
         follows it from `coil` through the first-order lag. A stance switch keeps its
         multipliers Λ in `multipliers`. With a finite μ a slide's state (s0 and its phase) is
         carried from call to call in `slip` (cleared where the call ends off a slide; a slip
-        of two values is the s0 of a fast slide).
+        of two values is the s0 of a fast slide); its Coulomb slots are not: each call takes
+        them from the velocities (`ReferenceModel.slide_state`).
         """
         integ = self.integ
         integ.command(P_m, phi_m, psi_m)
@@ -2690,7 +2929,7 @@ class ReferenceRobot:
         integ.slip = (s[0], s[1], s[2] if len(s) > 2 else 0.0)
         ev, self.mode, self.t = integ.advance(self.y, self.mode, self.t, t_stop)
         if integ.model.cone and self.mode >= _SLIDE:
-            self.slip = np.array(integ.fs, dtype=float)
+            self.slip = np.array(integ.fs[:3], dtype=float)  # s0, phase (not the slots)
         else:
             self.slip = np.zeros(3)
         if ev in (core.EV_IMPACT, core.EV_DS_ENTER):
@@ -2858,9 +3097,10 @@ def contact_forces(params, slope: float, Y, modes, B) -> np.ndarray:
     frame, N·m); the friction state from the velocities (`ReferenceModel.friction_state`);
     in double support the total of both contacts (`ReferenceModel.contact_force`), in flight
     0, sliding (0, 0, λ) with μ = inf and (−μ λ d, λ) with a finite μ (d the friction
-    direction of the start rule's state at the sample, `ReferenceModel.slide_start`: against
-    the slip above slow_slip_speed, the slow direction below). nan where the dynamics
-    fail. The reference's form of `bigfoot_gym.sim.core.contact_forces`.
+    direction of the start rule's state at the sample, `ReferenceModel.slide_state`: against
+    the slip above slow_slip_speed, the slow direction below; with Coulomb friction the
+    slide's slots from the velocities at the sample). nan where the dynamics fail. The
+    reference's form of `bigfoot_gym.sim.core.contact_forces`.
     """
     model = ReferenceModel(params, slope)
     F = np.full((len(Y), 3), np.nan)
