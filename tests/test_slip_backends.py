@@ -224,3 +224,35 @@ def test_backends_go_on_from_a_former_stick_slip_paradox_alike():
     t_ref = np.array([t for _, t in out[1]])
     np.testing.assert_allclose(t_ref, t_fast, rtol=0.0, atol=1e-7)
     assert st.solver[core.S_STICKS] == robot.integ.sticks == 0  # no stick chatter
+
+
+# ----------------------------------------------------------------------------- a new field
+def test_a_slide_carried_into_a_field_against_its_slip_sticks_at_once():
+    """The slow slide from rest of `_rest_start` (1 ms, slipping at about 0.5 mm/s), then a
+    field (P_m = 1, φ_m = 45°, ψ_m = −60°) under which its consistent friction direction
+    points against the slip: on both backends the foot sticks at once (a friction along that
+    direction would drive the slip, with positive power), and the events after it agree."""
+    y0, slope, need = _rest_start()
+    p = _with(0.9 * need)
+    field = (1.0, math.radians(45.0), math.radians(-60.0))
+    st = Stepper(p, slope)
+    st.mask |= core.STOP_FLIGHT | core.STOP_FRICTION
+    st.set_state(y0, core.MODE_A)
+    robot = make_robot(p, slope, y0, core.MODE_A)
+    robot.mask |= core.STOP_FLIGHT | core.STOP_FRICTION
+    assert st.advance(0.2) == robot.advance(0.2, 0.0, 0.0, 0.0) == "slide"
+    while st.t < 1e-3:
+        st.advance(1e-3)
+    while robot.t < 1e-3:
+        robot.advance(1e-3, 0.0, 0.0, 0.0)
+    assert st.mode == robot.mode == core.MODE_SA
+    assert st.solver[core.S_SLIP + 2] == robot.slip[2] == 1.0  # slow
+    out = []
+    for adv, now in (
+        (lambda: st.advance(2e-3, *field), lambda: st.t),
+        (lambda: robot.advance(2e-3, *field), lambda: robot.t),
+    ):
+        out.append([(adv(), now()) for _ in range(4)])
+    assert out[0][0] == out[1][0] == ("stick", 1e-3)
+    assert [e for e, _ in out[0]] == [e for e, _ in out[1]]
+    np.testing.assert_allclose([t for _, t in out[1]], [t for _, t in out[0]], rtol=0, atol=1e-9)

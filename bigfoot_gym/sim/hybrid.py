@@ -112,6 +112,7 @@ from bigfoot_gym.sim.layout import (
     S_T_IMPACT,
     S_T_LIFT,
     S_T_STICK,
+    SLIP_STOP,
     STICK_CHATTER,
     STOP_DS,
     STOP_EDGE,
@@ -372,8 +373,10 @@ def violated(g, mode, NT, p):
     support a foot whose roll acceleration points out of it (g0 or g1 <= 0; the more negative
     first) or a pitch margin below 0; in single support any guard below 0 (a normal force
     below 0 lifts the foot). A guard exactly at 0 is left to the step (`first_event`): it
-    counts where it goes on below 0. The slip guards of a slide with friction are left to
-    the step too: they start at 0, up to roundoff.
+    counts where it goes on below 0. The slip guards of a slide with friction (m/s) count
+    only below −SLIP_STOP: a slide that starts from rest starts them at 0, up to roundoff,
+    but one carried into a new field can find its slip already against its new friction
+    direction (g4 < 0: it sticks at once, instead of a friction that would drive the slip).
     """
     if mode == MODE_DS:
         if g[0] <= 0.0 or g[1] <= 0.0:
@@ -385,7 +388,7 @@ def violated(g, mode, NT, p):
     slipping = is_slide(mode) and p[P_mu] < math.inf
     for k in range(N_GUARDS):
         if g[k] < 0.0 and NT[k] >= 0:
-            if slipping and k >= G_FRICTION and k <= G_FRICTION + 2:
+            if slipping and k >= G_FRICTION and k <= G_FRICTION + 2 and g[k] >= -SLIP_STOP:
                 continue  # the slip guards start at 0 (up to roundoff) as the slide starts
             return k
     return -1

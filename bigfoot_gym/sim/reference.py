@@ -2237,16 +2237,17 @@ class _Integrator:
         whose roll acceleration points out (g0 or g1 <= 0, the more negative first) or a pitch
         margin below 0; elsewhere any guard below 0 (a normal force below 0: the foot lifts;
         a gap below 0 in flight: it touches down). The slip guards 4..6 of a slide with a
-        finite μ are left to the integration: the slip along the friction direction starts at
-        0 from rest, at |v_t| after a re-aim or a turn to fast and near it after a turn to slow
-        (d is then the root nearest s0 = v_t / |v_t|), the speed margins away from 0; they
-        count only where they cross zero within a step.
+        finite μ (m/s) count only below −SLIP_STOP: the slip along the friction direction
+        starts at 0 from rest, at |v_t| after a re-aim or a turn to fast and near it after a
+        turn to slow (d is then the root nearest s0 = v_t / |v_t|), the speed margins away
+        from 0; but a slide carried into a new field can find its slip against the new
+        friction direction (g4 well below 0), and then it sticks at once.
         """
         if mode == _DS and (g[0] <= 0.0 or g[1] <= 0.0):
             return 0 if g[0] <= g[1] else 1
         below = g < 0.0
         if mode >= _SLIDE and self.model.cone:
-            below[4:7] = False
+            below[4:7] = g[4:7] < -core.SLIP_STOP
         below = np.flatnonzero(below)
         return int(below[0]) if below.size else -1
 
