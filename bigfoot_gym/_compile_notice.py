@@ -25,7 +25,7 @@ from typing import TextIO
 #: Empty-cache compile time (s) of the kernels behind an entry point, on the standard machine
 #: of ``docs/PERFORMANCE.md``; any other kernel of the package counts `DEFAULT_SECONDS`.
 COMPILE_SECONDS = {
-    "bigfoot_gym.sim.hybrid.advance": 45.0,
+    "bigfoot_gym.sim.hybrid.advance": 125.0,
     "bigfoot_gym.envs._kernels.env_step": 7.0,
 }
 DEFAULT_SECONDS = 5.0
