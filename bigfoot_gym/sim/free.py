@@ -395,7 +395,10 @@ SCAN_STEPS = 90
 
 @njit(cache=True)
 def _bisect(W, a0, mu, lo, hi, clo):
-    """The root of a_t × s on [lo, hi] (c(lo) = clo and c(hi) of opposite signs), bisected."""
+    """The angle of the root of a_t × s on [lo, hi], bisected.
+
+    c(lo) = clo and c(hi) have opposite signs (or c(hi) is 0).
+    """
     for _ in range(60):
         mid = 0.5 * (lo + hi)
         cm, _, _ = _turn(W, a0, mu, mid)
@@ -404,8 +407,7 @@ def _bisect(W, a0, mu, lo, hi, clo):
             clo = cm
         else:
             hi = mid
-    th = 0.5 * (lo + hi)
-    return math.cos(th), math.sin(th)
+    return 0.5 * (lo + hi)
 
 
 @njit(cache=True)
@@ -430,12 +432,14 @@ def slow_direction(W, a0, mu, gx, gy):
         hi = th0 + k * SCAN_STEP
         ch, _, _ = _turn(W, a0, mu, hi)
         if (ch <= 0.0) != (cp <= 0.0) or ch == 0.0:
-            return _bisect(W, a0, mu, hi - SCAN_STEP, hi, cp)
+            th = _bisect(W, a0, mu, hi - SCAN_STEP, hi, cp)
+            return math.cos(th), math.sin(th)
         cp = ch
         lo = th0 - k * SCAN_STEP
         cl, _, _ = _turn(W, a0, mu, lo)
         if (cl <= 0.0) != (cm <= 0.0) or cl == 0.0:
-            return _bisect(W, a0, mu, lo + SCAN_STEP, lo, cm)
+            th = _bisect(W, a0, mu, lo + SCAN_STEP, lo, cm)
+            return math.cos(th), math.sin(th)
         cm = cl
     return gx, gy
 
@@ -462,18 +466,7 @@ def consistent_slip(W, a0, mu, gx, gy):
         th1 = th0 + 2.0 * math.pi * k / n
         c1, _, _ = _turn(W, a0, mu, th1)
         if (c0 <= 0.0) != (c1 <= 0.0) or c1 == 0.0:
-            lo = th1 - 2.0 * math.pi / n
-            hi = th1
-            clo = c0
-            for _ in range(60):
-                mid = 0.5 * (lo + hi)
-                cm, _, _ = _turn(W, a0, mu, mid)
-                if (cm <= 0.0) == (clo <= 0.0):
-                    lo = mid
-                    clo = cm
-                else:
-                    hi = mid
-            th = 0.5 * (lo + hi)
+            th = _bisect(W, a0, mu, th1 - 2.0 * math.pi / n, th1, c0)
             _, along, lam = _turn(W, a0, mu, th)
             if along > 0.0 and lam > 0.0:
                 sx = math.cos(th)

@@ -1539,27 +1539,28 @@ class ReferenceModel:
         c0 = cross(th0)
         if c0 == 0.0:
             return (math.cos(th0), math.sin(th0))
-        c_up = c_dn = c0  # c at the near ends of the next brackets above and below θ0
+        c_near = {1.0: c0, -1.0: c0}  # c at the near ends of the next brackets above and below θ0
         root = None
         for k in range(1, _SLOW_BRACKETS + 1):
-            near, far = th0 + (k - 1) * _SLOW_STEP, th0 + k * _SLOW_STEP
-            c_far = cross(far)
-            if c_far == 0.0:
-                root = far
+            for side in (1.0, -1.0):  # above θ0 first, then below
+                near, far = th0 + side * (k - 1) * _SLOW_STEP, th0 + side * k * _SLOW_STEP
+                c_far = cross(far)
+                if c_far == 0.0:
+                    root = far
+                elif (c_near[side] < 0.0) != (c_far < 0.0):
+                    root = brentq(
+                        cross,
+                        min(near, far),
+                        max(near, far),
+                        xtol=1e-15,
+                        rtol=4.0 * _EPS,
+                        maxiter=200,
+                    )
+                if root is not None:
+                    break
+                c_near[side] = c_far
+            if root is not None:
                 break
-            if (c_up < 0.0) != (c_far < 0.0):
-                root = brentq(cross, near, far, xtol=1e-15, rtol=4.0 * _EPS, maxiter=200)
-                break
-            c_up = c_far
-            near, far = th0 - (k - 1) * _SLOW_STEP, th0 - k * _SLOW_STEP
-            c_far = cross(far)
-            if c_far == 0.0:
-                root = far
-                break
-            if (c_dn < 0.0) != (c_far < 0.0):
-                root = brentq(cross, far, near, xtol=1e-15, rtol=4.0 * _EPS, maxiter=200)
-                break
-            c_dn = c_far
         if root is None:
             return (float(s0[0]), float(s0[1]))
         return (math.cos(root), math.sin(root))
