@@ -37,6 +37,7 @@ def main() -> None:
             env_speed.uniform_random(),
             env_speed.camera(),
             env_speed.profiles(),
+            env_speed.uniform_random(episodes=20, profile="prototype"),
         )
     )
     vec = vector_speed.run()
