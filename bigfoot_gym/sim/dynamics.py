@@ -101,10 +101,7 @@ def rhs(y, mode, p, beta, b, w, dy):
         fs[:] = 0.0
         if mode > MODE_FLIGHT and p[P_mu] < math.inf:
             friction_init(y, mode, p, beta, b, w, fs)
-            for _ in range(4):
-                slip_start(y, mode, p, beta, b, w, fs)
-                if not slide_release(y, mode, p, beta, b, w, fs):
-                    break
+            slide_begin(y, mode, p, beta, b, w, fs)
         return deriv_free(y, mode, p, beta, b, w, dy, fs)
     for i in range(N_YC, N_Y):
         dy[i] = 0.0
@@ -126,6 +123,22 @@ def rhs(y, mode, p, beta, b, w, dy):
         if not math.isfinite(dy[i]):
             return False
     return True
+
+
+@njit(cache=True)
+def slide_begin(y, mode, p, beta, b, w, fs):
+    """A slide with a finite ``mu`` starts at y: its direction state and the slots that hold.
+
+    Its reference direction and phase come from `slip_start`; under the Coulomb law its slots
+    that cannot hold are released (`free.slide_release`; fs[FS_SLOT:] from the velocities
+    first, `friction.friction_init`). The start direction and the slots that hold decide
+    each other: the direction is found again after a release, until both agree (at most four
+    rounds).
+    """
+    for _ in range(4):
+        slip_start(y, mode, p, beta, b, w, fs)
+        if not slide_release(y, mode, p, beta, b, w, fs):
+            return
 
 
 @njit(cache=True)

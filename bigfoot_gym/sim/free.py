@@ -67,6 +67,7 @@ from bigfoot_gym.sim.layout import (
     W_Q,
     W_QD,
     W_QDD,
+    W_SLIDE_DIR,
 )
 from bigfoot_gym.sim.linalg import cholesky_apply, cholesky_factor
 
@@ -207,12 +208,10 @@ def deriv_free(y, mode, p, beta, b, w, out, fs):
     sv = w[W_FL_SAVE[0] : W_FL_SAVE[1]]
     friction = mode != MODE_FLIGHT and p[P_mu] < math.inf
     if friction and fs[2] != 0.0:
-        # slow: along the slide's consistent direction nearest s0, from W and a0
-        W = np.empty((3, 3))
-        a0 = np.empty(3)
-        if not contact_operator(y, mode, p, beta, b, w, W, a0, fs):
+        # slow: along the slide's consistent direction nearest s0 (M, J, x as below)
+        ok, dx, dy = _slow_direction_at(y, mode, p, beta, b, w, fs)
+        if not ok:
             return False
-        dx, dy = slow_direction(W, a0, p[P_mu], fs[0], fs[1])
     else:
         if not _free_accel(y, mode, p, beta, b, q, qd, J, M, f, x, fs, sv):
             return False
@@ -242,6 +241,9 @@ def deriv_free(y, mode, p, beta, b, w, out, fs):
             x[j] += lam * z[j]
         if coulomb_slide(mode, p):
             _hold_torques(mode, p, fs, sv, x, lam, -dx, -dy, w)
+        if friction:
+            w[W_SLIDE_DIR[0]] = dx
+            w[W_SLIDE_DIR[0] + 1] = dy
     s = 0.0
     for i in range(7):
         w[_QDD + i] = x[i]
@@ -481,27 +483,40 @@ def consistent_slip(W, a0, mu, gx, gy):
 
 
 @njit(cache=True)
+def _slow_direction_at(y, mode, p, beta, b, w, fs):
+    """(ok, d_x, d_y): `slow_direction` of the slide at y from its s0 (fs[0], fs[1]).
+
+    Leaves the contact's system in the scratch region of `deriv_free` (`contact_operator`)
+    and overwrites W_Q, W_QD; ok False (and s0) where its mass matrix fails.
+    """
+    W = np.empty((3, 3))
+    a0 = np.empty(3)
+    if not contact_operator(y, mode, p, beta, b, w, W, a0, fs):
+        return False, fs[0], fs[1]
+    dx, dy = slow_direction(W, a0, p[P_mu], fs[0], fs[1])
+    return True, dx, dy
+
+
+@njit(cache=True)
 def slow_direction_at(y, mode, p, beta, b, w, fs):
     """`slow_direction` of the slide at y from its s0 (fs[0], fs[1]); s0 where M fails.
 
     Overwrites the scratch region of `deriv_free` and W_Q, W_QD.
     """
-    W = np.empty((3, 3))
-    a0 = np.empty(3)
-    if not contact_operator(y, mode, p, beta, b, w, W, a0, fs):
-        return fs[0], fs[1]
-    return slow_direction(W, a0, p[P_mu], fs[0], fs[1])
+    _, dx, dy = _slow_direction_at(y, mode, p, beta, b, w, fs)
+    return dx, dy
 
 
 @njit(cache=True)
-def slip_guards(y, mode, p, beta, b, w, fs, g):
+def slip_guards(y, mode, p, beta, b, w, fs, g, fresh):
     """The slip guards g4..g6 of a slide with friction (m/s; see `guards.guards`).
 
-    Slow (fs[2] = 1): g4 = v_t · d, d = `slow_direction_at` (the slip along the friction
-    direction stops: the foot sticks), g5 = +1, g6 = ``slow_slip_speed`` − |v_t| (it turns
-    fast). Fast (fs[2] = 0): g4 = v_t · s0 (the slip turned 90° from s0: s0 follows it), g5 =
-    |v_t| − SLOW_HYSTERESIS ``slow_slip_speed`` (it turns slow), g6 = +1. Overwrites W_Q,
-    W_QD and the scratch region of `deriv_free`.
+    Slow (fs[2] = 1): g4 = v_t · d, d the friction direction at y (the slip along it stops:
+    the foot sticks), g5 = +1, g6 = ``slow_slip_speed`` − |v_t| (it turns fast). Fast (fs[2]
+    = 0): g4 = v_t · s0 (the slip turned 90° from s0: s0 follows it), g5 = |v_t| −
+    SLOW_HYSTERESIS ``slow_slip_speed`` (it turns slow), g6 = +1. ``fresh``: the last
+    derivative evaluation was at y, and d is its W_SLIDE_DIR; else d = `slow_direction_at`.
+    Overwrites W_Q, W_QD and the scratch region of `deriv_free`.
     """
     q = w[W_Q[0] : W_Q[1]]
     qd = w[W_QD[0] : W_QD[1]]
@@ -510,7 +525,11 @@ def slip_guards(y, mode, p, beta, b, w, fs, g):
     vx, vy = slip_velocity(J, qd)
     v = math.sqrt(vx * vx + vy * vy)
     if fs[2] != 0.0:
-        dx, dy = slow_direction_at(y, mode, p, beta, b, w, fs)
+        if fresh:
+            dx = w[W_SLIDE_DIR[0]]
+            dy = w[W_SLIDE_DIR[0] + 1]
+        else:
+            dx, dy = slow_direction_at(y, mode, p, beta, b, w, fs)
         g[4] = vx * dx + vy * dy
         g[5] = 1.0
         g[6] = p[P_slow_slip_speed] - v

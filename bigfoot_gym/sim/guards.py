@@ -507,7 +507,7 @@ def _free_guards(y, mode, p, beta, b, w, g, need_force, fs):
                 g[G_SLOT + k] = c - abs(w[W_HOLD[0] + k])
     if friction:
         # kinetic friction: the slip stops or turns, the slide turns fast or slow
-        slip_guards(y, mode, p, beta, b, w, fs, g)
+        slip_guards(y, mode, p, beta, b, w, fs, g, need_force > 0)
         return
     if need_force == 0:
         return

@@ -15,7 +15,7 @@ from numba import njit
 
 from bigfoot_gym.model.params import P_k_m, P_mu
 from bigfoot_gym.sim.contacts import friction_ratio, note_impulse, note_mode, note_step
-from bigfoot_gym.sim.dynamics import rhs_row, slip_start
+from bigfoot_gym.sim.dynamics import rhs_row, slide_begin
 from bigfoot_gym.sim.field import coil_after, field_at, field_record
 from bigfoot_gym.sim.free import deriv_free, lift_off, slide_release, slip_speed, take_off
 from bigfoot_gym.sim.friction import (
@@ -418,16 +418,12 @@ def begin_segment(y, old_mode, mode, p, beta, b, state, w, fs, K, g, LT, NT):
 def _slip_begin(y, mode, p, beta, b, w, fs, state):
     """A slide with a finite ``mu`` starts: its reference direction into fs and ``state``.
 
-    Under the Coulomb law its slots that cannot hold are released (`free.slide_release`)
-    and the direction found again, until both agree. Every other state clears the carried
+    Under the Coulomb law its slots that cannot hold are released and the direction found
+    again, until both agree (`dynamics.slide_begin`). Every other state clears the carried
     direction (S_SLIP).
     """
     if is_slide(mode) and p[P_mu] < math.inf:
-        # under the Coulomb law the start direction and the slots that hold decide each other
-        for _ in range(4):
-            slip_start(y, mode, p, beta, b, w, fs)
-            if not slide_release(y, mode, p, beta, b, w, fs):
-                break
+        slide_begin(y, mode, p, beta, b, w, fs)
         for i in range(3):
             state[S_SLIP + i] = fs[i]
     else:

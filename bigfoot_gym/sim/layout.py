@@ -148,6 +148,7 @@ __all__ = [
     "W_FREE_IDX",
     "W_FREE_X",
     "W_HOLD",
+    "W_SLIDE_DIR",
     "W_IMPULSE",
     "W_MASS",
     "W_MQD",
@@ -503,10 +504,19 @@ def make_opts(
 #: robot, `bigfoot_gym.sim.impact.impact_project`).
 W_QDD = (0, 7)
 W_QD = (7, 14)
+#: (sliding with a finite ``mu``: the friction direction d of the last derivative evaluation)
+W_SLIDE_DIR = (14, 16)
 W_Q = (16, 23)
 W_HOLD = (36, 39)
 W_IMPULSE = (253, 256)
-W_RESULTS = {"W_QDD": W_QDD, "W_QD": W_QD, "W_Q": W_Q, "W_HOLD": W_HOLD, "W_IMPULSE": W_IMPULSE}
+W_RESULTS = {
+    "W_QDD": W_QDD,
+    "W_QD": W_QD,
+    "W_SLIDE_DIR": W_SLIDE_DIR,
+    "W_Q": W_Q,
+    "W_HOLD": W_HOLD,
+    "W_IMPULSE": W_IMPULSE,
+}
 #: scratch of the Coulomb solve (`bigfoot_gym.sim.friction.deriv_coulomb`)
 W_STUCK = (28, 32)
 W_SYS_A = (40, 56)
