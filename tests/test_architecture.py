@@ -112,7 +112,7 @@ def test_one_kernels_scratch_regions_do_not_overlap(kernel):
 
 def test_solver_state_slots_are_distinct_and_inside_the_state():
     slots = {n: getattr(layout, n) for n in dir(layout) if n.startswith("S_")}
-    width = {"S_IMPULSE": 3, "S_COIL": 3, "S_SLIP": 3}  # vectors of slots
+    width = {"S_IMPULSE": 3, "S_COIL": 3, "S_SLIP": 6}  # vectors of slots
     taken = [i for n, k in slots.items() for i in range(k, k + width.get(n, 1))]
     assert sorted(taken) == list(range(layout.N_SOLVER)), slots
     assert layout.new_solver_state().shape == (layout.N_SOLVER,)

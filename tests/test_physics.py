@@ -67,7 +67,9 @@ def mirror(y):
 def _mirror_name(name: str) -> str:
     """The contact state's name under the A <-> B mirror (a <-> b, c <-> d, e <-> f)."""
     swap = {"a": "b", "b": "a", "c": "d", "d": "c", "e": "f", "f": "e"}
-    return name[:-1] + swap[name[-1]] if name[-1] in swap else name
+    if len(name) == 1 or name.startswith("slide_"):
+        return name[:-1] + swap[name[-1]]
+    return name  # ds, flight, ds_slide: their own mirror images
 
 
 #: The mirror image of each contact state code (by name, so it holds for every numbering).

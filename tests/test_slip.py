@@ -23,7 +23,7 @@ from bigfoot_gym.sim.stepper import Stepper
 from tests.test_flight import assert_mirror_images
 
 P0 = BigFootParams()
-SLIDES = tuple(range(core.MODE_SA, core.N_MODES))
+SLIDES = tuple(range(core.MODE_SA, core.MODE_DSS))
 ROLLING = (core.MODE_A, core.MODE_B, core.MODE_C, core.MODE_D)
 
 

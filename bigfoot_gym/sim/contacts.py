@@ -16,6 +16,7 @@ from numba import njit
 
 from bigfoot_gym.sim.layout import (
     MODE_DS,
+    MODE_DSS,
     MODE_FLIGHT,
     S_AIRTIME,
     S_IMPULSE,
@@ -66,7 +67,7 @@ def friction_ratio(w, mode):
     Valid right after `guards` with need_force 2 at the state in question.
     """
     N = w[_FORCE + 2]
-    if mode == MODE_DS or mode == MODE_FLIGHT or not N > 0.0:
+    if mode == MODE_DS or mode == MODE_FLIGHT or mode == MODE_DSS or not N > 0.0:
         return math.nan
     return math.sqrt(w[_FORCE] * w[_FORCE] + w[_FORCE + 1] * w[_FORCE + 1]) / N
 
@@ -82,10 +83,10 @@ def note_step(state, mode, N, ratio):
     """An accepted step ended in ``mode`` with normal force N (N) and |F_t| / N = ``ratio``.
 
     N and the ratio count in single support and sliding only (in double support N is not
-    computed, in flight there is none).
+    computed, in flight there is none; on both feet, sliding, it is two).
     """
     note_mode(state, mode)
-    if mode != MODE_DS and mode != MODE_FLIGHT:
+    if mode != MODE_DS and mode != MODE_FLIGHT and mode != MODE_DSS:
         if N < state[S_N_MIN]:
             state[S_N_MIN] = N
         if ratio > state[S_RATIO_MAX]:

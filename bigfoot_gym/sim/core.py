@@ -9,6 +9,8 @@ Pure numba functions of arrays (no RNG, no Python objects), each piece in its ow
 | `kinematics` | coordinates, velocity maps and speeds of the contact states |
 | `friction` | the friction laws (regularised tanh, exact Coulomb), joint damping |
 | `dynamics` | the state derivative, the ground force, the energy |
+| `free` | flight and sliding on one foot: the floating base |
+| `ds_slide` | the friction cone of double support, and sliding on both feet |
 | `impact` | the plastic impact map |
 | `guards` | the event functions of each contact state |
 | `integrator` | Dormand–Prince 5(4), dense output, event location |

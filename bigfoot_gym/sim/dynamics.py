@@ -23,6 +23,7 @@ from bigfoot_gym.model.params import (
     P_mu,
     P_slow_slip_speed,
 )
+from bigfoot_gym.sim.ds_slide import dss_begin
 from bigfoot_gym.sim.free import (
     consistent_slip,
     contact_operator,
@@ -34,6 +35,7 @@ from bigfoot_gym.sim.free import (
 from bigfoot_gym.sim.friction import deriv, friction_init
 from bigfoot_gym.sim.kinematics import fill_q, fill_rates
 from bigfoot_gym.sim.layout import (
+    MODE_DSS,
     MODE_FLIGHT,
     N_FS,
     N_Y,
@@ -99,7 +101,12 @@ def rhs(y, mode, p, beta, b, w, dy):
     fs = np.empty(N_FS)
     if mode >= MODE_FLIGHT:
         fs[:] = 0.0
-        if mode > MODE_FLIGHT and p[P_mu] < math.inf:
+        if mode == MODE_DSS:
+            if not p[P_mu] < math.inf:
+                return False  # no slide on both feet without a friction cone
+            friction_init(y, mode, p, beta, b, w, fs)
+            dss_begin(y, p, beta, b, w, fs)
+        elif mode > MODE_FLIGHT and p[P_mu] < math.inf:
             friction_init(y, mode, p, beta, b, w, fs)
             slide_begin(y, mode, p, beta, b, w, fs)
         return deriv_free(y, mode, p, beta, b, w, dy, fs)

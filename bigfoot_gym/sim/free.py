@@ -34,6 +34,7 @@ from numba import njit
 
 from bigfoot_gym._generated import kernels as gk
 from bigfoot_gym.model.params import FRICTION_COULOMB, P_FRICTION_MODEL, P_mu, P_slow_slip_speed
+from bigfoot_gym.sim.ds_slide import deriv_dss
 from bigfoot_gym.sim.field import magnetic_torque
 from bigfoot_gym.sim.friction import forces_tanh, leg_damping, slot_coef, slot_index
 from bigfoot_gym.sim.kinematics import fill_rates, free_rates, normal_row
@@ -53,6 +54,7 @@ from bigfoot_gym.sim.layout import (
     I_X,
     I_Y,
     I_Z,
+    MODE_DSS,
     MODE_FLIGHT,
     MODE_SA,
     N_Y,
@@ -82,7 +84,10 @@ def coulomb_slide(mode, p):
     (fs[FS_SLOT:]).
     """
     return (
-        mode > MODE_FLIGHT and p[P_mu] < math.inf and int(p[P_FRICTION_MODEL]) == FRICTION_COULOMB
+        mode > MODE_FLIGHT
+        and mode < MODE_DSS
+        and p[P_mu] < math.inf
+        and int(p[P_FRICTION_MODEL]) == FRICTION_COULOMB
     )
 
 
@@ -197,7 +202,10 @@ def deriv_free(y, mode, p, beta, b, w, out, fs):
     is the slide's state (`slip_start`): the friction direction d is v_t / |v_t| in the fast
     phase (fs[2] = 0) and `slow_direction` from s0 in the slow one (fs[2] = 1). False also
     where the contact problem has no solution (J_n M⁻¹ Gᵀ <= 0: the Painlevé case).
+    "ds_slide" is `ds_slide.deriv_dss`.
     """
+    if mode == MODE_DSS:
+        return deriv_dss(y, p, beta, b, w, out, fs)
     q = w[W_Q[0] : W_Q[1]]
     qd = w[W_QD[0] : W_QD[1]]
     M = w[W_FL_M[0] : W_FL_M[1]].reshape((7, 7))

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 from bigfoot_gym._generated import kernels as gk
@@ -45,6 +46,7 @@ from bigfoot_gym.sim.layout import (
     I_TH1,
     I_TH2,
     MODE_DS,
+    MODE_DSS,
     MODE_FLIGHT,
     N_FS,
     W_FREE_A,
@@ -345,9 +347,11 @@ def friction_init(y, mode, p, beta, b, w, fs):
         fs[2] = 1.0
         if mode > MODE_FLIGHT and fs.shape[0] >= N_FS:
             # a slide's Coulomb slots (`free.coulomb_slide`), from the velocities; the
-            # slide's start releases those that cannot hold (`free.slide_release`)
+            # slide's start releases those that cannot hold (`free.slide_release`); those
+            # of ds_slide are the slots of ds
+            geo = np.int64(MODE_DS) if mode == MODE_DSS else mode
             for k in range(3):
-                v = y[I_DTH1 + slot_index(mode, k)]
+                v = y[I_DTH1 + slot_index(geo, k)]
                 fs[FS_SLOT + k] = 1.0 if v > 0.0 else (-1.0 if v < 0.0 else 0.0)
         return
     for k in range(3):

@@ -22,6 +22,7 @@ from bigfoot_gym.model.params import (
     P_mu,
     P_pitch_limit,
 )
+from bigfoot_gym.sim.ds_slide import ds_cone_margin, dss_guard_active, dss_guards
 from bigfoot_gym.sim.dynamics import force_from_rates
 from bigfoot_gym.sim.free import coulomb_slide, deriv_free, slip_guards
 from bigfoot_gym.sim.friction import (
@@ -57,9 +58,11 @@ from bigfoot_gym.sim.layout import (
     MODE_C,
     MODE_D,
     MODE_DS,
+    MODE_DSS,
     MODE_E,
     MODE_F,
     MODE_FLIGHT,
+    N_GUARDS,
     N_Y,
     TOUCH_TOL,
     W_DS_FS,
@@ -214,9 +217,22 @@ def guard_lines(mode, k, p, fs, L):
     exactly (`integrator.first_root`). `guards` writes the same lines out for speed;
     `tests/test_events.py` holds the two equal in every state.
     """
+    if mode == MODE_DSS:
+        # ds_slide: the pitch margins, its slipping slots; the rest depend on the dynamics
+        if k == 2 or k == 3:
+            return _pitch_lines(I_TH1 if k == 2 else I_TH2, p, L)
+        if not dss_guard_active(k, p, fs):
+            return -1
+        if k >= G_SLOT and fs[FS_SLOT + k - G_SLOT] != 0.0:
+            L[0, 0] = I_DTH1 + slot_index(np.int64(MODE_DS), k - G_SLOT)
+            L[0, 1] = fs[FS_SLOT + k - G_SLOT]
+            L[0, 2] = 0.0
+            return 1
+        return 0
     if k == G_CONE:
-        # the friction cone of a rolling single-support contact depends on its force
-        return 0 if mode < MODE_DS and p[P_mu] < math.inf else -1
+        # the friction cone of a rolling contact (single or double support) depends on its
+        # force
+        return 0 if mode <= MODE_DS and p[P_mu] < math.inf else -1
     if k == G_TIP:
         # the tipping margin on an outer edge depends on the positions nonlinearly
         st = geometry_of(mode)
@@ -339,12 +355,21 @@ def guards(y, mode, p, beta, b, w, g, need_force, fs):
     g4..g6 of its rolling geometry: σ_k v_k slipping, c_k − |τ_k| stuck, τ_k from
     `free.deriv_free`); +1 elsewhere.
     g7: μ N − |F_t| of a rolling single-support contact with a finite ``mu`` (the friction
-    cone: it starts to slide); +1 elsewhere.
+    cone: it starts to slide), in ds both feet's cone margin with the best split of the
+    lateral force (`ds_slide.ds_cone_margin`: it slides on both feet); +1 elsewhere.
+    ds_slide: `ds_slide.dss_guards`.
     The kinematic guards are the lines of `guard_lines` (written out here for speed).
     ``need_force``: 0 skips the force-based guards (they are then +1), 1 computes them,
     2 takes q̈ from the `rhs` call at y that the caller has just made (single support,
     sliding).
     """
+    if mode == MODE_DSS:
+        for k in range(N_GUARDS):
+            g[k] = 1.0
+        g[2] = p[P_pitch_limit] - abs(y[I_TH1])
+        g[3] = p[P_pitch_limit] - abs(y[I_TH2])
+        dss_guards(y, p, beta, b, w, g, need_force, fs)
+        return
     if mode >= MODE_FLIGHT:
         _free_guards(y, mode, p, beta, b, w, g, need_force, fs)
         return
@@ -374,6 +399,11 @@ def guards(y, mode, p, beta, b, w, g, need_force, fs):
         else:
             g[0] = 1.0
             g[1] = 1.0
+        if p[P_mu] < math.inf and need_force > 0:
+            # both feet's cones, with the best split of the lateral force (last: it
+            # evaluates the dynamics again)
+            m = ds_cone_margin(y, p, beta, b, w, fs)
+            g[G_CONE] = m if math.isfinite(m) else 1.0
         return
     g[3] = 1.0
     coulomb = int(p[P_FRICTION_MODEL]) == FRICTION_COULOMB

@@ -13,8 +13,16 @@ import math
 import numpy as np
 from numba import njit
 
-from bigfoot_gym.model.params import P_k_m, P_mu
+from bigfoot_gym.model.params import P_k_m, P_mu, P_slow_slip_speed
 from bigfoot_gym.sim.contacts import friction_ratio, note_impulse, note_mode, note_step
+from bigfoot_gym.sim.ds_slide import (
+    deriv_dss,
+    dss_begin,
+    dss_enter,
+    dss_release,
+    foot_stick,
+    slips,
+)
 from bigfoot_gym.sim.dynamics import rhs_row, slide_begin
 from bigfoot_gym.sim.field import coil_after, field_at, field_record
 from bigfoot_gym.sim.free import deriv_free, lift_off, slide_release, slip_speed, take_off
@@ -62,6 +70,7 @@ from bigfoot_gym.sim.layout import (
     F_T0,
     F_TARGET,
     F_TAU,
+    FS_FOOT_B,
     FS_SLOT,
     G_CONE,
     G_FRICTION,
@@ -73,6 +82,7 @@ from bigfoot_gym.sim.layout import (
     I_DY,
     I_DZ,
     I_PHI,
+    I_PSI,
     I_Z,
     MAX_STICKS,
     MODE_A,
@@ -80,6 +90,7 @@ from bigfoot_gym.sim.layout import (
     MODE_C,
     MODE_D,
     MODE_DS,
+    MODE_DSS,
     MODE_E,
     MODE_F,
     MODE_FLIGHT,
@@ -100,6 +111,10 @@ from bigfoot_gym.sim.layout import (
     O_MAXFLIGHT,
     O_MAXSTEPS,
     O_RTOL,
+    PH_FAST,
+    PH_ONE,
+    PH_SLOW,
+    PH_STUCK,
     S_AIRTIME,
     S_COIL,
     S_H,
@@ -119,6 +134,7 @@ from bigfoot_gym.sim.layout import (
     STOP_FLIGHT,
     STOP_FRICTION,
     STOP_IMPACT,
+    W_DSS,
     W_HOLD,
     W_SIZE,
     geometry_of,
@@ -131,7 +147,7 @@ _HOLD = W_HOLD[0]
 @njit(cache=True)
 def enter_mode(y, mode, p):
     """Snap the state onto the guard surface it was switched at (removes roundoff drift)."""
-    if mode == MODE_DS:
+    if mode == MODE_DS or mode == MODE_DSS:
         y[I_PHI] = 0.0
         y[I_DPHI] = 0.0
 
@@ -195,6 +211,8 @@ def transition(y, mode, kev, t, p, beta, b, opts, state, w, fs, y_pre):
         EV_LIFTOFF, EV_SLIDE, EV_STICK, EV_TOUCHDOWN, or the terminal EV_FALL,
         EV_FAIL_NONFINITE (the impact map or the dynamics failed; y is then not usable).
     """
+    if mode == MODE_DSS:
+        return _dss_transition(y, kev, t, p, beta, b, state, w, fs)
     if mode == MODE_FLIGHT:
         if kev >= 2:
             return EV_FALL, mode  # a pitch limit in the air, or on its side
@@ -261,7 +279,12 @@ def transition(y, mode, kev, t, p, beta, b, opts, state, w, fs, y_pre):
     ev = -1
     new_mode = mode
     if kev == G_CONE:
-        # the rolling contact's force left the friction cone: the foot slides
+        # the rolling contact's force left the friction cone: the foot slides (in double
+        # support: no split of the lateral force keeps both feet inside; the robot slides
+        # on both feet, `ds_slide.dss_begin` decides which slide)
+        if mode == MODE_DS:
+            dss_enter(y, p)
+            return EV_SLIDE, MODE_DSS
         return EV_SLIDE, _to_slide(y, mode, p, w)
     if kev == G_TIP:
         return EV_FALL, mode  # the centre of mass passed over the outer edge
@@ -353,6 +376,132 @@ def transition(y, mode, kev, t, p, beta, b, opts, state, w, fs, y_pre):
 
 
 @njit(cache=True)
+def _chatter(t, state):
+    """Count a stick toward the stick–slip guard; True when it has come too often."""
+    if t - state[S_T_STICK] <= STICK_CHATTER:
+        state[S_STICKS] += 1.0
+        if state[S_STICKS] > MAX_STICKS:
+            return True
+    else:
+        state[S_STICKS] = 0.0
+    state[S_T_STICK] = t
+    return False
+
+
+@njit(cache=True)
+def _carry_dss(state, fs):
+    """Carry the feet's states of a ds_slide between calls (S_SLIP, 6 slots)."""
+    for i in range(3):
+        state[S_SLIP + i] = fs[i]
+        state[S_SLIP + 3 + i] = fs[FS_FOOT_B + i]
+
+
+@njit(cache=True)
+def _dss_transition(y, kev, t, p, beta, b, state, w, fs):
+    """The transition table of ds_slide (see `ds_slide.dss_guards` for its guards).
+
+    A normal force reaching zero lifts that foot: the robot stands on the other, rolling
+    where it was stuck and sliding on where it slid (EV_DS_EXIT). A stuck foot leaving its
+    cone slides too; a foot sliding alone that stops sticks, the plastic tangential impact
+    onto ds (EV_STICK); of two sliding feet a slow one that stops sticks (its slip removed by
+    `ds_slide.foot_stick`), and the other slides on alone, or the robot is in ds when its
+    slip is gone too. Phase switches and re-aims as in a single slide; the Coulomb slots as
+    in a loaded slide.
+    """
+    if kev == 0 or kev == 1:
+        foot = 0 if kev == 0 else 1  # the foot that stays
+        o = 0 if foot == 0 else FS_FOOT_B
+        if fs[o + 2] == PH_STUCK:
+            for i in range(I_Z, N_Y):
+                y[i] = 0.0
+            return EV_DS_EXIT, MODE_A if foot == 0 else MODE_B
+        return EV_DS_EXIT, MODE_SA + (MODE_A if foot == 0 else MODE_B)
+    if kev == 2 or kev == 3:
+        return EV_FALL, MODE_DSS
+    vs = p[P_slow_slip_speed]
+    dy = np.empty(N_Y)
+    if kev >= G_SLOT:
+        kf = kev - G_SLOT
+        if fs[FS_SLOT + kf] != 0.0:
+            y[I_DTH1 + slot_index(np.int64(MODE_DS), kf)] = 0.0
+            fs[FS_SLOT + kf] = 0.0
+        else:
+            deriv_dss(y, p, beta, b, w, dy, fs)
+            fs[FS_SLOT + kf] = -1.0 if w[_HOLD + kf] > 0.0 else 1.0
+        dss_release(y, p, beta, b, w, fs)
+        _carry_dss(state, fs)
+        return EV_FRICTION, MODE_DSS
+    v = slips(y, p)
+    c = math.cos(y[I_PSI])
+    s = math.sin(y[I_PSI])
+    if kev == G_CONE:
+        # the stuck foot's force left its cone: both slide
+        deriv_dss(y, p, beta, b, w, dy, fs)
+        st = 0 if fs[2] == PH_STUCK else 1
+        so = 0 if st == 0 else FS_FOOT_B
+        oo = FS_FOOT_B if st == 0 else 0
+        fx = w[W_DSS[0] + 6 + 2 * st]
+        fy = w[W_DSS[0] + 7 + 2 * st]
+        n = math.sqrt(fx * fx + fy * fy)
+        fs[so] = -fx / n if n > 0.0 else c
+        fs[so + 1] = -fy / n if n > 0.0 else s
+        fs[so + 2] = PH_SLOW
+        other = 1 - st
+        vx = v[2 * other]
+        vy = v[2 * other + 1]
+        vn = math.sqrt(vx * vx + vy * vy)
+        sg = fs[oo]
+        fs[oo] = sg * c
+        fs[oo + 1] = sg * s
+        fs[oo + 2] = PH_FAST if vn > vs else PH_SLOW
+        _carry_dss(state, fs)
+        return EV_FRICTION, MODE_DSS
+    foot = 0 if kev == 4 or kev == 5 else 1
+    o = 0 if foot == 0 else FS_FOOT_B
+    ph = fs[o + 2]
+    vx = v[2 * foot]
+    vy = v[2 * foot + 1]
+    vn = math.sqrt(vx * vx + vy * vy)
+    if kev == 5 or kev == 8 or (ph == PH_FAST and vn > 0.0):
+        # a phase switch, or a fast foot's re-aim: s0 follows the slip
+        if vn > 0.0:
+            fs[o] = vx / vn
+            fs[o + 1] = vy / vn
+        if kev == 5 or kev == 8:
+            fs[o + 2] = PH_FAST if ph == PH_SLOW else PH_SLOW
+        _carry_dss(state, fs)
+        return EV_FRICTION, MODE_DSS
+    # the slip of the foot stopped: it sticks
+    if _chatter(t, state):
+        return EV_FAIL_EVENTS, MODE_DSS
+    if ph == PH_ONE:
+        y_in = y.copy()
+        if not impact_project(y_in, np.int64(MODE_DSS), np.int64(MODE_DS), p, w, y):
+            return EV_FAIL_NONFINITE, MODE_DSS
+        return EV_STICK, MODE_DS
+    if not foot_stick(y, p, foot):
+        return EV_FAIL_NONFINITE, MODE_DSS
+    fs[o] = 0.0
+    fs[o + 1] = 0.0
+    fs[o + 2] = PH_STUCK
+    other = 1 - foot
+    oo = 0 if other == 0 else FS_FOOT_B
+    v = slips(y, p)
+    vl = c * v[2 * other] + s * v[2 * other + 1]
+    if abs(vl) <= SLIP_STOP:
+        y_in = y.copy()
+        if not impact_project(y_in, np.int64(MODE_DSS), np.int64(MODE_DS), p, w, y):
+            return EV_FAIL_NONFINITE, MODE_DSS
+        return EV_STICK, MODE_DS
+    fs[oo] = 1.0 if vl > 0.0 else -1.0
+    fs[oo + 1] = 0.0
+    fs[oo + 2] = PH_ONE
+    dss_release(y, p, beta, b, w, fs)
+    _carry_dss(state, fs)
+    return EV_FRICTION, MODE_DSS
+
+
+@njit(cache=True)
 def line_table(mode, p, fs, LT, NT):
     """The kinematic guards of a segment as lines (`guard_lines` of each guard, into LT, NT).
 
@@ -383,6 +532,14 @@ def violated(g, mode, NT, p):
             return 0 if g[0] <= g[1] else 1
         for k in range(2, N_GUARDS):
             if g[k] < 0.0:
+                return k
+        return -1
+    if mode == MODE_DSS:
+        # ds_slide: its slip guards (4, 5, 6, 8) start at 0 like a slide's
+        for k in range(N_GUARDS):
+            if g[k] < 0.0 and NT[k] >= 0:
+                if (k == 4 or k == 5 or k == 6 or k == 8) and g[k] >= -SLIP_STOP:
+                    continue
                 return k
         return -1
     slipping = is_slide(mode) and p[P_mu] < math.inf
@@ -419,15 +576,20 @@ def _slip_begin(y, mode, p, beta, b, w, fs, state):
     """A slide with a finite ``mu`` starts: its reference direction into fs and ``state``.
 
     Under the Coulomb law its slots that cannot hold are released and the direction found
-    again, until both agree (`dynamics.slide_begin`). Every other state clears the carried
-    direction (S_SLIP).
+    again, until both agree (`dynamics.slide_begin`). A ds_slide takes its feet's states
+    (`ds_slide.dss_begin`). Every other state clears the carried direction (S_SLIP).
     """
     if is_slide(mode) and p[P_mu] < math.inf:
         slide_begin(y, mode, p, beta, b, w, fs)
         for i in range(3):
             state[S_SLIP + i] = fs[i]
+        for i in range(3, 6):
+            state[S_SLIP + i] = 0.0
+    elif mode == MODE_DSS:
+        dss_begin(y, p, beta, b, w, fs)
+        _carry_dss(state, fs)
     else:
-        for i in range(3):
+        for i in range(6):
             state[S_SLIP + i] = 0.0
 
 
@@ -727,6 +889,11 @@ def integrate(
         for i in range(3):  # a slide goes on along its reference direction
             fs[i] = state[S_SLIP + i]
         slide_release(y, mode, p, beta, b, w, fs)
+    elif mode == MODE_DSS and (state[S_SLIP + 2] != 0.0 or state[S_SLIP] != 0.0):
+        for i in range(3):  # the feet go on in their states
+            fs[i] = state[S_SLIP + i]
+            fs[FS_FOOT_B + i] = state[S_SLIP + 3 + i]
+        dss_release(y, p, beta, b, w, fs)
     else:
         _slip_begin(y, mode, p, beta, b, w, fs, state)
     if not rhs_row(y, mode, p, beta, b, w, K, np.int64(0), fs):

@@ -28,6 +28,7 @@ from bigfoot_gym.sim.layout import (
     MODE_C,
     MODE_D,
     MODE_DS,
+    MODE_DSS,
     MODE_E,
     MODE_F,
     MODE_FLIGHT,
@@ -103,7 +104,8 @@ def free_rates(y, mode, p, q, qd, J):
     """The coordinates q and rates q̇ (7 each) of a flight or sliding state; J (3 x 7) scratch.
 
     In flight every rate is a state. Sliding, Ẋ, Ẏ are states and Ż keeps the foot on the
-    ground (the normal row of `normal_row`: J[2] q̇ = 0).
+    ground (the normal row of `normal_row`: J[2] q̇ = 0). In "ds_slide" Ż = 0 (φ̇ = 0 and
+    Z = H: both normal rows); J is not filled.
     """
     fill_q(y, mode, p, q)
     for i in range(4):
@@ -112,6 +114,9 @@ def free_rates(y, mode, p, q, qd, J):
     qd[5] = y[I_DY]
     if mode == MODE_FLIGHT:
         qd[6] = y[I_DZ]
+        return
+    if mode == MODE_DSS:
+        qd[6] = 0.0
         return
     normal_row(mode, q, p, J)
     s = 0.0
@@ -160,11 +165,12 @@ def fill_rates(y, mode, p, q, qd, u, B, Vs):
     """Coordinates q (7) and their rates q̇ = B u (7) of the state y in its contact state.
 
     ``u``, ``B`` and ``Vs`` are scratch (the speeds and the velocity map); returns n, the
-    number of independent speeds (7 in flight, 6 sliding: `free_rates`, B not filled).
+    number of independent speeds (7 in flight, 6 sliding, 5 in ds_slide: `free_rates`, B not
+    filled).
     """
-    if mode == MODE_FLIGHT or is_slide(mode):
+    if mode == MODE_FLIGHT or is_slide(mode) or mode == MODE_DSS:
         free_rates(y, mode, p, q, qd, Vs.reshape(28)[:21].reshape((3, 7)))
-        return 7 if mode == MODE_FLIGHT else 6
+        return 7 if mode == MODE_FLIGHT else (5 if mode == MODE_DSS else 6)
     fill_q(y, mode, p, q)
     n = fill_B(mode, q, p, B, Vs)
     fill_u(y, mode, u)

@@ -37,6 +37,11 @@ __all__ = [
     "G_SLOT",
     "N_FS",
     "FS_SLOT",
+    "FS_FOOT_B",
+    "PH_FAST",
+    "PH_SLOW",
+    "PH_STUCK",
+    "PH_ONE",
     "EV_BUFFER",
     "EV_DS_ENTER",
     "EV_DS_EXIT",
@@ -88,6 +93,7 @@ __all__ = [
     "MODE_SD",
     "MODE_SE",
     "MODE_SF",
+    "MODE_DSS",
     "MODE_E",
     "MODE_F",
     "N_MODES",
@@ -134,6 +140,7 @@ __all__ = [
     "W_COM_BIAS",
     "W_COM_J",
     "W_DS_FS",
+    "W_DSS",
     "W_DY",
     "W_FL_F",
     "W_FL_J",
@@ -185,7 +192,9 @@ I_Z, I_DX, I_DY, I_DZ = range(N_YC, N_Y)
 MODE_A, MODE_B, MODE_C, MODE_D, MODE_E, MODE_F = 0, 1, 2, 3, 4, 5
 MODE_DS, MODE_FLIGHT = 6, 7
 MODE_SA, MODE_SB, MODE_SC, MODE_SD, MODE_SE, MODE_SF = 8, 9, 10, 11, 12, 13
-N_MODES = 14
+#: double support with at least one foot sliding (`bigfoot_gym.sim.ds_slide`)
+MODE_DSS = 14
+N_MODES = 15
 MODE_NAMES = (
     "a",
     "b",
@@ -201,6 +210,7 @@ MODE_NAMES = (
     "slide_d",
     "slide_e",
     "slide_f",
+    "ds_slide",
 )
 
 
@@ -209,15 +219,15 @@ def geometry_of(mode):
     """The contact geometry (0..5 = a..f) of a single-support or sliding state; −1 otherwise."""
     if mode < MODE_DS:
         return mode
-    if mode >= MODE_SA:
+    if mode >= MODE_SA and mode < MODE_DSS:
         return mode - MODE_SA
     return -1
 
 
 @njit(cache=True)
 def is_slide(mode):
-    """Whether ``mode`` is a sliding state (8..13)."""
-    return mode >= MODE_SA
+    """Whether ``mode`` is a single-support sliding state (8..13; not "ds_slide")."""
+    return mode >= MODE_SA and mode < MODE_DSS
 
 
 @njit(cache=True)
@@ -308,9 +318,10 @@ STOP_DEFAULT = STOP_IMPACT | STOP_DS
 # ----------------------------------------------------------------------------- guards
 #: Guard slots (see `bigfoot_gym.sim.guards.guards`): 0..3 geometric and force guards of the
 #: contact state, 4..6 the Coulomb friction slots (sliding: the re-stick, or the slip guards
-#: of the slide's phase), 7 the friction cone of a rolling single-support contact (finite
-#: ``mu``), 8 the tipping margin on an outer edge (e, f and their slides), 9..11 the Coulomb
-#: friction slots of a loaded slide (finite ``mu``, ``friction_model = coulomb``).
+#: of the slide's phase), 7 the friction cone of a rolling contact (finite ``mu``; in ds
+#: both feet's, with the best split), 8 the tipping margin on an outer edge (e, f and their
+#: slides), 9..11 the Coulomb friction slots of a loaded slide (finite ``mu``,
+#: ``friction_model = coulomb``). "ds_slide" uses them its own way (`ds_slide.dss_guards`).
 N_GUARDS = 12
 G_FRICTION = 4
 G_CONE = 7
@@ -318,9 +329,17 @@ G_TIP = 8
 G_SLOT = 9
 #: The friction state ``fs`` of a segment (N_FS entries): the Coulomb slots of a rolling state
 #: (0..2: 0 stuck, ±1 slipping with that sign), or of a slide its reference direction and
-#: phase (0..2, `free.slip_guards`) and its Coulomb slots (FS_SLOT..FS_SLOT + 2).
-N_FS = 6
+#: phase (0..2, `free.slip_guards`) and its Coulomb slots (FS_SLOT..FS_SLOT + 2). In
+#: "ds_slide" (`bigfoot_gym.sim.ds_slide`) 0..2 are foot A's state and FS_FOOT_B.. foot B's:
+#: (s0_x, s0_y, phase) with the phases PH_FAST, PH_SLOW (both feet slide), PH_STUCK and
+#: PH_ONE (the other foot is stuck: the foot slides along σ î, σ = ±1 in s0_x).
+N_FS = 9
 FS_SLOT = 3
+FS_FOOT_B = 6
+PH_FAST = 0.0
+PH_SLOW = 1.0
+PH_STUCK = 2.0
+PH_ONE = 3.0
 
 # ----------------------------------------------------------------------------- sliding
 #: Sliding with a finite friction coefficient, the kinetic friction −μ λ d acts along a
@@ -374,7 +393,8 @@ N_OPTS = 11
 #: the field vector k_m P j before any rotation into the platform frame; zero: coils off);
 #: last, the reference direction s0 of a slide and its phase (3 slots from S_SLIP:
 #: platform x, y, then 1 slow, 0 fast; zero: none, a slide entered
-#: afresh sets it); the time of the last stick of a sliding foot (s) and how many sticks came
+#: afresh sets it; "ds_slide": 6 slots, the states of feet A and B, as in its ``fs``);
+#: the time of the last stick of a sliding foot (s) and how many sticks came
 #: within STICK_CHATTER of the one before (`hybrid.transition`).
 S_H, S_T_IMPACT, S_STEPS, S_RHS, S_REJECTED = range(5)
 S_IMPULSE = 5
@@ -388,7 +408,7 @@ S_T_LIFT = S_AIRTIME + 1
 S_MODE_PRE = S_T_LIFT + 1
 S_COIL = S_MODE_PRE + 1
 S_SLIP = S_COIL + 3
-S_T_STICK = S_SLIP + 3
+S_T_STICK = S_SLIP + 6
 S_STICKS = S_T_STICK + 1
 N_SOLVER = S_STICKS + 1
 
@@ -509,6 +529,10 @@ W_SLIDE_DIR = (14, 16)
 W_Q = (16, 23)
 W_HOLD = (36, 39)
 W_IMPULSE = (253, 256)
+#: ("ds_slide": λ_A, λ_B, the friction directions d_A, d_B (a stuck foot: 0) and the
+#: tangential forces F_A, F_B of the feet, platform frame, of the last derivative evaluation;
+#: in ds, the forces of the cone's best split, `ds_slide.ds_cone_margin`)
+W_DSS = (320, 330)
 W_RESULTS = {
     "W_QDD": W_QDD,
     "W_QD": W_QD,
@@ -516,6 +540,7 @@ W_RESULTS = {
     "W_Q": W_Q,
     "W_HOLD": W_HOLD,
     "W_IMPULSE": W_IMPULSE,
+    "W_DSS": W_DSS,
 }
 #: scratch of the Coulomb solve (`bigfoot_gym.sim.friction.deriv_coulomb`)
 W_STUCK = (28, 32)
@@ -585,4 +610,4 @@ W_SCRATCH = {
     "deriv_free": ("W_FL_M", "W_FL_F", "W_FL_X", "W_FL_Z", "W_FL_J", "W_FL_SAVE"),
     "sliding_impact": ("W_U", "W_BMAP", "W_VMAP", "W_FL_M", "W_FL_Z", "W_FL_J"),
 }
-W_SIZE = 320
+W_SIZE = 336

@@ -48,3 +48,36 @@ def cholesky_solve(A, b, n, x):
         return False
     cholesky_apply(A, b, n, x)
     return True
+
+
+@njit(cache=True)
+def gauss_solve(A, b, n, x):
+    """Solve A x = b for a general n x n A by elimination with partial pivoting.
+
+    Overwrites A and b. False if A is singular (a pivot of exactly 0 or not finite).
+    """
+    for j in range(n):
+        piv = j
+        big = abs(A[j, j])
+        for i in range(j + 1, n):
+            if abs(A[i, j]) > big:
+                big = abs(A[i, j])
+                piv = i
+        if not big > 0.0 or not math.isfinite(big):
+            return False
+        if piv != j:
+            for k in range(n):
+                A[j, k], A[piv, k] = A[piv, k], A[j, k]
+            b[j], b[piv] = b[piv], b[j]
+        for i in range(j + 1, n):
+            r = A[i, j] / A[j, j]
+            if r != 0.0:
+                for k in range(j, n):
+                    A[i, k] -= r * A[j, k]
+                b[i] -= r * b[j]
+    for i in range(n - 1, -1, -1):
+        s = b[i]
+        for k in range(i + 1, n):
+            s -= A[i, k] * x[k]
+        x[i] = s / A[i, i]
+    return True

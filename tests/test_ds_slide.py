@@ -1,0 +1,274 @@
+"""Double support with a friction cone, and sliding on both feet ("ds_slide").
+
+The invariants: the lateral slip the two feet share, the slope test at atan μ, the energy the
+slides lose, Newton's law for the whole robot against the feet's forces, the cone at every
+record, mirror symmetry, convergence, the call split, and μ = ∞ unchanged.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+import bigfoot_gym.sim.core as core
+from bigfoot_gym._generated import kernels as gk
+from bigfoot_gym.model.params import BigFootParams
+from bigfoot_gym.sim import ds_slide
+from bigfoot_gym.sim.simulate import simulate
+from bigfoot_gym.sim.stepper import TERMINAL_EVENTS, Stepper
+
+SLOPE = 0.3  # rad; tan = 0.309
+#: across the slope (ψ = π/2) the robot tips over its downhill foot at atan(L / H) = 0.31 rad:
+#: the atan μ tests stay well below it
+ACROSS = 0.15
+M = BigFootParams().m_A + BigFootParams().m_B + BigFootParams().m_C
+
+
+def _params(mu, **kw):
+    return BigFootParams(mu=mu, **kw)
+
+
+def _at_rest(psi):
+    y0 = np.zeros(10)
+    y0[core.I_PSI] = psi
+    return y0
+
+
+def _ds_records(tr):
+    Y = tr.internal_states()
+    keep = np.asarray(tr.mode) == core.MODE_DSS
+    return np.asarray(tr.t)[keep], Y[keep]
+
+
+def _feet(y, p):
+    """λ, d, F of the ds_slide at y (the feet's states rebuilt from the velocities)."""
+    w = np.empty(core.W_SIZE)
+    dy = np.empty(core.N_Y)
+    assert core.rhs(y, core.MODE_DSS, p.to_array(), SLOPE, np.zeros(3), w, dy)
+    r = w[core.W_DSS[0] : core.W_DSS[1]]
+    return r[:2].copy(), r[2:6].reshape(2, 2).copy(), r[6:10].reshape(2, 2).copy(), dy
+
+
+# ----------------------------------------------------------------------------- geometry
+def test_the_feet_share_their_lateral_slip_in_double_support():
+    """At φ = 0 the contact points' velocities along ĵ = (−sin ψ, cos ψ) are the same for
+    every q̇ (both feet on their inner edges), while their longitudinal ones differ."""
+    rng = np.random.default_rng(3)
+    pa = BigFootParams().to_array()
+    for _ in range(50):
+        q = rng.uniform(-1.0, 1.0, 7)
+        q[2] = 0.0
+        qd = rng.normal(0.0, 1.0, 7)
+        Ja = np.empty((3, 7))
+        Jb = np.empty((3, 7))
+        gk.contact_jacobian(0, q, pa, Ja)
+        gk.contact_jacobian(1, q, pa, Jb)
+        j = np.array([-math.sin(q[3]), math.cos(q[3])])
+        va = Ja[:2] @ qd
+        vb = Jb[:2] @ qd
+        assert abs(j @ va - j @ vb) <= 1e-12 * (1.0 + np.abs(qd).max())
+    i = np.array([math.cos(q[3]), math.sin(q[3])])
+    assert abs(i @ va - i @ vb) > 1e-6
+
+
+# ----------------------------------------------------------------------------- the slope test
+@pytest.mark.parametrize("ratio", [0.5, 0.999])
+def test_across_a_slope_steeper_than_atan_mu_it_slides_down_at_g_sin_minus_mu_cos(ratio):
+    """Yawed across the slope (ψ = π/2) the robot cannot roll downhill: with tan β > μ it
+    slides on both feet from the start, as a rigid body (legs and yaw held), at
+    g (sin β − μ cos β) down the slope; the energy it loses is μ m g cos β per metre."""
+    mu = ratio * math.tan(ACROSS)
+    p = _params(mu)
+    tr = simulate(p, None, t_end=0.02, slope=ACROSS, initial=_at_rest(0.5 * math.pi))
+    assert tr.events[0] == (0.0, "slide")
+    assert [e[1] for e in tr.events] == ["slide"]
+    t, Y = _ds_records(tr)
+    assert len(t) > 3 and t[-1] == pytest.approx(0.02)
+    a_exp = p.g * (math.sin(ACROSS) - mu * math.cos(ACROSS))
+    k = len(t) // 2
+    a = (Y[-1, core.I_DX] - Y[k, core.I_DX]) / (t[-1] - t[k])
+    assert a == pytest.approx(a_exp, rel=1e-6)
+    scale = Y[-1, core.I_DX]
+    assert np.abs(Y[:, core.I_DY]).max() <= 1e-8 * scale
+    assert np.abs(Y[:, [core.I_DTH1, core.I_DTH2, core.I_DPSI]]).max() <= 1e-8 * scale / p.H
+    E = np.asarray(tr.energy)
+    Yall = tr.internal_states()
+    drop = E[0] - E[-1]
+    dist = Yall[-1, core.I_X] - Yall[0, core.I_X]
+    assert dist > 0.0
+    assert drop == pytest.approx(mu * M * p.g * math.cos(ACROSS) * dist, rel=1e-6)
+
+
+@pytest.mark.parametrize("ratio", [1.001, 1.3])
+def test_across_a_slope_below_atan_mu_it_holds(ratio):
+    """With tan β < μ the same robot stays at rest in double support: no event, no motion."""
+    p = _params(ratio * math.tan(ACROSS))
+    tr = simulate(p, None, t_end=0.02, slope=ACROSS, initial=_at_rest(0.5 * math.pi))
+    assert tr.events == []
+    assert set(np.asarray(tr.mode).tolist()) == {core.MODE_DS}
+    Y = tr.internal_states()
+    assert np.abs(Y[-1] - Y[0]).max() == 0.0
+
+
+def test_the_ds_cone_margin_at_rest_is_the_atan_mu_margin():
+    """At rest across the slope the feet need only the total force, μ N − |F_t| of the whole
+    robot, m g (μ cos β − sin β): the margin has its sign. While the split can make both
+    feet equally far inside (|μ (λ_A − λ_B)| <= |F_y|), each is half of it; beyond, the foot
+    with the smaller load carries no lateral force and the margin is its μ λ."""
+    for mu in (0.1, 0.14, 0.16, 0.25, 0.6):
+        p = _params(mu)
+        st = Stepper(p, ACROSS)
+        st.reset(_at_rest(0.5 * math.pi))
+        w = np.empty(core.W_SIZE)
+        fs = np.zeros(core.N_FS)
+        pa = p.to_array()
+        core.friction_init(st.y, core.MODE_DS, pa, ACROSS, np.zeros(3), w, fs)
+        m = ds_slide.ds_cone_margin(st.y, pa, ACROSS, np.zeros(3), w, fs)
+        lam = w[core.W_DSS[0] : core.W_DSS[0] + 2]
+        F = w[core.W_DSS[0] + 6 : core.W_DSS[0] + 10].reshape(2, 2)
+        total = M * p.g * (mu * math.cos(ACROSS) - math.sin(ACROSS))
+        assert np.sign(m) == np.sign(total)
+        np.testing.assert_allclose(F.sum(axis=0), [-M * p.g * math.sin(ACROSS), 0.0], atol=1e-12)
+        assert lam.sum() == pytest.approx(M * p.g * math.cos(ACROSS), rel=1e-12)
+        if abs(mu * (lam[0] - lam[1])) <= abs(F.sum(axis=0)[0]):
+            assert m == pytest.approx(0.5 * total, rel=1e-9)
+        else:
+            assert m == pytest.approx(mu * lam.min(), rel=1e-9)
+            assert mu > 0.3
+
+
+# ----------------------------------------------------------------------------- a yawed slide
+def _yawed(psi=1.2, mu=0.2, t_end=0.02, **kw):
+    p = _params(mu, c_f1=0.0, **kw)
+    return p, simulate(p, None, t_end=t_end, slope=SLOPE, initial=_at_rest(psi), hmax=2e-5)
+
+
+def test_a_yawed_slide_keeps_every_contact_force_in_its_cone():
+    """Down the slope at ψ = 1.2 the robot rolls and slides: at every ds_slide record both
+    normal forces are >= 0, a sliding foot's force is μ λ against its direction and does
+    no positive work, and the feet's forces add up to Newton's law for the whole robot."""
+    p, tr = _yawed()
+    t, Y = _ds_records(tr)
+    assert len(t) > 20
+    pa = p.to_array()
+    F_all = np.empty((len(t), 3))
+    core.contact_forces(Y, np.full(len(t), core.MODE_DSS), np.zeros((len(t), 3)), pa, SLOPE, F_all)
+    for k in range(len(t)):
+        lam, d, F, _ = _feet(Y[k], p)
+        v = ds_slide.slips(Y[k], pa).reshape(2, 2)
+        assert lam.min() >= 0.0
+        for i in range(2):
+            if np.abs(d[i]).max() == 0.0:  # stuck
+                assert np.hypot(*F[i]) <= p.mu * lam[i] * (1 + 1e-9)
+                assert np.abs(v[i]).max() <= 1e-9
+            else:
+                np.testing.assert_allclose(F[i], -p.mu * lam[i] * d[i], rtol=1e-12, atol=1e-18)
+                assert F[i] @ v[i] <= 1e-18
+        tot = np.array([*(F[0] + F[1]), lam.sum()])
+        np.testing.assert_allclose(tot, F_all[k], rtol=0.0, atol=1e-9 * M * p.g)
+
+
+def test_a_yawed_slide_loses_the_work_of_its_friction():
+    """Field and damping off: the energy falls by the work of the feet's kinetic friction
+    and of the rolling friction (−c |v| per slipping slot), integrated over the records."""
+    p, tr = _yawed()
+    t, Y = _ds_records(tr)
+    pa = p.to_array()
+    E = core.energies(Y, np.full(len(t), core.MODE_DSS), pa, SLOPE)
+    P = np.empty(len(t))
+    for k in range(len(t)):
+        lam, d, F, _ = _feet(Y[k], p)
+        v = ds_slide.slips(Y[k], pa).reshape(2, 2)
+        P[k] = F[0] @ v[0] + F[1] @ v[1]
+        P[k] -= p.c_r1 * (abs(Y[k, core.I_DTH1]) + abs(Y[k, core.I_DTH2]))
+        P[k] -= p.c_r2 * abs(Y[k, core.I_DPSI])
+    assert P.max() <= 0.0
+    work = np.concatenate([[0.0], np.cumsum(0.5 * (P[1:] + P[:-1]) * np.diff(t))])
+    loss = E[0] - E[-1]
+    assert loss > 0.0
+    np.testing.assert_allclose(E - E[0], work, rtol=0.0, atol=1e-4 * loss)
+
+
+def test_a_yawed_slide_is_mirror_symmetric():
+    """A ↔ B: ψ → −ψ on the same slope is the mirror image, events and states."""
+    from tests.test_flight import assert_mirror_images
+
+    p = _params(0.2)
+    kw = dict(t_end=0.02, slope=SLOPE, rtol=1e-10, atol=1e-12)
+    t1 = simulate(p, None, initial=_at_rest(1.2), **kw)
+    t2 = simulate(p, None, initial=_at_rest(-1.2), **kw)
+    assert core.MODE_DSS in set(np.asarray(t1.mode).tolist())
+    assert_mirror_images(t1, t2)
+
+
+# ----------------------------------------------------------------------------- a pulsed slide
+#: On flat ground, a field that pushes the robot at rest in ds off its cone: one foot slides
+#: alone, then both, then one again, and it sticks back into ds (see the events asserted).
+FIELD = (2.0, 0.0, 0.7)
+
+
+def _pulsed(p, t_end=0.01, chunks=1, **opts):
+    st = Stepper(p, 0.0, **opts)
+    st.reset(_at_rest(0.0))
+    st.mask = core.STOP_FLIGHT | core.STOP_FRICTION | core.STOP_DS | core.STOP_IMPACT
+    evs = []
+    for c in range(1, chunks + 1):
+        while st.t < t_end * c / chunks:
+            ev = st.advance(t_end * c / chunks, *FIELD)
+            assert ev not in TERMINAL_EVENTS
+            if ev != "time":
+                evs.append((st.t, ev, st.mode))
+    return st, evs
+
+
+def test_a_pulse_slides_the_robot_on_one_foot_and_both_and_it_sticks():
+    st, evs = _pulsed(_params(0.3))
+    kinds = [e[1] for e in evs]
+    assert kinds[0] == "slide" and evs[0][0] == 0.0
+    assert "stick" in kinds
+    assert evs[kinds.index("stick")][2] == core.MODE_DS
+    assert "friction" in kinds
+
+
+def test_a_pulsed_slide_converges_as_the_tolerance_tightens():
+    """Event times and the end state of the pulsed slide converge with rtol."""
+    runs = []
+    for rtol in (1e-7, 1e-9, 1e-11):
+        st, evs = _pulsed(_params(0.3), rtol=rtol, atol=1e-2 * rtol)
+        runs.append((np.array([e[0] for e in evs]), [e[1] for e in evs], st.y.copy()))
+    assert runs[0][1] == runs[1][1] == runs[2][1]
+    e1 = np.abs(runs[0][0] - runs[2][0]).max()
+    e2 = np.abs(runs[1][0] - runs[2][0]).max()
+    assert e2 <= max(0.1 * e1, 1e-12)
+    assert e2 <= 1e-7
+
+
+def test_a_pulsed_slide_is_the_same_in_chunks():
+    """Split into calls (the feet's states carried in S_SLIP) the run has the same events."""
+    st1, ev1 = _pulsed(_params(0.3))
+    st2, ev2 = _pulsed(_params(0.3), chunks=7)
+    assert [e[1] for e in ev1] == [e[1] for e in ev2]
+    np.testing.assert_allclose([e[0] for e in ev1], [e[0] for e in ev2], rtol=0, atol=1e-9)
+
+
+def test_infinite_mu_leaves_double_support_unchanged():
+    """With μ = ∞ the cone is not evaluated: ds rolling down the slope is the same run as
+    with a huge finite μ, record for record, and neither slides."""
+    kw = dict(t_end=0.02, slope=SLOPE, initial=_at_rest(0.0))
+    a = simulate(BigFootParams(), None, **kw)
+    b = simulate(_params(1e6), None, **kw)
+    assert a.events == b.events == []
+    np.testing.assert_array_equal(a.internal_states(), b.internal_states())
+    np.testing.assert_array_equal(a.t, b.t)
+
+
+def test_a_ds_slide_needs_a_finite_mu():
+    w = np.empty(core.W_SIZE)
+    dy = np.empty(core.N_Y)
+    y = np.zeros(core.N_Y)
+    assert not core.rhs(y, core.MODE_DSS, BigFootParams().to_array(), 0.0, np.zeros(3), w, dy)
+    p = dataclasses.replace(BigFootParams(), mu=0.3)
+    assert core.rhs(y, core.MODE_DSS, p.to_array(), 0.0, np.zeros(3), w, dy)
