@@ -908,6 +908,8 @@ def integrate(
             state[S_H] = h
             return ev0, mode, t, nrec
         note_mode(state, mode)
+        # the state it switched to at the call's start (the caller holds the one before)
+        nrec = record(rec_t, rec_y, rec_m, nrec, t, mode, y)
         if _stops(ev0, stop_mask):
             return ev0, mode, t, nrec
     while t < t_stop:
