@@ -123,6 +123,18 @@ where q̇_k = 0; on entering a slide and at the start of every call in one), the
 all hold. The slots are not carried across calls (`ReferenceRobot.slip` keeps s0 and the
 phase): the stuck slots' speeds are exactly zero, so the velocities give them back.
 
+With a finite μ double support has a cone guard too (`ReferenceModel.ds_cone`: the largest
+margin over the lateral split of the feet, which share their lateral velocity at φ = 0, and at
+rest over the family of holding torques), and where it is violated the robot slides on both
+feet: ds_slide (mode 14, `MODE_NAMES`), with q = (θ1, θ2, 0, ψ, X, Y, H) and both normal rows
+held, each foot stuck (its three rows) or sliding (its normal row and the kinetic friction
+−μ λ_i d_i): one foot along ±i1 with the other stuck, or both, each fast (d_i = v_i / |v_i|)
+or slow (its consistent direction; both slow: the pair solved together by Newton's method).
+Its state (`ReferenceModel.dss_state`) is the feet's kinds and reference directions and the
+slots' σ on θ1, θ2, ψ; its start rule (`ReferenceModel.dss_start`), guards
+(`ReferenceModel.dss_guard`) and transitions (`_Integrator._dss_transition`) follow the
+single slides'.
+
 The continuous phases are integrated by `scipy.integrate.solve_ivp` with its terminal event
 functions for the guards, restarting at every event. The guards, the switching rules and the
 way the field schedule is applied are those of the compiled simulator (`simulate`).
@@ -152,7 +164,7 @@ import math
 
 import numpy as np
 from scipy.integrate import solve_ivp
-from scipy.optimize import brentq
+from scipy.optimize import brentq, minimize_scalar
 
 from bigfoot_gym._generated import kernels as _gk
 from bigfoot_gym.sim import core
@@ -185,7 +197,11 @@ _A, _B, _C, _D, _DS = core.MODE_A, core.MODE_B, core.MODE_C, core.MODE_D, core.M
 _E, _F = core.MODE_E, core.MODE_F
 _FLIGHT = core.MODE_FLIGHT
 _SLIDE = core.MODE_SA  # sliding on the geometry of a..f: _SLIDE + 0..5
-_G_CONE = core.G_CONE  # guard slot of the friction cone of rolling single support
+#: double support with at least one foot sliding ("ds_slide"; finite μ only)
+_DSS = getattr(core, "MODE_DSS", 14)
+#: the contact states' names, with the sliding double support after the core's
+MODE_NAMES = core.MODE_NAMES if len(core.MODE_NAMES) > _DSS else (*core.MODE_NAMES, "ds_slide")
+_G_CONE = core.G_CONE  # guard slot of the friction cone of rolling single support and of ds
 _G_TIP = core.G_TIP  # guard slot of the tipping margin on an outer edge (e, f, their slides)
 _STANCE_A = (_A, _C, _E, _DS)
 _STANCE_B = (_B, _D, _F, _DS)
@@ -207,6 +223,16 @@ _FLIGHT_EVENTS = (core.EV_LIFTOFF, core.EV_TOUCHDOWN, core.EV_SLIDE, core.EV_STI
 _ACTIVE_ROLLING = np.arange(core.N_YC)
 _ACTIVE_FLIGHT = np.arange(_N_Y)
 _ACTIVE_SLIDE = np.array([0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 11, 12])
+#: ds_slide: θ1, θ2, ψ, their rates, X, Y, Ẋ, Ẏ (φ = φ̇ = 0 and Z, Ż held by both normal rows).
+_ACTIVE_DSS = np.array([0, 1, 3, 4, 5, 7, 8, 9, 11, 12])
+#: The kinds of a foot in ds_slide (entries 0 and 3 of its state): stuck, sliding along
+#: σ i1 with the other foot stuck (a one-foot slide), sliding fast, sliding slow.
+_FOOT_STUCK, _FOOT_LINE, _FOOT_FAST, _FOOT_SLOW = 0.0, 1.0, 2.0, 3.0
+#: ds_slide, both feet slow: the coarse grid (per angle) of the fallback of the Newton solve,
+#: its iterations and the angle step (rad) of its finite-difference Jacobian.
+_PAIR_GRID = 8
+_PAIR_NEWTON = 30
+_PAIR_STEP = 1e-7
 #: A sliding foot sticks again where the rolling contact, after the plastic impact that
 #: stops its slip, would carry more than this fraction of the weight.
 RESTICK = 1e-2
@@ -250,23 +276,28 @@ class DynamicsError(RuntimeError):
 
 
 def geometry(mode: int) -> int:
-    """The contact geometry (a..f) of a single-support or sliding state; −1 in ds and flight."""
+    """The contact geometry (a..f) of a single-support or sliding state; −1 else.
+
+    −1 in ds, ds_slide and flight.
+    """
     if mode < _DS:
         return mode
-    if mode >= _SLIDE:
+    if _SLIDE <= mode < _DSS:
         return mode - _SLIDE
     return -1
 
 
 def is_sliding(mode: int) -> bool:
     """Whether ``mode`` is one of the sliding states (on the geometry of a..f)."""
-    return mode >= _SLIDE
+    return _SLIDE <= mode < _DSS
 
 
 def active(mode: int) -> np.ndarray:
     """Indices of the state components that the contact state integrates."""
     if mode == _FLIGHT:
         return _ACTIVE_FLIGHT
+    if mode == _DSS:
+        return _ACTIVE_DSS
     if mode >= _SLIDE:
         return _ACTIVE_SLIDE
     return _ACTIVE_ROLLING
@@ -542,7 +573,7 @@ class ReferenceModel:
         if mode == _FLIGHT:
             q[6] = yl[10]
         else:
-            q[6] = self.height(_A if mode == _DS else geometry(mode), q)
+            q[6] = self.height(_A if mode in (_DS, _DSS) else geometry(mode), q)
         return q
 
     def height(self, geo: int, q) -> float:
@@ -576,6 +607,8 @@ class ReferenceModel:
         """
         if mode == _FLIGHT:
             return np.zeros((0, 7))
+        if mode == _DSS:  # the normal rows of both feet
+            return np.vstack([self.contact_jacobian(_A, q)[2], self.contact_jacobian(_B, q)[2]])
         if mode != _DS:
             J = self.contact_jacobian(geometry(mode), q)
             return J[2:3].copy() if mode >= _SLIDE else J
@@ -591,6 +624,8 @@ class ReferenceModel:
         qdl = qd.tolist()
         if mode == _FLIGHT:
             return np.zeros(0)
+        if mode == _DSS:
+            return np.array([self.contact_jdot(_A, q, qd)[2], self.contact_jdot(_B, q, qd)[2]])
         if mode != _DS:
             out = self.contact_jdot(geometry(mode), q, qd)
             return out[2:3].copy() if mode >= _SLIDE else out
@@ -610,11 +645,15 @@ class ReferenceModel:
 
         Single support: (u, v_D) with v_D = −J[:, :4] u. Double support: (θ̇1, θ̇2) from the
         state, the other five from the five constraint rows. Flight: all seven are states.
-        Sliding: (u, Ẋ, Ẏ) are states and Ż keeps the gap rate J_n q̇ at zero.
+        Sliding: (u, Ẋ, Ẏ) are states and Ż keeps the gap rate J_n q̇ at zero. ds_slide:
+        (θ̇1, θ̇2, 0, ψ̇, Ẋ, Ẏ, 0) (φ̇ = Ż = 0, held by both normal rows).
         """
         if q is None:
             q = self.coordinates(y, mode)
         qd = np.empty(7)
+        if mode == _DSS:
+            qd[:] = (y[4], y[5], 0.0, y[7], y[11], y[12], 0.0)
+            return qd
         if mode == _FLIGHT:
             qd[:4] = y[4:8]
             qd[4:] = y[11:14]
@@ -652,7 +691,15 @@ class ReferenceModel:
         its s0 is nonzero (a pair is the s0 of a fast slide: phase 0), else by the start rule
         (`slide_start`); with Coulomb friction followed by the slots' σ (`slide_state`): those
         of a six-entry ``fs`` as they are, else initialised at y under its (s0, phase).
+        ds_slide: its state of nine (`dss_state`); the feet's six entries of ``fs`` (its first
+        six) with the slots from the velocities and the release rule where it has six.
         """
+        if mode == _DSS:
+            if fs is not None and len(fs) == 9:
+                return tuple(float(v) for v in fs)
+            if fs is not None and len(fs) == 6:
+                return self.dss_state(y, tuple(float(v) for v in fs))
+            return self.dss_state(y)
         if mode >= _SLIDE and self.cone:
             if fs is not None and len(fs) in (2, 3, 6) and (fs[0] != 0.0 or fs[1] != 0.0):
                 phase = float(fs[2]) if len(fs) > 2 else 0.0
@@ -689,6 +736,10 @@ class ReferenceModel:
         if hit is not None:
             return hit
         self.evaluations += 1
+        if mode == _DSS:
+            out = self._solve_dss(y, fs)
+            self._keep(key, out)
+            return out
         if mode >= _SLIDE and self.cone:
             out = self._solve_slide(y, mode, fs)
             self._keep(key, out)
@@ -838,8 +889,10 @@ class ReferenceModel:
         that is exactly zero; then `friction_release`. Double support: `ds_friction_state`.
         (1, 1, 1) in flight, sliding with μ = inf and in ds with the regularised law; sliding
         with a finite μ the slide's state of the start rule (`slide_state`: (s0_x, s0_y, phase),
-        with Coulomb friction followed by the slots' σ0, σ1, σ2).
+        with Coulomb friction followed by the slots' σ0, σ1, σ2). ds_slide: `dss_state`.
         """
+        if mode == _DSS:
+            return self.dss_state(y)
         if mode >= _SLIDE and self.cone:
             return self.slide_state(y, mode)
         if mode > _DS or (mode == _DS and not self.coulomb):
@@ -984,6 +1037,9 @@ class ReferenceModel:
         if mode == _DS:
             dy[2] = 0.0
             dy[6] = 0.0
+        elif mode == _DSS:
+            dy[2] = dy[6] = 0.0  # φ = φ̇ = 0 exactly
+            dy[11:13] = qdd[4:6]
         elif mode == _FLIGHT:
             dy[10] = qd[6]
             dy[11:14] = qdd[4:7]
@@ -1006,8 +1062,11 @@ class ReferenceModel:
         k (B's lateral component is not determined separately and is counted in A's).
         Sliding with a finite μ: (−μ λ d, λ), the kinetic friction along the slide's friction
         direction d (`friction_direction`). ``fs`` as in `kkt` (sliding: the slide's state, by
-        default the start rule's at y, `slide_start`).
+        default the start rule's at y, `slide_start`). ds_slide: the sum of both feet's forces.
         """
+        if mode == _DSS:
+            lam = self.kkt(y, mode, fs)[3]
+            return lam[:3] + lam[3:]
         if mode >= _SLIDE and self.cone:
             fs = self._law(y, mode, fs)
             d = self.friction_direction(y, mode, fs)
@@ -1026,6 +1085,8 @@ class ReferenceModel:
         """
         if mode == _FLIGHT:
             return np.zeros(3)
+        if mode == _DSS:  # both feet's forces (3 each)
+            return np.asarray(lam[:3], dtype=float) + np.asarray(lam[3:6], dtype=float)
         if mode >= _SLIDE:
             return np.array([0.0, 0.0, float(lam[0])])
         if mode != _DS:
@@ -1101,8 +1162,9 @@ class ReferenceModel:
         slow_slip_speed (-> slow) and 6 is +1.
 
         7 (`core.G_CONE`): the friction cone of a rolling single-support contact with a finite
-        μ, μ F_z − |F_t| of its contact force F (-> sliding); +1 elsewhere (ds, flight,
-        sliding, μ = inf).
+        μ, μ F_z − |F_t| of its contact force F (-> sliding); in ds with a finite μ the margin
+        of `ds_cone` (-> ds_slide); +1 elsewhere (flight, sliding, μ = inf). ds_slide:
+        `dss_guard`.
 
         8 (`core.G_TIP`): on an outer edge (e, f, rolling or sliding) the tipping margin
         (`tip_margin`, m; -> fall); +1 elsewhere.
@@ -1111,11 +1173,15 @@ class ReferenceModel:
         of a slide with a finite μ (`slot_guard`); +1 elsewhere.
         """
         pr = self.params
+        if mode == _DSS:
+            return self.dss_guard(y, k, fs)
         if k >= _G_SLOT:
             return self.slot_guard(y, mode, k - _G_SLOT, fs)
         if k == _G_TIP:
             return self.tip_margin(y, mode)
         if k == _G_CONE:
+            if self.cone and mode == _DS:
+                return self.ds_cone(y, fs)[0]
             if not self.cone or mode >= _DS:
                 return 1.0
             lam = self.kkt(y, mode, fs)[3]
@@ -1865,6 +1931,720 @@ class ReferenceModel:
             return sk * float(y[4 + slot_index(geometry(mode), k)])
         return c - abs(float(self.holding_forces(y, mode, fs)[k]))
 
+    # ------------------------------------------------------------------ the cone of double support
+    def ds_rows(self, q) -> tuple:
+        """(J_A, J_B, i1, j1): both inner edges' 3×7 contact Jacobians and the yaw frame.
+
+        i1 = (cos ψ, sin ψ, 0) is the longitudinal direction and j1 = (−sin ψ, cos ψ, 0) the
+        shaft's lateral direction at φ = 0 (platform frame).
+        """
+        c, s = math.cos(q[3]), math.sin(q[3])
+        return (
+            self.contact_jacobian(_A, q),
+            self.contact_jacobian(_B, q),
+            np.array([c, s, 0.0]),
+            np.array([-s, c, 0.0]),
+        )
+
+    def ds_cone(self, y, fs=None) -> tuple:
+        """The cone margin of double support (N) and the split of the forces at its maximum.
+
+        The ds state's own accelerations q̈ (`_solve`, ``fs`` as in `kkt`) and the generalized
+        equations M q̈ − f − E τ = Jᵀ Λ of the floating base, with f = field torques + leg
+        damping − h (no rolling friction), τ the rolling friction on the slots θ1, θ2, ψ and
+        J's rows n_A, n_B, i1·t_A, i1·t_B, j1·t_A: Λ = (λ_A, λ_B, F_Ax, F_Bx, F_y), F_y the sum
+        of the lateral forces (statically indeterminate between the feet, which share their
+        lateral velocity at φ = 0). Slipping slots carry −c_k σ_k (regularised: −c_k
+        tanh(v_k / ε)); a stuck slot's torque is one more unknown (least squares, rank 6 of 7).
+        With every slot stuck (the quiescent state) the eight unknowns have a one-parameter
+        family, parameterised by s = τ_ψ; the admissible s (|τ_θ1(s)|, |τ_θ2(s)| <= c_r1,
+        |s| <= c_r2) are an interval [lo, hi] (empty: s = (lo + hi) / 2 alone).
+
+        The margin is m = max over s and the lateral split t (F_Ay = t, F_By = F_y − t) of
+        min(μ λ_A − |(F_Ax, t)|, μ λ_B − |(F_Bx, F_y − t)|): for a given s the maximum over
+        t is exact (t = 0 or F_y where one foot's own best is the smaller, else the crossing of
+        the two, by `brentq`); the function of s is concave (jointly concave in (s, t)), and its
+        maximum is found by bounded Brent minimisation to 1e-13 of the interval's scale, and
+        compared with the ends.
+
+        Returns:
+            (m, s*, t*, λ_A, λ_B, F_A, F_B): F_A = F_Ax i1 + t* j1 and F_B = F_Bx i1 +
+            (F_y − t*) j1 (2, platform frame, N) at the maximum.
+        """
+        fs = self._law(y, _DS, fs)
+        q, qd, qdd, _, _ = self._solve(y, _DS, fs)
+        pr = self.params
+        M = np.empty((7, 7))
+        h = np.empty(7)
+        _MASS_MATRIX(q, self.p, M)
+        _BIAS(q, qd.tolist(), self.p, self.beta, h)
+        tau = np.zeros(7)
+        unknown = []
+        coef = self.ds_slot_coef
+        for k, j in enumerate(_DS_SLOTS):
+            if fs is None:
+                tau[j] = -coef[k] * math.tanh(qd[j] / pr.friction_eps)
+            elif coef[k] > 0.0:
+                if fs[k] != 0.0:
+                    tau[j] = -coef[k] * fs[k]
+                else:
+                    unknown.append(k)
+        r = M @ qdd - (self.generalized_forces(_FLIGHT, q, qd) - h) - tau
+        Ja, Jb, i1, j1 = self.ds_rows(q)
+        G = np.zeros((7, 5 + len(unknown)))
+        G[:, 0] = Ja[2]
+        G[:, 1] = Jb[2]
+        G[:, 2] = i1 @ Ja
+        G[:, 3] = i1 @ Jb
+        G[:, 4] = j1 @ Ja
+        for c, k in enumerate(unknown):
+            G[_DS_SLOTS[k], 5 + c] = 1.0
+        if len(unknown) == _N_SLOTS:  # quiescent: x(s) = x0 − s x1, s = τ_ψ
+            try:
+                x0 = np.linalg.solve(G[:, :7], r)
+                x1 = np.linalg.solve(G[:, :7], G[:, 7])
+            except np.linalg.LinAlgError as err:
+                raise DynamicsError(str(err)) from err
+            lo, hi = -coef[2], coef[2]
+            for c in (5, 6):  # |x0_c − s x1_c| <= c_r1
+                a, b, ck = float(x0[c]), float(x1[c]), coef[c - 5]
+                if b != 0.0:
+                    s1, s2 = sorted(((a - ck) / b, (a + ck) / b))
+                    lo, hi = max(lo, s1), min(hi, s2)
+            if lo > hi:
+                lo = hi = 0.5 * (lo + hi)
+        else:
+            x0 = np.linalg.lstsq(G, r, rcond=None)[0]
+            x1 = np.zeros_like(x0)
+            lo = hi = 0.0
+        mu = self.mu
+
+        def split(s):
+            """(m, t, x) of the best lateral split at s."""
+            x = x0 - s * x1
+            A, B = mu * float(x[0]), mu * float(x[1])
+            a, b, fy = float(x[2]), float(x[3]), float(x[4])
+
+            def ga(t):
+                return A - math.hypot(a, t)
+
+            def gb(t):
+                return B - math.hypot(b, fy - t)
+
+            if ga(0.0) <= gb(0.0):
+                t = 0.0
+            elif gb(fy) <= ga(fy):
+                t = fy
+            else:
+                t = brentq(
+                    lambda t: ga(t) - gb(t),
+                    min(0.0, fy),
+                    max(0.0, fy),
+                    xtol=1e-300,
+                    rtol=4.0 * _EPS,
+                    maxiter=400,
+                )
+            return min(ga(t), gb(t)), t, x
+
+        best = split(lo) + (lo,)
+        if hi > lo:
+            for s_end in (hi,):
+                cand = split(s_end) + (s_end,)
+                if cand[0] > best[0]:
+                    best = cand
+            scale = max(abs(lo), abs(hi))
+            res = minimize_scalar(
+                lambda s: -split(s)[0],
+                bounds=(lo, hi),
+                method="bounded",
+                options={"xatol": 1e-13 * scale, "maxiter": 500},
+            )
+            cand = split(float(res.x)) + (float(res.x),)
+            if cand[0] > best[0]:
+                best = cand
+        m, t, x, s = best
+        FA = float(x[2]) * i1[:2] + t * j1[:2]
+        FB = float(x[3]) * i1[:2] + (float(x[4]) - t) * j1[:2]
+        return m, s, t, float(x[0]), float(x[1]), FA, FB
+
+    # ------------------------------------------------------------------ ds_slide
+    def dss_from_ds(self, y) -> None:
+        """Turn a ds state into a ds_slide state with q, q̇ continuous, in place.
+
+        ψ̇ (y[7]) and Ẋ, Ẏ (y[11], y[12]) from the ds velocity map; φ = φ̇ = 0, Z and Ż slots 0.
+        """
+        qd = self.velocities(y, _DS)
+        if self.coulomb and y[4] == y[5]:
+            qd[3] = 0.0  # the yaw slot at rest exactly (`yaw_rate`)
+        y[2] = y[6] = 0.0
+        y[7] = qd[3]
+        y[10] = y[13] = 0.0
+        y[11:13] = qd[4:6]
+
+    def dss_slot_signs(self, y) -> tuple:
+        """The ds_slide slots' σ (θ1, θ2, ψ) from the velocities: sgn, 0 (stuck) where zero."""
+        if not self.coulomb:
+            return (1.0, 1.0, 1.0)
+        out = []
+        for j in (4, 5, 7):
+            v = float(y[j])
+            out.append(1.0 if v > 0.0 else (-1.0 if v < 0.0 else 0.0))
+        return tuple(out)
+
+    def _dss_parts(self, y, slots):
+        """(q, q̇, M, f, (J_A, J_B), (J̇_A q̇, J̇_B q̇), held, operator) of a ds_slide state.
+
+        f = Q − h with the rolling friction of ds on θ1, θ2 (c_r1) and ψ (c_r2): −c_k
+        tanh(v_k / ε) with the regularised law, else −c_k σ_k of the slipping slots and the
+        stuck ones (σ_k = 0, c_k > 0) held (their q indices ``held``); the operator is
+        `_dss_operator`'s.
+        """
+        q = self.coordinates(y, _DSS)
+        qd = self.velocities(y, _DSS, q)
+        M = np.empty((7, 7))
+        h = np.empty(7)
+        _MASS_MATRIX(q, self.p, M)
+        _BIAS(q, qd.tolist(), self.p, self.beta, h)
+        held = ()
+        if self.coulomb:
+            f = self.generalized_forces(_DS, q, qd, slots) - h
+            held = tuple(
+                _DS_SLOTS[k]
+                for k in range(_N_SLOTS)
+                if slots[k] == 0.0 and self.ds_slot_coef[k] > 0.0
+            )
+        else:
+            f = self.generalized_forces(_DS, q, qd) - h
+        Ja = self.contact_jacobian(_A, q)
+        Jb = self.contact_jacobian(_B, q)
+        ja = self.contact_jdot(_A, q, qd)
+        jb = self.contact_jdot(_B, q, qd)
+        op = self._dss_operator(M, f, (Ja, Jb), (ja, jb), held)
+        return q, qd, M, f, (Ja, Jb), (ja, jb), held, op
+
+    @staticmethod
+    def _dss_operator(M, f, Js, jds, held):
+        """(X, a0, W) of ds_slide: the contact operator of both feet with ``held`` held.
+
+        X = M⁻¹ [f, J_Aᵀ, J_Bᵀ] (M⁻¹ on the free coordinates, `_held_solve`), a0 = J X_f +
+        J̇ q̇ the feet's free accelerations (6: A's x, y, n, then B's) and W = J M⁻¹ Jᵀ (6×6)
+        their Delassus operator, J = [J_A; J_B].
+        """
+        J6 = np.vstack([Js[0], Js[1]])
+        try:
+            X = _held_solve(M, held, np.column_stack([f, J6.T]))
+        except (np.linalg.LinAlgError, ValueError) as err:
+            raise DynamicsError(str(err)) from err
+        a0 = J6 @ X[:, 0] + np.concatenate([jds[0], jds[1]])
+        return X, a0, J6 @ X[:, 1:]
+
+    @staticmethod
+    def _dss_accel(op, kinds, dirs, mu):
+        """The ds_slide contact problem for given friction directions, on the operator ``op``.
+
+        The feet's forces F (6, on the robot, platform frame: F_A, F_B) are a stuck foot's
+        three free components, whose contact point does not accelerate (a_i = 0), and a
+        sliding foot's λ_i (−μ d_i, 1) along its direction ``dirs[i]``, whose normal
+        acceleration is zero; a = a0 + W F and q̈ = X_f + X_J F (`_dss_operator`): the
+        saddle-point system M q̈ = f + Jᵀ F + Σ e_k τ_k, J_i q̈ + J̇_i q̇ = 0 (stuck rows),
+        J_in q̈ + J̇_in q̇ = 0 (sliding), q̈_k = 0 (held), solved through its Schur complement.
+
+        Returns:
+            (q̈ (7), F (6), a_A, a_B (the contact points' tangential accelerations, 2 each)).
+        """
+        X, a0, W = op
+        cols = []
+        eqs = []
+        for i in (0, 1):
+            base = 3 * i
+            if kinds[i] == _FOOT_STUCK:
+                for r in range(3):
+                    e = np.zeros(6)
+                    e[base + r] = 1.0
+                    cols.append(e)
+                    eqs.append(base + r)
+            else:
+                d = dirs[i]
+                e = np.zeros(6)
+                e[base : base + 3] = (-mu * d[0], -mu * d[1], 1.0)
+                cols.append(e)
+                eqs.append(base + 2)
+        B = np.array(cols).T
+        try:
+            z = np.linalg.solve((W @ B)[eqs], -a0[eqs])
+        except np.linalg.LinAlgError as err:
+            raise DynamicsError(str(err)) from err
+        F = B @ z
+        a = a0 + W @ F
+        qdd = X[:, 0] + X[:, 1:] @ F
+        if not (np.all(np.isfinite(qdd)) and np.all(np.isfinite(F))):
+            raise DynamicsError("non-finite accelerations")
+        qdd[2] = 0.0  # φ̈ = 0 on both normal rows (held to the last bit)
+        qdd[6] = 0.0
+        return qdd, F, a[0:2], a[3:5]
+
+    def _dss_directions(self, y, fs, parts) -> tuple:
+        """The friction directions (d_A, d_B) of the ds_slide state ``fs`` at y (cached).
+
+        A stuck foot: None. A one-foot slide: σ_i i1. Fast: v_i / |v_i| (s0_i where v_i = 0).
+        Slow with the other foot fast or on a line: the consistent direction nearest s0_i (the
+        root of a_i(d) × d nearest in angle, `_dss_slow_one`); both slow: the pair of
+        consistent directions reached from (s0_A, s0_B) (`_dss_slow_pair`).
+        """
+        key = ("dss", fs, y.tobytes())
+        hit = self._directions.get(key)
+        if hit is not None:
+            return hit
+        q, qd, _, _, Js, _, _, op = parts
+        i1 = (math.cos(q[3]), math.sin(q[3]))
+        dirs = [None, None]
+        slow = []
+        for i in (0, 1):
+            kind = fs[3 * i]
+            s0 = (float(fs[3 * i + 1]), float(fs[3 * i + 2]))
+            if kind == _FOOT_LINE:
+                dirs[i] = (s0[0] * i1[0], s0[0] * i1[1])
+            elif kind == _FOOT_FAST:
+                v = Js[i][:2] @ qd
+                n = math.hypot(float(v[0]), float(v[1]))
+                dirs[i] = (float(v[0]) / n, float(v[1]) / n) if n > 0.0 else s0
+            elif kind == _FOOT_SLOW:
+                dirs[i] = s0
+                slow.append(i)
+        kinds = (fs[0], fs[3])
+        if len(slow) == 1:
+            i = slow[0]
+            dirs[i] = self._dss_slow_one(op, kinds, dirs, i)
+        elif len(slow) == 2:
+            dirs = list(self._dss_slow_pair(op, kinds, dirs))
+        out = tuple(dirs)
+        if len(self._directions) >= _CACHE_SIZE:
+            self._directions.pop(next(iter(self._directions)))
+        self._directions[key] = out
+        return out
+
+    def _dss_slow_one(self, op, kinds, dirs, i) -> tuple:
+        """Foot i's slow direction with the other foot's fixed: the single-slide rule.
+
+        c(θ) = a_i(d(θ)) × d(θ), d(θ) = (cos θ, sin θ); θ0 that of s0_i = ``dirs[i]``; the
+        brackets of 2° out from θ0, above then below, the first sign change solved by `brentq`
+        to full precision; s0_i where none changes sign. A failed solve (Painlevé) reads 0.
+        """
+        mu = self.mu
+        trial = list(dirs)
+
+        def cross(th):
+            d = (math.cos(th), math.sin(th))
+            trial[i] = d
+            try:
+                a = self._dss_accel(op, kinds, trial, mu)[2 + i]
+            except DynamicsError:
+                return 0.0
+            return float(a[0]) * d[1] - float(a[1]) * d[0]
+
+        s0 = dirs[i]
+        th0 = math.atan2(float(s0[1]), float(s0[0]))
+        c0 = cross(th0)
+        if c0 == 0.0:
+            return (math.cos(th0), math.sin(th0))
+        c_near = {1.0: c0, -1.0: c0}
+        for k in range(1, _SLOW_BRACKETS + 1):
+            for side in (1.0, -1.0):
+                near, far = th0 + side * (k - 1) * _SLOW_STEP, th0 + side * k * _SLOW_STEP
+                c_far = cross(far)
+                root = None
+                if c_far == 0.0:
+                    root = far
+                elif (c_near[side] < 0.0) != (c_far < 0.0):
+                    root = brentq(
+                        cross,
+                        min(near, far),
+                        max(near, far),
+                        xtol=1e-15,
+                        rtol=4.0 * _EPS,
+                        maxiter=200,
+                    )
+                if root is not None:
+                    return (math.cos(root), math.sin(root))
+                c_near[side] = c_far
+        return (float(s0[0]), float(s0[1]))
+
+    def _dss_slow_pair(self, op, kinds, dirs) -> tuple:
+        """Both feet slow: the directions (d_A, d_B) with a_A × d_A = 0 and a_B × d_B = 0.
+
+        Newton's method on the angles (θ_A, θ_B) from those of the references s0 = ``dirs``
+        (central-difference Jacobian, step `_PAIR_STEP`), to a residual of a few ulps of the
+        accelerations. Where it does not converge, Newton from the points of a coarse grid
+        (`_PAIR_GRID` angles each) in the order of their largest angle from (θ_A0, θ_B0), the
+        first that converges; the references themselves where none does.
+        """
+        mu = self.mu
+
+        def resid(th):
+            d = [(math.cos(th[0]), math.sin(th[0])), (math.cos(th[1]), math.sin(th[1]))]
+            _, _, aa, ab = self._dss_accel(op, kinds, d, mu)
+            ca = float(aa[0]) * d[0][1] - float(aa[1]) * d[0][0]
+            cb = float(ab[0]) * d[1][1] - float(ab[1]) * d[1][0]
+            scale = max(math.hypot(*aa), math.hypot(*ab), 1e-300)
+            return np.array([ca, cb]), scale
+
+        def newton(th):
+            th = np.array(th, dtype=float)
+            try:
+                for _ in range(_PAIR_NEWTON):
+                    F, scale = resid(th)
+                    if np.max(np.abs(F)) <= 64.0 * _EPS * scale:
+                        return th
+                    Jm = np.empty((2, 2))
+                    for c in (0, 1):
+                        e = np.zeros(2)
+                        e[c] = _PAIR_STEP
+                        Jm[:, c] = (resid(th + e)[0] - resid(th - e)[0]) / (2.0 * _PAIR_STEP)
+                    step = np.linalg.solve(Jm, -F)
+                    if not np.all(np.isfinite(step)):
+                        return None
+                    n = float(np.max(np.abs(step)))
+                    if n > 0.5:  # keep each step within about 30°
+                        step *= 0.5 / n
+                    th = th + step
+                    if n <= 1e-14:
+                        F, scale = resid(th)
+                        return th if np.max(np.abs(F)) <= 1e-9 * scale else None
+            except (DynamicsError, np.linalg.LinAlgError):
+                return None
+            return None
+
+        th0 = (math.atan2(dirs[0][1], dirs[0][0]), math.atan2(dirs[1][1], dirs[1][0]))
+        th = newton(th0)
+        if th is None:
+            step = 2.0 * math.pi / _PAIR_GRID
+            grid = [
+                (th0[0] + i * step, th0[1] + j * step)
+                for i in range(-_PAIR_GRID // 2, _PAIR_GRID // 2)
+                for j in range(-_PAIR_GRID // 2, _PAIR_GRID // 2)
+                if (i, j) != (0, 0)
+            ]
+            grid.sort(key=lambda p: max(abs(p[0] - th0[0]), abs(p[1] - th0[1])))
+            for p in grid:
+                th = newton(p)
+                if th is not None:
+                    break
+        if th is None:
+            return tuple(dirs)
+        return ((math.cos(th[0]), math.sin(th[0])), (math.cos(th[1]), math.sin(th[1])))
+
+    def _solve_dss(self, y, fs):
+        """`_solve` of ds_slide in the state ``fs`` (nine entries): (q, q̇, q̈, F (6), τ (3)).
+
+        F holds both feet's forces on the robot (platform frame: F_A, then F_B); τ the holding
+        torques of the stuck slots θ1, θ2, ψ (0 where slipping).
+        """
+        slots = fs[6:9]
+        try:
+            parts = self._dss_parts(y, slots)
+        except (ValueError, ZeroDivisionError) as err:
+            raise DynamicsError(str(err)) from err
+        q, qd, M, f, Js, jds, held, op = parts
+        dirs = self._dss_directions(y, fs, parts)
+        qdd, forces, aa, ab = self._dss_accel(op, (fs[0], fs[3]), dirs, self.mu)
+        tau = np.zeros(_N_SLOTS)
+        if held:  # the holding torques: the residual of the held coordinates' rows
+            r = M @ qdd - f - Js[0].T @ forces[:3] - Js[1].T @ forces[3:]
+            for k, j in enumerate(_DS_SLOTS):
+                if j in held:
+                    tau[k] = float(r[j])
+        v = (Js[0][:2] @ qd, Js[1][:2] @ qd)
+        detail = {"forces": forces, "tau": tau, "qdd": qdd, "v": v, "a": (aa, ab), "d": dirs}
+        self._keep(("detail", fs, y.tobytes()), detail)
+        return (q, qd, qdd, forces, tau)
+
+    def dss_detail(self, y, fs=None) -> dict:
+        """What the ds_slide state ``fs`` (as in `kkt`) gives at y, for guards and checks.
+
+        Keys: ``forces`` (6), ``tau`` (3), ``qdd`` (7), ``v`` (the feet's slips, 2 each),
+        ``a`` (their tangential accelerations), ``d`` (the friction directions; None stuck),
+        ``fs`` (the state used).
+        """
+        fs = self._law(y, _DSS, fs)
+        key = ("detail", fs, y.tobytes())
+        hit = self._cache.get(key)
+        if hit is None:
+            self._cache.pop((_DSS, fs, y.tobytes()), None)  # solve afresh: it keeps the detail
+            self._solve(y, _DSS, fs)
+            hit = self._cache[key]
+        return {**hit, "fs": fs}
+
+    def dss_guard(self, y, k: int, fs=None) -> float:
+        """Guard k of ds_slide (an event where it falls from > 0 to <= 0).
+
+        0: λ_B (foot B lifts: the robot stands on A), 1: λ_A (-> B); 2, 3: the pitch margins
+        of legs A and B (fall). 4, 5 (foot A, B): stuck, its cone margin μ λ_i − |F_i| (it
+        slides too); on a line (one-foot slide), its slip σ_i i1 · v_i (it sticks); fast,
+        v_i · s0_i (the slip turned 90° from s0: re-aim); slow, v_i · d_i (it sticks). 6 (G_CONE
+        is 7: foot B) foot A's phase speed: fast |v_A| − SLOW_HYSTERESIS v_s (-> slow), slow
+        v_s − |v_A| (-> fast), +1 else; 7 the same of foot B. 8 +1. 9..11: the Coulomb slots
+        θ1, θ2, ψ (σ_k v_k slipping, c_k − |τ_k| stuck; +1 with the regularised law).
+        """
+        pr = self.params
+        if k in (2, 3):
+            return pr.pitch_limit - abs(float(y[k - 2]))
+        if k == _G_TIP:
+            return 1.0
+        fs = self._law(y, _DSS, fs)
+        if k >= _G_SLOT:
+            kk = k - _G_SLOT
+            c = self.ds_slot_coef[kk]
+            if not (self.coulomb and c > 0.0):
+                return 1.0
+            sk = fs[6 + kk]
+            if sk != 0.0:
+                return sk * float(y[(4, 5, 7)[kk]])
+            return c - abs(float(self._solve(y, _DSS, fs)[4][kk]))
+        det = self.dss_detail(y, fs)
+        F = det["forces"]
+        if k == 0:
+            return float(F[5])
+        if k == 1:
+            return float(F[2])
+        i = (k - 4) % 2
+        kind = fs[3 * i]
+        v = det["v"][i]
+        vx, vy = float(v[0]), float(v[1])
+        if k in (4, 5):
+            if kind == _FOOT_STUCK:
+                ft = math.hypot(float(F[3 * i]), float(F[3 * i + 1]))
+                return self.mu * float(F[3 * i + 2]) - ft
+            if kind == _FOOT_LINE:
+                psi = float(y[3])
+                return fs[3 * i + 1] * (vx * math.cos(psi) + vy * math.sin(psi))
+            if kind == _FOOT_FAST:
+                return vx * fs[3 * i + 1] + vy * fs[3 * i + 2]
+            d = det["d"][i]
+            return vx * d[0] + vy * d[1]
+        speed = math.hypot(vx, vy)
+        if kind == _FOOT_FAST:
+            return speed - self.v_down
+        if kind == _FOOT_SLOW:
+            return self.v_slow - speed
+        return 1.0
+
+    def dss_state(self, y, feet=None) -> tuple:
+        """The state (nine entries) of a ds_slide at y: the feet's six, then the slots' σ.
+
+        ``feet`` = (kind_A, s_A, kind_B, s_B) flattened (six; s a 2-vector: σ_i and 0 on a
+        line, s0_i sliding fast or slow, zeros stuck), or None: from the slips, each foot
+        sliding where |v_i| > SLIP_STOP (both: fast above v_s, else slow, s0_i = v_i / |v_i|;
+        one: on a line with σ_i = sgn(i1 · v_i), the other stuck), from rest by the start rule
+        (`dss_start`). The slots from the velocities (`dss_slot_signs`) and then the release
+        rule (`dss_release`).
+        """
+        key = ("dss", None if feet is None else tuple(feet), y.tobytes(), self._b_key)
+        hit = self._states.get(key)
+        if hit is not None:
+            return hit
+        slots = self.dss_slot_signs(y)
+        if feet is None:
+            out = self._dss_state_from_slips(y, slots)
+        else:
+            out = self.dss_release(y, tuple(feet), slots)
+        if len(self._states) >= _CACHE_SIZE:
+            self._states.pop(next(iter(self._states)))
+        self._states[key] = out
+        return out
+
+    def _dss_state_from_slips(self, y, slots) -> tuple:
+        """`dss_state` with no feet's state given."""
+        q = self.coordinates(y, _DSS)
+        qd = self.velocities(y, _DSS, q)
+        Ja, Jb, i1, _ = self.ds_rows(q)
+        vs = [Ja[:2] @ qd, Jb[:2] @ qd]
+        sp = [math.hypot(float(v[0]), float(v[1])) for v in vs]
+        moving = [s > core.SLIP_STOP for s in sp]
+        if all(moving):
+            feet = []
+            for v, s in zip(vs, sp, strict=True):
+                kind = _FOOT_FAST if s > self.v_slow else _FOOT_SLOW
+                feet += [kind, float(v[0]) / s, float(v[1]) / s]
+            return self.dss_release(y, tuple(feet), slots)
+        if any(moving):
+            i = 0 if moving[0] else 1
+            along = float(i1[:2] @ vs[i])
+            feet = [_FOOT_STUCK, 0.0, 0.0, _FOOT_STUCK, 0.0, 0.0]
+            feet[3 * i : 3 * i + 3] = [_FOOT_LINE, 1.0 if along > 0.0 else -1.0, 0.0]
+            return self.dss_release(y, tuple(feet), slots)
+        y_ds = np.array(y, dtype=float)
+        y_ds[10:] = 0.0
+        return self.dss_start(y, self.ds_cone(y_ds, self.friction_state(y_ds, _DS)))
+
+    def dss_release(self, y, feet, slots) -> tuple:
+        """The release rule of ds_slide's Coulomb slots under the feet's state ``feet``.
+
+        While a stuck slot (σ_k = 0, c_k > 0) has |τ_k| > c_k, the one with the largest
+        |τ_k| / c_k slips with −sgn(τ_k) and the state is solved again; at most 4 times.
+        """
+        slots = [float(v) for v in slots]
+        coef = self.ds_slot_coef
+        for _ in range(_N_SLOTS + 1):
+            st = tuple(feet) + tuple(slots)
+            if not self.coulomb:
+                return st
+            stuck = [k for k in range(_N_SLOTS) if slots[k] == 0.0 and coef[k] > 0.0]
+            if not stuck:
+                return st
+            tau = self._solve(y, _DSS, st)[4]
+            worst, excess = -1, 1.0
+            for k in stuck:
+                e = abs(float(tau[k])) / coef[k]
+                if e > excess:
+                    worst, excess = k, e
+            if worst < 0:
+                return st
+            slots[worst] = -1.0 if tau[worst] > 0.0 else 1.0
+        return tuple(feet) + tuple(slots)
+
+    def dss_consistent(self, y, fs) -> bool:
+        """Whether the ds_slide state ``fs`` is consistent at y (the start rule's test).
+
+        λ_A, λ_B > 0; a foot on a line slips the way it accelerates (σ_i i1 · a_i > 0) with
+        the stuck foot inside its cone; both sliding: a_i · d_i > 0 for both.
+        """
+        try:
+            det = self.dss_detail(y, fs)
+        except DynamicsError:
+            return False
+        F = det["forces"]
+        if not (F[2] > 0.0 and F[5] > 0.0):
+            return False
+        psi = float(y[3])
+        i1 = (math.cos(psi), math.sin(psi))
+        for i in (0, 1):
+            kind = fs[3 * i]
+            a = det["a"][i]
+            if kind == _FOOT_STUCK:
+                if math.hypot(float(F[3 * i]), float(F[3 * i + 1])) > self.mu * float(F[3 * i + 2]):
+                    return False
+            elif kind == _FOOT_LINE:
+                if not fs[3 * i + 1] * (float(a[0]) * i1[0] + float(a[1]) * i1[1]) > 0.0:
+                    return False
+            else:
+                d = det["d"][i]
+                if not float(a[0]) * d[0] + float(a[1]) * d[1] > 0.0:
+                    return False
+        return True
+
+    def dss_start(self, y, cone) -> tuple:
+        """The start rule of ds_slide from rest at y (a ds_slide state): its state (nine).
+
+        ``cone`` = `ds_cone` of the ds state (its needed forces F_A, F_B at the split of the
+        largest margin). 1. Each foot whose longitudinal force alone leaves its cone (μ λ_i <
+        |F_ix|, F_ix = i1 · F_i), the more negative μ λ_i − |F_ix| first: the one-foot slide of
+        that foot with σ_i = −sgn(F_ix), if consistent (`dss_consistent`). 2. Otherwise both
+        slide slow with s0_i = −F_i / |F_i| (directions by the both-slow rule), if consistent.
+        3. Coulomb slots (from the velocities): while one cannot hold, the release rule frees
+        the worst and 1–2 are redone (at most 4 times). Where nothing is consistent the first
+        candidate tried is kept.
+        """
+        _, _, _, lam_a, lam_b, FA, FB = cone
+        psi = float(y[3])
+        i1 = np.array([math.cos(psi), math.sin(psi)])
+        lams = (lam_a, lam_b)
+        Fs = (np.asarray(FA, dtype=float), np.asarray(FB, dtype=float))
+        slots = list(self.dss_slot_signs(y))
+        coef = self.ds_slot_coef
+
+        def candidates():
+            out = []
+            line = []
+            for i in (0, 1):
+                fx = float(i1 @ Fs[i])
+                m = self.mu * lams[i] - abs(fx)
+                if m < 0.0:
+                    line.append((m, i, -1.0 if fx > 0.0 else 1.0))
+            for _, i, sigma in sorted(line):
+                feet = [_FOOT_STUCK, 0.0, 0.0, _FOOT_STUCK, 0.0, 0.0]
+                feet[3 * i : 3 * i + 3] = [_FOOT_LINE, sigma, 0.0]
+                out.append(tuple(feet))
+            feet = []
+            for i in (0, 1):
+                n = math.hypot(float(Fs[i][0]), float(Fs[i][1]))
+                s0 = (-Fs[i] / n) if n > 0.0 else i1
+                feet += [_FOOT_SLOW, float(s0[0]), float(s0[1])]
+            out.append(tuple(feet))
+            return out
+
+        st = None
+        for _ in range(_N_SLOTS + 1):
+            cands = candidates()
+            st = cands[0] + tuple(slots)
+            for feet in cands:
+                if self.dss_consistent(y, feet + tuple(slots)):
+                    st = feet + tuple(slots)
+                    break
+            if not self.coulomb:
+                return st[:6] + (1.0, 1.0, 1.0)
+            stuck = [k for k in range(_N_SLOTS) if slots[k] == 0.0 and coef[k] > 0.0]
+            if not stuck:
+                return st
+            try:
+                tau = self._solve(y, _DSS, st)[4]
+            except DynamicsError:
+                return st
+            worst, excess = -1, 1.0
+            for k in stuck:
+                e = abs(float(tau[k])) / coef[k]
+                if e > excess:
+                    worst, excess = k, e
+            if worst < 0:
+                return st
+            slots[worst] = -1.0 if tau[worst] > 0.0 else 1.0
+        return st
+
+    def dss_foot_stick(self, y, foot: int) -> None:
+        """The plastic impact that stops foot ``foot``'s slip in ds_slide, in place.
+
+        Rows R: both normal rows and the stopping foot's tangential rows; q̇⁺ = q̇⁻ − M⁻¹ Rᵀ
+        (R M⁻¹ Rᵀ)⁻¹ R q̇⁻ (frictionless otherwise). y stays a ds_slide state.
+        """
+        q = self.coordinates(y, _DSS)
+        qd = self.velocities(y, _DSS, q)
+        M = np.empty((7, 7))
+        _MASS_MATRIX(q, self.p, M)
+        Ja, Jb, _, _ = self.ds_rows(q)
+        R = np.vstack([Ja[2], Jb[2], (Ja, Jb)[foot][:2]])
+        try:
+            X = np.linalg.solve(M, R.T)
+            qdp = qd - X @ np.linalg.solve(R @ X, R @ qd)
+        except np.linalg.LinAlgError as err:
+            raise DynamicsError(str(err)) from err
+        if not np.all(np.isfinite(qdp)):
+            raise DynamicsError("non-finite impact map")
+        y[4], y[5], y[7] = qdp[0], qdp[1], qdp[3]
+        y[11], y[12] = qdp[4], qdp[5]
+
+    def friction_power(self, y, mode: int, fs=None) -> float:
+        """The power (W) of the ground's friction on the robot in ds_slide (0 elsewhere).
+
+        Σ_i F_i,t · v_i over both feet (a sliding foot's −μ λ_i d_i · v_i; a stuck foot's is
+        zero but for roundoff) plus the rolling friction of the slots: −c_k σ_k v_k slipping
+        (Coulomb; stuck slots do no work) or −c_k tanh(v_k / ε) v_k.
+        """
+        if mode != _DSS:
+            return 0.0
+        det = self.dss_detail(y, fs)
+        F = det["forces"]
+        p = 0.0
+        for i in (0, 1):
+            v = det["v"][i]
+            p += float(F[3 * i]) * float(v[0]) + float(F[3 * i + 1]) * float(v[1])
+        fs = det["fs"]
+        for k, j in enumerate((4, 5, 7)):
+            c, v = self.ds_slot_coef[k], float(y[j])
+            if self.coulomb:
+                p -= c * fs[6 + k] * v if c > 0.0 else 0.0
+            else:
+                p -= c * math.tanh(v / self.params.friction_eps) * v
+        return p
+
     def energy(self, y, mode: int) -> float:
         """Total mechanical energy T + V (J)."""
         q = self.coordinates(y, mode)
@@ -2123,6 +2903,8 @@ class _Integrator:
         """
         model = self.model
         out = []
+        if mode == _DSS:
+            return self._dss_watches(fs)
         if mode == _FLIGHT:
             for foot in (0, 1):
                 out.append((foot, lambda t, y, f=foot: model.gap_rate(y, f), 1.0))
@@ -2181,6 +2963,46 @@ class _Integrator:
                     return fs[k] * model.derivative(y, mode, fs)[j]
 
                 out.append((4 + k, watch, 1.0))
+        return out
+
+    def _dss_watches(self, fs):
+        """The watches of ds_slide (as `_watches`).
+
+        θ̇1, θ̇2 for the pitch margins, the rates along the flow (central differences) of λ_B,
+        λ_A and the feet's guards 4, 5, the phase speed of a sliding foot through ±|v_i|²
+        (fast +, slow −) and σ_k v̇_k of each slipping slot.
+        """
+        model = self.model
+        mode = _DSS
+        out = [(2, lambda t, y: y[4], 0.0), (3, lambda t, y: y[5], 0.0)]
+        funs = [(k, lambda y, k=k: model.guard(y, mode, k, fs)) for k in (0, 1, 4, 5)]
+        for i in (0, 1):
+            kind = fs[3 * i]
+            if kind in (_FOOT_FAST, _FOOT_SLOW):
+                sign = 1.0 if kind == _FOOT_FAST else -1.0
+
+                def speed(y, i=i, sign=sign):
+                    v = model.dss_detail(y, fs)["v"][i]
+                    return sign * float(v[0] * v[0] + v[1] * v[1])
+
+                funs.append((6 + i, speed))
+        for k, fun in funs:
+
+            def rate(t, y, fun=fun):
+                d = _RATE_STEP * model.derivative(y, mode, fs)
+                if self.lag:
+                    return self._lag_rate(y, d, fun)
+                return (fun(y + d) - fun(y - d)) / (2.0 * _RATE_STEP)
+
+            out.append((k, rate, 1.0))
+        if model.coulomb:
+            for k, j in enumerate((4, 5, 7)):
+                if fs[6 + k] != 0.0 and model.ds_slot_coef[k] > 0.0:
+
+                    def slot_watch(t, y, k=k, j=j):
+                        return fs[6 + k] * model.derivative(y, mode, fs)[j]
+
+                    out.append((_G_SLOT + k, slot_watch, 1.0))
         return out
 
     def _lag_rate(self, y, d, fun) -> float:
@@ -2242,11 +3064,18 @@ class _Integrator:
         starts at 0 from rest, at |v_t| after a re-aim or a turn to fast and near it after a
         turn to slow (d is then the root nearest s0 = v_t / |v_t|), the speed margins away
         from 0; but a slide carried into a new field can find its slip against the new
-        friction direction (g4 well below 0), and then it sticks at once.
+        friction direction (g4 well below 0), and then it sticks at once. In ds_slide the slip
+        guard of a sliding foot (4, 5) counts only below −SLIP_STOP, its phase speed guard (6,
+        7) below 0: both feet can reach a threshold at one instant (a rigid slide), and the
+        second foot's guard is then within roundoff of 0 after the first one's event.
         """
         if mode == _DS and (g[0] <= 0.0 or g[1] <= 0.0):
             return 0 if g[0] <= g[1] else 1
         below = g < 0.0
+        if mode == _DSS:  # a sliding foot's slip guard: below −SLIP_STOP
+            for i in (0, 1):
+                if self.fs[3 * i] != _FOOT_STUCK:
+                    below[4 + i] = g[4 + i] < -core.SLIP_STOP
         if mode >= _SLIDE and self.model.cone:
             below[4:7] = g[4:7] < -core.SLIP_STOP
         below = np.flatnonzero(below)
@@ -2455,6 +3284,10 @@ class _Integrator:
         velocities at y (stuck where a slot's speed is exactly zero), then the release rule.
         """
         s0 = self.slip
+        if mode == _DSS:
+            if len(s0) == 6 and (s0[0] != 0.0 or s0[3] != 0.0):
+                return self.model.dss_state(y, tuple(float(v) for v in s0))
+            return self.model.dss_state(y)
         if mode >= _SLIDE and self.model.cone and (s0[0] != 0.0 or s0[1] != 0.0):
             head = (float(s0[0]), float(s0[1]), float(s0[2]))
             return self.model.slide_state(y, mode, head)  # with Coulomb slots: from y
@@ -2645,6 +3478,138 @@ class _Integrator:
         mu = model.holding_forces(y, _DS, fs)
         return model.ds_friction_state(y, (kf, -1.0 if mu[kf] > 0.0 else 1.0))
 
+    def _stick_chatter(self, t) -> bool:
+        """Count a stick at t; True where more than MAX_STICKS came within STICK_CHATTER."""
+        if t - self.t_stick <= core.STICK_CHATTER:
+            self.sticks += 1
+            if self.sticks > core.MAX_STICKS:
+                return True
+        else:
+            self.sticks = 0
+        self.t_stick = t
+        return False
+
+    def _dss_transition(self, y, t, kev):
+        """The event of ds_slide guard ``kev`` at (t, y); y in place. Returns (event, mode).
+
+        0 / 1 (λ_B / λ_A reached zero): the robot stands on A / B alone, rolling (a / b, q
+        and q̇ continuous) where that foot was stuck, else sliding on it (slide_a / slide_b)
+        with its reference direction and phase (a foot on a line: σ_i i1, fast or slow by
+        |v_i| against v_s), EV_DS_EXIT. 2, 3: EV_FALL. 4, 5 (foot i): stuck, its cone was
+        left: both slide, foot i slow with s0_i = −F_i / |F_i|, the other by its slip (fast
+        above v_s, else slow, s0 = v / |v|; σ i1 where it does not slip); on a line, its slip
+        stopped: a plastic impact onto ds (EV_STICK, the sticks counted); fast, re-aim s0_i :=
+        v_i / |v_i| (a stick where v_i = 0); slow, foot i sticks: the plastic impact that stops
+        it and a one-foot slide of the other (σ_j = sgn(i1 · v_j) beyond SLIP_STOP, else
+        −sgn(F_jx) of the ds split), EV_FRICTION (counted as a stick). 6, 7: the phase of foot
+        A / B turns (fast -> slow, slow -> fast) with s0 := v / |v|, EV_FRICTION. 9..11: a
+        Coulomb slot sticks (its speed exactly 0) or breaks away (−sgn(τ_k)), then the release
+        rule, EV_FRICTION.
+        """
+        model = self.model
+        fs = self.fs
+        det = model.dss_detail(y, fs)
+        psi = float(y[3])
+        i1 = np.array([math.cos(psi), math.sin(psi)])
+        feet = list(fs[:6])
+        slots = list(fs[6:])
+        if kev in (2, 3) or kev == _G_TIP:
+            return core.EV_FALL, _DSS
+        if kev in (0, 1):
+            i = kev  # the foot that keeps the load: A where λ_B reached zero
+            kind = fs[3 * i]
+            stance = _A if i == 0 else _B
+            y[2] = y[6] = 0.0
+            y[10] = y[13] = 0.0
+            if kind == _FOOT_STUCK:
+                y[11] = y[12] = 0.0
+                self.fs = model.friction_state(y, stance)
+                return core.EV_DS_EXIT, stance
+            v = det["v"][i]
+            speed = math.hypot(float(v[0]), float(v[1]))
+            if kind == _FOOT_LINE:
+                s0 = fs[3 * i + 1] * i1
+                phase = 0.0 if speed > model.v_slow else 1.0
+            else:
+                s0 = np.array(fs[3 * i + 1 : 3 * i + 3])
+                phase = 0.0 if kind == _FOOT_FAST else 1.0
+            slide = _SLIDE + stance
+            self.fs = model.slide_state(y, slide, (float(s0[0]), float(s0[1]), phase))
+            return core.EV_DS_EXIT, slide
+        if kev >= _G_SLOT:
+            kf = kev - _G_SLOT
+            if slots[kf] != 0.0:
+                y[(4, 5, 7)[kf]] = 0.0
+                slots[kf] = 0.0
+            else:
+                tau = det["tau"]
+                slots[kf] = -1.0 if tau[kf] > 0.0 else 1.0
+            self.fs = model.dss_release(y, tuple(feet), slots)
+            self.friction_events += 1
+            return core.EV_FRICTION, _DSS
+        i = (kev - 4) % 2
+        j = 1 - i
+        kind = fs[3 * i]
+        v = det["v"][i]
+        speed = math.hypot(float(v[0]), float(v[1]))
+        if kev in (6, 7):
+            feet[3 * i : 3 * i + 3] = [
+                _FOOT_SLOW if kind == _FOOT_FAST else _FOOT_FAST,
+                float(v[0]) / speed,
+                float(v[1]) / speed,
+            ]
+            self.fs = model.dss_release(y, tuple(feet), slots)
+            self.friction_events += 1
+            return core.EV_FRICTION, _DSS
+        if kind == _FOOT_STUCK:
+            F = det["forces"][3 * i : 3 * i + 2]
+            n = math.hypot(float(F[0]), float(F[1]))
+            s0 = -np.asarray(F, dtype=float) / n if n > 0.0 else i1
+            feet[3 * i : 3 * i + 3] = [_FOOT_SLOW, float(s0[0]), float(s0[1])]
+            vj = det["v"][j]
+            sj = math.hypot(float(vj[0]), float(vj[1]))
+            if sj > core.SLIP_STOP:
+                kj = _FOOT_FAST if sj > model.v_slow else _FOOT_SLOW
+                feet[3 * j : 3 * j + 3] = [kj, float(vj[0]) / sj, float(vj[1]) / sj]
+            else:
+                dj = fs[3 * j + 1] * i1
+                feet[3 * j : 3 * j + 3] = [_FOOT_SLOW, float(dj[0]), float(dj[1])]
+            self.fs = model.dss_release(y, tuple(feet), slots)
+            self.friction_events += 1
+            return core.EV_FRICTION, _DSS
+        if kind == _FOOT_FAST and speed > 0.0:
+            feet[3 * i : 3 * i + 3] = [_FOOT_FAST, float(v[0]) / speed, float(v[1]) / speed]
+            self.fs = model.dss_release(y, tuple(feet), slots)
+            self.friction_events += 1
+            return core.EV_FRICTION, _DSS
+        if self._stick_chatter(t):
+            return core.EV_FAIL_EVENTS, _DSS
+        if kind == _FOOT_LINE:
+            # the one-foot slide's slip stopped: a plastic impact onto double support
+            y_new, lam = model.impact(y, _DSS, _DS)
+            y[:] = y_new
+            y[7] = model.yaw_rate(y)
+            self._note_impact(y_new, _DS, lam)
+            self.fs = model.friction_state(y, _DS)
+            return core.EV_STICK, _DS
+        # both slid and foot i stops: a one-foot slide of the other
+        model.dss_foot_stick(y, i)
+        det = model.dss_detail(y, fs)
+        along = float(i1 @ det["v"][j])
+        if abs(along) > core.SLIP_STOP:
+            sigma = 1.0 if along > 0.0 else -1.0
+        else:
+            y_ds = np.array(y, dtype=float)
+            y_ds[10:] = 0.0
+            y_ds[7] = model.yaw_rate(y_ds)
+            FJ = model.ds_cone(y_ds, model.friction_state(y_ds, _DS))[5 + j]
+            sigma = -1.0 if float(i1 @ FJ) > 0.0 else 1.0
+        feet = [_FOOT_STUCK, 0.0, 0.0, _FOOT_STUCK, 0.0, 0.0]
+        feet[3 * j : 3 * j + 3] = [_FOOT_LINE, sigma, 0.0]
+        self.fs = model.dss_state(y, tuple(feet))
+        self.friction_events += 1
+        return core.EV_FRICTION, _DSS
+
     def _transition(self, y, mode, t, kev):
         """Apply the discrete transition of guard ``kev`` at (t, y); y is updated in place.
 
@@ -2673,6 +3638,14 @@ class _Integrator:
         new_mode = mode
         slip = None  # a slide's s0 that this transition sets
         geo = geometry(mode)  # the rolling geometry of a single-support or sliding state
+        if mode == _DSS:
+            return self._dss_transition(y, t, kev)
+        if mode == _DS and kev == _G_CONE:
+            # the cone of double support: ds_slide by the start rule, q and q̇ continuous
+            cone = model.ds_cone(y, self.fs)
+            model.dss_from_ds(y)
+            self.fs = model.dss_start(y, cone)
+            return core.EV_SLIDE, _DSS
         if mode == _FLIGHT:
             if kev >= 2:
                 return core.EV_FALL, mode  # a pitch limit, or on its side, in the air
@@ -2928,9 +3901,14 @@ class ReferenceRobot:
         integ = self.integ
         integ.command(P_m, phi_m, psi_m)
         s = [float(v) for v in np.asarray(self.slip, dtype=float).reshape(-1)]
-        integ.slip = (s[0], s[1], s[2] if len(s) > 2 else 0.0)
+        if len(s) == 6:  # the feet's state of a ds_slide
+            integ.slip = tuple(s)
+        else:
+            integ.slip = (s[0], s[1], s[2] if len(s) > 2 else 0.0)
         ev, self.mode, self.t = integ.advance(self.y, self.mode, self.t, t_stop)
-        if integ.model.cone and self.mode >= _SLIDE:
+        if self.mode == _DSS:
+            self.slip = np.array(integ.fs[:6], dtype=float)  # the feet's state (not the slots)
+        elif integ.model.cone and self.mode >= _SLIDE:
             self.slip = np.array(integ.fs[:3], dtype=float)  # s0, phase (not the slots)
         else:
             self.slip = np.zeros(3)
