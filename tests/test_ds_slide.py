@@ -193,20 +193,31 @@ def test_a_yawed_slide_loses_the_work_of_its_friction():
 
 
 def test_a_yawed_slide_is_mirror_symmetric():
-    """A ↔ B: ψ → −ψ on the same slope is the mirror image, events and states."""
-    from tests.test_flight import assert_mirror_images
+    """A ↔ B: ψ → −ψ on the same slope is the mirror image: the same events at the same
+    times, and the mirrored state at every event and at the end (the pair of slow directions
+    is solved to about 1e-9 of the accelerations, so the two runs' steps part at that level:
+    their records are compared where both have one)."""
+    from tests.test_flight import mirror
 
     p = _params(0.2)
     kw = dict(t_end=0.02, slope=SLOPE, rtol=1e-10, atol=1e-12)
     t1 = simulate(p, None, initial=_at_rest(1.2), **kw)
     t2 = simulate(p, None, initial=_at_rest(-1.2), **kw)
     assert core.MODE_DSS in set(np.asarray(t1.mode).tolist())
-    assert_mirror_images(t1, t2)
+    assert [e[1] for e in t1.events] == [e[1] for e in t2.events]
+    np.testing.assert_allclose([e[0] for e in t1.events], [e[0] for e in t2.events], atol=1e-12)
+    Y1, Y2 = t1.internal_states(), t2.internal_states()
+    scale = np.abs(Y2).max(axis=0) + 1e-12
+    common = [(np.flatnonzero(t1.t == t)[-1], k) for k, t in enumerate(t2.t) if t in set(t1.t)]
+    assert len(common) >= 3  # t = 0, the slide's start, the end
+    for i, k in common:
+        assert np.abs(mirror(Y1[i]) - Y2[k]).max() <= 1e-7 * scale.max()
+        assert (np.abs(mirror(Y1[i]) - Y2[k]) / scale).max() <= 1e-6
 
 
 # ----------------------------------------------------------------------------- a pulsed slide
-#: On flat ground, a field that pushes the robot at rest in ds off its cone: one foot slides
-#: alone, then both, then one again, and it sticks back into ds (see the events asserted).
+#: On flat ground, a field that pushes the robot at rest in ds off its cone: both feet slide
+#: (it spins), turn fast together and slow together, and stop together back into ds.
 FIELD = (2.0, 0.0, 0.7)
 
 
@@ -224,13 +235,10 @@ def _pulsed(p, t_end=0.01, chunks=1, **opts):
     return st, evs
 
 
-def test_a_pulse_slides_the_robot_on_one_foot_and_both_and_it_sticks():
+def test_a_pulse_slides_the_robot_on_both_feet_and_it_sticks():
     st, evs = _pulsed(_params(0.3))
-    kinds = [e[1] for e in evs]
-    assert kinds[0] == "slide" and evs[0][0] == 0.0
-    assert "stick" in kinds
-    assert evs[kinds.index("stick")][2] == core.MODE_DS
-    assert "friction" in kinds
+    assert [e[1] for e in evs] == ["slide", "friction", "friction", "stick"]
+    assert evs[0][0] == 0.0 and evs[-1][2] == core.MODE_DS
 
 
 def test_a_pulsed_slide_converges_as_the_tolerance_tightens():

@@ -205,7 +205,9 @@ def test_the_step_contacts_are_those_of_the_simulated_walk():
         switches = (tr.impacts.t > t0) & (tr.impacts.t <= t1)
         assert info["stance_switches"] == switches.sum() >= 1, k
         assert info["max_normal_impulse"] == tr.impacts.impulse[switches, 2].max(), k
-        first = np.searchsorted(t, t0, side="right") - 1  # the state the step started from
+        # the state the step started from: the first record at t0 (a step that switches at
+        # its start records the state it switched to after it)
+        first = np.searchsorted(t, t0, side="left")
         visited = {core.MODE_NAMES[m] for m in tr.mode[inside]} | {core.MODE_NAMES[tr.mode[first]]}
         assert info["contact_states"] == tuple(n for n in core.MODE_NAMES if n in visited), k
         t0 = t1

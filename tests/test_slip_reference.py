@@ -759,11 +759,14 @@ def test_the_slide_state_is_carried_across_calls():
     scale = np.abs(robot.y).max()
     np.testing.assert_allclose(split.y, robot.y, rtol=1e-8, atol=1e-10 * scale)
     np.testing.assert_allclose(split.slip, robot.slip, rtol=0, atol=1e-8)
-    while robot.mode >= core.MODE_SA:  # on to the end of the slide
+    while core.MODE_SA <= robot.mode < core.MODE_DSS:  # on to the end of the slide
         ev = robot.advance(0.1, 0.0, 0.0, 0.0)
         assert ev not in TERMINAL
         assert (np.hypot(*robot.slip[:2]) > 0.0) == (robot.mode >= core.MODE_SA)
-    np.testing.assert_array_equal(robot.slip, 0.0)
+    # it ends in double support, which cannot hold on this slope: it slides on both feet,
+    # whose states are carried instead
+    assert robot.mode == core.MODE_DSS and robot.t < 0.1
+    assert np.abs(robot.slip).max() > 0.0
 
 
 # ----------------------------------------------------------------------------- Coulomb slots

@@ -43,6 +43,7 @@ from bigfoot_gym._generated import kernels as gk
 from bigfoot_gym.model.params import (
     FRICTION_COULOMB,
     P_FRICTION_MODEL,
+    P_g,
     P_mu,
     P_slow_slip_speed,
 )
@@ -94,10 +95,6 @@ _QDD, _QD, _Q, _HOLD, _DSS = W_QDD[0], W_QD[0], W_Q[0], W_HOLD[0], W_DSS[0]
 # the local work array of the ds_slide system (`_system`): its views
 _M, _F, _X, _J, _JD, _Z, _W, _A0, _QQ, _QV, _SV = 0, 49, 56, 63, 105, 111, 153, 189, 195, 202, 209
 _WS = 251
-#: Newton's method for the pair of slow directions: iterations, and the step (rad) below
-#: which it has converged.
-NEWTON_ITER = 40
-NEWTON_TOL = 1e-13
 #: The scan of one slow foot's direction: brackets of SCAN_STEP (rad) out from s0.
 SCAN_STEP = math.pi / 90.0
 SCAN_STEPS = 90
@@ -372,38 +369,104 @@ def one_slow(W, a0, mu, foot, other, t0):
 
 
 @njit(cache=True)
-def both_slow(W, a0, mu, ta, tb):
+def _pair_res(W, a0, mu, x0, x1, g):
+    """The residuals of the pair at the angles (x0, x1), their scale and whether it is degenerate.
+
+    (a_A × d_A, a_B × d_B, max(|a_A|, |a_B|, g), degenerate): one foot's acceleration below
+    DEGENERATE of the other's while that one is above DEGENERATE g (the foot does not slip:
+    it is held on its cone's edge).
+    """
+    r = _residual(W, a0, mu, x0, x1)
+    # |a_i| from its components across and along d_i
+    na = math.sqrt(r[0] * r[0] + r[2] * r[2])
+    nb = math.sqrt(r[1] * r[1] + r[3] * r[3])
+    big = max(na, nb)
+    deg = big > DEGENERATE * g and min(na, nb) <= DEGENERATE * big
+    return r[0], r[1], max(big, g), deg
+
+
+#: A pair of slow directions where one foot's acceleration is below this fraction of the
+#: other's (and the other's above this fraction of g) is degenerate: that foot is held on
+#: its cone's edge rather than sliding, and `both_slow` looks further.
+DEGENERATE = 1e-6
+#: Newton's method for the pair: iterations, the finite-difference step (rad), the largest
+#: step (rad), the residual of convergence (ulps of the scale of `_pair_res`).
+PAIR_NEWTON = 30
+PAIR_STEP = 1e-7
+PAIR_MAX_STEP = 0.5
+PAIR_ULPS = 64.0
+
+
+@njit(cache=True)
+def both_slow(W, a0, mu, ta, tb, g):
     """The pair of slow directions (angles) that Newton's method reaches from (ta, tb).
 
-    Solves a_A × d_A = 0 and a_B × d_B = 0 (finite-difference Jacobian, steps of at most
-    0.2 rad). (ok, θ_A, θ_B); not ok (and the start) where it does not converge.
+    Solves a_A × d_A = 0 and a_B × d_B = 0 (central-difference Jacobian, steps of at most
+    PAIR_MAX_STEP), to a residual of PAIR_ULPS ulps of the accelerations (at least g: a slide
+    that starts on the cone's edge has its references as a root with accelerations near
+    zero), or a step below 1e-14 rad with a residual below 1e-9 of them. (ok, θ_A, θ_B); not
+    ok (and the start) where it does not converge or converges to a degenerate pair.
     """
-    h = 1e-7
+    eps = 2.220446049250313e-16
     x0 = ta
     x1 = tb
-    for _ in range(NEWTON_ITER):
-        r = _residual(W, a0, mu, x0, x1)
-        if not (math.isfinite(r[0]) and math.isfinite(r[1])):
+    h = PAIR_STEP
+    for _ in range(PAIR_NEWTON):
+        r0, r1, sc, deg = _pair_res(W, a0, mu, x0, x1, g)
+        if not (math.isfinite(r0) and math.isfinite(r1)):
             return False, ta, tb
-        ra = _residual(W, a0, mu, x0 + h, x1)
-        rb = _residual(W, a0, mu, x0, x1 + h)
-        j00 = (ra[0] - r[0]) / h
-        j10 = (ra[1] - r[1]) / h
-        j01 = (rb[0] - r[0]) / h
-        j11 = (rb[1] - r[1]) / h
+        if max(abs(r0), abs(r1)) <= PAIR_ULPS * eps * sc:
+            return (not deg), x0, x1
+        pa0, pa1, _, _ = _pair_res(W, a0, mu, x0 + h, x1, g)
+        ma0, ma1, _, _ = _pair_res(W, a0, mu, x0 - h, x1, g)
+        pb0, pb1, _, _ = _pair_res(W, a0, mu, x0, x1 + h, g)
+        mb0, mb1, _, _ = _pair_res(W, a0, mu, x0, x1 - h, g)
+        j00 = (pa0 - ma0) / (2.0 * h)
+        j10 = (pa1 - ma1) / (2.0 * h)
+        j01 = (pb0 - mb0) / (2.0 * h)
+        j11 = (pb1 - mb1) / (2.0 * h)
         det = j00 * j11 - j01 * j10
         if not abs(det) > 0.0 or not math.isfinite(det):
             return False, ta, tb
-        s0 = -(j11 * r[0] - j01 * r[1]) / det
-        s1 = -(j00 * r[1] - j10 * r[0]) / det
-        big = max(abs(s0), abs(s1))
-        if big > 0.2:
-            s0 *= 0.2 / big
-            s1 *= 0.2 / big
+        s0 = -(j11 * r0 - j01 * r1) / det
+        s1 = -(j00 * r1 - j10 * r0) / det
+        n = max(abs(s0), abs(s1))
+        if not math.isfinite(n):
+            return False, ta, tb
+        if n > PAIR_MAX_STEP:
+            s0 *= PAIR_MAX_STEP / n
+            s1 *= PAIR_MAX_STEP / n
         x0 += s0
         x1 += s1
-        if big < NEWTON_TOL:
-            return True, x0, x1
+        if n <= 1e-14:
+            r0, r1, sc, deg = _pair_res(W, a0, mu, x0, x1, g)
+            if max(abs(r0), abs(r1)) <= 1e-9 * sc and not deg:
+                return True, x0, x1
+            return False, ta, tb
+    return False, ta, tb
+
+
+#: The fallback of `both_slow`: Newton from the points of a grid of PAIR_GRID angles a foot
+#: around the references, nearest (in the larger of the two angles) first.
+PAIR_GRID = 8
+
+
+@njit(cache=True)
+def _pair_grid(W, a0, mu, ta, tb, g):
+    """`both_slow` from the grid points around (ta, tb), nearest first; the first that converges.
+
+    (ok, θ_A, θ_B); not ok (and the references) where none does.
+    """
+    step = 2.0 * math.pi / PAIR_GRID
+    h = PAIR_GRID // 2
+    for ring in range(1, h + 1):
+        for i in range(-h, h):
+            for j in range(-h, h):
+                if max(abs(i), abs(j)) != ring:
+                    continue
+                ok, x0, x1 = both_slow(W, a0, mu, ta + i * step, tb + j * step, g)
+                if ok:
+                    return True, x0, x1
     return False, ta, tb
 
 
@@ -435,7 +498,9 @@ def _directions(y, p, fs, W, a0, J6, qd):
     ta = math.atan2(d[1], d[0])
     tb = math.atan2(d[3], d[2])
     if sa and sb:
-        ok, ta2, tb2 = both_slow(W, a0, mu, ta, tb)
+        ok, ta2, tb2 = both_slow(W, a0, mu, ta, tb, p[P_g])
+        if not ok:
+            ok, ta2, tb2 = _pair_grid(W, a0, mu, ta, tb, p[P_g])
         if ok:
             ta = ta2
             tb = tb2

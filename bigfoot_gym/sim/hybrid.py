@@ -535,10 +535,18 @@ def violated(g, mode, NT, p):
                 return k
         return -1
     if mode == MODE_DSS:
-        # ds_slide: its slip guards (4, 5, 6, 8) start at 0 like a slide's
+        # ds_slide: the feet's slip guards (4, 6) start at 0 like a slide's; their phase
+        # guards (5, 8) start well above 0, so one at 0 (to 1e-9 slow_slip_speed) was crossed
+        # together with the guard just acted on (both feet reaching a threshold at once,
+        # within roundoff). It goes first:
+        # the other foot's slow direction changed with the first one's phase, and its slip
+        # guard says nothing until its own phase has turned too
+        for k in (5, 8):
+            if g[k] <= 1e-9 * p[P_slow_slip_speed] and NT[k] >= 0:
+                return k
         for k in range(N_GUARDS):
             if g[k] < 0.0 and NT[k] >= 0:
-                if (k == 4 or k == 5 or k == 6 or k == 8) and g[k] >= -SLIP_STOP:
+                if (k == 4 or k == 6) and g[k] >= -SLIP_STOP:
                     continue
                 return k
         return -1

@@ -233,6 +233,9 @@ _FOOT_STUCK, _FOOT_LINE, _FOOT_FAST, _FOOT_SLOW = 0.0, 1.0, 2.0, 3.0
 _PAIR_GRID = 8
 _PAIR_NEWTON = 30
 _PAIR_STEP = 1e-7
+#: a root of the pair where one foot's acceleration is below this fraction of the other's
+#: (the other's above this fraction of g) is degenerate and is passed over
+_DEGENERATE = 1e-6
 #: A sliding foot sticks again where the rolling contact, after the plastic impact that
 #: stops its slip, would carry more than this fraction of the weight.
 RESTICK = 1e-2
@@ -2274,7 +2277,9 @@ class ReferenceModel:
 
         Newton's method on the angles (θ_A, θ_B) from those of the references s0 = ``dirs``
         (central-difference Jacobian, step `_PAIR_STEP`), to a residual of a few ulps of the
-        accelerations. Where it does not converge, Newton from the points of a coarse grid
+        accelerations (at least g: a slide that starts on the cone's edge has the references
+        as a root with accelerations near zero, which must count as converged). Where it does
+        not converge, Newton from the points of a coarse grid
         (`_PAIR_GRID` angles each) in the order of their largest angle from (θ_A0, θ_B0), the
         first that converges; the references themselves where none does.
         """
@@ -2285,16 +2290,21 @@ class ReferenceModel:
             _, _, aa, ab = self._dss_accel(op, kinds, d, mu)
             ca = float(aa[0]) * d[0][1] - float(aa[1]) * d[0][0]
             cb = float(ab[0]) * d[1][1] - float(ab[1]) * d[1][0]
-            scale = max(math.hypot(*aa), math.hypot(*ab), 1e-300)
-            return np.array([ca, cb]), scale
+            na, nb = math.hypot(*aa), math.hypot(*ab)
+            big = max(na, nb)
+            scale = max(big, self.params.g)
+            # degenerate: one foot is held on its cone's edge (its acceleration vanishes
+            # against the other's), not sliding; such a root does not count
+            degenerate = big > _DEGENERATE * self.params.g and min(na, nb) <= _DEGENERATE * big
+            return np.array([ca, cb]), scale, degenerate
 
         def newton(th):
             th = np.array(th, dtype=float)
             try:
                 for _ in range(_PAIR_NEWTON):
-                    F, scale = resid(th)
+                    F, scale, deg = resid(th)
                     if np.max(np.abs(F)) <= 64.0 * _EPS * scale:
-                        return th
+                        return None if deg else th
                     Jm = np.empty((2, 2))
                     for c in (0, 1):
                         e = np.zeros(2)
@@ -2308,8 +2318,8 @@ class ReferenceModel:
                         step *= 0.5 / n
                     th = th + step
                     if n <= 1e-14:
-                        F, scale = resid(th)
-                        return th if np.max(np.abs(F)) <= 1e-9 * scale else None
+                        F, scale, deg = resid(th)
+                        return th if np.max(np.abs(F)) <= 1e-9 * scale and not deg else None
             except (DynamicsError, np.linalg.LinAlgError):
                 return None
             return None
@@ -3066,17 +3076,25 @@ class _Integrator:
         from 0; but a slide carried into a new field can find its slip against the new
         friction direction (g4 well below 0), and then it sticks at once. In ds_slide the slip
         guard of a sliding foot (4, 5) counts only below −SLIP_STOP, its phase speed guard (6,
-        7) below 0: both feet can reach a threshold at one instant (a rigid slide), and the
-        second foot's guard is then within roundoff of 0 after the first one's event.
+        7) at or below 1e-9 slow_slip_speed, and first: both feet can reach a threshold at one
+        instant (a rigid slide), and the second foot's guard is then within roundoff of 0 after
+        the first one's event; its own phase turns before its slip guard, which the first
+        foot's turn has changed, says anything.
         """
         if mode == _DS and (g[0] <= 0.0 or g[1] <= 0.0):
             return 0 if g[0] <= g[1] else 1
         below = g < 0.0
-        if mode == _DSS:  # a sliding foot's slip guard: below −SLIP_STOP
-            for i in (0, 1):
+        if mode == _DSS:
+            for k in (6, 7):  # the phase speed guards, within roundoff of their threshold
+                if g[k] <= 1e-9 * self.model.v_slow and self.fs[3 * (k - 6)] in (
+                    _FOOT_FAST,
+                    _FOOT_SLOW,
+                ):
+                    return k
+            for i in (0, 1):  # a sliding foot's slip guard: below −SLIP_STOP
                 if self.fs[3 * i] != _FOOT_STUCK:
                     below[4 + i] = g[4 + i] < -core.SLIP_STOP
-        if mode >= _SLIDE and self.model.cone:
+        elif mode >= _SLIDE and self.model.cone:
             below[4:7] = g[4:7] < -core.SLIP_STOP
         below = np.flatnonzero(below)
         return int(below[0]) if below.size else -1
@@ -3134,6 +3152,8 @@ class _Integrator:
             ev, mode = self._settle(y, mode, t)  # guards that the new field left violated
         except DynamicsError:
             return core.EV_FAIL_NONFINITE, mode, t
+        if ev is not None and ev not in _TERMINAL:
+            self._store(t, y, mode)  # the state it switched to (the caller holds the one before)
         if ev is not None and (ev in _TERMINAL or self.stops(ev)):
             return ev, mode, t
         stalled = 0
@@ -3500,8 +3520,9 @@ class _Integrator:
         above v_s, else slow, s0 = v / |v|; σ i1 where it does not slip); on a line, its slip
         stopped: a plastic impact onto ds (EV_STICK, the sticks counted); fast, re-aim s0_i :=
         v_i / |v_i| (a stick where v_i = 0); slow, foot i sticks: the plastic impact that stops
-        it and a one-foot slide of the other (σ_j = sgn(i1 · v_j) beyond SLIP_STOP, else
-        −sgn(F_jx) of the ds split), EV_FRICTION (counted as a stick). 6, 7: the phase of foot
+        it and a one-foot slide of the other (σ_j = sgn(i1 · v_j)), EV_FRICTION (counted as a
+        stick), or, where the other's slip is within SLIP_STOP of 0 too, the plastic impact onto
+        ds (EV_STICK). 6, 7: the phase of foot
         A / B turns (fast -> slow, slow -> fast) with s0 := v / |v|, EV_FRICTION. 9..11: a
         Coulomb slot sticks (its speed exactly 0) or breaks away (−sgn(τ_k)), then the release
         rule, EV_FRICTION.
@@ -3596,14 +3617,16 @@ class _Integrator:
         model.dss_foot_stick(y, i)
         det = model.dss_detail(y, fs)
         along = float(i1 @ det["v"][j])
-        if abs(along) > core.SLIP_STOP:
-            sigma = 1.0 if along > 0.0 else -1.0
-        else:
-            y_ds = np.array(y, dtype=float)
-            y_ds[10:] = 0.0
-            y_ds[7] = model.yaw_rate(y_ds)
-            FJ = model.ds_cone(y_ds, model.friction_state(y_ds, _DS))[5 + j]
-            sigma = -1.0 if float(i1 @ FJ) > 0.0 else 1.0
+        if not abs(along) > core.SLIP_STOP:
+            # the other foot's slip went with it: both stopped, a plastic impact onto double
+            # support, whose own guards decide what follows
+            y_new, lam = model.impact(y, _DSS, _DS)
+            y[:] = y_new
+            y[7] = model.yaw_rate(y)
+            self._note_impact(y_new, _DS, lam)
+            self.fs = model.friction_state(y, _DS)
+            return core.EV_STICK, _DS
+        sigma = 1.0 if along > 0.0 else -1.0
         feet = [_FOOT_STUCK, 0.0, 0.0, _FOOT_STUCK, 0.0, 0.0]
         feet[3 * j : 3 * j + 3] = [_FOOT_LINE, sigma, 0.0]
         self.fs = model.dss_state(y, tuple(feet))
