@@ -280,3 +280,41 @@ def test_a_ds_slide_needs_a_finite_mu():
     assert not core.rhs(y, core.MODE_DSS, BigFootParams().to_array(), 0.0, np.zeros(3), w, dy)
     p = dataclasses.replace(BigFootParams(), mu=0.3)
     assert core.rhs(y, core.MODE_DSS, p.to_array(), 0.0, np.zeros(3), w, dy)
+
+
+# ----------------------------------------------------------------------------- exits that slide
+#: Just after a stance switch that ended in ds (uniform random pulses on 0.1 rad, μ = 0.3):
+#: foot A's roll acceleration would lift B (the exit to a), but ds is outside its cone and A
+#: cannot roll either; sliding on A the robot rolled straight back onto B.
+ZENO_DS = [1.0664348203419696, -0.48039284885772754, 0.0, 0.1307372016872335]
+ZENO_DS += [43.50956535661541, -49.479444400685324, 0.0, 144.2331032307082]
+ZENO_DS += [0.0011793199078424267, 0.0002772595887444697, 0.0, 0.0, 0.0, 0.0]
+ZENO_FIELD = (0.7059670020829536, 1.1226087709306323, 1.6625317552424157)
+
+
+@pytest.mark.parametrize("backend", ["numba", "scipy"])
+def test_an_exit_onto_a_foot_that_cannot_roll_slides_on_both_feet(backend):
+    """An exit from ds onto a foot that cannot roll (its own cone violated, and ds's) slides
+    on both feet instead, whose normal forces decide whether one lifts. The exit to a
+    (whose rolling contact left its cone too, so that it slid and fell back onto B within
+    3.4 µs) made about 600 switches in 2 ms; through the slide on both feet it makes fewer
+    than 200 (B grazes the ground at near-zero load: it lifts and lands again every 33 µs)."""
+    from bigfoot_gym.sim.reference import make_robot
+
+    p = _params(0.3)
+    y0 = np.array(ZENO_DS)
+    if backend == "numba":
+        robot = Stepper(p, 0.1)
+        robot.set_state(y0, core.MODE_DS)
+    else:
+        robot = make_robot(p, 0.1, y0, core.MODE_DS)
+    robot.mask |= core.STOP_FLIGHT | core.STOP_FRICTION
+    assert robot.advance(2e-3, *ZENO_FIELD) == "slide"
+    assert robot.t == 0.0 and robot.mode == core.MODE_DSS
+    if backend == "scipy":
+        return  # the reference's agreement on ds_slide: tests/test_ds_slide_backends.py
+    n = 0
+    while robot.t < 2e-3:
+        assert robot.advance(2e-3, *ZENO_FIELD) not in TERMINAL_EVENTS
+        n += 1
+    assert n < 200

@@ -304,12 +304,14 @@ def transition(y, mode, kev, t, p, beta, b, opts, state, w, fs, y_pre):
             friction_release(y, mode, p, beta, b, w, fs)
         ev = EV_FRICTION
     elif mode == MODE_DS:
-        if kev == 0:
-            new_mode = MODE_A
+        if kev == 0 or kev == 1:
+            new_mode = MODE_A if kev == 0 else MODE_B
             ev = EV_DS_EXIT
-        elif kev == 1:
-            new_mode = MODE_B
-            ev = EV_DS_EXIT
+            if p[P_mu] < math.inf and _exit_slides(y, new_mode, p, beta, b, w):
+                # the foot it would stand on cannot roll either: it slides on both feet,
+                # whose own normal forces say whether the other lifts
+                dss_enter(y, p)
+                return EV_SLIDE, MODE_DSS
         else:
             ev = EV_FALL
     elif kev == 3:
@@ -373,6 +375,28 @@ def transition(y, mode, kev, t, p, beta, b, opts, state, w, fs, y_pre):
                 ev = EV_DS_ENTER
             note_impulse(w, state)  # of the impact map applied last
     return ev, new_mode
+
+
+@njit(cache=True)
+def _exit_slides(y, target, p, beta, b, w):
+    """Whether an exit from ds onto ``target`` (a or b) meets a foot that cannot roll.
+
+    Both ds's cone and the rolling contact of ``target`` at y are violated (their margins
+    below 0): the exit's roll acceleration assumes a rolling foot, and the one it would stand
+    on slides at once (and rolls back onto the other). Leaves W_DSS and the scratch as the
+    guards do.
+    """
+    fs = np.zeros(N_FS)
+    friction_init(y, np.int64(MODE_DS), p, beta, b, w, fs)
+    g = np.empty(N_GUARDS)
+    guards(y, np.int64(MODE_DS), p, beta, b, w, g, np.int64(1), fs)
+    if not g[G_CONE] < 0.0:
+        return False
+    yt = y.copy()
+    ft = np.zeros(N_FS)
+    friction_init(yt, target, p, beta, b, w, ft)
+    guards(yt, target, p, beta, b, w, g, np.int64(1), ft)
+    return g[G_CONE] < 0.0
 
 
 @njit(cache=True)
@@ -519,8 +543,8 @@ def violated(g, mode, NT, p):
     A segment starts at the start of `advance` (a new field), and after every transition.
     A guard can then be violated without having crossed zero within a step: the normal force
     or a roll acceleration jumps with the field or with an impact. In index order: in double
-    support a foot whose roll acceleration points out of it (g0 or g1 <= 0; the more negative
-    first) or a pitch margin below 0; in single support any guard below 0 (a normal force
+    support a foot whose roll acceleration points out of it (g0 or g1 <= 0; the more
+    negative first) or a pitch margin below 0; in single support any guard below 0 (a normal force
     below 0 lifts the foot). A guard exactly at 0 is left to the step (`first_event`): it
     counts where it goes on below 0. The slip guards of a slide with friction (m/s) count
     only below −SLIP_STOP: a slide that starts from rest starts them at 0, up to roundoff,

@@ -3761,12 +3761,19 @@ class _Integrator:
             self.friction_events += 1
             ev = core.EV_FRICTION
         elif mode == _DS:
-            if kev == 0:
-                new_mode, ev = _A, core.EV_DS_EXIT
-            elif kev == 1:
-                new_mode, ev = _B, core.EV_DS_EXIT
-            else:
+            if kev not in (0, 1):
                 return core.EV_FALL, mode
+            new_mode, ev = (_A if kev == 0 else _B), core.EV_DS_EXIT
+            if model.cone:
+                cone = model.ds_cone(y, self.fs)
+                if cone[0] < 0.0:
+                    # ds cannot hold, and if the foot it would stand on cannot roll either
+                    # the robot slides on both feet (whose normal forces decide the lift)
+                    fr = model.friction_state(y, new_mode)
+                    if model.guard(y, new_mode, _G_CONE, fr) < 0.0:
+                        model.dss_from_ds(y)
+                        self.fs = model.dss_start(y, cone)
+                        return core.EV_SLIDE, _DSS
         elif kev == 3:
             # the rolling contact's normal force reached zero: flight, or sliding unloaded
             new_mode = model.lift_off(y, mode)
