@@ -53,6 +53,7 @@ from bigfoot_gym.sim.friction import (
     deriv,
     ds_held,
     forces_tanh,
+    hold_slots,
     leg_damping,
     slot_coef,
     slot_index,
@@ -188,28 +189,7 @@ def _system(y, p, beta, b, fs, ws):
         f[i] = -f[i]
     both_rows(q, qd, p, J6, jd6)
     if coul:
-        for k in range(3):
-            c = slot_coef(p, k, np.int64(MODE_DS))
-            if not c > 0.0:
-                continue
-            i = slot_index(np.int64(MODE_DS), k)
-            s = fs[FS_SLOT + k]
-            if s != 0.0:
-                f[i] -= c * s
-                continue
-            o = 14 * k
-            for j in range(7):
-                sv[o + j] = M[i, j]
-            sv[o + 7] = f[i]
-            for r in range(6):
-                sv[o + 8 + r] = J6[r, i]
-            for j in range(7):
-                M[i, j] = 0.0
-                M[j, i] = 0.0
-            M[i, i] = 1.0
-            f[i] = 0.0
-            for r in range(6):
-                J6[r, i] = 0.0
+        hold_slots(M, f, J6, np.int64(MODE_DS), p, fs, sv)
     if not cholesky_factor(M, 7):
         return False
     cholesky_apply(M, f, 7, x)
@@ -551,6 +531,14 @@ def _solve(y, p, beta, b, fs, ws, L, d):
 
 
 @njit(cache=True)
+def _forces(y, p, beta, b, fs, ws, L, d):
+    """The ds_slide system at y into ``ws`` (`_system`), Λ6 into L and the directions into d."""
+    if not _system(y, p, beta, b, fs, ws):
+        return False
+    return _solve(y, p, beta, b, fs, ws, L, d)
+
+
+@njit(cache=True)
 def _hold(p, fs, ws, qdd, L, w):
     """The holding torques of the stuck Coulomb slots into W_HOLD (0 elsewhere)."""
     sv = ws[_SV:_WS]
@@ -577,13 +565,11 @@ def deriv_dss(y, p, beta, b, w, out, fs):
     torques in W_HOLD. λ may come out negative: the guards catch it where it reaches zero.
     """
     ws = np.empty(_WS)
-    if not _system(y, p, beta, b, fs, ws):
-        return False
-    M, f, x, J6, jd6, Z, W, a0, q, qd = _views(ws)
     L = np.empty(6)
     d = np.empty(4)
-    if not _solve(y, p, beta, b, fs, ws, L, d):
+    if not _forces(y, p, beta, b, fs, ws, L, d):
         return False
+    M, f, x, J6, jd6, Z, W, a0, q, qd = _views(ws)
     qdd = np.empty(7)
     s = 0.0
     for j in range(7):
@@ -757,6 +743,19 @@ def _split(la, lb, fa, fb, fy, mu):
 
 
 @njit(cache=True)
+def _split_at(z0, z1, s, mu):
+    """`_split`'s margin of the family's member s (forces z0 + s z1)."""
+    return _split(
+        z0[0] + s * z1[0],
+        z0[1] + s * z1[1],
+        z0[2] + s * z1[2],
+        z0[3] + s * z1[3],
+        z0[4] + s * z1[4],
+        mu,
+    )[0]
+
+
+@njit(cache=True)
 def _ds_rows5(q, p, J5):
     """The five independent contact rows of ds: n_A, n_B, î·t_A, î·t_B, ĵ·t_A."""
     J6 = np.empty((6, 7))
@@ -878,22 +877,8 @@ def ds_cone_margin(y, p, beta, b, w, fs):
                 break
             m1 = b_ - g * (b_ - a_)
             m2 = a_ + g * (b_ - a_)
-            v1 = _split(
-                z0[0] + m1 * z1[0],
-                z0[1] + m1 * z1[1],
-                z0[2] + m1 * z1[2],
-                z0[3] + m1 * z1[3],
-                z0[4] + m1 * z1[4],
-                mu,
-            )[0]
-            v2 = _split(
-                z0[0] + m2 * z1[0],
-                z0[1] + m2 * z1[1],
-                z0[2] + m2 * z1[2],
-                z0[3] + m2 * z1[3],
-                z0[4] + m2 * z1[4],
-                mu,
-            )[0]
+            v1 = _split_at(z0, z1, m1, mu)
+            v2 = _split_at(z0, z1, m2, mu)
             if v1 < v2:
                 a_ = m1
             else:
@@ -969,13 +954,11 @@ def _consistent(y, p, beta, b, fs):
     σ î; both sliding, each a_i · d_i > 0.
     """
     ws = np.empty(_WS)
-    if not _system(y, p, beta, b, fs, ws):
-        return False
-    M, f, x, J6, jd6, Z, W, a0, q, qd = _views(ws)
     L = np.empty(6)
     d = np.empty(4)
-    if not _solve(y, p, beta, b, fs, ws, L, d):
+    if not _forces(y, p, beta, b, fs, ws, L, d):
         return False
+    M, f, x, J6, jd6, Z, W, a0, q, qd = _views(ws)
     if not (L[0] > 0.0 and L[1] > 0.0):
         return False
     a = np.empty(6)

@@ -36,7 +36,7 @@ from bigfoot_gym._generated import kernels as gk
 from bigfoot_gym.model.params import FRICTION_COULOMB, P_FRICTION_MODEL, P_mu, P_slow_slip_speed
 from bigfoot_gym.sim.ds_slide import deriv_dss
 from bigfoot_gym.sim.field import magnetic_torque
-from bigfoot_gym.sim.friction import forces_tanh, leg_damping, slot_coef, slot_index
+from bigfoot_gym.sim.friction import forces_tanh, hold_slots, leg_damping, slot_coef
 from bigfoot_gym.sim.kinematics import fill_rates, free_rates, normal_row
 from bigfoot_gym.sim.layout import (
     FS_SLOT,
@@ -121,28 +121,7 @@ def _free_accel(y, mode, p, beta, b, q, qd, J, M, f, x, fs, sv):
     for i in range(4, 7):
         f[i] = -f[i]
     if coul:
-        for k in range(3):
-            c = slot_coef(p, k, mode)
-            if not c > 0.0:
-                continue
-            i = slot_index(mode, k)
-            s = fs[FS_SLOT + k]
-            if s != 0.0:
-                f[i] -= c * s
-                continue
-            o = 11 * k
-            for j in range(7):
-                sv[o + j] = M[i, j]
-            sv[o + 7] = f[i]
-            for r in range(3):
-                sv[o + 8 + r] = J[r, i]
-            for j in range(7):
-                M[i, j] = 0.0
-                M[j, i] = 0.0
-            M[i, i] = 1.0
-            f[i] = 0.0
-            for r in range(3):
-                J[r, i] = 0.0
+        hold_slots(M, f, J, mode, p, fs, sv)
     if not cholesky_factor(M, 7):
         return False
     cholesky_apply(M, f, 7, x)

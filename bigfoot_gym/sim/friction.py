@@ -170,6 +170,41 @@ def slot_coef(p, k, mode):
 
 
 @njit(cache=True)
+def hold_slots(M, f, J, geo, p, fs, sv):
+    """Apply the Coulomb slots fs[FS_SLOT:] of a floating-base system M q̈ = f + Jᵀ Λ.
+
+    A slipping slot k adds −c_k σ_k to f; a stuck one is held (q̈_k = 0): its row and column
+    of M become the identity's, its entry of f and its column of J (rows × 7) zero, so that
+    M⁻¹ acts on the other coordinates alone. What they were is saved in ``sv`` (per slot its
+    row of M, its entry of f and its column of J: 8 + rows values) for the holding torque
+    τ_k = (M q̈)_k − f_k − (Jᵀ Λ)_k. ``geo`` names the slots (`slot_index`, `slot_coef`).
+    """
+    nr = J.shape[0]
+    for k in range(3):
+        c = slot_coef(p, k, geo)
+        if not c > 0.0:
+            continue
+        i = slot_index(geo, k)
+        s = fs[FS_SLOT + k]
+        if s != 0.0:
+            f[i] -= c * s
+            continue
+        o = (8 + nr) * k
+        for j in range(7):
+            sv[o + j] = M[i, j]
+        sv[o + 7] = f[i]
+        for r in range(nr):
+            sv[o + 8 + r] = J[r, i]
+        for j in range(7):
+            M[i, j] = 0.0
+            M[j, i] = 0.0
+        M[i, i] = 1.0
+        f[i] = 0.0
+        for r in range(nr):
+            J[r, i] = 0.0
+
+
+@njit(cache=True)
 def deriv_coulomb(y, mode, p, beta, b, w, fs):
     """`deriv` with exact sgn friction and stuck coordinates (single support only).
 

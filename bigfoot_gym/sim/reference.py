@@ -433,6 +433,44 @@ def _central(a, b, c) -> float:
     return best
 
 
+def _worst_slot(tau, stuck, coef):
+    """Of the stuck slots, the one whose holding torque most exceeds its coefficient, or −1.
+
+    The largest |τ_k| / c_k above 1 (the release rule's choice).
+    """
+    worst, excess = -1, 1.0
+    for k in stuck:
+        e = abs(float(tau[k])) / coef[k]
+        if e > excess:
+            worst, excess = k, e
+    return worst
+
+
+def _nearest_root(cross, th0):
+    """The root of ``cross`` (a function of an angle) nearest θ0, or None where none is found.
+
+    θ0 itself where cross(θ0) = 0; else the brackets of `_SLOW_STEP` out from θ0, above and
+    then below in turn, the first whose ends differ in sign (or whose far end is a zero)
+    solved by `brentq` to full precision.
+    """
+    c0 = cross(th0)
+    if c0 == 0.0:
+        return th0
+    c_near = {1.0: c0, -1.0: c0}  # c at the near ends of the next brackets above and below θ0
+    for k in range(1, _SLOW_BRACKETS + 1):
+        for side in (1.0, -1.0):  # above θ0 first, then below
+            near, far = th0 + side * (k - 1) * _SLOW_STEP, th0 + side * k * _SLOW_STEP
+            c_far = cross(far)
+            if c_far == 0.0:
+                return far
+            if (c_near[side] < 0.0) != (c_far < 0.0):
+                return brentq(
+                    cross, min(near, far), max(near, far), xtol=1e-15, rtol=4.0 * _EPS, maxiter=200
+                )
+            c_near[side] = c_far
+    return None
+
+
 class ReferenceModel:
     """Constrained dynamics, guards, impact map and energy of one parameter set and slope.
 
@@ -1604,32 +1642,7 @@ class ReferenceModel:
             a = Jt @ qdd + jt
             return float(a[0]) * sy - float(a[1]) * sx
 
-        th0 = math.atan2(float(s0[1]), float(s0[0]))
-        c0 = cross(th0)
-        if c0 == 0.0:
-            return (math.cos(th0), math.sin(th0))
-        c_near = {1.0: c0, -1.0: c0}  # c at the near ends of the next brackets above and below θ0
-        root = None
-        for k in range(1, _SLOW_BRACKETS + 1):
-            for side in (1.0, -1.0):  # above θ0 first, then below
-                near, far = th0 + side * (k - 1) * _SLOW_STEP, th0 + side * k * _SLOW_STEP
-                c_far = cross(far)
-                if c_far == 0.0:
-                    root = far
-                elif (c_near[side] < 0.0) != (c_far < 0.0):
-                    root = brentq(
-                        cross,
-                        min(near, far),
-                        max(near, far),
-                        xtol=1e-15,
-                        rtol=4.0 * _EPS,
-                        maxiter=200,
-                    )
-                if root is not None:
-                    break
-                c_near[side] = c_far
-            if root is not None:
-                break
+        root = _nearest_root(cross, math.atan2(float(s0[1]), float(s0[0])))
         if root is None:
             return (float(s0[0]), float(s0[1]))
         return (math.cos(root), math.sin(root))
@@ -1709,11 +1722,7 @@ class ReferenceModel:
             if not stuck:
                 return st
             tau = self._solve(y, mode, st)[4]
-            worst, excess = -1, 1.0
-            for k in stuck:
-                e = abs(float(tau[k])) / coef[k]
-                if e > excess:
-                    worst, excess = k, e
+            worst = _worst_slot(tau, stuck, coef)
             if worst < 0:
                 return st
             slots[worst] = -1.0 if tau[worst] > 0.0 else 1.0
@@ -2246,31 +2255,10 @@ class ReferenceModel:
             return float(a[0]) * d[1] - float(a[1]) * d[0]
 
         s0 = dirs[i]
-        th0 = math.atan2(float(s0[1]), float(s0[0]))
-        c0 = cross(th0)
-        if c0 == 0.0:
-            return (math.cos(th0), math.sin(th0))
-        c_near = {1.0: c0, -1.0: c0}
-        for k in range(1, _SLOW_BRACKETS + 1):
-            for side in (1.0, -1.0):
-                near, far = th0 + side * (k - 1) * _SLOW_STEP, th0 + side * k * _SLOW_STEP
-                c_far = cross(far)
-                root = None
-                if c_far == 0.0:
-                    root = far
-                elif (c_near[side] < 0.0) != (c_far < 0.0):
-                    root = brentq(
-                        cross,
-                        min(near, far),
-                        max(near, far),
-                        xtol=1e-15,
-                        rtol=4.0 * _EPS,
-                        maxiter=200,
-                    )
-                if root is not None:
-                    return (math.cos(root), math.sin(root))
-                c_near[side] = c_far
-        return (float(s0[0]), float(s0[1]))
+        root = _nearest_root(cross, math.atan2(float(s0[1]), float(s0[0])))
+        if root is None:
+            return (float(s0[0]), float(s0[1]))
+        return (math.cos(root), math.sin(root))
 
     def _dss_slow_pair(self, op, kinds, dirs) -> tuple:
         """Both feet slow: the directions (d_A, d_B) with a_A × d_A = 0 and a_B × d_B = 0.
@@ -2502,11 +2490,7 @@ class ReferenceModel:
             if not stuck:
                 return st
             tau = self._solve(y, _DSS, st)[4]
-            worst, excess = -1, 1.0
-            for k in stuck:
-                e = abs(float(tau[k])) / coef[k]
-                if e > excess:
-                    worst, excess = k, e
+            worst = _worst_slot(tau, stuck, coef)
             if worst < 0:
                 return st
             slots[worst] = -1.0 if tau[worst] > 0.0 else 1.0
@@ -2599,11 +2583,7 @@ class ReferenceModel:
                 tau = self._solve(y, _DSS, st)[4]
             except DynamicsError:
                 return st
-            worst, excess = -1, 1.0
-            for k in stuck:
-                e = abs(float(tau[k])) / coef[k]
-                if e > excess:
-                    worst, excess = k, e
+            worst = _worst_slot(tau, stuck, coef)
             if worst < 0:
                 return st
             slots[worst] = -1.0 if tau[worst] > 0.0 else 1.0
