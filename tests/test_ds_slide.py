@@ -318,3 +318,37 @@ def test_an_exit_onto_a_foot_that_cannot_roll_slides_on_both_feet(backend):
         assert robot.advance(2e-3, *ZENO_FIELD) not in TERMINAL_EVENTS
         n += 1
     assert n < 200
+
+
+def test_the_impact_onto_double_support_pulls_one_foot_down():
+    """The Zeno impact onto ds is not held to the cone: its plastic map needs a normal impulse
+    below 0 at one foot, so no split of it lies in the cones (docs/model.md). Its impulses
+    Λ5 solve J5ᵀ Λ5 = M (q̇⁺ − q̇⁻); on random pre-impact states of a none has both positive."""
+    rng = np.random.default_rng(1)
+    pa = _params(0.2).to_array()
+    w = np.empty(core.W_SIZE)
+    scratch = (np.empty(7), np.empty((7, 4)), np.empty((7, 4)))
+    for _ in range(300):
+        y = np.zeros(core.N_Y)
+        y[core.I_TH1], y[core.I_TH2] = rng.uniform(-0.3, 0.3, 2)
+        y[core.I_PSI] = rng.uniform(-3.0, 3.0)
+        y[core.I_DTH1], y[core.I_DTH2], y[core.I_DPSI] = rng.normal(0.0, 3.0, 3)
+        y[core.I_DPHI] = -abs(rng.normal(0.0, 1.0))
+        yo = np.empty(core.N_Y)
+        assert core.impact_project(y, core.MODE_A, core.MODE_DS, pa, w, yo)
+        q, qm, qp = np.empty(7), np.empty(7), np.empty(7)
+        core.fill_rates(y, core.MODE_A, pa, q, qm, *scratch)
+        core.fill_rates(yo, core.MODE_DS, pa, q, qp, *scratch)
+        M = np.empty((7, 7))
+        gk.mass_matrix(q, pa, M)
+        Ja, Jb = np.empty((3, 7)), np.empty((3, 7))
+        gk.contact_jacobian(0, q, pa, Ja)
+        gk.contact_jacobian(1, q, pa, Jb)
+        c, s = math.cos(q[3]), math.sin(q[3])
+        J5 = np.array(
+            [Ja[2], Jb[2], c * Ja[0] + s * Ja[1], c * Jb[0] + s * Jb[1], -s * Ja[0] + c * Ja[1]]
+        )
+        r = M @ (qp - qm)
+        lam, *_ = np.linalg.lstsq(J5.T, r, rcond=None)
+        np.testing.assert_allclose(J5.T @ lam, r, atol=1e-9 * np.abs(r).max())
+        assert min(lam[0], lam[1]) < 0.0

@@ -886,37 +886,30 @@ def ds_cone_margin(y, p, beta, b, w, fs):
         sbest = 0.5 * (a_ + b_)
         for i in range(5):
             lam[i] = z0[i] + sbest * z1[i]
-    elif held >= 0 and held != DS_ALL:
-        A = np.zeros((7, 6))
+    else:
+        # the stuck slots' holding torques are unknowns too: one slot, or at rest without
+        # pivot friction both pitch slots (the system is then square)
+        A = np.zeros((7, 7))
         for i in range(7):
             for a in range(5):
                 A[i, a] = J5[a, i]
-        A[slot_index(np.int64(MODE_DS), held), 5] = 1.0
-        z = np.empty(6)
-        if not _lstsq(A, r, 7, 6, z):
+        cols = 5
+        if held == DS_ALL:
+            A[0, 5] = 1.0
+            A[1, 6] = 1.0
+            cols = 7
+        elif held >= 0:
+            A[slot_index(np.int64(MODE_DS), held), 5] = 1.0
+            cols = 6
+        z = np.empty(cols)
+        if cols == 7:
+            ok = gauss_solve(A, r.copy(), 7, z)
+        else:
+            ok = _lstsq(A[:, :cols], r, 7, cols, z)
+        if not ok:
             return math.nan
         for i in range(5):
             lam[i] = z[i]
-    else:
-        A = np.zeros((7, 5))
-        for i in range(7):
-            for a in range(5):
-                A[i, a] = J5[a, i]
-        if held == DS_ALL:  # no pivot friction: the two pitch slots are unknowns too
-            A2 = np.zeros((7, 7))
-            for i in range(7):
-                for a in range(5):
-                    A2[i, a] = J5[a, i]
-            A2[0, 5] = 1.0
-            A2[1, 6] = 1.0
-            z = np.empty(7)
-            rr = r.copy()
-            if not gauss_solve(A2, rr, 7, z):
-                return math.nan
-            for i in range(5):
-                lam[i] = z[i]
-        elif not _lstsq(A, r, 7, 5, lam):
-            return math.nan
     m, t = _split(lam[0], lam[1], lam[2], lam[3], lam[4], mu)
     c = math.cos(q[3])
     s = math.sin(q[3])

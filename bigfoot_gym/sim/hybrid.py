@@ -22,6 +22,7 @@ from bigfoot_gym.sim.ds_slide import (
     dss_release,
     foot_stick,
     slips,
+    stuck_foot,
 )
 from bigfoot_gym.sim.dynamics import rhs_row, slide_begin
 from bigfoot_gym.sim.field import coil_after, field_at, field_record
@@ -461,7 +462,7 @@ def _dss_transition(y, kev, t, p, beta, b, state, w, fs):
     if kev == G_CONE:
         # the stuck foot's force left its cone: both slide
         deriv_dss(y, p, beta, b, w, dy, fs)
-        st = 0 if fs[2] == PH_STUCK else 1
+        st = stuck_foot(fs)
         so = 0 if st == 0 else FS_FOOT_B
         oo = FS_FOOT_B if st == 0 else 0
         fx = w[W_DSS[0] + 6 + 2 * st]
